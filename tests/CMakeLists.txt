@@ -1,31 +1,39 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per module folder: tests/<module>/*_test.cpp -> test_<module>.
+# One test binary per file: tests/<module>/<name>_test.cpp -> test_<name>,
+# so a module's tests build and fail independently.
 file(GLOB module_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${module_dirs})
   get_filename_component(module ${dir} NAME)
-  if(NOT IS_DIRECTORY ${dir} OR module STREQUAL "support")
-    continue()
-  endif()
-  file(GLOB test_sources CONFIGURE_DEPENDS ${dir}/*_test.cpp)
-  if(NOT test_sources)
+  if(NOT IS_DIRECTORY ${dir} OR module STREQUAL "support" OR module STREQUAL "find_package")
     continue()
   endif()
   if(module STREQUAL "sim" AND NOT TARGET travexplorer_sim)
     continue()
   endif()
-  add_executable(test_${module} ${test_sources})
-  target_link_libraries(test_${module} PRIVATE travexplorer_test_support travexplorer_warnings
-                        GTest::gtest GTest::gtest_main)
+  file(GLOB test_sources CONFIGURE_DEPENDS ${dir}/*_test.cpp)
+  foreach(src ${test_sources})
+    get_filename_component(name ${src} NAME_WE)
+    string(REGEX REPLACE "_test$" "" name ${name})
+    set(target test_${name})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE travexplorer_test_support travexplorer_warnings
+                          GTest::gtest GTest::gtest_main ${OCTOMAP_LIBRARIES})
+    target_include_directories(${target} SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+    if(module STREQUAL "sim")
+      target_link_libraries(${target} PRIVATE travexplorer::sim)
+    endif()
+    target_compile_definitions(${target} PRIVATE
+      TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      TRAVEXPLORER_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+    gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
+                         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  endforeach()
   if(EXISTS ${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})  # module-specific extra links or data
+    add_subdirectory(${dir})  # module-specific extra links, data or CLI tests
   endif()
-  target_compile_definitions(test_${module} PRIVATE
-    TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    TRAVEXPLORER_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
-  gtest_discover_tests(test_${module} DISCOVERY_MODE PRE_TEST
-                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
 
 # The installed package works for a consumer: install to a temporary prefix,
