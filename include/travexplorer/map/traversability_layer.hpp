@@ -30,20 +30,27 @@ enum class TraversabilityMode : uint8_t {
 };
 
 /// Changes of the candidate set M_m (the source selected by the mode, before
-/// inflation is removed). Buffers reused across calls.
+/// inflation is removed). The layer ACCUMULATES its candidate changes across
+/// update_geometric / update_semantic / update_mode / set_mode / label_static
+/// calls until apply_inflation() consumes and clears them, so a consumer that
+/// runs once per cycle sees every change. Entries mean "maybe changed": a
+/// voxel that flipped twice is listed in both lists; consumers re-check
+/// is_candidate(). Buffers are reused across calls (capacity is kept).
 struct TraversabilityUpdate {
   std::vector<VoxelIndex> became_candidate;
   std::vector<VoxelIndex> lost_candidate;
-  IndexBox updated;
+  IndexBox updated;  ///< AABB of every listed voxel
   void clear() {
     became_candidate.clear();
     lost_candidate.clear();
     updated = IndexBox{};
   }
+  [[nodiscard]] bool empty() const { return became_candidate.empty() && lost_candidate.empty(); }
 };
 
 /// Changes of the final traversable set M_trav (Eq. 1). Consumed by the
-/// frontier manager, the ESDF and the planner.
+/// frontier manager, the ESDF and the planner. Rewritten by every
+/// apply_inflation() call; each voxel is listed at most once per call.
 struct TraversableUpdate {
   std::vector<VoxelIndex> became_traversable;
   std::vector<VoxelIndex> became_untraversable;
@@ -55,6 +62,7 @@ struct TraversableUpdate {
   }
 };
 
+/// TraversabilityLayer settings (paper defaults; robot body from INTERFACES.md).
 struct TraversabilityConfig {
   // Geometric source M_g (Sec. III-A).
   double h_min_m = 0.25;         ///< obstacle band above the support plane: h_min < p_z - z_r
@@ -65,18 +73,23 @@ struct TraversabilityConfig {
   double robot_height_m = 0.88;  ///< free headroom required above a support voxel
   double max_climb_m = 0.20;     ///< largest step between neighbouring support voxels
   double max_slope_deg = 45.0;   ///< steepest support surface, over the robot footprint
-  double footprint_radius_m = 0.18;
+  double footprint_radius_m = 0.18;  ///< disc over which the static slope is measured
   // Mode hysteresis.
   int n_enter = 3;               ///< consecutive stair frames to switch to m = s
   int n_exit = 10;               ///< consecutive frames far from stairs to switch back to g
   double stair_far_m = 1.5;      ///< "far from the stair region"
+  /// Names the first bad field, e.g. "TraversabilityLayer.h_max_m: must be > h_min_m ...".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
 
+/// The traversability layer M_g, M_s, M_static and M_trav (Sec. III-A, Eq. 1)
+/// as one flag byte per voxel. Not thread-safe; const queries may run
+/// concurrently with each other.
 class TraversabilityLayer {
  public:
   using Config = TraversabilityConfig;
 
+  /// Throws ConfigError when `config.validate(geometry.resolution_m())` fails.
   TraversabilityLayer(const Config& config, const GridGeometry& geometry);
   TraversabilityLayer(TraversabilityLayer&&) noexcept = default;
   TraversabilityLayer& operator=(TraversabilityLayer&&) noexcept = default;
@@ -85,40 +98,73 @@ class TraversabilityLayer {
 
   /// M_g: projects the points with h_min < p_z - z_r < h_max onto the support
   /// plane z = z_r (the top of the robot's support voxel under
-  /// `robot_support_world`, a point on the surface below the robot) and casts
-  /// a 2-D ray from each to the robot, marking the support-plane voxels it
-  /// crosses; cells whose column holds an occupied voxel in the band are
-  /// skipped (penetrating) or end the ray (non-penetrating).
+  /// `robot_support_world`, a point on the surface below the robot, i.e. the
+  /// voxel containing robot_support_world - (0, 0, 1e-3)) and casts a 2-D ray
+  /// (2-D DDA) from the robot to each projected point, marking the
+  /// support-plane voxels it crosses, clipped to max_ray_length_m from the
+  /// robot. The robot's own cell is always marked; the point's own cell never.
+  /// A cell is blocked when its column holds a map-occupied voxel, or a point
+  /// of this frame, whose centre is in the band (h_min, h_max) above z_r;
+  /// blocked cells are skipped (penetrating) or end the ray (non-penetrating,
+  /// walking outwards from the robot). Points are de-duplicated per frame by
+  /// their 2-D cell; steady state allocates nothing. M_g only grows.
+  /// Returns the accumulated candidate changes (see TraversabilityUpdate).
+  /// Throws InputError for a non-finite robot position.
   const TraversabilityUpdate& update_geometric(const VoxelMap& map,
                                                std::span<const Vec3f> points_world,
                                                const Vec3& robot_support_world);
   /// M_s: back-projects pixels with mask != 0 (traversable categories: floor,
-  /// stairs, rug, ...) through the depth image and inserts their voxels.
-  /// Throws InputError when mask, depth and intrinsics sizes differ.
+  /// stairs, rug, ...) and valid depth within the map's range (the VoxelMap
+  /// convention: the voxel containing the hit pushed 1e-4 m along the ray) and
+  /// inserts the voxel when it is a top surface of the map: occupied, with no
+  /// occupied voxel directly above (integrate the same frame into `map`
+  /// first). Riser faces therefore add only their top voxel. M_s only grows.
+  /// Throws InputError when mask, depth and intrinsics sizes differ, the
+  /// intrinsics are invalid or the pose is not a finite rigid transform.
   const TraversabilityUpdate& update_semantic(const VoxelMap& map, DepthImageView depth,
                                               ImageView<uint8_t> traversable_mask,
                                               const CameraIntrinsics& K, const Pose& T_world_camera);
   /// Mode hysteresis of Sec. III-A. Call once per frame. Switches to m = s
   /// after n_enter consecutive frames with `stairs_detected`, or at once when
   /// `planner_requests_stairs`; back to g after n_exit consecutive frames with
-  /// `distance_to_stairs_m` > stair_far_m and no request. A switch changes the
-  /// candidate set; the returned update lists those changes.
+  /// `distance_to_stairs_m` > stair_far_m and no request (NaN counts as near).
+  /// Leaving s resets the stair streak, so re-entering needs n_enter new
+  /// frames. In Static mode this does nothing (use set_mode to leave it). A
+  /// switch changes the candidate set; the returned update lists those changes.
   const TraversabilityUpdate& update_mode(bool stairs_detected, double distance_to_stairs_m,
                                           bool planner_requests_stairs);
+  /// Selects the mode directly (e.g. Static after loading a map, or back to
+  /// Geometric) and resets the hysteresis counters. O(allocated voxels) when
+  /// the mode changes; lists the candidate changes.
+  const TraversabilityUpdate& set_mode(TraversabilityMode mode);
   /// Static mode for pre-built maps (a .bt or a point cloud): a support voxel
   /// is occupied, has robot_height_m of non-occupied headroom, and is connected
   /// to a seed (or, without seeds, lies in the largest component) through
-  /// neighbours within max_climb_m, on a surface no steeper than max_slope_deg
-  /// over the footprint. Sets the mode to Static. The simulator's ground truth
-  /// uses the same code.
+  /// horizontal 8-neighbours whose support voxel is within max_climb_m, on a
+  /// surface no steeper than max_slope_deg over the footprint. Slope: inside
+  /// the footprint disc the cells reachable from the voxel by 4-neighbour
+  /// steps of at most ceil(tan(max_slope)) + 1 voxels form its terrace; the
+  /// terrace must cover >= 1/3 of the disc and its least-squares plane must be
+  /// no steeper than max_slope_deg. Larger steps (stair risers) end the
+  /// terrace and are judged by the climb limit alone, so stairs pass while a
+  /// steep smooth ramp fails. A seed is a point on (or up to max_climb_m
+  /// above) a surface; seeds without a support voxel below are ignored, and
+  /// InputError is thrown when no seed has one. Replaces the previous static
+  /// set, sets the mode to Static and lists the candidate changes. The
+  /// simulator's ground truth uses the same code.
   const TraversabilityUpdate& label_static(const VoxelMap& map, std::span<const Vec3> seeds_world = {});
 
-  /// Removes inflated voxels (M_trav = M_m \ O_inf) for the voxels named by the
-  /// candidate and inflation updates, and reports the changes of M_trav.
+  /// Removes inflated voxels (M_trav = M_m \ O_inf, Eq. 1): for every voxel
+  /// named by `candidates`, by the layer's accumulated candidate changes and
+  /// by the inflation update, sets traversable = candidate && !inflated, and
+  /// reports the changes of M_trav. Then clears the accumulated candidate
+  /// changes (also when `candidates` is that same object).
   const TraversableUpdate& apply_inflation(const IncrementalInflator& inflator,
                                            const TraversabilityUpdate& candidates,
                                            const InflationUpdate& inflation);
 
+  /// The candidate changes accumulated since the last apply_inflation().
+  [[nodiscard]] const TraversabilityUpdate& pending_candidates() const { return candidate_update_; }
   [[nodiscard]] TraversabilityMode mode() const { return mode_; }
   [[nodiscard]] bool in_geometric(const VoxelIndex& v) const { return flags_.get(v) & kGeometric; }
   [[nodiscard]] bool in_semantic(const VoxelIndex& v) const { return flags_.get(v) & kSemantic; }
@@ -135,9 +181,17 @@ class TraversabilityLayer {
       if (b & kTraversable) f(v);
     });
   }
+  /// Calls f(VoxelIndex, uint8_t flags) for every voxel with any flag set.
+  template <typename F>
+  void for_each_flagged(F&& f) const {
+    flags_.for_each([&](const VoxelIndex& v, uint8_t b) {
+      if (b) f(v, b);
+    });
+  }
   [[nodiscard]] const GridGeometry& geometry() const { return geometry_; }
   [[nodiscard]] const Config& config() const { return config_; }
-  [[nodiscard]] size_t memory_bytes() const { return flags_.memory_bytes(); }
+  /// Bytes held by the flags and the per-frame scratch grids.
+  [[nodiscard]] size_t memory_bytes() const;
 
   // Bits of the per-voxel flag byte.
   static constexpr uint8_t kGeometric = 1 << 0;   ///< in M_g
@@ -147,7 +201,20 @@ class TraversabilityLayer {
   static constexpr uint8_t kTraversable = 1 << 4; ///< in M_trav
   [[nodiscard]] const BlockGrid<uint8_t>& flags() const { return flags_; }
 
+  /// Per-frame state of one 2-D support-plane cell (update_geometric scratch).
+  struct ColumnStamp {
+    uint32_t cast_frame = 0;    ///< frame in which a ray to this cell was cast
+    uint32_t column_frame = 0;  ///< frame in which `blocked` was evaluated
+    uint8_t blocked = 0;
+  };
+
  private:
+  [[nodiscard]] uint8_t mode_bit() const;
+  void add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit);
+  void set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate);
+  void switch_mode(TraversabilityMode mode);
+  [[nodiscard]] bool footprint_ok(const VoxelIndex& v);
+
   Config config_;
   GridGeometry geometry_;
   TraversabilityMode mode_ = TraversabilityMode::Geometric;
@@ -156,6 +223,15 @@ class TraversabilityLayer {
   int far_frames_ = 0;
   TraversabilityUpdate candidate_update_;
   TraversableUpdate traversable_update_;
+  // update_geometric scratch: 2-D cells folded into 3-D blocks, frame counter, endpoints.
+  BlockGrid<ColumnStamp> columns_{ColumnStamp{}};
+  uint32_t frame_ = 0;
+  std::vector<VoxelIndex> endpoints_;
+  // label_static scratch (batch operation).
+  BlockGrid<uint8_t> static_scratch_{0};
+  std::vector<VoxelIndex> queue_;
+  std::vector<int32_t> local_k_;
+  std::vector<int32_t> local_stack_;
 };
 
 }  // namespace travexplorer

@@ -1,0 +1,514 @@
+#include "travexplorer/map/traversability_layer.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "travexplorer/map/incremental_inflator.hpp"
+
+namespace travexplorer {
+
+namespace {
+
+ConfigIssue bad(const char* field, const std::string& message) {
+  return {std::string("TraversabilityLayer.") + field, message};
+}
+std::string got(double v) { return "(got " + std::to_string(v) + ")"; }
+
+/// 2-D support-plane cell (x, y) folded into a 3-D index, so that one 8^3
+/// block of the column grid holds an 8 x 64 patch of cells instead of 8 x 8.
+VoxelIndex column_key(int32_t x, int32_t y) { return {x, y >> 3, y & 7}; }
+
+/// Cached block access for spatially coherent loops: one hash lookup per
+/// block change instead of one per voxel. Allocates the block on first use.
+template <typename T>
+class BlockCursor {
+ public:
+  explicit BlockCursor(BlockGrid<T>& grid) : grid_(grid) {}
+  T& at(const VoxelIndex& v) {
+    const VoxelIndex b = BlockGrid<T>::block_of(v);
+    if (block_ == nullptr || !(b == index_)) {
+      block_ = &grid_.allocate_block(b);
+      index_ = b;
+    }
+    return block_->data[BlockGrid<T>::offset_of(v)];
+  }
+
+ private:
+  BlockGrid<T>& grid_;
+  typename BlockGrid<T>::Block* block_ = nullptr;
+  VoxelIndex index_;
+};
+
+// Bits of the label_static scratch byte.
+constexpr uint8_t kSupport = 1 << 0;      ///< occupied with robot_height_m headroom
+constexpr uint8_t kFootKnown = 1 << 1;    ///< footprint test evaluated
+constexpr uint8_t kFootOk = 1 << 2;       ///< footprint test passed
+constexpr uint8_t kVisitSeed = 1 << 3;    ///< reached by the flood (seeds / component search)
+constexpr uint8_t kVisitFinal = 1 << 4;   ///< reached by the flood from the largest component
+constexpr int32_t kNoLevel = std::numeric_limits<int32_t>::min();
+
+/// Footprint disc radius in voxels and its squared bound.
+int32_t footprint_cells(double radius_m, double resolution_m) {
+  return int32_t(std::floor(radius_m / resolution_m + 1e-9));
+}
+
+}  // namespace
+
+Validation TraversabilityConfig::validate(double resolution_m) const {
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
+    return bad("resolution_m", "must be finite and > 0 " + got(resolution_m));
+  if (!(h_min_m >= 0.0) || !std::isfinite(h_min_m))
+    return bad("h_min_m", "must be finite and >= 0 " + got(h_min_m));
+  if (!(h_max_m > h_min_m) || !std::isfinite(h_max_m))
+    return bad("h_max_m", "must be finite and > h_min_m = " + std::to_string(h_min_m) + " " + got(h_max_m));
+  if (!(max_ray_length_m >= resolution_m) || !std::isfinite(max_ray_length_m))
+    return bad("max_ray_length_m", "must be finite and >= resolution " + got(max_ray_length_m));
+  if (!(robot_height_m >= resolution_m) || !std::isfinite(robot_height_m))
+    return bad("robot_height_m", "must be finite and >= resolution " + got(robot_height_m));
+  if (!(max_climb_m > 0.0) || !(max_climb_m < robot_height_m))
+    return bad("max_climb_m", "must be in (0, robot_height_m) " + got(max_climb_m));
+  if (!(max_slope_deg > 0.0 && max_slope_deg < 90.0))
+    return bad("max_slope_deg", "must be in (0, 90) " + got(max_slope_deg));
+  if (!(footprint_radius_m >= resolution_m) || !(footprint_radius_m <= 64 * resolution_m))
+    return bad("footprint_radius_m", "must be in [resolution, 64 resolution] " + got(footprint_radius_m));
+  if (n_enter < 1) return bad("n_enter", "must be >= 1 " + got(n_enter));
+  if (n_exit < 1) return bad("n_exit", "must be >= 1 " + got(n_exit));
+  if (!(stair_far_m >= 0.0) || !std::isfinite(stair_far_m))
+    return bad("stair_far_m", "must be finite and >= 0 " + got(stair_far_m));
+  return std::nullopt;
+}
+
+TraversabilityLayer::TraversabilityLayer(const Config& config, const GridGeometry& geometry)
+    : config_(config), geometry_(geometry) {
+  if (Validation issue = config_.validate(geometry_.resolution_m())) throw ConfigError(*issue);
+  endpoints_.reserve(4096);
+}
+
+size_t TraversabilityLayer::memory_bytes() const {
+  return flags_.memory_bytes() + columns_.memory_bytes() + static_scratch_.memory_bytes() +
+         endpoints_.capacity() * sizeof(VoxelIndex);
+}
+
+uint8_t TraversabilityLayer::mode_bit() const {
+  switch (mode_) {
+    case TraversabilityMode::Geometric: return kGeometric;
+    case TraversabilityMode::Semantic: return kSemantic;
+    case TraversabilityMode::Static: return kStatic;
+  }
+  return kGeometric;
+}
+
+void TraversabilityLayer::set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate) {
+  if (bool(flags & kCandidate) == candidate) return;
+  if (candidate) {
+    flags |= kCandidate;
+    candidate_update_.became_candidate.push_back(v);
+  } else {
+    flags &= uint8_t(~kCandidate);
+    candidate_update_.lost_candidate.push_back(v);
+  }
+  candidate_update_.updated.extend(v);
+}
+
+void TraversabilityLayer::add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit) {
+  if (flags & bit) return;
+  flags |= bit;
+  if (bit == mode_bit()) set_candidate(v, flags, true);
+}
+
+void TraversabilityLayer::switch_mode(TraversabilityMode mode) {
+  if (mode == mode_) return;
+  mode_ = mode;
+  const uint8_t bit = mode_bit();
+  // Only voxels whose old and new source bits differ change; the test below
+  // is exact for every voxel, so the whole grid is scanned once per switch.
+  flags_.for_each([&](const VoxelIndex& v, uint8_t& f) {
+    if (f) set_candidate(v, f, (f & bit) != 0);
+  });
+}
+
+const TraversabilityUpdate& TraversabilityLayer::set_mode(TraversabilityMode mode) {
+  switch_mode(mode);
+  stair_frames_ = 0;
+  far_frames_ = 0;
+  return candidate_update_;
+}
+
+const TraversabilityUpdate& TraversabilityLayer::update_mode(bool stairs_detected,
+                                                             double distance_to_stairs_m,
+                                                             bool planner_requests_stairs) {
+  if (mode_ == TraversabilityMode::Static) return candidate_update_;
+  stair_frames_ = stairs_detected ? std::min(stair_frames_ + 1, config_.n_enter) : 0;
+  if (mode_ == TraversabilityMode::Geometric) {
+    if (planner_requests_stairs || stair_frames_ >= config_.n_enter) {
+      switch_mode(TraversabilityMode::Semantic);
+      far_frames_ = 0;
+    }
+  } else {
+    const bool far = !planner_requests_stairs && distance_to_stairs_m > config_.stair_far_m;
+    far_frames_ = far ? std::min(far_frames_ + 1, config_.n_exit) : 0;
+    if (far_frames_ >= config_.n_exit) {
+      switch_mode(TraversabilityMode::Geometric);
+      far_frames_ = 0;
+      stair_frames_ = 0;
+    }
+  }
+  return candidate_update_;
+}
+
+const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap& map,
+                                                                  std::span<const Vec3f> points_world,
+                                                                  const Vec3& robot_support_world) {
+  if (!robot_support_world.allFinite())
+    throw InputError("TraversabilityLayer::update_geometric: robot_support_world must be finite");
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
+                      "map and traversability layer resolutions differ");
+  if (++frame_ == 0) {  // stamp wrap-around: forget every stamp once per 2^32 frames
+    columns_.clear();
+    frame_ = 1;
+  }
+  const double r = geometry_.resolution_m();
+  const double inv = 1.0 / r;
+  const VoxelIndex robot = geometry_.index_of(Vec3(robot_support_world - Vec3(0, 0, 1e-3)));
+  const int32_t k_r = robot.z;
+  const double z_r = (k_r + 1) * r;  // top of the robot's support voxel
+  // Voxels above the support plane whose centre height (m + 0.5) r is in the band.
+  const int32_t band_lo = k_r + 1 + int32_t(std::floor(config_.h_min_m * inv - 0.5)) + 1;
+  const int32_t band_hi = k_r + 1 + int32_t(std::ceil(config_.h_max_m * inv - 0.5)) - 1;
+
+  BlockCursor<ColumnStamp> columns(columns_);
+  BlockCursor<uint8_t> flags(flags_);
+
+  // Pass 1: band points -> distinct endpoint cells (blocked by definition).
+  endpoints_.clear();
+  for (const Vec3f& p : points_world) {
+    const double dz = double(p.z()) - z_r;
+    if (!(dz > config_.h_min_m && dz < config_.h_max_m)) continue;  // also drops NaN
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y())) continue;
+    const int32_t x = int32_t(std::floor(double(p.x()) * inv));
+    const int32_t y = int32_t(std::floor(double(p.y()) * inv));
+    if (x == robot.x && y == robot.y) continue;
+    ColumnStamp& s = columns.at(column_key(x, y));
+    if (s.cast_frame == frame_) continue;
+    s.cast_frame = frame_;
+    s.column_frame = frame_;
+    s.blocked = 1;
+    endpoints_.push_back({x, y, k_r});
+  }
+
+  const VoxelIndex robot_cell{robot.x, robot.y, k_r};
+  add_to_source(robot_cell, flags.at(robot_cell), kGeometric);
+
+  auto blocked = [&](int32_t x, int32_t y) {
+    ColumnStamp& s = columns.at(column_key(x, y));
+    if (s.column_frame != frame_) {
+      s.column_frame = frame_;
+      s.blocked = 0;
+      for (int32_t k = band_lo; k <= band_hi; ++k)
+        if (map.is_occupied({x, y, k})) {
+          s.blocked = 1;
+          break;
+        }
+    }
+    return s.blocked != 0;
+  };
+
+  // Pass 2: a 2-D DDA from the robot towards each endpoint cell centre.
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double x0 = robot_support_world.x(), y0 = robot_support_world.y();
+  for (const VoxelIndex& e : endpoints_) {
+    double dx = (e.x + 0.5) * r - x0, dy = (e.y + 0.5) * r - y0;
+    const double len = std::hypot(dx, dy);
+    if (len < 1e-12) continue;
+    dx /= len;
+    dy /= len;
+    const double t_end = std::min(len, config_.max_ray_length_m);
+    int32_t ix = robot.x, iy = robot.y;
+    const int32_t sx = dx > 0 ? 1 : -1, sy = dy > 0 ? 1 : -1;
+    double t_x = dx != 0 ? ((ix + (sx > 0 ? 1 : 0)) * r - x0) / dx : kInf;
+    double t_y = dy != 0 ? ((iy + (sy > 0 ? 1 : 0)) * r - y0) / dy : kInf;
+    const double dt_x = dx != 0 ? r / std::abs(dx) : kInf;
+    const double dt_y = dy != 0 ? r / std::abs(dy) : kInf;
+    for (int32_t guard = std::abs(e.x - ix) + std::abs(e.y - iy) + 2; guard > 0; --guard) {
+      double t;
+      if (t_x < t_y) {
+        t = t_x;
+        t_x += dt_x;
+        ix += sx;
+      } else {
+        t = t_y;
+        t_y += dt_y;
+        iy += sy;
+      }
+      if (t > t_end || (ix == e.x && iy == e.y)) break;
+      if (blocked(ix, iy)) {
+        if (config_.penetrating) continue;
+        break;
+      }
+      const VoxelIndex v{ix, iy, k_r};
+      add_to_source(v, flags.at(v), kGeometric);
+    }
+  }
+  return candidate_update_;
+}
+
+const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap& map, DepthImageView depth,
+                                                                 ImageView<uint8_t> traversable_mask,
+                                                                 const CameraIntrinsics& K,
+                                                                 const Pose& T_world_camera) {
+  ensure_valid_pose(T_world_camera, "TraversabilityLayer::update_semantic");
+  if (Validation issue = K.validate())
+    throw InputError("TraversabilityLayer::update_semantic: " + issue->what());
+  auto size_error = [&](const char* what, int w, int h) {
+    return InputError(std::string("TraversabilityLayer::update_semantic: ") + what + " is " +
+                      std::to_string(w) + "x" + std::to_string(h) + ", intrinsics expect " +
+                      std::to_string(K.width) + "x" + std::to_string(K.height));
+  };
+  if (depth.data == nullptr || depth.width != K.width || depth.height != K.height)
+    throw size_error("depth image", depth.width, depth.height);
+  if (traversable_mask.data == nullptr || traversable_mask.width != K.width ||
+      traversable_mask.height != K.height)
+    throw size_error("traversable_mask", traversable_mask.width, traversable_mask.height);
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
+                      "map and traversability layer resolutions differ");
+
+  const Vec3 origin = T_world_camera.translation();
+  const double max_range = map.config().max_range_m, min_range = map.config().min_range_m;
+  BlockCursor<uint8_t> flags(flags_);
+  for (int v = 0; v < depth.height; ++v)
+    for (int u = 0; u < depth.width; ++u) {
+      if (traversable_mask(u, v) == 0) continue;
+      const float z = depth(u, v);
+      if (!std::isfinite(z) || z <= 0.0f) continue;
+      // Same arithmetic as VoxelMap::integrate_depth/integrate_points.
+      const Vec3f pf = (T_world_camera * (K.ray(u, v) * z)).cast<float>();
+      const Vec3 d = pf.cast<double>() - origin;
+      const double len = d.norm();
+      if (len < 1e-9 || len > max_range || len < min_range) continue;
+      const VoxelIndex vox = geometry_.index_of(Vec3(origin + d / len * (len + 1e-4)));
+      if (flags_.get(vox) & kSemantic) continue;
+      if (!map.is_occupied(vox) || map.is_occupied({vox.x, vox.y, vox.z + 1})) continue;
+      add_to_source(vox, flags.at(vox), kSemantic);
+    }
+  return candidate_update_;
+}
+
+bool TraversabilityLayer::footprint_ok(const VoxelIndex& v) {
+  uint8_t& state = static_scratch_.at(v);
+  if (state & kFootKnown) return state & kFootOk;
+  const double r = geometry_.resolution_m();
+  const int32_t n = footprint_cells(config_.footprint_radius_m, r);
+  const double rr = std::pow(config_.footprint_radius_m / r, 2) + 1e-6;
+  const int32_t side = 2 * n + 1;
+  const double tan_max = std::tan(config_.max_slope_deg * std::numbers::pi / 180.0);
+  // Largest height change between 4-neighbours that still counts as one
+  // continuous surface (a slope), in voxels; anything larger is a step.
+  const int32_t smooth = int32_t(std::ceil(tan_max - 1e-9)) + 1;
+  auto inside = [&](int32_t dx, int32_t dy) { return double(dx) * dx + double(dy) * dy <= rr; };
+  auto support = [&](int32_t x, int32_t y, int32_t k) {
+    return (static_scratch_.get({x, y, k}) & kSupport) != 0;
+  };
+
+  local_k_.assign(size_t(side) * side, kNoLevel);
+  local_stack_.clear();
+  int32_t disc = 0;
+  for (int32_t dy = -n; dy <= n; ++dy)
+    for (int32_t dx = -n; dx <= n; ++dx) disc += inside(dx, dy) ? 1 : 0;
+
+  // Terrace: cells of the disc reachable by 4-neighbour steps of <= smooth voxels.
+  double sx = 0, sy = 0, sh = 0, sxx = 0, syy = 0, sxy = 0, sxh = 0, syh = 0;
+  int32_t count = 0;
+  auto add = [&](int32_t dx, int32_t dy, int32_t k) {
+    local_k_[size_t(dy + n) * side + size_t(dx + n)] = k;
+    local_stack_.push_back((dy + n) * side + (dx + n));
+    const double x = dx * r, y = dy * r, h = (k - v.z) * r;
+    sx += x; sy += y; sh += h; sxx += x * x; syy += y * y; sxy += x * y; sxh += x * h; syh += y * h;
+    ++count;
+  };
+  add(0, 0, v.z);
+  while (!local_stack_.empty()) {
+    const int32_t c = local_stack_.back();
+    local_stack_.pop_back();
+    const int32_t cx = c % side - n, cy = c / side - n;
+    const int32_t k = local_k_[size_t(c)];
+    constexpr int32_t kDx[4] = {1, -1, 0, 0}, kDy[4] = {0, 0, 1, -1};
+    for (int i = 0; i < 4; ++i) {
+      const int32_t nx = cx + kDx[i], ny = cy + kDy[i];
+      if (!inside(nx, ny) || local_k_[size_t(ny + n) * side + size_t(nx + n)] != kNoLevel) continue;
+      for (int32_t d = 0; d <= smooth; ++d) {
+        if (support(v.x + nx, v.y + ny, k + d)) {
+          add(nx, ny, k + d);
+          break;
+        }
+        if (d > 0 && support(v.x + nx, v.y + ny, k - d)) {
+          add(nx, ny, k - d);
+          break;
+        }
+      }
+    }
+  }
+
+  bool ok = 3 * count >= disc;
+  if (ok) {
+    // Least-squares plane h = a x + b y + c over the terrace.
+    const double m = count;
+    const double cxx = sxx - sx * sx / m, cyy = syy - sy * sy / m, cxy = sxy - sx * sy / m;
+    const double cxh = sxh - sx * sh / m, cyh = syh - sy * sh / m;
+    const double det = cxx * cyy - cxy * cxy;
+    const double eps = 1e-12;
+    double a = 0, b = 0;
+    if (det > eps * std::max(1.0, cxx * cyy)) {
+      a = (cyy * cxh - cxy * cyh) / det;
+      b = (cxx * cyh - cxy * cxh) / det;
+    } else if (cxx > eps) {
+      a = cxh / cxx;
+    } else if (cyy > eps) {
+      b = cyh / cyy;
+    }
+    ok = a * a + b * b <= tan_max * tan_max * (1 + 1e-9);
+  }
+  state |= uint8_t(kFootKnown | (ok ? kFootOk : 0));
+  return ok;
+}
+
+const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& map,
+                                                              std::span<const Vec3> seeds_world) {
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
+                      "map and traversability layer resolutions differ");
+  const double r = geometry_.resolution_m();
+  const int32_t headroom = geometry_.voxels_for(config_.robot_height_m);
+  const int32_t climb = int32_t(std::floor(config_.max_climb_m / r + 1e-6));
+
+  // Support voxels: occupied, with `headroom` non-occupied voxels above.
+  static_scratch_.clear();
+  map.for_each_occupied([&](const VoxelIndex& v) {
+    for (int32_t i = 1; i <= headroom; ++i)
+      if (map.is_occupied({v.x, v.y, v.z + i})) return;
+    static_scratch_.at(v) |= kSupport;
+  });
+  auto is_support = [&](const VoxelIndex& v) { return (static_scratch_.get(v) & kSupport) != 0; };
+  // The support voxel of column (x, y) nearest to level k, within `window`.
+  auto support_near = [&](int32_t x, int32_t y, int32_t k, int32_t window) {
+    for (int32_t d = 0; d <= window; ++d) {
+      if (is_support({x, y, k + d})) return k + d;
+      if (d > 0 && is_support({x, y, k - d})) return k - d;
+    }
+    return kNoLevel;
+  };
+  // Breadth-first flood over queue_[begin..]: 8-neighbour columns within the climb limit.
+  auto flood = [&](uint8_t visit) {
+    for (size_t i = 0; i < queue_.size(); ++i) {
+      const VoxelIndex c = queue_[i];
+      for (int32_t dy = -1; dy <= 1; ++dy)
+        for (int32_t dx = -1; dx <= 1; ++dx) {
+          if (dx == 0 && dy == 0) continue;
+          const int32_t k = support_near(c.x + dx, c.y + dy, c.z, climb);
+          if (k == kNoLevel) continue;
+          const VoxelIndex w{c.x + dx, c.y + dy, k};
+          uint8_t& s = static_scratch_.at(w);
+          if ((s & visit) || !footprint_ok(w)) continue;
+          s |= visit;
+          queue_.push_back(w);
+        }
+    }
+  };
+  auto try_start = [&](const VoxelIndex& v, uint8_t visit) {
+    uint8_t& s = static_scratch_.at(v);
+    if ((s & visit) || !footprint_ok(v)) return false;
+    s |= visit;
+    queue_.push_back(v);
+    return true;
+  };
+
+  queue_.clear();
+  if (!seeds_world.empty()) {
+    for (const Vec3& p : seeds_world) {
+      if (!p.allFinite()) continue;
+      const VoxelIndex top = geometry_.index_of(Vec3(p - Vec3(0, 0, 1e-3)));
+      for (int32_t d = 0; d <= climb + 1; ++d) {
+        const VoxelIndex v{top.x, top.y, top.z - d};
+        if (!is_support(v)) continue;
+        try_start(v, kVisitSeed);
+        break;
+      }
+    }
+    if (queue_.empty()) {
+      const Vec3& p = seeds_world.front();
+      throw InputError("TraversabilityLayer::label_static: no seed has a walkable support voxel within "
+                       "max_climb_m below it (first seed (" + std::to_string(p.x()) + ", " +
+                       std::to_string(p.y()) + ", " + std::to_string(p.z()) + "))");
+    }
+    flood(kVisitSeed);
+  } else {
+    std::vector<VoxelIndex> supports;
+    static_scratch_.for_each([&](const VoxelIndex& v, uint8_t s) {
+      if (s & kSupport) supports.push_back(v);
+    });
+    size_t best_size = 0;
+    VoxelIndex best;
+    for (const VoxelIndex& v : supports) {
+      queue_.clear();
+      if (!try_start(v, kVisitSeed)) continue;
+      flood(kVisitSeed);
+      if (queue_.size() > best_size) {
+        best_size = queue_.size();
+        best = v;
+      }
+    }
+    queue_.clear();
+    if (best_size > 0) {
+      try_start(best, kVisitFinal);
+      flood(kVisitFinal);
+    }
+  }
+
+  // Replace the static set, then make the candidates follow it.
+  flags_.for_each([](const VoxelIndex&, uint8_t& f) { f &= uint8_t(~kStatic); });
+  BlockCursor<uint8_t> flags(flags_);
+  for (const VoxelIndex& v : queue_) flags.at(v) |= kStatic;
+  mode_ = TraversabilityMode::Static;
+  flags_.for_each([&](const VoxelIndex& v, uint8_t& f) {
+    if (f) set_candidate(v, f, (f & kStatic) != 0);
+  });
+  stair_frames_ = 0;
+  far_frames_ = 0;
+  return candidate_update_;
+}
+
+const TraversableUpdate& TraversabilityLayer::apply_inflation(const IncrementalInflator& inflator,
+                                                              const TraversabilityUpdate& candidates,
+                                                              const InflationUpdate& inflation) {
+  traversable_update_.clear();
+  auto visit = [&](const VoxelIndex& v) {
+    uint8_t* f = flags_.find(v);
+    if (f == nullptr) return;  // no flags: neither candidate nor traversable
+    const bool want = (*f & kCandidate) && !inflator.is_inflated(v);
+    if (want == bool(*f & kTraversable)) return;
+    if (want) {
+      *f |= kTraversable;
+      traversable_update_.became_traversable.push_back(v);
+    } else {
+      *f &= uint8_t(~kTraversable);
+      traversable_update_.became_untraversable.push_back(v);
+    }
+    traversable_update_.updated.extend(v);
+  };
+  auto visit_all = [&](const std::vector<VoxelIndex>& list) {
+    for (const VoxelIndex& v : list) visit(v);
+  };
+  visit_all(candidates.became_candidate);
+  visit_all(candidates.lost_candidate);
+  if (&candidates != &candidate_update_) {
+    visit_all(candidate_update_.became_candidate);
+    visit_all(candidate_update_.lost_candidate);
+  }
+  visit_all(inflation.became_inflated);
+  visit_all(inflation.became_uninflated);
+  candidate_update_.clear();
+  return traversable_update_;
+}
+
+}  // namespace travexplorer
