@@ -1,0 +1,285 @@
+#include "travexplorer/map/incremental_inflator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+// How this realises Eqs. 2-3 of Sec. III-B exactly.
+//
+// Eq. 2 collects C^t = (O^{t-1} \ O^t) u (M_trav^t \ M_trav^{t-1}): voxels that
+// stopped being sources (occupied -> free, non-traversable -> traversable).
+// The paper clears the inflated labels in N_inf(v) for v in C^t and then
+// re-inflates R_inf = u_{v in S_inf} N_inf(v) from the sources
+// S_inf = Omega ∩ O \ M_trav of the local update region (Eq. 3). We keep, per
+// voxel, how many sources cover it; then
+//   * "clear N_inf(v), v in C^t" = subtract v's kernel from the counts, and
+//   * "re-inflate from S_inf"     = the counts of every other source in Omega
+//     are still there, so a voxel stays inflated exactly when another source
+//     covers it; new sources (free/unknown -> occupied, traversable ->
+//     non-traversable) add their kernel.
+// A 0 <-> nonzero transition of a count is a change of O_inf. Sources are
+// O \ M_m (candidates before inflation is removed), not O \ M_trav: M_trav
+// depends on O_inf, and using it would let an inflated candidate inflate.
+// The change lists of the occupancy and candidate updates are the
+// "maybe changed" set; each listed voxel is re-checked against a stored source
+// bit, so duplicates and flip-backs cost nothing.
+//
+// Kernel decomposition. N_inf(s) = disc(r_xy) x {-dz_max..-dz_min}. Coverage
+// of v = #{disc cells d : column(v - d) > 0} with column(c) = #sources at
+// c + (0, 0, dz), dz in [dz_min, dz_max]. A source flip changes <= L column
+// counts (L = number of layers, 13 at the defaults); only a column count that
+// flips 0 <-> nonzero touches a disc (37 cells at the defaults). Sources in
+// walls are stacked vertically, so most flips stop in the 1-D window. Cost per
+// changed voxel <= L (1 + |disc|) = O(|N_inf|), independent of the map size;
+// in practice ~L + |disc| * (flipped columns per source).
+
+namespace travexplorer {
+
+namespace {
+constexpr double kEps = 1e-6;  // voxel units: tolerance of the kernel bounds
+
+ConfigIssue bad(const char* field, const std::string& message) {
+  return {std::string("IncrementalInflator.") + field, message};
+}
+std::string got(double v) { return " (got " + std::to_string(v) + ")"; }
+
+int32_t floor_div8(int32_t v) { return v >> 3; }
+}  // namespace
+
+Validation InflatorConfig::validate(double resolution_m) const {
+  if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
+    return ConfigIssue{"IncrementalInflator.resolution_m", "must be finite and > 0" + got(resolution_m)};
+  if (!std::isfinite(radius_xy_m) || radius_xy_m < 0.0)
+    return bad("radius_xy_m", "must be finite and >= 0" + got(radius_xy_m));
+  if (radius_xy_m < resolution_m)
+    return bad("radius_xy_m", "must be >= resolution " + std::to_string(resolution_m) + got(radius_xy_m));
+  if (!std::isfinite(min_height_m) || min_height_m < 0.0)
+    return bad("min_height_m", "must be finite and >= 0" + got(min_height_m));
+  if (!std::isfinite(max_height_m) || max_height_m < 0.0)
+    return bad("max_height_m", "must be finite and >= 0" + got(max_height_m));
+  if (!(min_height_m < max_height_m))
+    return bad("min_height_m", "must be < max_height_m " + std::to_string(max_height_m) + got(min_height_m));
+  const double rho = radius_xy_m / resolution_m;
+  if (rho > 140.0) return bad("radius_xy_m", "disc exceeds 65535 voxels at this resolution" + got(radius_xy_m));
+  const double lo = std::ceil(min_height_m / resolution_m - kEps);
+  const double hi = std::floor(max_height_m / resolution_m + kEps);
+  if (lo > hi)
+    return bad("max_height_m", "no voxel layer between min_height_m and max_height_m at resolution " +
+                                   std::to_string(resolution_m) + got(max_height_m));
+  if (hi - lo + 1 > 127)
+    return bad("max_height_m", "kernel spans more than 127 layers at this resolution" + got(max_height_m));
+  return std::nullopt;
+}
+
+InflationKernel InflationKernel::from(const InflatorConfig& config, double resolution_m) {
+  InflationKernel k;
+  const double rho = config.radius_xy_m / resolution_m;
+  const double rho2 = rho * rho + kEps;
+  k.radius = int32_t(std::floor(rho + kEps));
+  k.dz_min = int32_t(std::ceil(config.min_height_m / resolution_m - kEps));
+  k.dz_max = int32_t(std::floor(config.max_height_m / resolution_m + kEps));
+  k.half_width.resize(size_t(2 * k.radius + 1));
+  for (int32_t dy = -k.radius; dy <= k.radius; ++dy) {
+    int32_t w = 0;
+    while (double((w + 1) * (w + 1) + dy * dy) <= rho2) ++w;
+    k.half_width[size_t(dy + k.radius)] = w;
+  }
+  return k;
+}
+
+int32_t InflationKernel::disc_size() const {
+  int32_t n = 0;
+  for (int32_t w : half_width) n += 2 * w + 1;
+  return n;
+}
+
+IncrementalInflator::IncrementalInflator(const Config& config, const GridGeometry& geometry)
+    : config_(config), geometry_(geometry) {
+  if (Validation issue = config_.validate(geometry_.resolution_m())) throw ConfigError(*issue);
+  kernel_ = InflationKernel::from(config_, geometry_.resolution_m());
+}
+
+IncrementalInflator IncrementalInflator::clone() const {
+  IncrementalInflator out(config_, geometry_);
+  out.counts_ = counts_.clone();
+  out.columns_ = columns_.clone();
+  return out;
+}
+
+size_t IncrementalInflator::memory_bytes() const {
+  return counts_.memory_bytes() + columns_.memory_bytes();
+}
+
+const InflationUpdate& IncrementalInflator::update(const VoxelMap& map, const TraversabilityLayer& trav,
+                                                   const OccupancyUpdate& occupancy,
+                                                   const TraversabilityUpdate& candidates) {
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
+                      "map and inflator resolutions differ");
+  // Unknown -> Free (became_free) never changes the source status.
+  return update({occupancy.became_occupied, occupancy.became_unoccupied, candidates.became_candidate,
+                 candidates.lost_candidate},
+                [&](const VoxelIndex& v) { return map.is_occupied(v) && !trav.is_candidate(v); });
+}
+
+const InflationUpdate& IncrementalInflator::apply_pending() {
+  update_.clear();
+  // Additions first: a voxel covered by both a removed and an added source
+  // then never passes through zero.
+  for (const VoxelIndex& v : pending_on_) {
+    uint8_t* block = columns_cache_.get(columns_, floor_div8(v.x), floor_div8(v.y), floor_div8(v.z), true);
+    uint8_t& cell = block[BlockGrid<uint8_t>::offset_of(v)];
+    if (cell & kSourceBit) continue;
+    cell |= kSourceBit;
+    add_source(v);
+  }
+  for (const VoxelIndex& v : pending_off_) {
+    uint8_t* block = columns_cache_.get(columns_, floor_div8(v.x), floor_div8(v.y), floor_div8(v.z), false);
+    if (block == nullptr) continue;
+    uint8_t& cell = block[BlockGrid<uint8_t>::offset_of(v)];
+    if (!(cell & kSourceBit)) continue;
+    cell &= kColumnMask;
+    remove_source(v);
+  }
+  return update_;
+}
+
+// Column stage: the 1-D window below the source, one block pointer per run of
+// up to 8 voxels along z.
+void IncrementalInflator::add_source(const VoxelIndex& s) {
+  const int32_t bx = floor_div8(s.x), by = floor_div8(s.y);
+  const int xy = (s.x & 7) | ((s.y & 7) << 3);
+  const int32_t z_lo = s.z - kernel_.dz_max, z_hi = s.z - kernel_.dz_min;
+  for (int32_t z0 = z_lo; z0 <= z_hi;) {
+    const int32_t z1 = std::min(z_hi, (z0 | 7));
+    uint8_t* block = columns_cache_.get(columns_, bx, by, floor_div8(z0), true);
+    for (int32_t z = z0; z <= z1; ++z) {
+      uint8_t& cell = block[xy | ((z & 7) << 6)];
+      if ((cell & kColumnMask) == 0) disc_add(s.x, s.y, z);
+      ++cell;
+    }
+    z0 = z1 + 1;
+  }
+}
+
+void IncrementalInflator::remove_source(const VoxelIndex& s) {
+  const int32_t bx = floor_div8(s.x), by = floor_div8(s.y);
+  const int xy = (s.x & 7) | ((s.y & 7) << 3);
+  const int32_t z_lo = s.z - kernel_.dz_max, z_hi = s.z - kernel_.dz_min;
+  for (int32_t z0 = z_lo; z0 <= z_hi;) {
+    const int32_t z1 = std::min(z_hi, (z0 | 7));
+    uint8_t* block = columns_cache_.get(columns_, bx, by, floor_div8(z0), false);
+    TRAVEXPLORER_ASSERT(block != nullptr, "column block of a source is missing");
+    for (int32_t z = z0; z <= z1; ++z) {
+      uint8_t& cell = block[xy | ((z & 7) << 6)];
+      --cell;
+      if ((cell & kColumnMask) == 0) disc_remove(s.x, s.y, z);
+    }
+    z0 = z1 + 1;
+  }
+}
+
+// Disc stage: row by row in x, one block pointer per run of up to 8 voxels.
+void IncrementalInflator::disc_add(int32_t x, int32_t y, int32_t z) {
+  const int32_t bz = floor_div8(z);
+  const int zoff = (z & 7) << 6;
+  const int32_t R = kernel_.radius;
+  for (int32_t dy = -R; dy <= R; ++dy) {
+    const int32_t w = kernel_.half_width[size_t(dy + R)];
+    const int32_t yy = y + dy;
+    const int row = zoff | ((yy & 7) << 3);
+    const int32_t by = floor_div8(yy);
+    for (int32_t x0 = x - w, x_hi = x + w; x0 <= x_hi;) {
+      const int32_t x1 = std::min(x_hi, (x0 | 7));
+      uint16_t* block = counts_cache_.get(counts_, floor_div8(x0), by, bz, true);
+      for (int32_t xx = x0; xx <= x1; ++xx) {
+        if (block[row | (xx & 7)]++ == 0) {
+          const VoxelIndex v{xx, yy, z};
+          update_.became_inflated.push_back(v);
+          update_.updated.extend(v);
+        }
+      }
+      x0 = x1 + 1;
+    }
+  }
+}
+
+void IncrementalInflator::disc_remove(int32_t x, int32_t y, int32_t z) {
+  const int32_t bz = floor_div8(z);
+  const int zoff = (z & 7) << 6;
+  const int32_t R = kernel_.radius;
+  for (int32_t dy = -R; dy <= R; ++dy) {
+    const int32_t w = kernel_.half_width[size_t(dy + R)];
+    const int32_t yy = y + dy;
+    const int row = zoff | ((yy & 7) << 3);
+    const int32_t by = floor_div8(yy);
+    for (int32_t x0 = x - w, x_hi = x + w; x0 <= x_hi;) {
+      const int32_t x1 = std::min(x_hi, (x0 | 7));
+      uint16_t* block = counts_cache_.get(counts_, floor_div8(x0), by, bz, false);
+      TRAVEXPLORER_ASSERT(block != nullptr, "coverage block of an inflated voxel is missing");
+      for (int32_t xx = x0; xx <= x1; ++xx) {
+        if (--block[row | (xx & 7)] == 0) {
+          const VoxelIndex v{xx, yy, z};
+          update_.became_uninflated.push_back(v);
+          update_.updated.extend(v);
+        }
+      }
+      x0 = x1 + 1;
+    }
+  }
+}
+
+const InflationUpdate& IncrementalInflator::inflate_full(const VoxelMap& map, const TraversabilityLayer& trav) {
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
+                      "map and inflator resolutions differ");
+  sources_scratch_.clear();
+  map.for_each_occupied([&](const VoxelIndex& v) {
+    if (!trav.is_candidate(v)) sources_scratch_.push_back(v);
+  });
+  return inflate_full(std::span<const VoxelIndex>(sources_scratch_));
+}
+
+// The reference, in three batch passes over the whole map (a different code
+// path from the interleaved incremental one): (1) source bits, (2) column
+// counts of every source's z window, (3) the disc of every voxel with a
+// nonzero column count.
+const InflationUpdate& IncrementalInflator::inflate_full(std::span<const VoxelIndex> sources) {
+  update_.clear();
+  counts_.for_each([&](const VoxelIndex& v, uint16_t& c) {
+    if (c == 0) return;
+    update_.became_uninflated.push_back(v);
+    update_.updated.extend(v);
+    c = 0;
+  });
+  columns_.for_each([](const VoxelIndex&, uint8_t& c) { c = 0; });
+  counts_cache_.reset();
+  columns_cache_.reset();
+
+  // (1) Source bits (duplicates collapse).
+  for (const VoxelIndex& s : sources)
+    columns_cache_.get(columns_, floor_div8(s.x), floor_div8(s.y), floor_div8(s.z),
+                       true)[BlockGrid<uint8_t>::offset_of(s)] |= kSourceBit;
+  // (2) Column counts. Pass 2 allocates column blocks, so it walks a snapshot
+  // of the block pointers (stable: blocks are never freed individually).
+  block_scratch_.clear();
+  for (const auto& b : columns_.blocks()) block_scratch_.push_back(b.get());
+  for (const BlockGrid<uint8_t>::Block* b : block_scratch_) {
+    for (int o = 0; o < BlockGrid<uint8_t>::kVoxelsPerBlock; ++o) {
+      if (!(b->data[o] & kSourceBit)) continue;
+      const VoxelIndex s = BlockGrid<uint8_t>::voxel_of(b->index, o);
+      const int xy = o & 63;
+      for (int32_t z0 = s.z - kernel_.dz_max, z_hi = s.z - kernel_.dz_min; z0 <= z_hi;) {
+        const int32_t z1 = std::min(z_hi, (z0 | 7));
+        uint8_t* block = columns_cache_.get(columns_, b->index.x, b->index.y, floor_div8(z0), true);
+        for (int32_t z = z0; z <= z1; ++z) ++block[xy | ((z & 7) << 6)];
+        z0 = z1 + 1;
+      }
+    }
+  }
+  // (3) Discs of every nonzero column count (allocates coverage blocks only).
+  columns_.for_each([&](const VoxelIndex& v, uint8_t c) {
+    if (c & kColumnMask) disc_add(v.x, v.y, v.z);
+  });
+  return update_;
+}
+
+}  // namespace travexplorer
