@@ -1,0 +1,117 @@
+#pragma once
+/// Esdf: capped Euclidean distance from every voxel to the nearest inflated
+/// voxel (O_inf of Sec. III-B), d_obs of the path cost of Sec. V-B
+/// (Phi = max(0, (d_safe - d_obs) / d_safe)), and for the local trajectory
+/// optimizer (trilinear interpolation with gradient).
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+#include "travexplorer/core/error.hpp"
+#include "travexplorer/core/types.hpp"
+#include "travexplorer/core/voxel_grid.hpp"
+#include "travexplorer/map/incremental_inflator.hpp"
+
+namespace travexplorer {
+
+/// ESDF settings.
+struct EsdfConfig {
+  double max_distance_m = 1.0;  ///< distances are capped here (and unknown space reads as the cap)
+  /// Names the bad field; the cap must be in [resolution, 255 resolution]
+  /// (squared voxel distances are stored as uint16).
+  [[nodiscard]] Validation validate(double resolution_m) const;
+};
+
+/// What one ESDF update changed. Buffers reused across calls.
+struct EsdfUpdate {
+  std::vector<VoxelIndex> changed;  ///< voxels whose capped distance changed
+  IndexBox updated;                 ///< AABB of `changed`
+  IndexBox recomputed;              ///< the box whose distances were recomputed
+  void clear() {
+    changed.clear();
+    updated = IndexBox{};
+    recomputed = IndexBox{};
+  }
+};
+
+/// Phi of Sec. V-B: max(0, (d_safe - d_obs) / d_safe); 1 on an obstacle, 0
+/// beyond the safety distance. d_safe_m must be > 0.
+[[nodiscard]] inline double safety_penalty(double d_obs_m, double d_safe_m) {
+  TRAVEXPLORER_ASSERT(d_safe_m > 0.0, "safety distance must be positive");
+  return std::max(0.0, (d_safe_m - d_obs_m) / d_safe_m);
+}
+
+/// Distance field to O_inf, exact (Euclidean between voxel centres) up to the
+/// cap. Storage: the squared voxel distance, min(d^2, D) as uint16 per voxel
+/// (2 bytes), with D = ceil((max_distance / r)^2) standing for "at the cap";
+/// blocks are allocated only where some distance is below the cap.
+/// Updates recompute the change box padded by the cap with an exact
+/// separable squared EDT (Felzenszwalb-Huttenlocher) over obstacles gathered
+/// from that box padded again by the cap, which is exact for capped distances.
+/// Large boxes are processed in tiles (bounded scratch memory). Not
+/// thread-safe for updates; queries are const.
+class Esdf {
+ public:
+  using Config = EsdfConfig;
+
+  /// Throws ConfigError when config.validate(resolution) fails.
+  Esdf(const Config& config, const GridGeometry& geometry);
+  Esdf(Esdf&&) noexcept = default;
+  Esdf& operator=(Esdf&&) noexcept = default;
+  Esdf(const Esdf&) = delete;
+  Esdf& operator=(const Esdf&) = delete;
+
+  /// Brings the field up to date with `inflation` (the update just returned by
+  /// `inflator`). Cost O(V) in the volume of the change box padded twice by
+  /// the cap; independent of the map size.
+  const EsdfUpdate& update(const IncrementalInflator& inflator, const InflationUpdate& inflation);
+  /// Reference: forgets every stored distance and recomputes every voxel of
+  /// `domain` from scratch; voxels outside read as the cap afterwards.
+  void compute_full(const IncrementalInflator& inflator, const IndexBox& domain);
+
+  /// Distance (m) from v's centre to the nearest inflated voxel centre,
+  /// capped at max_distance_m (also where nothing is stored).
+  [[nodiscard]] double distance_m(const VoxelIndex& v) const { return distance_table_[squared_distance_voxels(v)]; }
+  /// Trilinear interpolation of the voxel-centre distances at p (m); if
+  /// `gradient` is given it receives d distance / d p (1/m * m = unitless).
+  /// p must be finite.
+  [[nodiscard]] double distance_m(const Vec3& p, Vec3* gradient = nullptr) const;
+  /// min(d^2, cap_squared_voxels()) with d in voxels.
+  [[nodiscard]] uint16_t squared_distance_voxels(const VoxelIndex& v) const { return field_.get(v); }
+  /// D: the stored value that means "at or beyond the cap".
+  [[nodiscard]] uint16_t cap_squared_voxels() const { return cap_sq_; }
+  /// The cap in voxels, rounded up: the padding of the update boxes.
+  [[nodiscard]] int32_t cap_voxels() const { return cap_vox_; }
+
+  [[nodiscard]] const EsdfUpdate& last_update() const { return update_; }
+  [[nodiscard]] const GridGeometry& geometry() const { return geometry_; }
+  [[nodiscard]] const Config& config() const { return config_; }
+  /// Bytes held by the field (2 per allocated voxel + tables).
+  [[nodiscard]] size_t memory_bytes() const { return field_.memory_bytes(); }
+  [[nodiscard]] size_t num_allocated_voxels() const { return field_.num_voxels(); }
+
+ private:
+  void recompute(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
+  void recompute_tile(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
+
+  Config config_;
+  GridGeometry geometry_;
+  uint16_t cap_sq_ = 0;
+  int32_t cap_vox_ = 0;
+  std::vector<double> distance_table_;  ///< squared voxel distance -> capped metres
+  BlockGrid<uint16_t> field_;
+  internal::BlockPointerCache<uint16_t> field_cache_;
+  internal::BlockPointerCache<const uint16_t> obstacle_cache_;
+  EsdfUpdate update_;
+  // Scratch of one tile, reused.
+  std::vector<uint8_t> row_obstacle_;
+  std::vector<int32_t> row_left_;
+  std::vector<uint16_t> pass_x_;  ///< after the x pass: inner x, outer y, outer z
+  std::vector<uint16_t> pass_y_;  ///< after the y pass: inner x, inner y, outer z
+  std::vector<int32_t> env_v_;    ///< lower envelope: parabola apexes
+  std::vector<double> env_z_;     ///< lower envelope: breakpoints
+  std::vector<int32_t> env_f_;    ///< 1-D input of the envelope
+};
+
+}  // namespace travexplorer
