@@ -1,0 +1,83 @@
+#pragma once
+/// Ray-traced RGB-D + instance camera (Embree ray packets, rows rendered on a
+/// small persistent thread pool). Habitat ObjectNav defaults: 640x480, HFOV
+/// 79 deg, depth range 0.0-5.0 m (the paper's; Habitat uses 0.5-5.0).
+
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "travexplorer/core/camera.hpp"
+#include "travexplorer/core/error.hpp"
+#include "travexplorer/sim/ray_tracer.hpp"
+
+namespace travexplorer::sim {
+
+/// Settings of RgbdCamera.
+struct RgbdCameraConfig {
+  int width_px = 640;
+  int height_px = 480;
+  double hfov_deg = 79.0;
+  double min_depth_m = 0.0;   ///< z-depth below this is NaN
+  double max_depth_m = 5.0;   ///< z-depth beyond this is NaN
+  double max_ray_m = 60.0;    ///< RGB and instance images see up to this z-depth
+  int num_threads = 2;        ///< rendering threads including the caller
+  [[nodiscard]] Validation validate() const;
+};
+
+/// One rendered frame. Images are row-major, width x height.
+struct RgbdFrame {
+  int width = 0, height = 0;
+  std::vector<float> depth_m;     ///< z-depth along the optical axis; NaN = no measurement
+  std::vector<int32_t> instance;  ///< Scene instance id, -1 where nothing is hit
+  std::vector<uint8_t> rgb;       ///< 3 bytes per pixel, R G B
+  Pose T_world_camera = Pose::Identity();  ///< optical frame (x right, y down, z forward)
+  [[nodiscard]] DepthImageView depth_view() const { return {depth_m.data(), width, height}; }
+  [[nodiscard]] ImageView<int32_t> instance_view() const { return {instance.data(), width, height}; }
+};
+
+/// Per-category RGB colour used by the renderer (HM3D categories and structure
+/// have fixed colours; other strings get a colour from their hash).
+[[nodiscard]] std::array<uint8_t, 3> category_colour(const std::string& category);
+
+/// Pinhole RGB-D camera over a RayTracer. render() is not re-entrant (one
+/// frame at a time per camera); it allocates nothing once the frame buffers
+/// have their size.
+class RgbdCamera {
+ public:
+  using Config = RgbdCameraConfig;
+  /// Starts num_threads - 1 worker threads. Throws ConfigError on a bad config.
+  explicit RgbdCamera(const RayTracer& tracer, const Config& config = Config());
+  ~RgbdCamera();
+  RgbdCamera(const RgbdCamera&) = delete;
+  RgbdCamera& operator=(const RgbdCamera&) = delete;
+
+  [[nodiscard]] const CameraIntrinsics& intrinsics() const { return K_; }
+  [[nodiscard]] const Config& config() const { return config_; }
+  /// Renders depth, instance ids and shaded RGB seen from `T_world_camera`.
+  void render(const Pose& T_world_camera, RgbdFrame& frame);
+
+ private:
+  void render_rows(int thread_index);
+  void worker(int thread_index);
+
+  const RayTracer* tracer_;
+  Config config_;
+  CameraIntrinsics K_;
+  std::vector<std::array<uint8_t, 3>> instance_colour_;
+  // The frame being rendered.
+  RgbdFrame* frame_ = nullptr;
+  Eigen::Matrix3f R_;
+  Vec3f t_;
+  // Thread pool.
+  std::vector<std::thread> workers_;
+  std::mutex mutex_;
+  std::condition_variable start_cv_, done_cv_;
+  uint64_t generation_ = 0;
+  int pending_ = 0;
+  bool quit_ = false;
+};
+
+}  // namespace travexplorer::sim
