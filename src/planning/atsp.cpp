@@ -1,0 +1,865 @@
+// LKH-style ATSP heuristic on the 2n-node symmetric transformation.
+//
+// Node numbering of the symmetric graph (N = 2n nodes): city i is the in-node
+// i, its twin i+n the out-node. The arc i -> j of the ATSP becomes the edge
+// (i+n, j) with cost c(i, j); the edge (i, i+n) is fixed (always in the tour,
+// never removed); in-in and out-out edges are forbidden (cost larger than any
+// tour). A tour of the symmetric graph that keeps every fixed edge and no
+// forbidden edge reads i, i+n, j, j+n, ... = the ATSP tour i -> j -> ...
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "travexplorer/planning/atsp.hpp"
+
+namespace travexplorer {
+
+Validation AtspConfig::validate() const {
+  auto issue = [](const char* field, const std::string& msg) {
+    return Validation(ConfigIssue{std::string("AtspSolver.") + field, msg});
+  };
+  if (exact_max_n < 0 || exact_max_n > 16)
+    return issue("exact_max_n", "must be in [0, 16] (got " + std::to_string(exact_max_n) + ")");
+  if (candidates < 2 || candidates > 64)
+    return issue("candidates", "must be in [2, 64] (got " + std::to_string(candidates) + ")");
+  if (max_trials < 0) return issue("max_trials", "must be >= 0 (got " + std::to_string(max_trials) + ")");
+  if (runs < 1) return issue("runs", "must be >= 1 (got " + std::to_string(runs) + ")");
+  if (!(time_limit_s > 0.0) || !std::isfinite(time_limit_s))
+    return issue("time_limit_s", "must be a finite value > 0 (got " + std::to_string(time_limit_s) + ")");
+  if (ascent_max_iterations < 0)
+    return issue("ascent_max_iterations",
+                 "must be >= 0 (got " + std::to_string(ascent_max_iterations) + ")");
+  if (max_depth < 1) return issue("max_depth", "must be >= 1 (got " + std::to_string(max_depth) + ")");
+  return std::nullopt;
+}
+
+namespace internal {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+
+/// xoshiro256** seeded through splitmix64: deterministic for a seed.
+class Rng {
+ public:
+  explicit Rng(uint64_t seed = 1) { reseed(seed); }
+  void reseed(uint64_t seed) {
+    for (auto& s : s_) {
+      seed += 0x9E3779B97F4A7C15ull;
+      uint64_t z = seed;
+      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+      s = z ^ (z >> 31);
+    }
+  }
+  uint64_t next() {
+    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+  /// Uniform integer in [0, bound).
+  int below(int bound) { return int((next() >> 33) % uint64_t(bound)); }
+
+ private:
+  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::array<uint64_t, 4> s_{};
+};
+
+constexpr double kFixedWeight = -1e18;  // forces twin edges into every 1-tree
+}  // namespace
+
+struct AtspWorkspace {
+  int n = 0;   // cities
+  int nn = 0;  // symmetric nodes = 2n
+  int k = 5;   // candidates per node
+  int64_t forbidden = 0;
+  std::vector<int64_t> c;   // shifted costs, row-major n x n
+  std::vector<int64_t> ct;  // transposed
+
+  // Ascent / 1-tree.
+  std::vector<double> pi, best_pi, last_v, beta, parent_w;
+  std::vector<int> parent, degree, prim_order, mark;
+  std::vector<int> rem_city, rem_twin, par_city, par_twin;
+  std::vector<double> key_city, key_twin;
+  int special_second = -1;  // the special node's cheapest non-fixed neighbour
+
+  // Candidates: cand[u * k + r], -1 padded.
+  std::vector<int> cand;
+
+  // Symmetric tour.
+  std::vector<int> tour, pos;
+  int64_t length = 0;
+
+  // Active queue (don't-look bits).
+  std::vector<int> queue;
+  std::vector<char> in_queue;
+  int q_head = 0, q_size = 0;
+
+  // Chain bookkeeping of one LK step.
+  std::vector<std::array<int, 4>> moves;
+  std::vector<std::array<int, 2>> added, removed;
+
+  // ATSP orders.
+  std::vector<int> order, cur_order, best_order, run_best_order, tmp_order, order_pos;
+  std::vector<char> visited;
+
+  Rng rng;
+
+  // ---- costs ----
+  [[nodiscard]] int64_t C(int u, int v) const {
+    if (u >= n) {
+      if (v >= n) return forbidden;
+      const int i = u - n;
+      return v == i ? 0 : c[size_t(i) * n + v];
+    }
+    if (v < n) return forbidden;
+    const int i = v - n;
+    return u == i ? 0 : c[size_t(i) * n + u];
+  }
+  [[nodiscard]] bool fixed(int u, int v) const { return u - v == n || v - u == n; }
+
+  // ---- tour primitives (array representation) ----
+  [[nodiscard]] int succ(int a) const {
+    int p = pos[a] + 1;
+    if (p == nn) p = 0;
+    return tour[p];
+  }
+  [[nodiscard]] int pred(int a) const {
+    int p = pos[a] - 1;
+    if (p < 0) p = nn - 1;
+    return tour[p];
+  }
+  /// b on the forward path a..c (inclusive).
+  [[nodiscard]] bool between(int a, int b, int c_) const {
+    const int pa = pos[a], pb = pos[b], pc = pos[c_];
+    if (pa <= pc) return pa <= pb && pb <= pc;
+    return pb >= pa || pb <= pc;
+  }
+  /// Reverses the forward path a..b, or its complement when that is shorter
+  /// (the same undirected tour).
+  void reverse_fw(int a, int b) {
+    int i = pos[a], j = pos[b];
+    int len = j - i;
+    if (len < 0) len += nn;
+    len += 1;
+    if (2 * len > nn) {
+      const int ni = j + 1 == nn ? 0 : j + 1;
+      const int nj = i == 0 ? nn - 1 : i - 1;
+      i = ni;
+      j = nj;
+      len = nn - len;
+    }
+    for (int s = 0; s < len / 2; ++s) {
+      const int u = tour[i], v = tour[j];
+      tour[i] = v;
+      pos[v] = i;
+      tour[j] = u;
+      pos[u] = j;
+      if (++i == nn) i = 0;
+      if (--j < 0) j = nn - 1;
+    }
+  }
+  /// Edges (a,b), (c,d) with b following a and d following c in one
+  /// orientation become (a,c), (b,d).
+  void make_2opt(int a, int b, int c_, int d) {
+    if (succ(a) == b) {
+      reverse_fw(b, c_);
+    } else {
+      reverse_fw(c_, b);
+    }
+    moves.push_back({a, b, c_, d});
+  }
+  void undo_moves() {
+    for (size_t m = moves.size(); m-- > 0;) {
+      const auto& mv = moves[m];
+      const int a = mv[0], b = mv[1], c_ = mv[2];
+      if (succ(a) == c_) {
+        reverse_fw(c_, b);
+      } else {
+        reverse_fw(b, c_);
+      }
+    }
+    moves.clear();
+  }
+
+  [[nodiscard]] static bool has_edge(const std::vector<std::array<int, 2>>& list, int u, int v) {
+    for (const auto& e : list)
+      if ((e[0] == u && e[1] == v) || (e[0] == v && e[1] == u)) return true;
+    return false;
+  }
+
+  // ---- active queue ----
+  void activate(int u) {
+    if (in_queue[u]) return;
+    in_queue[u] = 1;
+    int p = q_head + q_size;
+    if (p >= nn) p -= nn;
+    queue[p] = u;
+    ++q_size;
+  }
+  int pop_active() {
+    const int u = queue[q_head];
+    if (++q_head == nn) q_head = 0;
+    --q_size;
+    in_queue[u] = 0;
+    return u;
+  }
+
+  // ---- conversions ----
+  void order_to_tour(const std::vector<int>& ord) {
+    for (int i = 0; i < n; ++i) {
+      tour[2 * i] = ord[i];
+      tour[2 * i + 1] = ord[i] + n;
+    }
+    for (int p = 0; p < nn; ++p) pos[tour[p]] = p;
+  }
+  void tour_to_order(std::vector<int>& ord) const {
+    // Walk from city 0 towards its twin: every city is followed by its twin.
+    const bool forward = succ(0) == n;
+    int p = pos[0];
+    for (int i = 0; i < n; ++i) {
+      ord[i] = tour[p];
+      p += forward ? 2 : -2;
+      if (p >= nn) p -= nn;
+      if (p < 0) p += nn;
+    }
+  }
+  [[nodiscard]] int64_t order_length(const std::vector<int>& ord) const {
+    int64_t sum = 0;
+    for (int i = 0; i + 1 < n; ++i) sum += c[size_t(ord[i]) * n + ord[i + 1]];
+    return sum + c[size_t(ord[n - 1]) * n + ord[0]];
+  }
+
+  // ---- Held-Karp ascent over 1-trees (special node 0) ----
+  /// Transformed weight of an allowed, non-fixed edge.
+  [[nodiscard]] double w(int u, int v) const { return double(C(u, v)) + pi[u] + pi[v]; }
+
+  /// Minimum 1-tree under pi; fills parent/parent_w/order/degree; returns
+  /// the bound L(pi) = w(T) - 2 sum(pi).
+  double one_tree() {
+    std::fill(degree.begin(), degree.end(), 0);
+    // Dense Prim over nodes 1..nn-1, rooted at node n (the twin of the special
+    // node). Cities only neighbour twins, so the remaining cities and twins are
+    // kept in separate compact lists with their keys alongside (flat scans).
+    rem_city.clear();
+    rem_twin.clear();
+    for (int i = 1; i < n; ++i) rem_city.push_back(i);
+    for (int i = 1; i < n; ++i) rem_twin.push_back(i);  // twin node i+n
+    key_city.assign(rem_city.size(), std::numeric_limits<double>::infinity());
+    key_twin.assign(rem_twin.size(), std::numeric_limits<double>::infinity());
+    par_city.assign(rem_city.size(), -1);
+    par_twin.assign(rem_twin.size(), -1);
+    int u = n;
+    parent[n] = -1;
+    parent_w[n] = 0.0;
+    prim_order.clear();
+    prim_order.push_back(n);
+    double total = 0.0;
+    for (;;) {
+      if (u < n) {  // city j: in-arcs i -> j are edges to twins i+n
+        const int j = u;
+        const int64_t* col = ct.data() + size_t(j) * n;
+        const double pu = pi[u];
+        const double* pt = pi.data() + n;
+        for (size_t r = 0; r < rem_twin.size(); ++r) {
+          const int i = rem_twin[r];
+          const double wv = i == j ? kFixedWeight : double(col[i]) + pu + pt[i];
+          if (wv < key_twin[r]) key_twin[r] = wv, par_twin[r] = u;
+        }
+      } else {  // twin of i: out-arcs i -> j are edges to cities j
+        const int i = u - n;
+        const int64_t* row = c.data() + size_t(i) * n;
+        const double pu = pi[u];
+        const double* pc = pi.data();
+        for (size_t r = 0; r < rem_city.size(); ++r) {
+          const int j = rem_city[r];
+          const double wv = j == i ? kFixedWeight : double(row[j]) + pu + pc[j];
+          if (wv < key_city[r]) key_city[r] = wv, par_city[r] = u;
+        }
+      }
+      if (rem_city.empty() && rem_twin.empty()) break;
+      double best = std::numeric_limits<double>::infinity();
+      int best_r = -1;
+      bool best_is_city = true;
+      for (size_t r = 0; r < key_city.size(); ++r)
+        if (key_city[r] < best) best = key_city[r], best_r = int(r);
+      for (size_t r = 0; r < key_twin.size(); ++r)
+        if (key_twin[r] < best) best = key_twin[r], best_r = int(r), best_is_city = false;
+      auto& rem = best_is_city ? rem_city : rem_twin;
+      auto& keys = best_is_city ? key_city : key_twin;
+      auto& pars = best_is_city ? par_city : par_twin;
+      u = best_is_city ? rem[best_r] : rem[best_r] + n;
+      const int p = pars[best_r];
+      rem[best_r] = rem.back();
+      rem.pop_back();
+      keys[best_r] = keys.back();
+      keys.pop_back();
+      pars[best_r] = pars.back();
+      pars.pop_back();
+      parent[u] = p;
+      parent_w[u] = best;
+      total += fixed(u, p) ? pi[u] + pi[p] : best;
+      ++degree[u];
+      ++degree[p];
+      prim_order.push_back(u);
+    }
+    // The special node 0: its fixed edge to n plus its cheapest other edge.
+    total += pi[0] + pi[n];
+    ++degree[0];
+    ++degree[n];
+    double best = std::numeric_limits<double>::infinity();
+    special_second = -1;
+    for (int i = 1; i < n; ++i) {
+      const double wv = w(i + n, 0);
+      if (wv < best) best = wv, special_second = i + n;
+    }
+    total += best;
+    ++degree[0];
+    ++degree[special_second];
+    double sum_pi = 0.0;
+    for (int v = 0; v < nn; ++v) sum_pi += pi[v];
+    return total - 2.0 * sum_pi;
+  }
+
+  /// Subgradient ascent (Held-Karp / LKH schedule); returns the best bound.
+  double ascent(int max_iterations, Clock::time_point deadline) {
+    std::fill(pi.begin(), pi.end(), 0.0);
+    std::fill(last_v.begin(), last_v.end(), 0.0);
+    double best_l = one_tree();
+    best_pi = pi;
+    bool tour_found = std::all_of(degree.begin(), degree.end(), [](int d) { return d == 2; });
+    if (tour_found || max_iterations <= 0) return best_l;
+    const double step0 = std::max(1e-3, 0.01 * std::abs(best_l) / nn);
+    double step = step0;
+    int period = std::max(nn / 4, 8);
+    bool initial_phase = true;
+    int iterations = 0;
+    while (period > 0 && step > 0.01 * step0 && iterations < max_iterations) {
+      bool improved_at_end = false;
+      for (int p = 0; p < period && iterations < max_iterations; ++p, ++iterations) {
+        for (int v = 0; v < nn; ++v) {
+          const double g = degree[v] - 2;
+          pi[v] += step * (0.7 * g + 0.3 * last_v[v]);
+          last_v[v] = g;
+        }
+        const double l = one_tree();
+        if (l > best_l + 1e-9) {
+          best_l = l;
+          best_pi = pi;
+          if (initial_phase) step *= 2.0;
+          improved_at_end = p == period - 1;
+        } else if (initial_phase && p > 0) {
+          initial_phase = false;
+        }
+        if (std::all_of(degree.begin(), degree.end(), [](int d) { return d == 2; }))
+          return best_l;
+        if ((iterations & 7) == 7 && Clock::now() > deadline) return best_l;
+      }
+      initial_phase = false;
+      step *= 0.5;
+      period = improved_at_end ? period * 2 : period / 2;
+    }
+    return best_l;
+  }
+
+  /// Alpha-nearness candidates from the 1-tree under best_pi.
+  void build_candidates() {
+    pi = best_pi;
+    one_tree();
+    cand.assign(size_t(nn) * k, -1);
+    std::vector<double> alpha_buf(static_cast<size_t>(k));
+    std::vector<double> w_buf(static_cast<size_t>(k));
+    std::fill(mark.begin(), mark.end(), -1);
+    const double special_w = w(special_second, 0);
+    auto insert = [&](int a, int b, double alpha, double wv) {
+      int* list = cand.data() + size_t(a) * k;
+      int cnt = 0;
+      while (cnt < k && list[cnt] >= 0) ++cnt;
+      int at = cnt;
+      while (at > 0 && (alpha_buf[at - 1] > alpha ||
+                        (alpha_buf[at - 1] == alpha && w_buf[at - 1] > wv)))
+        --at;
+      if (at >= k) return;
+      const int last = std::min(cnt, k - 1);
+      for (int s = last; s > at; --s) {
+        list[s] = list[s - 1];
+        alpha_buf[s] = alpha_buf[s - 1];
+        w_buf[s] = w_buf[s - 1];
+      }
+      list[at] = b;
+      alpha_buf[at] = alpha;
+      w_buf[at] = wv;
+    };
+    for (int a = 0; a < nn; ++a) {
+      int* list = cand.data() + size_t(a) * k;
+      std::fill(list, list + k, -1);
+      if (a == 0) {
+        for (int i = 1; i < n; ++i) {
+          const double wv = w(i + n, 0);
+          insert(0, i + n, wv - special_w, wv);
+        }
+        continue;
+      }
+      // beta[b] = largest tree-edge weight on the tree path a..b.
+      int b = a;
+      beta[b] = -std::numeric_limits<double>::infinity();
+      while (parent[b] >= 0) {
+        const int p = parent[b];
+        beta[p] = std::max(beta[b], parent_w[b]);
+        mark[b] = a;
+        b = p;
+      }
+      mark[b] = a;
+      for (int oi = 0; oi < int(prim_order.size()); ++oi) {
+        const int v = prim_order[oi];
+        if (v == a) continue;
+        if (mark[v] != a) beta[v] = std::max(beta[parent[v]], parent_w[v]);
+        if ((a < n) == (v < n) || fixed(a, v)) continue;  // forbidden or fixed
+        const double wv = w(a, v);
+        insert(a, v, wv - beta[v], wv);
+      }
+      if (a >= n && a != n) {  // edge to the special node 0
+        const double wv = w(a, 0);
+        insert(a, 0, wv - special_w, wv);
+      }
+    }
+  }
+};
+
+}  // namespace internal
+
+namespace {
+using internal::AtspWorkspace;
+using Clock = std::chrono::steady_clock;
+
+/// One sequential 3-opt basic move from (t1, t2) with accumulated gain g0
+/// (LKH's Best3OptMove in spirit). Returns 1 when an improving move was applied
+/// (gain in `gain`), 2 when the best non-improving move was applied for the
+/// chain to continue (t2 and g0 updated), 0 when no move qualifies.
+int best_3opt_move(AtspWorkspace& ws, int t1, int& t2, int64_t& g0, int64_t& gain) {
+  const bool rev = ws.succ(t1) != t2;
+  auto SUC = [&](int x) { return rev ? ws.pred(x) : ws.succ(x); };
+  auto PRED = [&](int x) { return rev ? ws.succ(x) : ws.pred(x); };
+  auto BTW = [&](int a, int b, int c) { return rev ? ws.between(c, b, a) : ws.between(a, b, c); };
+
+  int64_t best_g4 = std::numeric_limits<int64_t>::min();
+  int b3 = -1, b4 = -1, b5 = -1, b6 = -1, bcase = 0;
+  const int* cand2 = ws.cand.data() + size_t(t2) * ws.k;
+  for (int r3 = 0; r3 < ws.k; ++r3) {
+    const int t3 = cand2[r3];
+    if (t3 < 0) break;
+    if (t3 == ws.succ(t2) || t3 == ws.pred(t2)) continue;
+    const int64_t g1 = g0 - ws.C(t2, t3);
+    if (g1 <= 0) continue;
+    if (AtspWorkspace::has_edge(ws.removed, t2, t3)) continue;
+    for (int x4 = 1; x4 <= 2; ++x4) {
+      const int t4 = x4 == 1 ? PRED(t3) : SUC(t3);
+      if (t4 == t1 || ws.fixed(t3, t4) || AtspWorkspace::has_edge(ws.added, t3, t4)) continue;
+      const int64_t g2 = g1 + ws.C(t3, t4);
+      if (x4 == 1) {
+        const int64_t g = g2 - ws.C(t4, t1);
+        if (g > 0) {
+          ws.make_2opt(t1, t2, t4, t3);
+          gain = g;
+          return 1;
+        }
+      }
+      const int* cand4 = ws.cand.data() + size_t(t4) * ws.k;
+      for (int r5 = 0; r5 < ws.k; ++r5) {
+        const int t5 = cand4[r5];
+        if (t5 < 0) break;
+        if (t5 == t1 || t5 == ws.succ(t4) || t5 == ws.pred(t4)) continue;
+        const int64_t g3 = g2 - ws.C(t4, t5);
+        if (g3 <= 0) continue;
+        if (AtspWorkspace::has_edge(ws.removed, t4, t5)) continue;
+        if (x4 == 1) {
+          // After the 2-opt t1 t4 ... t2 t3 ...: t6 is t5's predecessor there.
+          const int t6 = BTW(t2, t5, t4) ? SUC(t5) : PRED(t5);
+          if (t6 == t1 || ws.fixed(t5, t6) || AtspWorkspace::has_edge(ws.added, t5, t6)) continue;
+          const int64_t g4 = g3 + ws.C(t5, t6);
+          const int64_t g = g4 - ws.C(t6, t1);
+          if (g > 0) {
+            ws.make_2opt(t1, t2, t4, t3);
+            ws.make_2opt(t1, t4, t6, t5);
+            gain = g;
+            return 1;
+          }
+          if (g4 > best_g4) best_g4 = g4, b3 = t3, b4 = t4, b5 = t5, b6 = t6, bcase = 1;
+        } else {
+          if (!BTW(t2, t5, t3)) continue;
+          for (int x6 = 1; x6 <= 2; ++x6) {
+            if (x6 == 1 && t5 == t3) continue;
+            if (x6 == 2 && t5 == t2) continue;
+            const int t6 = x6 == 1 ? SUC(t5) : PRED(t5);
+            if (ws.fixed(t5, t6) || AtspWorkspace::has_edge(ws.added, t5, t6)) continue;
+            const int64_t g4 = g3 + ws.C(t5, t6);
+            const int64_t g = g4 - ws.C(t6, t1);
+            const int mcase = x6 == 1 ? 2 : 3;
+            if (g > 0) {
+              b3 = t3, b4 = t4, b5 = t5, b6 = t6, bcase = mcase;
+              best_g4 = g4;
+              gain = g;
+              goto apply;
+            }
+            if (g4 > best_g4) best_g4 = g4, b3 = t3, b4 = t4, b5 = t5, b6 = t6, bcase = mcase;
+          }
+        }
+      }
+    }
+  }
+  if (bcase == 0) return 0;
+  gain = 0;
+apply:
+  switch (bcase) {
+    case 1:
+      ws.make_2opt(t1, t2, b4, b3);
+      ws.make_2opt(t1, b4, b6, b5);
+      break;
+    case 2:  // t1 -> t6..t3 -> t2..t5 -> t4: segment swap, no reversal
+      ws.make_2opt(t1, t2, b5, b6);
+      ws.make_2opt(t1, b5, b3, b4);
+      ws.make_2opt(t1, b3, b6, t2);
+      break;
+    default:  // t1 -> t6..t2 -> t3..t5 -> t4 (both pieces reversed)
+      ws.make_2opt(t1, t2, b6, b5);
+      ws.make_2opt(t2, b5, b3, b4);
+      break;
+  }
+  if (gain > 0) return 1;
+  ws.removed.push_back({b3, b4});
+  ws.removed.push_back({b5, b6});
+  ws.added.push_back({t2, b3});
+  ws.added.push_back({b4, b5});
+  t2 = b6;
+  g0 = best_g4;
+  return 2;
+}
+
+/// One Lin-Kernighan step from t1: chains basic moves while the partial gain
+/// stays positive; keeps the chain only if it closes with a gain.
+bool improve_from(AtspWorkspace& ws, int t1, int max_depth) {
+  const int nb[2] = {ws.succ(t1), ws.pred(t1)};
+  for (int side = 0; side < 2; ++side) {
+    int t2 = nb[side];
+    if (ws.fixed(t1, t2)) continue;
+    ws.moves.clear();
+    ws.added.clear();
+    ws.removed.clear();
+    ws.removed.push_back({t1, t2});
+    int64_t g0 = ws.C(t1, t2);
+    for (int depth = 0; depth < max_depth; ++depth) {
+      int64_t gain = 0;
+      const int r = best_3opt_move(ws, t1, t2, g0, gain);
+      if (r == 1) {
+        ws.length -= gain;
+        for (const auto& mv : ws.moves)
+          for (int x : mv) ws.activate(x);
+        ws.moves.clear();
+        return true;
+      }
+      if (r == 0) break;
+    }
+    ws.undo_moves();
+  }
+  return false;
+}
+
+void lin_kernighan(AtspWorkspace& ws, int max_depth) {
+  while (ws.q_size > 0) {
+    const int t1 = ws.pop_active();
+    if (improve_from(ws, t1, max_depth)) ws.activate(t1);
+  }
+}
+
+/// Or-opt on the ATSP order: move a segment of 1..3 cities, without reversal,
+/// next to one of its candidate neighbours. Returns true when it improved.
+bool or_opt(AtspWorkspace& ws, std::vector<int>& ord, int64_t& length) {
+  const int n = ws.n;
+  if (n < 5) return false;
+  auto& pos = ws.order_pos;
+  for (int i = 0; i < n; ++i) pos[ord[i]] = i;
+  auto cost = [&](int a, int b) { return ws.c[size_t(a) * n + b]; };
+  auto at = [&](int p) { return ord[((p % n) + n) % n]; };
+  bool improved_any = false;
+  bool improved = true;
+  int rounds = 0;
+  while (improved && rounds++ < 8) {
+    improved = false;
+    for (int s_idx = 0; s_idx < n; ++s_idx) {
+      for (int len = 1; len <= 3; ++len) {
+        const int ps = s_idx;
+        const int s = ord[ps], e = at(ps + len - 1), p = at(ps - 1), q = at(ps + len);
+        const int64_t remove_gain = cost(p, s) + cost(e, q) - cost(p, q);
+        if (remove_gain <= 0) continue;
+        int best_x = -1;
+        int64_t best_delta = remove_gain;
+        auto in_segment = [&](int v) {
+          int d = pos[v] - ps;
+          if (d < 0) d += n;
+          return d < len;
+        };
+        auto consider = [&](int x) {
+          const int y = at(pos[x] + 1);
+          if (x == p || in_segment(x) || in_segment(y)) return;
+          const int64_t delta = cost(x, s) + cost(e, y) - cost(x, y);
+          if (delta < best_delta) best_delta = delta, best_x = x;
+        };
+        const int* cs = ws.cand.data() + size_t(s) * ws.k;  // twins i+n: arcs i -> s
+        for (int r = 0; r < ws.k && cs[r] >= 0; ++r) consider(cs[r] - n);
+        const int* ce = ws.cand.data() + size_t(e + n) * ws.k;  // cities j: arcs e -> j
+        for (int r = 0; r < ws.k && ce[r] >= 0; ++r) consider(at(pos[ce[r]] - 1));
+        if (best_x < 0) continue;
+        // New cyclic order: q .. x, s .. e, y .. p.
+        auto& tmp = ws.tmp_order;
+        int w = 0;
+        for (int v = q;; v = at(pos[v] + 1)) {
+          tmp[w++] = v;
+          if (v == best_x) break;
+        }
+        for (int l = 0; l < len; ++l) tmp[w++] = at(ps + l);
+        for (int v = at(pos[best_x] + 1); w < n; v = at(pos[v] + 1)) tmp[w++] = v;
+        std::copy(tmp.begin(), tmp.begin() + n, ord.begin());
+        for (int i = 0; i < n; ++i) pos[ord[i]] = i;
+        length -= remove_gain - best_delta;
+        ws.activate(s);
+        ws.activate(e + n);
+        ws.activate(p + n);
+        ws.activate(q);
+        ws.activate(best_x + n);
+        improved = improved_any = true;
+        break;
+      }
+    }
+  }
+  return improved_any;
+}
+
+/// Greedy initial tour from a random city along alpha-nearest candidate arcs.
+void initial_order(AtspWorkspace& ws, std::vector<int>& ord) {
+  const int n = ws.n;
+  std::fill(ws.visited.begin(), ws.visited.end(), 0);
+  int u = ws.rng.below(n);
+  for (int step = 0; step < n; ++step) {
+    ord[step] = u;
+    ws.visited[u] = 1;
+    if (step + 1 == n) break;
+    int next = -1;
+    const int* cu = ws.cand.data() + size_t(u + n) * ws.k;
+    for (int r = 0; r < ws.k && cu[r] >= 0; ++r)
+      if (!ws.visited[cu[r]]) {
+        next = cu[r];
+        break;
+      }
+    if (next < 0) {
+      int64_t best = std::numeric_limits<int64_t>::max();
+      for (int j = 0; j < n; ++j)
+        if (!ws.visited[j] && ws.c[size_t(u) * n + j] < best) best = ws.c[size_t(u) * n + j], next = j;
+    }
+    u = next;
+  }
+}
+
+/// Double-bridge kick (A B C D -> B A D C, no reversal: valid for the ATSP)
+/// on three short consecutive segments starting at a random position.
+void double_bridge(AtspWorkspace& ws, std::vector<int>& ord) {
+  const int n = ws.n;
+  const int max_len = std::max(1, std::min(30, (n - 1) / 3));
+  const int l1 = 1 + ws.rng.below(max_len), l2 = 1 + ws.rng.below(max_len),
+            l3 = 1 + ws.rng.below(max_len);
+  const int start = ws.rng.below(n);
+  auto& tmp = ws.tmp_order;
+  auto at = [&](int p) { return ord[p % n]; };
+  // Rotated: A = [0,l1), B = [l1,l1+l2), C = [l1+l2, l1+l2+l3), D = rest.
+  int w = 0;
+  for (int i = l1; i < l1 + l2; ++i) tmp[w++] = at(start + i);
+  for (int i = 0; i < l1; ++i) tmp[w++] = at(start + i);
+  for (int i = l1 + l2 + l3; i < n; ++i) tmp[w++] = at(start + i);
+  for (int i = l1 + l2; i < l1 + l2 + l3; ++i) tmp[w++] = at(start + i);
+  const int marks[8] = {at(start), at(start + l1 - 1), at(start + l1), at(start + l1 + l2 - 1),
+                        at(start + l1 + l2), at(start + l1 + l2 + l3 - 1),
+                        at(start + l1 + l2 + l3), at(start + n - 1)};
+  std::copy(tmp.begin(), tmp.begin() + n, ord.begin());
+  for (int m : marks) {
+    ws.activate(m);
+    ws.activate(m + n);
+  }
+}
+
+}  // namespace
+
+AtspSolver::AtspSolver(Config config)
+    : config_(config), ws_(std::make_unique<internal::AtspWorkspace>()) {
+  ensure_valid(config_);
+}
+AtspSolver::~AtspSolver() = default;
+AtspSolver::AtspSolver(AtspSolver&&) noexcept = default;
+AtspSolver& AtspSolver::operator=(AtspSolver&&) noexcept = default;
+
+AtspResult AtspSolver::solve(const CostMatrix& costs) {
+  const auto t_start = Clock::now();
+  const auto deadline =
+      t_start + std::chrono::duration_cast<Clock::duration>(
+                    std::chrono::duration<double>(config_.time_limit_s));
+  auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t_start).count(); };
+  const int n = costs.size();
+  TRAVEXPLORER_ASSERT(n >= 1, "AtspSolver::solve needs n >= 1");
+  constexpr int64_t kLimit = int64_t(1) << 40;
+  int64_t min_cost = std::numeric_limits<int64_t>::max();
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (i == j) continue;
+      const int64_t v = costs(i, j);
+      if (v > kLimit || v < -kLimit)
+        throw InputError("", 0, "AtspSolver",
+                         "cost (" + std::to_string(i) + ", " + std::to_string(j) + ") = " +
+                             std::to_string(v) + " is outside +-2^40");
+      min_cost = std::min(min_cost, v);
+    }
+
+  AtspResult result;
+  if (n <= 2) {
+    result.tour = n == 1 ? std::vector<int>{0} : std::vector<int>{0, 1};
+    result.length = tour_length(costs, result.tour);
+    result.lower_bound = result.length;
+    result.proven_optimal = result.exact = true;
+    result.time_s = elapsed();
+    return result;
+  }
+  if (n <= config_.exact_max_n) {
+    result = held_karp(costs);
+    result.time_s = elapsed();
+    return result;
+  }
+  if (n == 3) {  // two tours only
+    const std::vector<int> a{0, 1, 2}, b{0, 2, 1};
+    const int64_t la = tour_length(costs, a), lb = tour_length(costs, b);
+    result.tour = la <= lb ? a : b;
+    result.length = std::min(la, lb);
+    result.lower_bound = result.length;
+    result.proven_optimal = result.exact = true;
+    result.time_s = elapsed();
+    return result;
+  }
+
+  auto& ws = *ws_;
+  ws.n = n;
+  ws.nn = 2 * n;
+  ws.k = std::min(config_.candidates, n - 1);
+  const size_t nn = size_t(ws.nn);
+  // Shift all arcs by the smallest one: every tour has n arcs, so the optimum
+  // is unchanged and all costs are >= 0 for the gain arithmetic.
+  ws.c.resize(size_t(n) * n);
+  ws.ct.resize(size_t(n) * n);
+  int64_t row_max_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    int64_t row_max = 0;
+    for (int j = 0; j < n; ++j) {
+      const int64_t v = i == j ? 0 : costs(i, j) - min_cost;
+      ws.c[size_t(i) * n + j] = v;
+      ws.ct[size_t(j) * n + i] = v;
+      row_max = std::max(row_max, v);
+    }
+    row_max_sum += row_max;
+  }
+  ws.forbidden = 2 * (row_max_sum + 1);
+  for (auto* v : {&ws.pi, &ws.best_pi, &ws.last_v, &ws.beta, &ws.parent_w}) v->assign(nn, 0.0);
+  for (auto* v : {&ws.parent, &ws.degree, &ws.mark, &ws.tour, &ws.pos, &ws.queue}) v->assign(nn, 0);
+  ws.in_queue.assign(nn, 0);
+  for (auto* v : {&ws.order, &ws.cur_order, &ws.best_order, &ws.run_best_order, &ws.tmp_order,
+                  &ws.order_pos})
+    v->assign(size_t(n), 0);
+  ws.visited.assign(size_t(n), 0);
+  for (auto* v : {&ws.rem_city, &ws.rem_twin, &ws.par_city, &ws.par_twin}) v->reserve(size_t(n));
+  for (auto* v : {&ws.key_city, &ws.key_twin}) v->reserve(size_t(n));
+  ws.prim_order.reserve(nn);
+  ws.moves.reserve(size_t(4) * config_.max_depth + 8);
+  ws.added.reserve(size_t(2) * config_.max_depth + 4);
+  ws.removed.reserve(size_t(2) * config_.max_depth + 4);
+
+  // Held-Karp ascent: at most a quarter of the budget.
+  const auto t_ascent = Clock::now();
+  const auto ascent_deadline =
+      t_ascent + std::chrono::duration_cast<Clock::duration>(
+                     std::chrono::duration<double>(0.25 * config_.time_limit_s));
+  const int ascent_iters =
+      config_.ascent_max_iterations > 0 ? config_.ascent_max_iterations : 4 * ws.nn;
+  const double bound_shifted = ws.ascent(ascent_iters, ascent_deadline);
+  ws.build_candidates();
+  result.ascent_time_s = std::chrono::duration<double>(Clock::now() - t_ascent).count();
+  const int64_t bound = int64_t(std::ceil(bound_shifted - 1e-6 - 1e-9 * std::abs(bound_shifted))) +
+                        int64_t(n) * min_cost;
+  result.lower_bound = bound;
+  const int64_t shift_total = int64_t(n) * min_cost;
+  const int64_t stop_at = std::max(bound, config_.target_length);
+
+  const int max_trials = config_.max_trials > 0 ? config_.max_trials : 10 * n;
+  int64_t best_len = std::numeric_limits<int64_t>::max();
+  auto local_search = [&](std::vector<int>& ord) {
+    // LK on the symmetric tour, Or-opt on the ATSP order, until neither improves.
+    for (int round = 0; round < 4; ++round) {
+      lin_kernighan(ws, config_.max_depth);
+      ws.tour_to_order(ord);
+      int64_t len = ws.length;
+      if (!or_opt(ws, ord, len)) break;
+      ws.length = len;
+      ws.order_to_tour(ord);
+    }
+    ws.q_head = ws.q_size = 0;
+    std::fill(ws.in_queue.begin(), ws.in_queue.end(), 0);
+  };
+  bool done = false;
+  for (int run = 0; run < config_.runs && !done; ++run) {
+    ws.rng.reseed(config_.seed * 0x9E3779B97F4A7C15ull + uint64_t(run));
+    ++result.runs;
+    initial_order(ws, ws.cur_order);
+    ws.order_to_tour(ws.cur_order);
+    ws.length = ws.order_length(ws.cur_order);
+    for (int u = 0; u < ws.nn; ++u) ws.activate(u);
+    local_search(ws.cur_order);
+    int64_t cur_len = ws.length;
+    if (cur_len < best_len) best_len = cur_len, ws.best_order = ws.cur_order;
+    if (best_len + shift_total <= stop_at) break;
+    // Each run gets an equal share of the remaining time.
+    const double run_budget =
+        std::max(0.0, config_.time_limit_s - elapsed()) / double(config_.runs - run);
+    const auto run_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                                 std::chrono::duration<double>(run_budget));
+    for (int trial = 0; trial < max_trials; ++trial) {
+      if (Clock::now() > run_deadline || Clock::now() > deadline) break;
+      ++result.trials;
+      ws.order = ws.cur_order;
+      double_bridge(ws, ws.order);
+      ws.order_to_tour(ws.order);
+      ws.length = ws.order_length(ws.order);
+      local_search(ws.order);
+      if (ws.length <= cur_len) {
+        cur_len = ws.length;
+        ws.cur_order.swap(ws.order);
+        if (cur_len < best_len) {
+          best_len = cur_len;
+          ws.best_order = ws.cur_order;
+          if (best_len + shift_total <= stop_at) {
+            done = true;
+            break;
+          }
+        }
+      }
+    }
+  }
+  result.tour = rotate_to_start(ws.best_order, 0);
+  result.length = tour_length(costs, result.tour);
+  TRAVEXPLORER_ASSERT(result.length == best_len + shift_total, "ATSP tour length bookkeeping");
+  result.proven_optimal = result.length <= bound;
+  result.time_s = elapsed();
+  return result;
+}
+
+}  // namespace travexplorer
