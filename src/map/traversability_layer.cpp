@@ -188,8 +188,17 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
     const double dz = double(p.z()) - z_r;
     if (!(dz > config_.h_min_m && dz < config_.h_max_m)) continue;  // also drops NaN
     if (!std::isfinite(p.x()) || !std::isfinite(p.y())) continue;
-    const int32_t x = int32_t(std::floor(double(p.x()) * inv));
-    const int32_t y = int32_t(std::floor(double(p.y()) * inv));
+    // A hit lies on the obstacle's surface; like VoxelMap (which pushes it
+    // 1e-4 m along the view ray) take the cell just behind it, seen from the robot.
+    double px = double(p.x()), py = double(p.y());
+    const double hx = px - robot_support_world.x(), hy = py - robot_support_world.y();
+    const double hl = std::hypot(hx, hy);
+    if (hl > 1e-9) {
+      px += 1e-4 * hx / hl;
+      py += 1e-4 * hy / hl;
+    }
+    const int32_t x = int32_t(std::floor(px * inv));
+    const int32_t y = int32_t(std::floor(py * inv));
     if (x == robot.x && y == robot.y) continue;
     ColumnStamp& s = columns.at(column_key(x, y));
     if (s.cast_frame == frame_) continue;

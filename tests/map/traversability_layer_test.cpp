@@ -1,0 +1,558 @@
+// TraversabilityLayer: config validation, the geometric source M_g (2-D ray
+// casting on the support plane), the semantic source M_s, the mode hysteresis
+// and M_trav = M_m \ O_inf (Eq. 1), on box worlds with known answers.
+#include "travexplorer/map/traversability_layer.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "support/box_world.hpp"
+#include "travexplorer/map/incremental_inflator.hpp"
+#include "travexplorer/map/voxel_map.hpp"
+
+namespace travexplorer {
+namespace {
+
+using testing::BoxWorld;
+
+constexpr double kCameraHeight = 0.88;  // m above the support surface
+constexpr double kPitchDown = 0.35;     // rad
+
+CameraIntrinsics camera(int width = 320, int height = 240) {
+  return CameraIntrinsics::from_hfov(width, height, 87.0);
+}
+
+/// Renders a view of `w`, integrates it into `map` and feeds the hit points to
+/// the geometric source, robot standing at `robot`.
+void observe_geometric(const BoxWorld& w, VoxelMap& map, TraversabilityLayer& layer,
+                       const Vec3& robot, double yaw, const CameraIntrinsics& K = camera()) {
+  const Pose T = camera_pose(robot + Vec3(0, 0, kCameraHeight), yaw, kPitchDown);
+  const std::vector<float> depth = w.render_depth(K, T, map.config().max_range_m);
+  map.integrate_depth({depth.data(), K.width, K.height}, K, T);
+  layer.update_geometric(map, map.last_points_world(), robot);
+}
+
+/// Whether column (i, j) holds an occupied voxel whose centre is in (h_min, h_max) above z = 0.
+bool band_occupied(const VoxelMap& map, int i, int j) {
+  for (int k = 5; k <= 17; ++k)  // centres 0.275 .. 0.875 m
+    if (map.is_occupied({i, j, k})) return true;
+  return false;
+}
+
+BoxWorld without(BoxWorld w, const std::string& label) {
+  std::erase_if(w.boxes, [&](const testing::Box& b) { return b.label == label; });
+  return w;
+}
+
+// ---------------------------------------------------------------- config
+
+TEST(TraversabilityConfig, DefaultsAreValid) {
+  EXPECT_FALSE(TraversabilityConfig{}.validate(0.05).has_value());
+  EXPECT_FALSE(TraversabilityConfig{}.validate(0.10).has_value());
+  EXPECT_NO_THROW(TraversabilityLayer(TraversabilityConfig{}, GridGeometry(0.05)));
+}
+
+TEST(TraversabilityConfig, EachBadFieldIsNamed) {
+  struct Case {
+    std::function<void(TraversabilityConfig&)> mutate;
+    std::string field;
+  };
+  const std::vector<Case> cases = {
+      {[](auto& c) { c.h_min_m = -0.1; }, "h_min_m"},
+      {[](auto& c) { c.h_min_m = NAN; }, "h_min_m"},
+      {[](auto& c) { c.h_min_m = 0.9; }, "h_max_m"},  // h_min >= h_max
+      {[](auto& c) { c.h_max_m = c.h_min_m; }, "h_max_m"},
+      {[](auto& c) { c.h_max_m = INFINITY; }, "h_max_m"},
+      {[](auto& c) { c.max_ray_length_m = 0.0; }, "max_ray_length_m"},
+      {[](auto& c) { c.max_ray_length_m = -2.0; }, "max_ray_length_m"},
+      {[](auto& c) { c.robot_height_m = 0.01; }, "robot_height_m"},  // < resolution
+      {[](auto& c) { c.max_climb_m = 0.0; }, "max_climb_m"},
+      {[](auto& c) { c.max_climb_m = -0.2; }, "max_climb_m"},
+      {[](auto& c) { c.max_climb_m = 1.0; }, "max_climb_m"},  // >= robot height
+      {[](auto& c) { c.max_slope_deg = 0.0; }, "max_slope_deg"},
+      {[](auto& c) { c.max_slope_deg = 90.0; }, "max_slope_deg"},
+      {[](auto& c) { c.max_slope_deg = -10.0; }, "max_slope_deg"},
+      {[](auto& c) { c.footprint_radius_m = 0.01; }, "footprint_radius_m"},
+      {[](auto& c) { c.n_enter = 0; }, "n_enter"},
+      {[](auto& c) { c.n_exit = 0; }, "n_exit"},
+      {[](auto& c) { c.n_exit = -3; }, "n_exit"},
+      {[](auto& c) { c.stair_far_m = -1.0; }, "stair_far_m"},
+  };
+  for (const Case& c : cases) {
+    TraversabilityConfig config;
+    c.mutate(config);
+    const Validation issue = config.validate(0.05);
+    ASSERT_TRUE(issue.has_value()) << c.field;
+    EXPECT_EQ(issue->field, "TraversabilityLayer." + c.field);
+    EXPECT_FALSE(issue->message.empty());
+    try {
+      TraversabilityLayer layer(config, GridGeometry(0.05));
+      ADD_FAILURE() << "constructor accepted a bad " << c.field;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(e.field(), "TraversabilityLayer." + c.field);
+    }
+  }
+  EXPECT_EQ(TraversabilityConfig{}.validate(0.0)->field, "TraversabilityLayer.resolution_m");
+}
+
+// ---------------------------------------------------------------- geometric source
+
+TEST(GeometricTraversability, BandAndSupportLayerFollowTheRobot) {
+  // Robot on a surface at z = 0.4 (support voxel k = 7): points 0.25..0.88 m
+  // above it cast rays in layer 7; lower and higher points do not.
+  VoxelMap map;  // empty: nothing blocks
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  const Vec3 robot(0.025, 0.025, 0.4);
+  const std::vector<Vec3f> points = {
+      Vec3f(1.025f, 0.025f, 0.4f + 0.5f),   // in the band, +x
+      Vec3f(0.025f, 1.025f, 0.4f + 0.1f),   // too low (climbable), +y
+      Vec3f(-1.025f, 0.025f, 0.4f + 1.0f),  // above the robot, -x
+  };
+  const TraversabilityUpdate& up = layer.update_geometric(map, points, robot);
+  for (int i = 0; i <= 19; ++i) EXPECT_TRUE(layer.in_geometric({i, 0, 7})) << i;
+  EXPECT_FALSE(layer.in_geometric({20, 0, 7})) << "the point's own cell is the obstacle";
+  EXPECT_FALSE(layer.in_geometric({0, 5, 7}));
+  EXPECT_FALSE(layer.in_geometric({-5, 0, 7}));
+  EXPECT_FALSE(layer.in_geometric({5, 0, -1})) << "only the robot's support layer is marked";
+  EXPECT_EQ(up.became_candidate.size(), 20u);
+  EXPECT_TRUE(up.lost_candidate.empty());
+  EXPECT_EQ(up.updated.min, VoxelIndex(0, 0, 7));
+  EXPECT_EQ(up.updated.max, VoxelIndex(19, 0, 7));
+  for (const VoxelIndex& v : up.became_candidate) EXPECT_TRUE(layer.is_candidate(v));
+}
+
+TEST(GeometricTraversability, RaysAreClippedToMaxLength) {
+  VoxelMap map;
+  TraversabilityConfig config;
+  config.max_ray_length_m = 1.0;
+  TraversabilityLayer layer(config, map.geometry());
+  const std::vector<Vec3f> points = {Vec3f(3.025f, 0.025f, 0.5f)};
+  layer.update_geometric(map, points, Vec3(0.025, 0.025, 0.0));
+  for (int i = 0; i <= 19; ++i) EXPECT_TRUE(layer.in_geometric({i, 0, -1})) << i;
+  for (int i = 21; i <= 60; ++i) EXPECT_FALSE(layer.in_geometric({i, 0, -1})) << i;
+}
+
+TEST(GeometricTraversability, RoomWithTable) {
+  const BoxWorld w = testing::room_with_table();
+  VoxelMap map;
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  for (double yaw : {0.0, M_PI / 2, M_PI, -M_PI / 2})
+    observe_geometric(w, map, layer, w.start, yaw, camera(640, 480));
+
+  const VoxelIndex robot = map.geometry().index_of(Vec3(w.start - Vec3(0, 0, 1e-3)));
+  EXPECT_EQ(robot.z, -1);
+  EXPECT_TRUE(layer.in_geometric(robot));
+  // The table's footprint (top 0.40..1.60 x -0.40..0.40 m) in cells.
+  auto under_table = [](int i, int j) { return i >= 8 && i <= 31 && j >= -8 && j <= 7; };
+  // Every floor cell between the robot and the walls is in M_g, except under the table.
+  for (int j = -50; j <= 49; ++j)
+    for (int i = -50; i <= 49; ++i)
+      if (!under_table(i, j)) ASSERT_TRUE(layer.in_geometric({i, j, -1})) << i << "," << j;
+  // Walls (their columns are in the band) and everything outside the room are not.
+  for (int j = -55; j <= 55; ++j)
+    for (int i : {-52, -51, 50, 51, 53}) EXPECT_FALSE(layer.in_geometric({i, j, -1})) << i << "," << j;
+  // Only the support layer z = 0 is touched: the table top (k = 14) never is.
+  size_t marked = 0;
+  layer.for_each_flagged([&](const VoxelIndex& v, uint8_t f) {
+    if (!(f & TraversabilityLayer::kGeometric)) return;
+    ++marked;
+    ASSERT_EQ(v.z, -1);
+  });
+  // Under the table (0.71 m clearance for a 0.88 m robot): a column whose
+  // table voxels were observed is never in M_g; the top is seen at grazing
+  // angles, so some columns were missed and rays pass them, but each of those
+  // lies within the robot radius (0.18 m) of an observed table voxel, so the
+  // downward inflation O_inf removes it from M_trav (see the inflation test).
+  size_t observed = 0, leaked = 0;
+  for (int j = -8; j <= 7; ++j)
+    for (int i = 8; i <= 31; ++i) {
+      const bool blocked = band_occupied(map, i, j);
+      observed += blocked;
+      if (blocked) {
+        EXPECT_FALSE(layer.in_geometric({i, j, -1})) << i << "," << j;
+      } else if (layer.in_geometric({i, j, -1})) {
+        ++leaked;
+        bool near = false;
+        for (int dj = -3; dj <= 3; ++dj)
+          for (int di = -3; di <= 3; ++di)
+            if (di * di + dj * dj <= 12 && band_occupied(map, i + di, j + dj)) near = true;
+        EXPECT_TRUE(near) << i << "," << j;
+      }
+    }
+  EXPECT_GT(observed, 150u);  // of 384 cells
+  EXPECT_LT(leaked, 384u - observed + 1);
+  // The accumulated candidate changes are exactly M_g (mode g, never removed).
+  EXPECT_EQ(layer.mode(), TraversabilityMode::Geometric);
+  EXPECT_EQ(layer.pending_candidates().became_candidate.size(), marked);
+  EXPECT_TRUE(layer.pending_candidates().lost_candidate.empty());
+}
+
+TEST(GeometricTraversability, PenetratingPassesALowObstacleNonPenetratingStops) {
+  // A 0.5 m box in the middle of the room: the 0.88 m camera sees the wall
+  // behind it, so the band points there cast rays across the box's cells.
+  // Penetrating rays skip the box and mark the floor behind it (which the
+  // robot may reach around the box); non-penetrating rays end at the box.
+  BoxWorld w = without(testing::room_with_table(), "table");
+  w.add({0.5, -0.25, 0.0}, {1.0, 0.25, 0.5}, "ottoman");
+  auto behind = [](int i, int j) { return i >= 22 && i <= 47 && j >= -2 && j <= 1; };  // x 1.1..2.4 m
+  auto in_front = [](int i, int j) { return i >= -18 && i <= 8 && j >= -2 && j <= 1; };  // x -0.9..0.45 m
+  auto on_box = [](int i, int j) { return i >= 10 && i <= 19 && j >= -5 && j <= 4; };
+  for (const bool penetrating : {true, false}) {
+    SCOPED_TRACE(penetrating ? "penetrating" : "non-penetrating");
+    VoxelMap map;
+    TraversabilityConfig config;
+    config.penetrating = penetrating;
+    TraversabilityLayer layer(config, map.geometry());
+    observe_geometric(w, map, layer, w.start, 0.0);
+    int n_behind = 0, n_behind_marked = 0;
+    for (int j = -6; j <= 6; ++j)
+      for (int i = -20; i <= 49; ++i) {
+        const bool g = layer.in_geometric({i, j, -1});
+        if (on_box(i, j) && band_occupied(map, i, j)) EXPECT_FALSE(g) << i << "," << j;
+        if (in_front(i, j)) EXPECT_TRUE(g) << i << "," << j;
+        if (behind(i, j)) {
+          ++n_behind;
+          n_behind_marked += g;
+        }
+      }
+    if (penetrating) {
+      EXPECT_EQ(n_behind_marked, n_behind);
+    } else {
+      EXPECT_EQ(n_behind_marked, 0);
+    }
+  }
+}
+
+TEST(GeometricTraversability, FramesAreDeduplicatedAndSteadyStateAllocatesNothing) {
+  const BoxWorld w = testing::room_with_table();
+  VoxelMap map;
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  const CameraIntrinsics K = camera(640, 480);
+  const Pose T = camera_pose(w.start + Vec3(0, 0, kCameraHeight), 0.0, kPitchDown);
+  const std::vector<float> depth = w.render_depth(K, T, map.config().max_range_m);
+  map.integrate_depth({depth.data(), K.width, K.height}, K, T);
+  const std::vector<Vec3f> points(map.last_points_world().begin(), map.last_points_world().end());
+  ASSERT_GT(points.size(), 200000u);
+  const size_t first = layer.update_geometric(map, points, w.start).became_candidate.size();
+  ASSERT_GT(first, 1000u);
+  const size_t bytes = layer.memory_bytes();
+  double best_ms = 1e9;
+  for (int rep = 0; rep < 5; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const TraversabilityUpdate& up = layer.update_geometric(map, points, w.start);
+    best_ms = std::min(best_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    EXPECT_EQ(up.became_candidate.size(), first) << "a repeated frame adds nothing";
+    EXPECT_EQ(layer.memory_bytes(), bytes) << "steady state allocates nothing";
+  }
+  ::testing::Test::RecordProperty("update_geometric_640x480_ms", std::to_string(best_ms));
+}
+
+TEST(GeometricTraversability, NonFiniteRobotIsAnInputError) {
+  VoxelMap map;
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  EXPECT_THROW(layer.update_geometric(map, {}, Vec3(NAN, 0, 0)), InputError);
+}
+
+// ---------------------------------------------------------------- semantic source
+
+struct SemanticView {
+  CameraIntrinsics K = camera();
+  Pose T;
+  std::vector<float> depth;
+  std::vector<uint8_t> mask;
+};
+
+/// A view of `w` with the mask of pixels whose box is floor or stairs.
+SemanticView semantic_view(const BoxWorld& w, const Vec3& camera_position, double yaw,
+                           double pitch_down, double max_range_m) {
+  SemanticView s;
+  s.T = camera_pose(camera_position, yaw, pitch_down);
+  s.depth = w.render_depth(s.K, s.T, max_range_m);
+  const std::vector<int> ids = w.render_box_ids(s.K, s.T, max_range_m);
+  s.mask.resize(ids.size());
+  for (size_t i = 0; i < ids.size(); ++i)
+    s.mask[i] = ids[i] >= 0 && (w.boxes[size_t(ids[i])].label == "floor" ||
+                                w.boxes[size_t(ids[i])].label == "stairs");
+  return s;
+}
+
+TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
+  const BoxWorld w = testing::straight_stair();
+  VoxelMap map;
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  const SemanticView s = semantic_view(w, {-1.0, 0.0, kCameraHeight}, 0.0, kPitchDown, map.config().max_range_m);
+  const DepthImageView depth{s.depth.data(), s.K.width, s.K.height};
+  map.integrate_depth(depth, s.K, s.T);
+  const TraversabilityUpdate& up =
+      layer.update_semantic(map, depth, {s.mask.data(), s.K.width, s.K.height}, s.K, s.T);
+  // Treads 1-4 (tops 0.17..0.68 m) are seen from the bottom (tread 5 at
+  // 0.85 m is level with the camera). Every observed top-surface voxel of a
+  // tread is in M_s; the centre probes of treads 1-3 are (tread 4 is seen at
+  // 6 deg, so its voxels are sampled only every other column).
+  for (int t = 0; t < 4; ++t) {
+    const testing::Probe& p = w.tread_tops[size_t(t)];
+    const VoxelIndex v = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
+    if (t < 3) EXPECT_TRUE(layer.in_semantic(v)) << p.what;
+    EXPECT_FALSE(layer.is_candidate(v)) << "mode g: M_s is not the candidate set";
+    int surface = 0;
+    for (int j = -9; j <= 9; ++j)
+      for (int i = v.x - 2; i <= v.x + 2; ++i) {
+        const VoxelIndex c{i, j, v.z};
+        if (!map.is_occupied(c) || map.is_occupied({i, j, v.z + 1})) continue;
+        ++surface;
+        EXPECT_TRUE(layer.in_semantic(c)) << p.what << " cell " << i << "," << j;
+      }
+    EXPECT_GT(surface, 20) << p.what;
+  }
+  EXPECT_TRUE(layer.in_semantic(map.geometry().index_of(Vec3(-0.2, 0.0, -1e-3)))) << "floor";
+  // Riser faces add only their top voxel: inside step 2, behind its riser.
+  const VoxelIndex riser{5, 0, 4};
+  EXPECT_TRUE(map.is_occupied(riser));
+  EXPECT_FALSE(layer.in_semantic(riser));
+  // Every M_s voxel is an occupied top surface, never a wall.
+  size_t n = 0;
+  layer.for_each_flagged([&](const VoxelIndex& v, uint8_t f) {
+    if (!(f & TraversabilityLayer::kSemantic)) return;
+    ++n;
+    EXPECT_TRUE(map.is_occupied(v));
+    EXPECT_FALSE(map.is_occupied({v.x, v.y, v.z + 1}));
+    const Vec3 c = map.geometry().center_of(v);
+    for (const testing::Box& b : w.boxes)
+      if (b.label == "wall")
+        EXPECT_FALSE(c.x() > b.min.x() && c.x() < b.max.x() && c.y() > b.min.y() && c.y() < b.max.y())
+            << "wall voxel in M_s at " << c.transpose();
+  });
+  EXPECT_GT(n, 300u);
+  EXPECT_TRUE(up.became_candidate.empty());
+  // Switching to m = s makes exactly M_s the candidate set.
+  layer.update_mode(false, 0.0, true);
+  ASSERT_EQ(layer.mode(), TraversabilityMode::Semantic);
+  EXPECT_EQ(layer.pending_candidates().became_candidate.size(), n);
+}
+
+TEST(SemanticTraversability, BadInputsAreInputErrors) {
+  const BoxWorld w = testing::straight_stair();
+  VoxelMap map;
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  const SemanticView s = semantic_view(w, {-1.0, 0.0, kCameraHeight}, 0.0, kPitchDown, 5.0);
+  const DepthImageView depth{s.depth.data(), s.K.width, s.K.height};
+  const ImageView<uint8_t> mask{s.mask.data(), s.K.width, s.K.height};
+  const ImageView<uint8_t> small_mask{s.mask.data(), s.K.width / 2, s.K.height};
+  const DepthImageView small_depth{s.depth.data(), s.K.width, s.K.height - 1};
+  EXPECT_THROW(layer.update_semantic(map, depth, small_mask, s.K, s.T), InputError);
+  EXPECT_THROW(layer.update_semantic(map, small_depth, mask, s.K, s.T), InputError);
+  EXPECT_THROW(layer.update_semantic(map, depth, {}, s.K, s.T), InputError);
+  Pose nan_pose = s.T;
+  nan_pose.translation().x() = NAN;
+  EXPECT_THROW(layer.update_semantic(map, depth, mask, s.K, nan_pose), InputError);
+  EXPECT_NO_THROW(layer.update_semantic(map, depth, mask, s.K, s.T));
+}
+
+// ---------------------------------------------------------------- mode hysteresis
+
+/// A layer with one voxel only in M_g (`g`) and one only in M_s (`s`).
+struct TwoSourceLayer {
+  VoxelMap map;
+  TraversabilityLayer layer{TraversabilityConfig{}, map.geometry()};
+  VoxelIndex g{70, 60, -1};
+  VoxelIndex s{0, 0, -1};
+  TwoSourceLayer() {
+    const BoxWorld w = testing::cliff(0.0);  // flat floor at z = 0
+    const SemanticView view = semantic_view(w, {0.0, 0.0, 1.0}, 0.0, M_PI / 2, 5.0);  // looking down
+    const DepthImageView depth{view.depth.data(), view.K.width, view.K.height};
+    map.integrate_depth(depth, view.K, view.T);
+    layer.update_semantic(map, depth, {view.mask.data(), view.K.width, view.K.height}, view.K, view.T);
+    const std::vector<Vec3f> obstacle = {Vec3f(4.0f, 3.025f, 0.5f)};
+    layer.update_geometric(map, obstacle, Vec3(3.025, 3.025, 0.0));
+  }
+};
+
+TEST(TraversabilityMode, SetupHasDisjointSources) {
+  TwoSourceLayer t;
+  EXPECT_TRUE(t.layer.in_geometric(t.g));
+  EXPECT_FALSE(t.layer.in_semantic(t.g));
+  EXPECT_TRUE(t.layer.in_semantic(t.s));
+  EXPECT_FALSE(t.layer.in_geometric(t.s));
+  EXPECT_EQ(t.layer.mode(), TraversabilityMode::Geometric);
+  EXPECT_TRUE(t.layer.is_candidate(t.g));
+  EXPECT_FALSE(t.layer.is_candidate(t.s));
+}
+
+bool listed(const std::vector<VoxelIndex>& list, const VoxelIndex& v) {
+  return std::find(list.begin(), list.end(), v) != list.end();
+}
+
+TEST(TraversabilityMode, EnterNeedsNEnterConsecutiveStairFrames) {
+  TwoSourceLayer t;
+  TraversabilityLayer& l = t.layer;
+  ASSERT_EQ(l.config().n_enter, 3);
+  l.update_mode(true, 1.0, false);
+  l.update_mode(true, 1.0, false);
+  l.update_mode(false, 1.0, false);  // interrupted streak
+  l.update_mode(true, 1.0, false);
+  l.update_mode(true, 1.0, false);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Geometric);
+  EXPECT_TRUE(l.is_candidate(t.g));
+  const TraversabilityUpdate& up = l.update_mode(true, 1.0, false);  // third in a row
+  EXPECT_EQ(l.mode(), TraversabilityMode::Semantic);
+  EXPECT_FALSE(l.is_candidate(t.g));
+  EXPECT_TRUE(l.is_candidate(t.s));
+  EXPECT_TRUE(listed(up.lost_candidate, t.g));
+  EXPECT_TRUE(listed(up.became_candidate, t.s));
+  EXPECT_TRUE(up.updated.contains(t.g) && up.updated.contains(t.s));
+}
+
+TEST(TraversabilityMode, PlannerRequestSwitchesAtOnceAndHoldsTheMode) {
+  TwoSourceLayer t;
+  TraversabilityLayer& l = t.layer;
+  l.update_mode(false, 100.0, true);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Semantic);
+  EXPECT_TRUE(l.is_candidate(t.s));
+  // While the request stands, being far from stairs does not switch back.
+  for (int i = 0; i < 3 * l.config().n_exit; ++i) l.update_mode(false, 100.0, true);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Semantic);
+}
+
+TEST(TraversabilityMode, ExitNeedsNExitConsecutiveFarFrames) {
+  TwoSourceLayer t;
+  TraversabilityLayer& l = t.layer;
+  const int n_exit = l.config().n_exit;
+  const double far = l.config().stair_far_m + 0.1, near = l.config().stair_far_m - 0.1;
+  l.update_mode(false, near, true);
+  ASSERT_EQ(l.mode(), TraversabilityMode::Semantic);
+  for (int i = 0; i < n_exit - 1; ++i) l.update_mode(false, far, false);
+  l.update_mode(true, near, false);  // back near the stairs: the far streak restarts
+  for (int i = 0; i < n_exit - 1; ++i) l.update_mode(false, far, false);
+  l.update_mode(false, NAN, false);  // unknown distance counts as near
+  for (int i = 0; i < n_exit - 1; ++i) l.update_mode(false, far, false);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Semantic);
+  const TraversabilityUpdate& up = l.update_mode(false, far, false);  // n_exit-th far frame
+  EXPECT_EQ(l.mode(), TraversabilityMode::Geometric);
+  EXPECT_TRUE(l.is_candidate(t.g));
+  EXPECT_FALSE(l.is_candidate(t.s));
+  EXPECT_TRUE(listed(up.became_candidate, t.g));
+  EXPECT_TRUE(listed(up.lost_candidate, t.s));
+  // Re-entering needs a fresh streak of n_enter stair frames.
+  l.update_mode(true, far, false);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Geometric);
+  l.update_mode(true, far, false);
+  l.update_mode(true, far, false);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Semantic);
+}
+
+TEST(TraversabilityMode, StaticModeIgnoresHysteresisUntilSetMode) {
+  TwoSourceLayer t;
+  TraversabilityLayer& l = t.layer;
+  l.set_mode(TraversabilityMode::Static);
+  EXPECT_FALSE(l.is_candidate(t.g));
+  EXPECT_FALSE(l.is_candidate(t.s));
+  for (int i = 0; i < 5; ++i) l.update_mode(true, 0.0, true);
+  EXPECT_EQ(l.mode(), TraversabilityMode::Static);
+  l.set_mode(TraversabilityMode::Geometric);
+  EXPECT_TRUE(l.is_candidate(t.g));
+}
+
+TEST(TraversabilityMode, CandidateChangesAccumulateUntilApplyInflation) {
+  TwoSourceLayer t;
+  TraversabilityLayer& l = t.layer;
+  const size_t after_setup = l.pending_candidates().became_candidate.size();
+  ASSERT_GT(after_setup, 0u);  // the M_g ray cells
+  l.update_mode(false, 0.0, true);  // g -> s
+  l.update_mode(false, 10.0, false);
+  EXPECT_GE(l.pending_candidates().became_candidate.size(), after_setup + 1);
+  EXPECT_TRUE(listed(l.pending_candidates().lost_candidate, t.g));
+  IncrementalInflator inflator(InflatorConfig{}, t.map.geometry());
+  const InflationUpdate none;
+  const TraversableUpdate& trav = l.apply_inflation(inflator, l.pending_candidates(), none);
+  EXPECT_TRUE(l.pending_candidates().empty()) << "apply_inflation consumes the changes";
+  EXPECT_TRUE(l.is_traversable(t.s));
+  EXPECT_FALSE(l.is_traversable(t.g));
+  EXPECT_TRUE(listed(trav.became_traversable, t.s));
+  EXPECT_FALSE(listed(trav.became_traversable, t.g)) << "g became and lost candidacy before apply";
+}
+
+// ---------------------------------------------------------------- M_trav (Eq. 1)
+
+/// Reference M_trav: candidate and not inflated, over every flagged voxel.
+void expect_matches_reference(const TraversabilityLayer& layer, const IncrementalInflator& inflator) {
+  layer.for_each_flagged([&](const VoxelIndex& v, uint8_t f) {
+    const bool want = (f & TraversabilityLayer::kCandidate) && !inflator.is_inflated(v);
+    ASSERT_EQ(bool(f & TraversabilityLayer::kTraversable), want) << v.x << "," << v.y << "," << v.z;
+  });
+}
+
+TEST(TraversableSet, IncrementalPipelineRemovesInflatedVoxels) {
+  // Per frame: occupancy -> M_g -> O_inf (Eqs. 2-3) -> M_trav (Eq. 1).
+  const BoxWorld w = testing::room_with_table();
+  VoxelMap map;
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  IncrementalInflator inflator(InflatorConfig{}, map.geometry());
+  const CameraIntrinsics K = camera();
+  size_t added = 0;
+  for (double yaw : {0.0, M_PI / 2, M_PI, -M_PI / 2}) {
+    const Pose T = camera_pose(w.start + Vec3(0, 0, kCameraHeight), yaw, kPitchDown);
+    const std::vector<float> depth = w.render_depth(K, T, map.config().max_range_m);
+    const OccupancyUpdate& occ = map.integrate_depth({depth.data(), K.width, K.height}, K, T);
+    const TraversabilityUpdate& cand = layer.update_geometric(map, map.last_points_world(), w.start);
+    const InflationUpdate& inf = inflator.update(map, layer, occ, cand);
+    const TraversableUpdate& trav = layer.apply_inflation(inflator, cand, inf);
+    added += trav.became_traversable.size();
+    for (const VoxelIndex& v : trav.became_traversable) EXPECT_TRUE(trav.updated.contains(v));
+    EXPECT_TRUE(layer.pending_candidates().empty());
+    expect_matches_reference(layer, inflator);
+  }
+  EXPECT_GT(added, 5000u);
+  // The robot's floor is traversable; the floor under the table and next to
+  // the walls are not (the room's not_traversable probes).
+  EXPECT_TRUE(layer.is_traversable(map.geometry().index_of(Vec3(w.start - Vec3(0, 0, 1e-3)))));
+  for (const testing::Probe& p : w.not_traversable) {
+    const VoxelIndex v = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
+    EXPECT_FALSE(layer.is_traversable(v)) << p.what;
+  }
+  // No traversable voxel under the table top at all.
+  for (int j = -8; j <= 7; ++j)
+    for (int i = 8; i <= 31; ++i) EXPECT_FALSE(layer.is_traversable({i, j, -1})) << i << "," << j;
+}
+
+TEST(TraversableSet, StaticLabellingThroughInflation) {
+  // Static mode on a rasterised stair: treads stay traversable after
+  // inflation (they are candidates, so never sources), the floor by the side
+  // walls of the flight is removed.
+  const BoxWorld w = testing::straight_stair();
+  VoxelMap map;
+  const OccupancyUpdate& occ = map.mark_occupied(w.rasterize(map.geometry()));
+  const std::vector<VoxelIndex> occupied(occ.became_occupied.begin(), occ.became_occupied.end());
+  TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
+  IncrementalInflator inflator(InflatorConfig{}, map.geometry());
+  const std::vector<Vec3> seeds{w.start};
+  const TraversabilityUpdate& cand = layer.label_static(map, seeds);
+  OccupancyUpdate all;
+  all.became_occupied = occupied;
+  const InflationUpdate& inf = inflator.update(map, layer, all, cand);
+  layer.apply_inflation(inflator, cand, inf);
+  expect_matches_reference(layer, inflator);
+  for (const testing::Probe& p : w.tread_tops) {
+    const VoxelIndex top = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
+    const VoxelIndex v = map.is_occupied(top) ? top : VoxelIndex{top.x, top.y, top.z - 1};
+    EXPECT_TRUE(layer.is_traversable(v)) << p.what;
+  }
+  // Tread 3 (top 0.51 m) next to the flight's side wall (y = 0.475 m, 2.5 cm
+  // from it): a candidate, but inflated by the wall above it.
+  const VoxelIndex edge = map.geometry().index_of(Vec3(0.7, 0.475, 0.51 - 0.05));
+  ASSERT_TRUE(map.is_occupied(edge));
+  ASSERT_FALSE(map.is_occupied({edge.x, edge.y, edge.z + 1}));
+  EXPECT_TRUE(layer.is_candidate(edge));
+  EXPECT_FALSE(layer.is_traversable(edge));
+  // The open edge of the ground floor (no wall within the robot radius) stays.
+  const VoxelIndex open_edge = map.geometry().index_of(Vec3(-1.0, 1.475, -1e-3));
+  EXPECT_TRUE(layer.is_traversable(open_edge));
+}
+
+}  // namespace
+}  // namespace travexplorer
