@@ -27,8 +27,8 @@ Validation BuildingConfig::validate() const {
     return ConfigIssue{"BuildingConfig.stair_kinds", "must be empty or have num_floors - 1 entries (got " + std::to_string(stair_kinds.size()) + ")"};
   if (num_floors == 0 && !stair_kinds.empty())
     return ConfigIssue{"BuildingConfig.stair_kinds", "needs num_floors > 0"};
-  if (open_stair < -1 || (num_floors > 0 && open_stair >= std::max(1, num_floors - 1)))
-    return ConfigIssue{"BuildingConfig.open_stair", "must be -1 or a stair index (got " + std::to_string(open_stair) + ")"};
+  if (open_stair < -2 || (num_floors > 0 && open_stair >= std::max(1, num_floors - 1)))
+    return ConfigIssue{"BuildingConfig.open_stair", "must be -2 (none), -1 (draw) or a stair index (got " + std::to_string(open_stair) + ")"};
   return std::nullopt;
 }
 
@@ -49,7 +49,7 @@ constexpr double kStairWall = 0.1;    // stair side wall / parapet thickness
 constexpr double kHallDepth = 4.6;    // inner depth of the corridor strip holding the stairs
 constexpr double kStairMaxDepth = 2.8;  // stair footprint extent in y
 constexpr double kOpenOffset = 0.4;   // open stairs keep this gap to the south wall
-constexpr double kMargin = 0.8;       // free space before and after a stair in x
+constexpr double kMargin = 1.0;       // free space before and after a stair in x
 
 Box3 box(double x0, double y0, double z0, double x1, double y1, double z1) {
   return Box3(Vec3(std::min(x0, x1), std::min(y0, y1), std::min(z0, z1)),
@@ -217,7 +217,8 @@ class Generator {
   void plan_stairs(int floors) {
     const int n_stairs = floors - 1;
     if (n_stairs <= 0) return;
-    const int open_index = cfg_.open_stair >= 0 ? cfg_.open_stair : rng_.uniform_int(0, n_stairs - 1);
+    const int drawn = rng_.uniform_int(0, n_stairs - 1);
+    const int open_index = cfg_.open_stair == -1 ? drawn : cfg_.open_stair;
     for (int s = 0; s < n_stairs; ++s) {
       StairInfo st;
       st.kind = !cfg_.stair_kinds.empty() ? cfg_.stair_kinds[s] : StairKind(rng_.uniform_int(0, 2));

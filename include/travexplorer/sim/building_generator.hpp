@@ -45,8 +45,8 @@ struct BuildingConfig {
   double slab_thickness_m = 0.2;   ///< floor slab; ceiling height = floor_to_floor - slab
   /// Stair kind per floor transition (size num_floors - 1); empty draws them.
   std::vector<StairKind> stair_kinds;
-  /// Index of the stair that is open (no side walls); -1 draws one. Every
-  /// building with stairs has at least one open stair.
+  /// Index of the stair that is open (no side walls); -1 draws one, so every
+  /// building with stairs has at least one open stair; -2 makes none open.
   int open_stair = -1;
   /// Also make every other stair open (for tests of the open variants).
   bool all_stairs_open = false;
