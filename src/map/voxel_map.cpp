@@ -1,31 +1,100 @@
 #include "travexplorer/map/voxel_map.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstring>
+#include <limits>
 
 namespace travexplorer {
 
 namespace {
+
+constexpr uint32_t kNoSlot = 0xFFFFFFFFu;
+constexpr int kBlockBits = BlockGrid<VoxelMap::Cell>::kSide == 8 ? 3 : -1;
+static_assert(kBlockBits == 3, "scratch bit blocks assume 8^3 occupancy blocks");
+// Hit points are pushed this far along their ray so that a surface lying
+// exactly on a voxel boundary lands in the voxel of the solid behind it.
+constexpr double kHitPushM = 1e-4;
+constexpr int32_t kMaxIndex = 1 << 20;  // pack_index is unique below this
+
 float logit(double p) { return float(std::log(p / (1.0 - p))); }
 VoxelMap::Cell quantise(float l) {
   return VoxelMap::Cell(std::lround(std::clamp(l * VoxelMap::kScale, -32000.0f, 32000.0f)));
 }
+
+// Heap bytes malloc really uses for an n-byte request (glibc, 64-bit: 8-byte
+// header, 16-byte granularity, 32-byte minimum chunk).
+size_t heap_chunk_bytes(size_t n) {
+  if (n == 0) return 0;
+  return std::max<size_t>(32, (n + 8 + 15) & ~size_t(15));
+}
+template <typename T>
+size_t vector_bytes(const std::vector<T>& v) {
+  return heap_chunk_bytes(v.capacity() * sizeof(T));
+}
+
+// Applies a clamped log-odds delta (delta relative to 0 when unknown) and
+// records the state flip in `up`.
+inline void apply(VoxelMap::Cell& c, int delta, int l_min, int l_max, int l_occ,
+                  const VoxelIndex& v, OccupancyUpdate& up) {
+  const bool was_unknown = c == VoxelMap::kUnknown;
+  const bool was_occ = !was_unknown && c >= l_occ;
+  const int base = was_unknown ? 0 : int(c);
+  const VoxelMap::Cell next = VoxelMap::Cell(std::clamp(base + delta, l_min, l_max));
+  if (!was_unknown && next == c) return;
+  c = next;
+  up.updated.extend(v);
+  const bool occ = next >= l_occ;
+  if (occ && !was_occ) up.became_occupied.push_back(v);
+  else if (!occ && was_occ) up.became_unoccupied.push_back(v);
+  else if (!occ && was_unknown) up.became_free.push_back(v);
+}
+
+// Sets c to `value` (already clamped) and records the state flip.
+inline void assign(VoxelMap::Cell& c, VoxelMap::Cell value, int l_occ, const VoxelIndex& v,
+                   OccupancyUpdate& up) {
+  const bool was_unknown = c == VoxelMap::kUnknown;
+  if (!was_unknown && c == value) return;
+  const bool was_occ = !was_unknown && c >= l_occ;
+  c = value;
+  up.updated.extend(v);
+  const bool occ = value >= l_occ;
+  if (occ && !was_occ) up.became_occupied.push_back(v);
+  else if (!occ && was_occ) up.became_unoccupied.push_back(v);
+  else if (!occ && was_unknown) up.became_free.push_back(v);
+}
+
+inline int offset_in_block(int32_t x, int32_t y, int32_t z) {
+  return (x & 7) | ((y & 7) << 3) | ((z & 7) << 6);
+}
+inline bool test_and_set(uint64_t* words, int offset) {
+  const uint64_t bit = uint64_t(1) << (offset & 63);
+  uint64_t& w = words[offset >> 6];
+  const bool was = (w & bit) != 0;
+  w |= bit;
+  return was;
+}
+
 }  // namespace
 
 Validation VoxelMapConfig::validate() const {
   auto bad = [](const char* f, const std::string& m) { return ConfigIssue{std::string("VoxelMap.") + f, m}; };
+  auto num = [](double x) { return std::to_string(x); };
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
-    return bad("resolution_m", "must be > 0 (got " + std::to_string(resolution_m) + ")");
-  if (!(p_hit > 0.5 && p_hit < 1.0)) return bad("p_hit", "must be in (0.5, 1) (got " + std::to_string(p_hit) + ")");
-  if (!(p_miss > 0.0 && p_miss < 0.5)) return bad("p_miss", "must be in (0, 0.5) (got " + std::to_string(p_miss) + ")");
-  if (!(p_min > 0.0 && p_min < 0.5)) return bad("p_min", "must be in (0, 0.5) (got " + std::to_string(p_min) + ")");
-  if (!(p_max > 0.5 && p_max < 1.0)) return bad("p_max", "must be in (0.5, 1) (got " + std::to_string(p_max) + ")");
+    return bad("resolution_m", "must be finite and > 0 (got " + num(resolution_m) + ")");
+  if (!(p_hit > 0.5 && p_hit < 1.0)) return bad("p_hit", "must be in (0.5, 1) (got " + num(p_hit) + ")");
+  if (!(p_miss > 0.0 && p_miss < 0.5)) return bad("p_miss", "must be in (0, 0.5) (got " + num(p_miss) + ")");
+  if (!(p_min > 0.0 && p_min < 0.5)) return bad("p_min", "must be in (0, 0.5) (got " + num(p_min) + ")");
+  if (!(p_max > 0.5 && p_max < 1.0)) return bad("p_max", "must be in (0.5, 1) (got " + num(p_max) + ")");
   if (!(p_occupied > 0.5 && p_occupied <= p_max))
-    return bad("p_occupied", "must be in (0.5, p_max] (got " + std::to_string(p_occupied) + ")");
+    return bad("p_occupied", "must be in (0.5, p_max] (got " + num(p_occupied) + ")");
   if (!(max_range_m > 0.0) || !std::isfinite(max_range_m))
-    return bad("max_range_m", "must be finite and > 0 (got " + std::to_string(max_range_m) + ")");
+    return bad("max_range_m", "must be finite and > 0 (got " + num(max_range_m) + ")");
+  if (max_range_m > 1024.0 * resolution_m)
+    return bad("max_range_m", "must be <= 1024 * resolution_m (got " + num(max_range_m) + ")");
   if (!(min_range_m >= 0.0 && min_range_m < max_range_m))
-    return bad("min_range_m", "must be in [0, max_range_m) (got " + std::to_string(min_range_m) + ")");
+    return bad("min_range_m", "must be in [0, max_range_m) (got " + num(min_range_m) + ")");
   return std::nullopt;
 }
 
@@ -45,6 +114,11 @@ VoxelMap VoxelMap::clone() const {
   return out;
 }
 
+void VoxelMap::clear() {
+  cells_.clear();
+  update_.clear();
+}
+
 VoxelState VoxelMap::state(const VoxelIndex& v) const {
   const Cell c = cells_.get(v);
   if (c == kUnknown) return VoxelState::Unknown;
@@ -62,102 +136,356 @@ size_t VoxelMap::num_occupied() const {
   return n;
 }
 
-size_t VoxelMap::memory_bytes() const { return cells_.memory_bytes(); }
-
-namespace {
-// Applies a clamped log-odds delta and records state flips.
-template <typename Cell>
-void apply(Cell& c, int delta, Cell l_min, Cell l_max, Cell l_occ, const VoxelIndex& v,
-           OccupancyUpdate& up) {
-  const bool was_unknown = c == VoxelMap::kUnknown;
-  const bool was_occ = !was_unknown && c >= l_occ;
-  const int base = was_unknown ? 0 : int(c);
-  const Cell next = Cell(std::clamp(base + delta, int(l_min), int(l_max)));
-  if (!was_unknown && next == c) return;
-  c = next;
-  up.updated.extend(v);
-  const bool occ = next >= l_occ;
-  if (occ && !was_occ) up.became_occupied.push_back(v);
-  else if (!occ && was_occ) up.became_unoccupied.push_back(v);
-  else if (!occ && was_unknown) up.became_free.push_back(v);
+size_t VoxelMap::num_known() const {
+  size_t n = 0;
+  for_each_known([&](const VoxelIndex&, float) { ++n; });
+  return n;
 }
-}  // namespace
+
+size_t VoxelMap::occupancy_bytes() const {
+  // BlockGrid::memory_bytes counts payloads exactly; add each block's
+  // allocator chunk overhead (one heap allocation per block).
+  using Block = BlockGrid<Cell>::Block;
+  return cells_.memory_bytes() + cells_.num_blocks() * (heap_chunk_bytes(sizeof(Block)) - sizeof(Block));
+}
+
+double VoxelMap::bytes_per_allocated_voxel() const {
+  const size_t n = num_allocated_voxels();
+  return n == 0 ? 0.0 : double(occupancy_bytes()) / double(n);
+}
+
+size_t VoxelMap::memory_bytes() const {
+  return occupancy_bytes() + vector_bytes(update_.became_occupied) +
+         vector_bytes(update_.became_unoccupied) + vector_bytes(update_.became_free) +
+         vector_bytes(last_points_) + vector_bytes(rays_) + vector_bytes(representatives_) +
+         vector_bytes(pixel_x_) + vector_bytes(pixel_y_) + vector_bytes(scratch_dir_) +
+         vector_bytes(scratch_blocks_);
+}
 
 const OccupancyUpdate& VoxelMap::mark_occupied(std::span<const VoxelIndex> voxels) {
   update_.clear();
-  for (const VoxelIndex& v : voxels) apply(cells_.at(v), int(l_max_) * 4, l_min_, l_max_, l_occ_, v, update_);
+  for (const VoxelIndex& v : voxels) assign(cells_.at(v), l_max_, l_occ_, v, update_);
   return update_;
 }
 
 const OccupancyUpdate& VoxelMap::mark_free(std::span<const VoxelIndex> voxels) {
   update_.clear();
-  for (const VoxelIndex& v : voxels) apply(cells_.at(v), int(l_min_) * 4, l_min_, l_max_, l_occ_, v, update_);
+  for (const VoxelIndex& v : voxels) assign(cells_.at(v), l_min_, l_occ_, v, update_);
   return update_;
+}
+
+const OccupancyUpdate& VoxelMap::set_log_odds(const IndexBox& box, float log_odds) {
+  update_.clear();
+  if (box.empty()) return update_;
+  TRAVEXPLORER_ASSERT(std::isfinite(log_odds), "log-odds must be finite");
+  const Cell value = Cell(std::clamp(int(quantise(log_odds)), int(l_min_), int(l_max_)));
+  const VoxelIndex b0 = BlockGrid<Cell>::block_of(box.min), b1 = BlockGrid<Cell>::block_of(box.max);
+  for (int32_t bz = b0.z; bz <= b1.z; ++bz)
+    for (int32_t by = b0.y; by <= b1.y; ++by)
+      for (int32_t bx = b0.x; bx <= b1.x; ++bx) {
+        auto& block = cells_.allocate_block({bx, by, bz});
+        const int32_t x0 = std::max(box.min.x, bx << 3), x1 = std::min(box.max.x, (bx << 3) + 7);
+        const int32_t y0 = std::max(box.min.y, by << 3), y1 = std::min(box.max.y, (by << 3) + 7);
+        const int32_t z0 = std::max(box.min.z, bz << 3), z1 = std::min(box.max.z, (bz << 3) + 7);
+        for (int32_t z = z0; z <= z1; ++z)
+          for (int32_t y = y0; y <= y1; ++y)
+            for (int32_t x = x0; x <= x1; ++x)
+              assign(block.data[offset_in_block(x, y, z)], value, l_occ_, {x, y, z}, update_);
+      }
+  return update_;
+}
+
+// ---------------------------------------------------------------------------
+// Integration, in passes over one call's points:
+//  1. add_point: range-check every point; record a hit ray (end pushed
+//     kHitPushM along the ray) or, for integrate_points, a clipped ray ending
+//     at max range, with its end voxel.
+//  2. dedup_ray_ends: de-duplicate end voxels in per-block scratch bits (hits
+//     and clipped ends separately); the first ray into each distinct end voxel
+//     is its representative.
+//  3. free space: integrate_points casts one 3-D DDA ray per representative;
+//     integrate_depth projects every voxel of the view frustum into the image
+//     (carve_frustum). Both set miss bits.
+//  4. apply_scratch: one update per voxel, hits winning (miss & ~hit).
+// The scratch bits live in 8^3-voxel blocks found through a dense directory
+// over the call's block AABB (bounded by max_range_m), so marking a voxel is
+// an array access, not a hash lookup.
+
+void VoxelMap::begin_integration() {
+  update_.clear();
+  stats_ = IntegrationStats{};
+  last_points_.clear();
+  rays_.clear();
+  ray_box_ = IndexBox{};
+}
+
+void VoxelMap::add_point(const Vec3f& p_world, const Vec3& origin_world, bool keep_clipped) {
+  if (!p_world.allFinite()) return;
+  const Vec3 p = p_world.cast<double>();
+  const Vec3 d = p - origin_world;
+  const double len = d.norm();
+  if (!(len > 1e-9) || !std::isfinite(len) || len < config_.min_range_m) return;
+  ++stats_.valid_points;
+  const Vec3 dir = d / len;
+  Ray ray;
+  if (len <= config_.max_range_m) {
+    ray.end = (p + dir * kHitPushM).cast<float>();
+    ray.hit = 1;
+    ++stats_.hit_points;
+    last_points_.push_back(p_world);
+  } else {
+    ++stats_.clipped_points;
+    if (!keep_clipped) return;
+    ray.end = (origin_world + dir * config_.max_range_m).cast<float>();
+    ray.hit = 0;
+  }
+  ray.voxel = geometry_.index_of(ray.end);
+  ray_box_.extend(ray.voxel);
+  rays_.push_back(ray);
+}
+
+void VoxelMap::prepare_scratch(IndexBox box) {
+  box.extend(ray_box_);
+  dir_min_ = BlockGrid<Cell>::block_of(box.min);
+  const VoxelIndex dir_max = BlockGrid<Cell>::block_of(box.max);
+  dir_nx_ = dir_max.x - dir_min_.x + 1;
+  dir_ny_ = dir_max.y - dir_min_.y + 1;
+  dir_nz_ = dir_max.z - dir_min_.z + 1;
+  scratch_dir_.assign(size_t(dir_nx_) * size_t(dir_ny_) * size_t(dir_nz_), kNoSlot);
+  scratch_used_ = 0;
+}
+
+void VoxelMap::dedup_ray_ends() {
+  representatives_.clear();
+  VoxelIndex prev_voxel{INT32_MIN, INT32_MIN, INT32_MIN};
+  uint32_t prev_hit = 2;
+  for (uint32_t i = 0; i < uint32_t(rays_.size()); ++i) {
+    const Ray& ray = rays_[i];
+    if (ray.voxel == prev_voxel && ray.hit == prev_hit) continue;  // common: neighbour pixels
+    prev_voxel = ray.voxel;
+    prev_hit = ray.hit;
+    const VoxelIndex v = ray.voxel;
+    ScratchBlock& sb = scratch_blocks_[scratch_slot(BlockGrid<Cell>::block_of(v))];
+    const int off = offset_in_block(v.x, v.y, v.z);
+    if (!test_and_set(ray.hit ? sb.hit : sb.clip, off)) {
+      representatives_.push_back(i);
+      if (ray.hit) ++stats_.unique_hit_voxels;
+    }
+  }
+}
+
+uint32_t VoxelMap::scratch_slot(const VoxelIndex& block) {
+  const size_t lin = (size_t(block.z - dir_min_.z) * size_t(dir_ny_) + size_t(block.y - dir_min_.y)) *
+                         size_t(dir_nx_) +
+                     size_t(block.x - dir_min_.x);
+  uint32_t& s = scratch_dir_[lin];
+  if (s == kNoSlot) {
+    if (scratch_used_ == scratch_blocks_.size()) scratch_blocks_.emplace_back();
+    ScratchBlock& b = scratch_blocks_[scratch_used_];
+    std::memset(b.hit, 0, sizeof(b.hit) + sizeof(b.miss) + sizeof(b.clip));
+    b.block = block;
+    s = uint32_t(scratch_used_++);
+  }
+  return s;
+}
+
+void VoxelMap::cast_free_ray(const Vec3& o, const Ray& ray) {
+  // Amanatides-Woo traversal from the origin voxel to the end voxel, stepping
+  // exactly |di|+|dj|+|dk| times so rounding can never overshoot the end.
+  const double r = geometry_.resolution_m();
+  const VoxelIndex start = geometry_.index_of(o);
+  const VoxelIndex end = ray.voxel;
+  const Vec3 e = ray.end.cast<double>();
+  const Vec3 d = e - o;
+  int32_t c[3] = {start.x, start.y, start.z};
+  const int32_t last[3] = {end.x, end.y, end.z};
+  int step[3];
+  int remaining[3];
+  double t_max[3], t_delta[3];
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    remaining[a] = std::abs(last[a] - c[a]);
+    step[a] = last[a] > c[a] ? 1 : -1;
+    if (remaining[a] == 0 || d[a] == 0.0) {
+      t_max[a] = kInf;
+      t_delta[a] = kInf;
+      if (remaining[a] != 0) t_max[a] = 0.0;  // degenerate (rounding): still step there
+      continue;
+    }
+    const double boundary = (double(c[a]) + (step[a] > 0 ? 1.0 : 0.0)) * r;
+    t_max[a] = (boundary - o[a]) / d[a];
+    t_delta[a] = r / std::abs(d[a]);
+  }
+  int total = remaining[0] + remaining[1] + remaining[2];
+  // A hit ray stops before its end voxel (the end voxel gets the hit).
+  const int marked = ray.hit ? total : total + 1;
+  stats_.ray_steps += size_t(marked);
+  if (marked == 0) return;
+
+  VoxelIndex cur_block{c[0] >> kBlockBits, c[1] >> kBlockBits, c[2] >> kBlockBits};
+  uint64_t* miss = scratch_blocks_[scratch_slot(cur_block)].miss;
+  miss[offset_in_block(c[0], c[1], c[2]) >> 6] |= uint64_t(1) << (offset_in_block(c[0], c[1], c[2]) & 63);
+  for (int n = 1; n < marked; ++n) {
+    int a = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
+    c[a] += step[a];
+    if (--remaining[a] == 0) {
+      t_max[a] = kInf;
+    } else {
+      t_max[a] += t_delta[a];
+    }
+    const int32_t ba = c[a] >> kBlockBits;
+    const int32_t cb = a == 0 ? cur_block.x : (a == 1 ? cur_block.y : cur_block.z);
+    if (ba != cb) {
+      cur_block = {c[0] >> kBlockBits, c[1] >> kBlockBits, c[2] >> kBlockBits};
+      miss = scratch_blocks_[scratch_slot(cur_block)].miss;
+    }
+    const int off = offset_in_block(c[0], c[1], c[2]);
+    miss[off >> 6] |= uint64_t(1) << (off & 63);
+  }
+}
+
+void VoxelMap::apply_scratch() {
+  const int l_min = l_min_, l_max = l_max_, l_occ = l_occ_;
+  for (size_t s = 0; s < scratch_used_; ++s) {
+    const ScratchBlock& sb = scratch_blocks_[s];
+    uint64_t any = 0;
+    for (int w = 0; w < 8; ++w) any |= sb.hit[w] | sb.miss[w];
+    if (any == 0) continue;  // only a clipped-end marker
+    auto& block = cells_.allocate_block(sb.block);
+    for (int w = 0; w < 8; ++w) {
+      for (uint64_t bits = sb.hit[w]; bits != 0; bits &= bits - 1) {
+        const int off = w * 64 + std::countr_zero(bits);
+        apply(block.data[off], l_hit_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off),
+              update_);
+      }
+      for (uint64_t bits = sb.miss[w] & ~sb.hit[w]; bits != 0; bits &= bits - 1) {
+        const int off = w * 64 + std::countr_zero(bits);
+        apply(block.data[off], l_miss_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off),
+              update_);
+      }
+    }
+  }
+}
+
+void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K,
+                             DepthImageView depth, const IndexBox& frustum) {
+  // Visit the 8^3 blocks of the frustum's box; skip a block when its
+  // bounding sphere (around its voxel centres) is beyond max range, behind
+  // the camera or outside one of the four image-side planes; test each voxel
+  // centre of the others with the rule.
+  const double r = geometry_.resolution_m();
+  const double block_radius = 3.5 * r * std::sqrt(3.0) + 1e-9;
+  const Eigen::Matrix3d& Rt = rule.R_camera_world();
+  const Vec3& o = rule.origin();
+  const double max_reach = config_.max_range_m + block_radius;
+  // Inward normals of the side planes in the camera frame (u >= 0, u < W, v >= 0, v < H).
+  Vec3 normals[4] = {Vec3(1.0, 0.0, K.cx / K.fx), Vec3(-1.0, 0.0, (K.width - K.cx) / K.fx),
+                     Vec3(0.0, 1.0, K.cy / K.fy), Vec3(0.0, -1.0, (K.height - K.cy) / K.fy)};
+  for (Vec3& n : normals) n.normalize();
+  const VoxelIndex b0 = BlockGrid<Cell>::block_of(frustum.min), b1 = BlockGrid<Cell>::block_of(frustum.max);
+  for (int32_t bz = b0.z; bz <= b1.z; ++bz)
+    for (int32_t by = b0.y; by <= b1.y; ++by)
+      for (int32_t bx = b0.x; bx <= b1.x; ++bx) {
+        const Vec3 centre((double(bx * 8) + 4.0) * r, (double(by * 8) + 4.0) * r, (double(bz * 8) + 4.0) * r);
+        const Vec3 rel = centre - o;
+        if (rel.norm() > max_reach) continue;
+        const Vec3 pc = Rt * rel;
+        if (pc.z() < -block_radius) continue;
+        if (normals[0].dot(pc) < -block_radius || normals[1].dot(pc) < -block_radius ||
+            normals[2].dot(pc) < -block_radius || normals[3].dot(pc) < -block_radius)
+          continue;
+        ++stats_.blocks_tested;
+        uint64_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        for (int z = 0; z < 8; ++z)
+          for (int y = 0; y < 8; ++y)
+            for (int x = 0; x < 8; ++x) {
+              const VoxelIndex v{bx * 8 + x, by * 8 + y, bz * 8 + z};
+              if (rule.is_free(geometry_.center_of(v), depth)) {
+                const int off = x | (y << 3) | (z << 6);
+                bits[off >> 6] |= uint64_t(1) << (off & 63);
+              }
+            }
+        stats_.voxels_tested += 512;
+        uint64_t any = 0;
+        for (uint64_t w : bits) any |= w;
+        if (any == 0) continue;
+        uint64_t* miss = scratch_blocks_[scratch_slot({bx, by, bz})].miss;
+        for (int w = 0; w < 8; ++w) miss[w] |= bits[w];
+      }
 }
 
 const OccupancyUpdate& VoxelMap::integrate_points(std::span<const Vec3f> points_world,
                                                   const Vec3& origin_world) {
-  // Simple reference integration: one 3-D DDA per point; hits win over misses
-  // within one call (each voxel gets at most one update per call).
-  update_.clear();
-  last_points_.clear();
-  scratch_hits_.clear();
-  scratch_misses_.clear();
-  const double r = geometry_.resolution_m();
-  for (const Vec3f& pf : points_world) {
-    if (!pf.allFinite()) continue;
-    Vec3 p = pf.cast<double>();
-    Vec3 d = p - origin_world;
-    const double len = d.norm();
-    if (len < 1e-9) continue;
-    d /= len;
-    bool hit = true;
-    double end = len;
-    if (len > config_.max_range_m) {
-      hit = false;
-      end = config_.max_range_m;
-    } else if (len < config_.min_range_m) {
-      continue;
-    }
-    if (hit) {
-      last_points_.push_back(pf);
-      scratch_hits_.push_back(geometry_.index_of(Vec3(origin_world + d * (len + 1e-4))));
-    }
-    const int steps = int(std::ceil(end / (0.5 * r)));
-    for (int s = 0; s < steps; ++s)
-      scratch_misses_.push_back(geometry_.index_of(Vec3(origin_world + d * ((s + 0.5) * end / steps))));
-  }
-  auto dedup = [](std::vector<VoxelIndex>& v) {
-    std::sort(v.begin(), v.end());
-    v.erase(std::unique(v.begin(), v.end()), v.end());
-  };
-  dedup(scratch_hits_);
-  dedup(scratch_misses_);
-  for (const VoxelIndex& v : scratch_hits_) apply(cells_.at(v), l_hit_, l_min_, l_max_, l_occ_, v, update_);
-  for (const VoxelIndex& v : scratch_misses_) {
-    if (std::binary_search(scratch_hits_.begin(), scratch_hits_.end(), v)) continue;
-    apply(cells_.at(v), l_miss_, l_min_, l_max_, l_occ_, v, update_);
-  }
+  const double limit = double(kMaxIndex - 2 * 1024) * geometry_.resolution_m();
+  if (!origin_world.allFinite() || origin_world.cwiseAbs().maxCoeff() > limit)
+    throw InputError("VoxelMap::integrate_points: origin must be finite and within +-" +
+                     std::to_string(limit) + " m");
+  begin_integration();
+  for (const Vec3f& p : points_world) add_point(p, origin_world, /*keep_clipped=*/true);
+  if (rays_.empty()) return update_;
+  IndexBox origin_box;
+  origin_box.extend(geometry_.index_of(origin_world));
+  prepare_scratch(origin_box);
+  dedup_ray_ends();
+  stats_.rays_cast = representatives_.size();
+  for (uint32_t i : representatives_) cast_free_ray(origin_world, rays_[i]);
+  apply_scratch();
   return update_;
 }
 
 const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const CameraIntrinsics& K,
                                                  const Pose& T_world_camera) {
   ensure_valid_pose(T_world_camera, "VoxelMap::integrate_depth");
-  if (K.validate()) throw InputError("VoxelMap::integrate_depth: " + K.validate()->what());
+  if (Validation issue = K.validate()) throw InputError("VoxelMap::integrate_depth: " + issue->what());
   if (depth.width != K.width || depth.height != K.height || depth.data == nullptr)
     throw InputError("VoxelMap::integrate_depth: depth image is " + std::to_string(depth.width) + "x" +
-                     std::to_string(depth.height) + ", intrinsics expect " + std::to_string(K.width) +
-                     "x" + std::to_string(K.height));
-  std::vector<Vec3f> pts;
-  pts.reserve(depth.size());
-  for (int v = 0; v < depth.height; ++v)
+                     std::to_string(depth.height) + (depth.data ? "" : " (null data)") +
+                     ", intrinsics expect " + std::to_string(K.width) + "x" + std::to_string(K.height));
+  const Vec3 o = T_world_camera.translation();
+  const double limit = double(kMaxIndex - 2 * 1024) * geometry_.resolution_m();
+  if (o.cwiseAbs().maxCoeff() > limit)
+    throw InputError("VoxelMap::integrate_depth: camera position must be within +-" +
+                     std::to_string(limit) + " m");
+  begin_integration();
+  // Hits. Same per-pixel arithmetic as CameraIntrinsics::ray, hoisted per row/column.
+  pixel_x_.resize(size_t(K.width));
+  pixel_y_.resize(size_t(K.height));
+  for (int u = 0; u < K.width; ++u) pixel_x_[size_t(u)] = (double(u) + 0.5 - K.cx) / K.fx;
+  for (int v = 0; v < K.height; ++v) pixel_y_[size_t(v)] = (double(v) + 0.5 - K.cy) / K.fy;
+  bool any_valid = false;
+  for (int v = 0; v < depth.height; ++v) {
+    const float* row = depth.data + size_t(v) * size_t(depth.width);
+    const double y = pixel_y_[size_t(v)];
     for (int u = 0; u < depth.width; ++u) {
-      const float z = depth(u, v);
-      if (!std::isfinite(z) || z <= 0.0f) continue;
-      pts.push_back((T_world_camera * (K.ray(u, v) * z)).cast<float>());
+      const float z = row[u];
+      if (!(z > 0.0f) || !std::isfinite(z)) continue;  // NaN, inf, 0, negative: no measurement
+      any_valid = true;
+      add_point(depth_point_world(T_world_camera, Vec3(pixel_x_[size_t(u)], y, 1.0), z), o,
+                /*keep_clipped=*/false);
     }
-  return integrate_points(pts, T_world_camera.translation());
+  }
+  if (!any_valid) return update_;
+
+  // Free space: the box of the pyramid from the camera to z = max range
+  // through the image corners (it contains every voxel within max range that
+  // projects into the image), clipped to the max-range cube.
+  const double R = config_.max_range_m;
+  IndexBox frustum;
+  frustum.extend(geometry_.index_of(o));
+  for (double cu : {0.0, double(K.width)})
+    for (double cv : {0.0, double(K.height)}) {
+      const Vec3 corner_camera((cu - K.cx) / K.fx * R, (cv - K.cy) / K.fy * R, R);
+      frustum.extend(geometry_.index_of(Vec3(T_world_camera * corner_camera)));
+    }
+  const VoxelIndex lo = geometry_.index_of(Vec3(o - Vec3::Constant(R)));
+  const VoxelIndex hi = geometry_.index_of(Vec3(o + Vec3::Constant(R)));
+  frustum.min = {std::max(frustum.min.x, lo.x), std::max(frustum.min.y, lo.y), std::max(frustum.min.z, lo.z)};
+  frustum.max = {std::min(frustum.max.x, hi.x), std::min(frustum.max.y, hi.y), std::min(frustum.max.z, hi.z)};
+  prepare_scratch(frustum);
+  dedup_ray_ends();
+  carve_frustum(DepthFreeSpaceRule(K, T_world_camera, config_.min_range_m, R), K, depth, frustum);
+  apply_scratch();
+  return update_;
 }
 
 }  // namespace travexplorer
