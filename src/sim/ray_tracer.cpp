@@ -12,7 +12,6 @@ RayTracer::RayTracer(const Scene& scene) : scene_(&scene) {
     throw std::runtime_error("RayTracer: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   rtc_scene_ = rtcNewScene(device_);
   rtcSetSceneBuildQuality(rtc_scene_, RTC_BUILD_QUALITY_HIGH);
-  rtcSetSceneFlags(rtc_scene_, RTC_SCENE_FLAG_ROBUST);
   const auto& verts = scene.vertices();
   const auto& tris = scene.triangles();
   if (!tris.empty()) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <thread>
 
 namespace travexplorer::sim {
 
@@ -55,7 +56,12 @@ RgbdCamera::RgbdCamera(const RayTracer& tracer, const Config& config)
     const double jitter = 0.9 + 0.2 * double((uint32_t(inst.id) * 2654435761u) >> 24) / 255.0;
     for (int k = 0; k < 3; ++k) instance_colour_[inst.id][k] = uint8_t(std::clamp(base[k] * jitter, 0.0, 255.0));
   }
-  for (int i = 1; i < config_.num_threads; ++i) workers_.emplace_back([this, i] { worker(i); });
+  tri_normal_.resize(3 * scene.triangles().size());
+  for (uint32_t t = 0; t < scene.triangles().size(); ++t) {
+    const Vec3 nrm = scene.triangle_normal(t);
+    for (int k = 0; k < 3; ++k) tri_normal_[3 * t + k] = float(nrm[k]);
+  }
+  for (int i = 1; i < config_.num_threads; ++i) workers_.emplace_back([this] { worker(); });
 }
 
 RgbdCamera::~RgbdCamera() {
@@ -67,7 +73,7 @@ RgbdCamera::~RgbdCamera() {
   for (std::thread& t : workers_) t.join();
 }
 
-void RgbdCamera::worker(int thread_index) {
+void RgbdCamera::worker() {
   uint64_t seen = 0;
   for (;;) {
     {
@@ -76,12 +82,7 @@ void RgbdCamera::worker(int thread_index) {
       if (quit_) return;
       seen = generation_;
     }
-    render_rows(thread_index);
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      --pending_;
-    }
-    done_cv_.notify_one();
+    render_units(seen);
   }
 }
 
@@ -96,25 +97,37 @@ void RgbdCamera::render(const Pose& T_world_camera, RgbdFrame& frame) {
   frame_ = &frame;
   R_ = T_world_camera.linear().cast<float>();
   t_ = T_world_camera.translation().cast<float>();
+  const int units = (K_.height + kTileH - 1) / kTileH;
+  uint64_t gen = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    pending_ = int(workers_.size());
-    ++generation_;
+    gen = ++generation_;
+    units_done_.store(0, std::memory_order_relaxed);
+    work_.store(gen << 32, std::memory_order_release);  // publishes the frame state
   }
-  start_cv_.notify_all();
-  render_rows(0);
-  std::unique_lock<std::mutex> lock(mutex_);
-  done_cv_.wait(lock, [&] { return pending_ == 0; });
+  if (!workers_.empty()) start_cv_.notify_all();
+  render_units(gen);
+  // Threads take row pairs dynamically, so a descheduled worker costs at most
+  // the pair it holds; wait for those in flight.
+  while (units_done_.load(std::memory_order_acquire) < units) std::this_thread::yield();
   frame_ = nullptr;
 }
 
-void RgbdCamera::render_rows(int thread_index) {
-  // Packets of 16 rays cover 8x2 pixel tiles; pairs of rows are interleaved
-  // across threads so the load stays balanced.
-  constexpr int kTileW = 8, kTileH = 2;
+void RgbdCamera::render_units(uint64_t gen) {
+  const int units = (K_.height + kTileH - 1) / kTileH;
+  for (;;) {
+    uint64_t w = work_.load(std::memory_order_acquire);
+    if ((w >> 32) != gen || int(w & 0xffffffffu) >= units) return;
+    if (!work_.compare_exchange_weak(w, w + 1, std::memory_order_acq_rel)) continue;
+    render_unit(int(w & 0xffffffffu));
+    units_done_.fetch_add(1, std::memory_order_acq_rel);
+  }
+}
+
+void RgbdCamera::render_unit(int unit) {
+  // Packets of 16 rays cover 8x2 pixel tiles; a unit is one pair of rows.
   RgbdFrame& f = *frame_;
   const int W = K_.width, H = K_.height;
-  const int threads = config_.num_threads;
   const float fx_inv = float(1.0 / K_.fx), fy_inv = float(1.0 / K_.fy);
   const float cx = float(K_.cx), cy = float(K_.cy);
   const float tmax = float(config_.max_ray_m);
@@ -126,7 +139,8 @@ void RgbdCamera::render_rows(int thread_index) {
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   alignas(64) RTCRayHit16 rh;
   alignas(64) int valid[16];
-  for (int row0 = thread_index * kTileH; row0 < H; row0 += threads * kTileH) {
+  {
+    const int row0 = unit * kTileH;
     for (int col0 = 0; col0 < W; col0 += kTileW) {
       for (int k = 0; k < 16; ++k) {
         const int u = col0 + (k % kTileW), v = row0 + (k / kTileW);
@@ -165,20 +179,19 @@ void RgbdCamera::render_rows(int thread_index) {
         f.depth_m[p] = (z >= dmin && z <= dmax) ? z : nan;
         const int32_t id = tri_inst[rh.hit.primID[k]];
         f.instance[p] = id;
-        // Lambert with a headlight at the camera plus sky light, distance falloff.
-        const Vec3f dir(rh.ray.dir_x[k], rh.ray.dir_y[k], rh.ray.dir_z[k]);
-        Vec3f ng(rh.hit.Ng_x[k], rh.hit.Ng_y[k], rh.hit.Ng_z[k]);
-        const float ng_len = ng.norm();
-        const float dir_len = dir.norm();
-        float cos_view = ng_len > 0 ? std::abs(ng.dot(dir)) / (ng_len * dir_len) : 1.0f;
-        const float up = ng_len > 0 ? std::abs(ng.z()) / ng_len : 0.0f;
-        const float dist = z * dir_len;
-        const float light = (0.25f + 0.6f * cos_view + 0.15f * up) / (1.0f + 0.03f * dist * dist);
-        const float l = std::max(light, 0.12f);
+        // Lambert with a headlight at the camera plus sky light, distance
+        // falloff; fixed-point colour scaling (light in 1/256 units).
+        const float* n = &tri_normal_[3 * size_t(rh.hit.primID[k])];
+        const float dx = rh.ray.dir_x[k], dy = rh.ray.dir_y[k], dz = rh.ray.dir_z[k];
+        const float inv_len = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+        const float cos_view = std::abs(n[0] * dx + n[1] * dy + n[2] * dz) * inv_len;
+        const float dist2 = z * z / (inv_len * inv_len);
+        const float light = (0.25f + 0.6f * cos_view + 0.15f * std::abs(n[2])) / (1.0f + 0.03f * dist2);
+        const int li = std::max(int(light * 256.0f), 31);
         const auto& c = instance_colour_[id];
-        rgb[0] = uint8_t(std::min(255.0f, c[0] * l));
-        rgb[1] = uint8_t(std::min(255.0f, c[1] * l));
-        rgb[2] = uint8_t(std::min(255.0f, c[2] * l));
+        rgb[0] = uint8_t(std::min(255, (c[0] * li) >> 8));
+        rgb[1] = uint8_t(std::min(255, (c[1] * li) >> 8));
+        rgb[2] = uint8_t(std::min(255, (c[2] * li) >> 8));
       }
     }
   }

@@ -3,6 +3,7 @@
 /// small persistent thread pool). Habitat ObjectNav defaults: 640x480, HFOV
 /// 79 deg, depth range 0.0-5.0 m (the paper's; Habitat uses 0.5-5.0).
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
@@ -44,7 +45,8 @@ struct RgbdFrame {
 
 /// Pinhole RGB-D camera over a RayTracer. render() is not re-entrant (one
 /// frame at a time per camera); it allocates nothing once the frame buffers
-/// have their size.
+/// have their size. Row pairs are taken dynamically by the caller and the
+/// num_threads - 1 workers.
 class RgbdCamera {
  public:
   using Config = RgbdCameraConfig;
@@ -60,13 +62,16 @@ class RgbdCamera {
   void render(const Pose& T_world_camera, RgbdFrame& frame);
 
  private:
-  void render_rows(int thread_index);
-  void worker(int thread_index);
+  static constexpr int kTileW = 8, kTileH = 2;  // one 16-ray packet
+  void render_units(uint64_t generation);
+  void render_unit(int unit);
+  void worker();
 
   const RayTracer* tracer_;
   Config config_;
   CameraIntrinsics K_;
   std::vector<std::array<uint8_t, 3>> instance_colour_;
+  std::vector<float> tri_normal_;  // unit normal per triangle, xyz
   // The frame being rendered.
   RgbdFrame* frame_ = nullptr;
   Eigen::Matrix3f R_;
@@ -76,8 +81,9 @@ class RgbdCamera {
   std::mutex mutex_;
   std::condition_variable start_cv_, done_cv_;
   uint64_t generation_ = 0;
-  int pending_ = 0;
   bool quit_ = false;
+  std::atomic<uint64_t> work_{0};    // (generation << 32) | next row pair
+  std::atomic<int> units_done_{0};   // row pairs finished in this frame
 };
 
 }  // namespace travexplorer::sim
