@@ -22,24 +22,36 @@ std::string got(double v) { return "(got " + std::to_string(v) + ")"; }
 VoxelIndex column_key(int32_t x, int32_t y) { return {x, y >> 3, y & 7}; }
 
 /// Cached block access for spatially coherent loops: one hash lookup per
-/// block change instead of one per voxel. Allocates the block on first use.
+/// block change instead of one per voxel. get() never allocates; at()
+/// allocates the block on first use.
 template <typename T>
 class BlockCursor {
  public:
   explicit BlockCursor(BlockGrid<T>& grid) : grid_(grid) {}
+  T get(const VoxelIndex& v) {
+    load(v, false);
+    return block_ ? block_->data[BlockGrid<T>::offset_of(v)] : grid_.empty_value();
+  }
   T& at(const VoxelIndex& v) {
-    const VoxelIndex b = BlockGrid<T>::block_of(v);
-    if (block_ == nullptr || !(b == index_)) {
-      block_ = &grid_.allocate_block(b);
-      index_ = b;
-    }
+    load(v, true);
     return block_->data[BlockGrid<T>::offset_of(v)];
   }
 
  private:
+  void load(const VoxelIndex& v, bool allocate) {
+    const VoxelIndex b = BlockGrid<T>::block_of(v);
+    if (!valid_ || !(b == index_)) {
+      block_ = grid_.find_block(b);
+      index_ = b;
+      valid_ = true;
+    }
+    if (block_ == nullptr && allocate) block_ = &grid_.allocate_block(b);
+  }
+
   BlockGrid<T>& grid_;
   typename BlockGrid<T>::Block* block_ = nullptr;
   VoxelIndex index_;
+  bool valid_ = false;
 };
 
 // Bits of the label_static scratch byte.
@@ -298,7 +310,7 @@ const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap&
       const double len = d.norm();
       if (len < 1e-9 || len > max_range || len < min_range) continue;
       const VoxelIndex vox = geometry_.index_of(Vec3(origin + d / len * (len + 1e-4)));
-      if (flags_.get(vox) & kSemantic) continue;
+      if (flags.get(vox) & kSemantic) continue;
       if (!map.is_occupied(vox) || map.is_occupied({vox.x, vox.y, vox.z + 1})) continue;
       add_to_source(vox, flags.at(vox), kSemantic);
     }
