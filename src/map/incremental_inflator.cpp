@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 // How this realises Eqs. 2-3 of Sec. III-B exactly.
@@ -60,7 +61,7 @@ Validation InflatorConfig::validate(double resolution_m) const {
   if (!(min_height_m < max_height_m))
     return bad("min_height_m", "must be < max_height_m " + std::to_string(max_height_m) + got(min_height_m));
   const double rho = radius_xy_m / resolution_m;
-  if (rho > 140.0) return bad("radius_xy_m", "disc exceeds 65535 voxels at this resolution" + got(radius_xy_m));
+  if (rho > 100.0) return bad("radius_xy_m", "disc exceeds 32767 voxels at this resolution" + got(radius_xy_m));
   const double lo = std::ceil(min_height_m / resolution_m - kEps);
   const double hi = std::floor(max_height_m / resolution_m + kEps);
   if (lo > hi)
@@ -97,6 +98,7 @@ IncrementalInflator::IncrementalInflator(const Config& config, const GridGeometr
     : config_(config), geometry_(geometry) {
   if (Validation issue = config_.validate(geometry_.resolution_m())) throw ConfigError(*issue);
   kernel_ = InflationKernel::from(config_, geometry_.resolution_m());
+  disc_blocks_.resize(size_t(2 * kernel_.radius) / 8 + 2);
 }
 
 IncrementalInflator IncrementalInflator::clone() const {
@@ -178,55 +180,78 @@ void IncrementalInflator::remove_source(const VoxelIndex& s) {
   }
 }
 
-// Disc stage: row by row in x, one block pointer per run of up to 8 voxels.
-void IncrementalInflator::disc_add(int32_t x, int32_t y, int32_t z) {
+// Disc stage. A block row along x is 8 uint16 = 16 bytes, so each disc row
+// segment inside one block is a single masked 8-lane add; block pointers are
+// resolved once per disc and block column (lazily, so removals never
+// allocate and additions allocate only blocks the disc touches).
+namespace {
+typedef uint16_t Lanes __attribute__((vector_size(16)));  // one block row: 8 voxels along x
+
+struct LaneMasks {
+  Lanes mask[64];  // [lo * 8 + hi]: lanes lo..hi set to 1
+  LaneMasks() {
+    for (int lo = 0; lo < 8; ++lo)
+      for (int hi = 0; hi < 8; ++hi)
+        for (int l = 0; l < 8; ++l) mask[lo * 8 + hi][l] = (l >= lo && l <= hi) ? 1 : 0;
+  }
+};
+const LaneMasks kLaneMasks;
+
+bool any_lane(Lanes v) {
+  uint64_t w[2];
+  std::memcpy(w, &v, sizeof(w));
+  return (w[0] | w[1]) != 0;
+}
+}  // namespace
+
+template <bool kAdd>
+void IncrementalInflator::disc(int32_t x, int32_t y, int32_t z) {
+  const int32_t R = kernel_.radius;
   const int32_t bz = floor_div8(z);
   const int zoff = (z & 7) << 6;
-  const int32_t R = kernel_.radius;
+  const int32_t bx0 = floor_div8(x - R);
+  uint16_t** ptrs = disc_blocks_.data();
+  uint64_t resolved = 0;
+  int32_t current_by = INT32_MIN;
   for (int32_t dy = -R; dy <= R; ++dy) {
-    const int32_t w = kernel_.half_width[size_t(dy + R)];
     const int32_t yy = y + dy;
-    const int row = zoff | ((yy & 7) << 3);
     const int32_t by = floor_div8(yy);
-    for (int32_t x0 = x - w, x_hi = x + w; x0 <= x_hi;) {
-      const int32_t x1 = std::min(x_hi, (x0 | 7));
-      uint16_t* block = counts_cache_.get(counts_, floor_div8(x0), by, bz, true);
-      for (int32_t xx = x0; xx <= x1; ++xx) {
-        if (block[row | (xx & 7)]++ == 0) {
-          const VoxelIndex v{xx, yy, z};
-          update_.became_inflated.push_back(v);
-          update_.updated.extend(v);
-        }
+    if (by != current_by) {
+      current_by = by;
+      resolved = 0;
+    }
+    const int32_t w = kernel_.half_width[size_t(dy + R)];
+    const int32_t xl = x - w, xh = x + w;
+    const int row = zoff | ((yy & 7) << 3);
+    for (int32_t b = floor_div8(xl), b_hi = floor_div8(xh); b <= b_hi; ++b) {
+      const int32_t slot = b - bx0;
+      if (!(resolved >> slot & 1)) {
+        ptrs[slot] = counts_cache_.get(counts_, b, by, bz, kAdd);
+        resolved |= uint64_t(1) << slot;
+        if constexpr (!kAdd) TRAVEXPLORER_ASSERT(ptrs[slot] != nullptr, "coverage block of an inflated voxel is missing");
       }
-      x0 = x1 + 1;
+      const int lo = std::max(xl, b * 8) & 7, hi = std::min(xh, b * 8 + 7) & 7;
+      const Lanes m = kLaneMasks.mask[lo * 8 + hi];
+      uint16_t* cells = ptrs[slot] + row;
+      Lanes old;
+      std::memcpy(&old, cells, sizeof(Lanes));
+      const Lanes now = kAdd ? Lanes(old + m) : Lanes(old - m);
+      std::memcpy(cells, &now, sizeof(Lanes));
+      // Lanes that passed 0 <-> nonzero: changes of O_inf.
+      const Lanes flipped = Lanes(kAdd ? (old == 0) : (now == 0)) & m;
+      if (!any_lane(flipped)) continue;
+      for (int l = lo; l <= hi; ++l) {
+        if (!flipped[l]) continue;
+        const VoxelIndex v{b * 8 + l, yy, z};
+        (kAdd ? update_.became_inflated : update_.became_uninflated).push_back(v);
+        update_.updated.extend(v);
+      }
     }
   }
 }
 
-void IncrementalInflator::disc_remove(int32_t x, int32_t y, int32_t z) {
-  const int32_t bz = floor_div8(z);
-  const int zoff = (z & 7) << 6;
-  const int32_t R = kernel_.radius;
-  for (int32_t dy = -R; dy <= R; ++dy) {
-    const int32_t w = kernel_.half_width[size_t(dy + R)];
-    const int32_t yy = y + dy;
-    const int row = zoff | ((yy & 7) << 3);
-    const int32_t by = floor_div8(yy);
-    for (int32_t x0 = x - w, x_hi = x + w; x0 <= x_hi;) {
-      const int32_t x1 = std::min(x_hi, (x0 | 7));
-      uint16_t* block = counts_cache_.get(counts_, floor_div8(x0), by, bz, false);
-      TRAVEXPLORER_ASSERT(block != nullptr, "coverage block of an inflated voxel is missing");
-      for (int32_t xx = x0; xx <= x1; ++xx) {
-        if (--block[row | (xx & 7)] == 0) {
-          const VoxelIndex v{xx, yy, z};
-          update_.became_uninflated.push_back(v);
-          update_.updated.extend(v);
-        }
-      }
-      x0 = x1 + 1;
-    }
-  }
-}
+void IncrementalInflator::disc_add(int32_t x, int32_t y, int32_t z) { disc<true>(x, y, z); }
+void IncrementalInflator::disc_remove(int32_t x, int32_t y, int32_t z) { disc<false>(x, y, z); }
 
 const InflationUpdate& IncrementalInflator::inflate_full(const VoxelMap& map, const TraversabilityLayer& trav) {
   TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
@@ -242,17 +267,17 @@ const InflationUpdate& IncrementalInflator::inflate_full(const VoxelMap& map, co
 // path from the interleaved incremental one): (1) source bits, (2) column
 // counts of every source's z window, (3) the disc of every voxel with a
 // nonzero column count.
+//
+// The update lists only the difference to the previous state: before the
+// passes every count is replaced by kWasInflated (bit 15, free because discs
+// hold <= 32767 cells) or 0, so pass 3 reports only voxels that were not
+// inflated before, and a final sweep reports the ones no longer inflated.
 const InflationUpdate& IncrementalInflator::inflate_full(std::span<const VoxelIndex> sources) {
+  constexpr uint16_t kWasInflated = 0x8000;
   update_.clear();
-  counts_.for_each([&](const VoxelIndex& v, uint16_t& c) {
-    if (c == 0) return;
-    update_.became_uninflated.push_back(v);
-    update_.updated.extend(v);
-    c = 0;
-  });
-  columns_.for_each([](const VoxelIndex&, uint8_t& c) { c = 0; });
-  counts_cache_.reset();
-  columns_cache_.reset();
+  for (const auto& block : counts_.blocks())  // the grid's blocks are owned, mutable objects
+    for (uint16_t& c : block->data) c = c ? kWasInflated : 0;
+  for (const auto& block : columns_.blocks()) block->data.fill(0);
 
   // (1) Source bits (duplicates collapse).
   for (const VoxelIndex& s : sources)
@@ -279,6 +304,18 @@ const InflationUpdate& IncrementalInflator::inflate_full(std::span<const VoxelIn
   columns_.for_each([&](const VoxelIndex& v, uint8_t c) {
     if (c & kColumnMask) disc_add(v.x, v.y, v.z);
   });
+  // Voxels inflated before and not now.
+  for (const auto& block : counts_.blocks()) {
+    uint16_t* data = block->data.data();
+    for (int o = 0; o < BlockGrid<uint16_t>::kVoxelsPerBlock; ++o) {
+      if (!(data[o] & kWasInflated)) continue;
+      data[o] &= uint16_t(~kWasInflated);
+      if (data[o] != 0) continue;
+      const VoxelIndex v = BlockGrid<uint16_t>::voxel_of(block->index, o);
+      update_.became_uninflated.push_back(v);
+      update_.updated.extend(v);
+    }
+  }
   return update_;
 }
 

@@ -244,7 +244,7 @@ TEST(Esdf, InterpolationGradientMatchesFiniteDifferences) {
     EXPECT_NEAR(esdf.distance_m(g.center_of(v)), esdf.distance_m(v), 1e-12);
   // Away from the wall (+x) the distance grows with x: the gradient points away.
   Vec3 grad;
-  esdf.distance_m(Vec3(0.33, 0.01, 0.51), &grad);
+  (void)esdf.distance_m(Vec3(0.33, 0.01, 0.51), &grad);
   EXPECT_GT(grad.x(), 0.5);
 }
 

@@ -404,7 +404,11 @@ TEST_P(InflatorRandom, IncrementalEqualsFullAfterEveryStep) {
       check.for_each([&](const VoxelIndex& v) { ref_mismatches += reference.is_inflated(v) != inflator.is_inflated(v); });
       ASSERT_EQ(ref_mismatches, 0u) << "inflate_full differs at step " << step;
     }
-    if (step == 600) inflator.inflate_full(sources);  // continue incrementally from a full state
+    if (step == 600) {  // continue incrementally from a full state; nothing changes
+      const InflationUpdate& same = inflator.inflate_full(sources);
+      ASSERT_TRUE(same.empty());
+      ASSERT_TRUE(same.updated.empty());
+    }
     snapshot();
   }
 }
@@ -430,9 +434,26 @@ TEST(IncrementalInflator, CloneIsIndependentAndMemoryIsCompact) {
   a.inflate_full(wall);
   IncrementalInflator b = a.clone();
   std::vector<VoxelIndex> none;
-  b.inflate_full(none);
+  const InflationUpdate& cleared = b.inflate_full(none);
   EXPECT_TRUE(a.is_inflated({2, 10, 0}));
   EXPECT_FALSE(b.is_inflated({2, 10, 0}));
+  // The full update is the exact difference: every voxel a inflates, once.
+  EXPECT_TRUE(cleared.became_inflated.empty());
+  std::unordered_set<VoxelIndex> off(cleared.became_uninflated.begin(), cleared.became_uninflated.end());
+  EXPECT_EQ(off.size(), cleared.became_uninflated.size());
+  size_t inflated = 0;
+  a.counts().for_each([&](const VoxelIndex& v, uint16_t c) {
+    if (c == 0) return;
+    ++inflated;
+    EXPECT_TRUE(off.count(v));
+  });
+  EXPECT_EQ(off.size(), inflated);
+  // Half the wall back: only its new voxels are reported.
+  std::vector<VoxelIndex> half(wall.begin(), wall.begin() + 20 * 50);
+  const InflationUpdate& regrown = b.inflate_full(half);
+  EXPECT_TRUE(regrown.became_uninflated.empty());
+  EXPECT_FALSE(regrown.became_inflated.empty());
+  for (const VoxelIndex& v : regrown.became_inflated) EXPECT_TRUE(b.is_inflated(v));
   // 2 bytes of coverage + 1 byte of source bit / column count per voxel, plus
   // per-block headers and the hash tables.
   const double bytes_per_voxel = double(a.memory_bytes()) / double(a.num_allocated_voxels());

@@ -40,7 +40,7 @@ struct InflatorConfig {
   double min_height_m = 0.25;   ///< sources closer than this above a voxel do not inflate it (climbable: > max climb 0.2 m)
   double max_height_m = 0.88;   ///< downward range: sources up to the robot's height above a voxel inflate it
   /// Names the bad field; also refuses kernels the compact storage cannot hold
-  /// (more than 127 z layers or 65535 disc cells at this resolution).
+  /// (more than 127 z layers or 32767 disc cells at this resolution).
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
 
@@ -109,7 +109,8 @@ class BlockPointerCache {
 /// Storage (3 bytes per allocated voxel): a per-voxel byte holding the source
 /// bit (bit 7) and the column count (bits 0-6) = number of sources at
 /// (x, y, z + dz), dz in [dz_min, dz_max]; and a uint16 coverage count = number
-/// of disc cells d with a nonzero column count at v - d. The kernel is thus
+/// of disc cells d with a nonzero column count at v - d (bit 15 is scratch
+/// of inflate_full). The kernel is thus
 /// decomposed into a 1-D window along z and a disc in xy; v in O_inf iff its
 /// coverage count is nonzero. Not thread-safe; move-only, copy with clone().
 class IncrementalInflator {
@@ -140,8 +141,7 @@ class IncrementalInflator {
   /// Reference implementation: recomputes O_inf from scratch over the whole map.
   const InflationUpdate& inflate_full(const VoxelMap& map, const TraversabilityLayer& trav);
   /// Reference from an explicit source list (duplicates allowed). The returned
-  /// update lists every voxel inflated before (as became_uninflated) and after
-  /// (as became_inflated); consumers re-check is_inflated().
+  /// update lists exactly the voxels whose state differs from before the call.
   const InflationUpdate& inflate_full(std::span<const VoxelIndex> sources);
 
   /// v in O_inf.
@@ -169,6 +169,8 @@ class IncrementalInflator {
   void remove_source(const VoxelIndex& s);
   void disc_add(int32_t x, int32_t y, int32_t z);
   void disc_remove(int32_t x, int32_t y, int32_t z);
+  template <bool kAdd>
+  void disc(int32_t x, int32_t y, int32_t z);
 
   Config config_;
   GridGeometry geometry_;
@@ -178,6 +180,7 @@ class IncrementalInflator {
   internal::BlockPointerCache<uint16_t> counts_cache_;
   internal::BlockPointerCache<uint8_t> columns_cache_;
   InflationUpdate update_;
+  std::vector<uint16_t*> disc_blocks_;   ///< block pointers of one disc row band
   std::vector<VoxelIndex> pending_on_;   ///< listed voxels that are sources now
   std::vector<VoxelIndex> pending_off_;  ///< listed voxels that are not
   std::vector<VoxelIndex> sources_scratch_;  ///< inflate_full(map, trav)
