@@ -9,6 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <random>
+#include <set>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -251,6 +254,90 @@ TEST(GeometricTraversability, FramesAreDeduplicatedAndSteadyStateAllocatesNothin
     EXPECT_EQ(layer.memory_bytes(), bytes) << "steady state allocates nothing";
   }
   ::testing::Test::RecordProperty("update_geometric_640x480_ms", std::to_string(best_ms));
+}
+
+/// Obviously-correct M_g of one frame on an empty layer: a cell is crossed by
+/// a ray when the segment robot -> endpoint-cell centre passes through its
+/// interior (exact slab test over the segment's bounding box), entering it
+/// within max_ray_length_m; cells are taken in order of entry.
+std::set<std::pair<int, int>> reference_geometric(const VoxelMap& map, const std::vector<Vec3f>& points,
+                                                  const Vec3& robot, const TraversabilityConfig& c) {
+  const double r = map.geometry().resolution_m();
+  const int rx = int(std::floor(robot.x() / r)), ry = int(std::floor(robot.y() / r));
+  std::set<std::pair<int, int>> ends;
+  for (const Vec3f& p : points) {
+    if (!(p.z() > c.h_min_m && p.z() < c.h_max_m)) continue;  // robot on z = 0
+    Eigen::Vector2d q(p.x(), p.y());
+    const Eigen::Vector2d h = q - robot.head<2>();
+    q += 1e-4 * h.normalized();
+    const std::pair<int, int> e{int(std::floor(q.x() / r)), int(std::floor(q.y() / r))};
+    if (e != std::make_pair(rx, ry)) ends.insert(e);
+  }
+  auto blocked = [&](int i, int j) { return ends.count({i, j}) > 0 || band_occupied(map, i, j); };
+  std::set<std::pair<int, int>> out{{rx, ry}};
+  for (const auto& [ex, ey] : ends) {
+    const Eigen::Vector2d a = robot.head<2>(), b((ex + 0.5) * r, (ey + 0.5) * r);
+    const double len = (b - a).norm();
+    const Eigen::Vector2d d = (b - a) / len;
+    const double t_end = std::min(len, c.max_ray_length_m);
+    std::vector<std::pair<double, std::pair<int, int>>> crossed;
+    for (int j = std::min(ry, ey); j <= std::max(ry, ey); ++j)
+      for (int i = std::min(rx, ex); i <= std::max(rx, ex); ++i) {
+        double t0 = 0.0, t1 = len;
+        for (int axis = 0; axis < 2; ++axis) {
+          const double lo = (axis == 0 ? i : j) * r, hi = lo + r;
+          if (std::abs(d[axis]) < 1e-15) {
+            if (a[axis] <= lo || a[axis] >= hi) t1 = -1.0;
+            continue;
+          }
+          double ta = (lo - a[axis]) / d[axis], tb = (hi - a[axis]) / d[axis];
+          if (ta > tb) std::swap(ta, tb);
+          t0 = std::max(t0, ta);
+          t1 = std::min(t1, tb);
+        }
+        if (t1 > t0 && t0 <= t_end && !(i == ex && j == ey) && !(i == rx && j == ry))
+          crossed.push_back({t0, {i, j}});
+      }
+    std::sort(crossed.begin(), crossed.end());
+    for (const auto& [t, cell] : crossed) {
+      if (blocked(cell.first, cell.second)) {
+        if (c.penetrating) continue;
+        break;
+      }
+      out.insert(cell);
+    }
+  }
+  return out;
+}
+
+TEST(GeometricTraversability, MatchesExactReferenceOnRandomScenes) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> xy(-1.6, 1.6), robot_xy(-0.4, 0.4), z(0.0, 1.2);
+  std::uniform_int_distribution<int> cell(-35, 35), level(0, 22);
+  for (int trial = 0; trial < 24; ++trial) {
+    VoxelMap map;
+    std::vector<VoxelIndex> occupied;
+    for (int n = 0; n < 120; ++n) occupied.push_back({cell(rng), cell(rng), level(rng)});
+    map.mark_occupied(occupied);
+    std::vector<Vec3f> points;
+    for (int n = 0; n < 400; ++n) points.push_back(Vec3(xy(rng), xy(rng), z(rng)).cast<float>());
+    const Vec3 robot(robot_xy(rng), robot_xy(rng), 0.0);
+    TraversabilityConfig config;
+    config.penetrating = trial % 2 == 0;
+    config.max_ray_length_m = trial % 3 == 0 ? 1.0 : 5.0;
+    TraversabilityLayer layer(config, map.geometry());
+    layer.update_geometric(map, points, robot);
+    std::set<std::pair<int, int>> got;
+    layer.for_each_flagged([&](const VoxelIndex& v, uint8_t f) {
+      if (f & TraversabilityLayer::kGeometric) {
+        EXPECT_EQ(v.z, -1);
+        got.insert({v.x, v.y});
+      }
+    });
+    const std::set<std::pair<int, int>> want = reference_geometric(map, points, robot, config);
+    EXPECT_GT(want.size(), 20u);
+    EXPECT_EQ(got, want) << "trial " << trial << (config.penetrating ? " penetrating" : " non-penetrating");
+  }
 }
 
 TEST(GeometricTraversability, NonFiniteRobotIsAnInputError) {
