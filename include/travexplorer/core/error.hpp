@@ -45,10 +45,17 @@ class InputError : public std::runtime_error {
  private:
   static std::string compose(const std::string& file, int line, const std::string& field,
                              const std::string& message) {
-    std::string out = file;
-    if (line > 0) out += ":" + std::to_string(line);
-    if (!field.empty()) out += (out.empty() ? "" : ": ") + field;
-    return out + (out.empty() ? "" : ": ") + message;
+    std::string out;
+    out.reserve(file.size() + field.size() + message.size() + 16);
+    out.append(file);
+    if (line > 0) out.append(":").append(std::to_string(line));
+    if (!field.empty()) {
+      if (!out.empty()) out.append(": ");
+      out.append(field);
+    }
+    if (!out.empty()) out.append(": ");
+    out.append(message);
+    return out;
   }
 };
 
