@@ -68,6 +68,7 @@ class Agent {
 
   [[nodiscard]] const AgentState& state() const { return state_; }
   [[nodiscard]] const Config& config() const { return config_; }
+  [[nodiscard]] const RayTracer& tracer() const { return *tracer_; }
   /// Ground-truth pose of the base frame (origin at the feet, x forward, z up).
   [[nodiscard]] Pose T_world_base() const;
   /// Odometry pose relative to the reset pose (the paper's T_t); noisy when configured.
