@@ -204,10 +204,11 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
     // 1e-4 m along the view ray) take the cell just behind it, seen from the robot.
     double px = double(p.x()), py = double(p.y());
     const double hx = px - robot_support_world.x(), hy = py - robot_support_world.y();
-    const double hl = std::hypot(hx, hy);
-    if (hl > 1e-9) {
-      px += 1e-4 * hx / hl;
-      py += 1e-4 * hy / hl;
+    const double hl2 = hx * hx + hy * hy;
+    if (hl2 > 1e-18) {
+      const double push = 1e-4 / std::sqrt(hl2);
+      px += push * hx;
+      py += push * hy;
     }
     const int32_t x = int32_t(std::floor(px * inv));
     const int32_t y = int32_t(std::floor(py * inv));
@@ -223,16 +224,27 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
   const VoxelIndex robot_cell{robot.x, robot.y, k_r};
   add_to_source(robot_cell, flags.at(robot_cell), kGeometric);
 
+  // Column test straight on the map's blocks: one lookup per 8 voxels of the band.
+  using MapGrid = BlockGrid<VoxelMap::Cell>;
+  const VoxelMap::Cell occupied = map.cell_occupied();
+  auto band_occupied = [&](int32_t x, int32_t y) {
+    for (int32_t k0 = band_lo; k0 <= band_hi;) {
+      const int32_t k1 = std::min(band_hi, k0 | MapGrid::kMask);
+      if (const MapGrid::Block* b = map.cells().find_block(MapGrid::block_of({x, y, k0}))) {
+        for (int32_t k = k0; k <= k1; ++k) {
+          const VoxelMap::Cell c = b->data[MapGrid::offset_of({x, y, k})];
+          if (c != VoxelMap::kUnknown && c >= occupied) return true;
+        }
+      }
+      k0 = k1 + 1;
+    }
+    return false;
+  };
   auto blocked = [&](int32_t x, int32_t y) {
     ColumnStamp& s = columns.at(column_key(x, y));
     if (s.column_frame != frame_) {
       s.column_frame = frame_;
-      s.blocked = 0;
-      for (int32_t k = band_lo; k <= band_hi; ++k)
-        if (map.is_occupied({x, y, k})) {
-          s.blocked = 1;
-          break;
-        }
+      s.blocked = band_occupied(x, y) ? 1 : 0;
     }
     return s.blocked != 0;
   };
@@ -242,7 +254,7 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
   const double x0 = robot_support_world.x(), y0 = robot_support_world.y();
   for (const VoxelIndex& e : endpoints_) {
     double dx = (e.x + 0.5) * r - x0, dy = (e.y + 0.5) * r - y0;
-    const double len = std::hypot(dx, dy);
+    const double len = std::sqrt(dx * dx + dy * dy);
     if (len < 1e-12) continue;
     dx /= len;
     dy /= len;
@@ -304,12 +316,13 @@ const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap&
       if (traversable_mask(u, v) == 0) continue;
       const float z = depth(u, v);
       if (!std::isfinite(z) || z <= 0.0f) continue;
-      // Same arithmetic as VoxelMap::integrate_depth/integrate_points.
-      const Vec3f pf = (T_world_camera * (K.ray(u, v) * z)).cast<float>();
-      const Vec3 d = pf.cast<double>() - origin;
+      // The hit voxel exactly as VoxelMap::integrate_depth finds it: the
+      // point pushed 1e-4 m along the ray, rounded to float.
+      const Vec3 p = depth_point_world(T_world_camera, K.ray(u, v), z).cast<double>();
+      const Vec3 d = p - origin;
       const double len = d.norm();
-      if (len < 1e-9 || len > max_range || len < min_range) continue;
-      const VoxelIndex vox = geometry_.index_of(Vec3(origin + d / len * (len + 1e-4)));
+      if (!(len > 1e-9) || len > max_range || len < min_range) continue;
+      const VoxelIndex vox = geometry_.index_of(Vec3f((p + d / len * 1e-4).cast<float>()));
       if (flags.get(vox) & kSemantic) continue;
       if (!map.is_occupied(vox) || map.is_occupied({vox.x, vox.y, vox.z + 1})) continue;
       add_to_source(vox, flags.at(vox), kSemantic);
