@@ -156,7 +156,9 @@ TEST(GeometricTraversability, RoomWithTable) {
   // Every floor cell between the robot and the walls is in M_g, except under the table.
   for (int j = -50; j <= 49; ++j)
     for (int i = -50; i <= 49; ++i)
-      if (!under_table(i, j)) ASSERT_TRUE(layer.in_geometric({i, j, -1})) << i << "," << j;
+      if (!under_table(i, j)) {
+        ASSERT_TRUE(layer.in_geometric({i, j, -1})) << i << "," << j;
+      }
   // Walls (their columns are in the band) and everything outside the room are not.
   for (int j = -55; j <= 55; ++j)
     for (int i : {-52, -51, 50, 51, 53}) EXPECT_FALSE(layer.in_geometric({i, j, -1})) << i << "," << j;
@@ -217,8 +219,12 @@ TEST(GeometricTraversability, PenetratingPassesALowObstacleNonPenetratingStops) 
     for (int j = -6; j <= 6; ++j)
       for (int i = -20; i <= 49; ++i) {
         const bool g = layer.in_geometric({i, j, -1});
-        if (on_box(i, j) && band_occupied(map, i, j)) EXPECT_FALSE(g) << i << "," << j;
-        if (in_front(i, j)) EXPECT_TRUE(g) << i << "," << j;
+        if (on_box(i, j) && band_occupied(map, i, j)) {
+          EXPECT_FALSE(g) << i << "," << j;
+        }
+        if (in_front(i, j)) {
+          EXPECT_TRUE(g) << i << "," << j;
+        }
         if (behind(i, j)) {
           ++n_behind;
           n_behind_marked += g;
@@ -385,7 +391,9 @@ TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
   for (int t = 0; t < 4; ++t) {
     const testing::Probe& p = w.tread_tops[size_t(t)];
     const VoxelIndex v = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
-    if (t < 3) EXPECT_TRUE(layer.in_semantic(v)) << p.what;
+    if (t < 3) {
+      EXPECT_TRUE(layer.in_semantic(v)) << p.what;
+    }
     EXPECT_FALSE(layer.is_candidate(v)) << "mode g: M_s is not the candidate set";
     int surface = 0;
     for (int j = -9; j <= 9; ++j)
@@ -410,10 +418,11 @@ TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
     EXPECT_TRUE(map.is_occupied(v));
     EXPECT_FALSE(map.is_occupied({v.x, v.y, v.z + 1}));
     const Vec3 c = map.geometry().center_of(v);
-    for (const testing::Box& b : w.boxes)
-      if (b.label == "wall")
-        EXPECT_FALSE(c.x() > b.min.x() && c.x() < b.max.x() && c.y() > b.min.y() && c.y() < b.max.y())
-            << "wall voxel in M_s at " << c.transpose();
+    for (const testing::Box& b : w.boxes) {
+      if (b.label != "wall") continue;
+      EXPECT_FALSE(c.x() > b.min.x() && c.x() < b.max.x() && c.y() > b.min.y() && c.y() < b.max.y())
+          << "wall voxel in M_s at " << c.transpose();
+    }
   });
   EXPECT_GT(n, 300u);
   EXPECT_TRUE(up.became_candidate.empty());

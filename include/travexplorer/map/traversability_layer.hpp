@@ -201,6 +201,7 @@ class TraversabilityLayer {
   static constexpr uint8_t kTraversable = 1 << 4; ///< in M_trav
   [[nodiscard]] const BlockGrid<uint8_t>& flags() const { return flags_; }
 
+ private:
   /// Per-frame state of one 2-D support-plane cell (update_geometric scratch).
   struct ColumnStamp {
     uint32_t cast_frame = 0;    ///< frame in which a ray to this cell was cast
@@ -208,7 +209,6 @@ class TraversabilityLayer {
     uint8_t blocked = 0;
   };
 
- private:
   [[nodiscard]] uint8_t mode_bit() const;
   void add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit);
   void set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate);
