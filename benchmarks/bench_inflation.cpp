@@ -12,8 +12,8 @@
 //   The change of size n: a partition 2 voxels thick and 32 voxels (1.6 m)
 //   tall, n / 64 voxels long along x at the centre line of a room row near the
 //   map centre (it runs through the doors, so all n voxels flip). Each
-//   iteration alternately removes and re-adds it (untimed VoxelMap edit, timed
-//   inflator update), so the state stays bounded.
+//   iteration alternately adds and removes it (timed: the inflator update with
+//   its VoxelMap/candidate lookups), so the state stays bounded.
 //   Sizes: 20x20x6, 40x40x10, 80x80x12 m; n = 64 ... 16384 (x4) in 40x40x10.
 // Run: build/benchmarks/bench_inflation --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 
@@ -36,16 +36,19 @@ constexpr int kWallTop = 50;     // 2.5 m
 constexpr int kDoorTop = 40;     // 2 m
 constexpr int kDoorLo = 40, kDoorHi = 60;  // door at 2 .. 3 m of each 5 m segment
 constexpr int kLevel = 60;       // 3 m
+constexpr int kMaxN = 16384;     // largest change
 
 struct Scene {
   explicit Scene(int size_m, int height_m)
       : n_xy(int(size_m / kRes)), levels(height_m / 3), rooms(n_xy / kRoom),
         inflator(InflatorConfig{}, GridGeometry(kRes)) {}
   int n_xy, levels, rooms;
-  VoxelMap map{VoxelMapConfig{}};
+  VoxelMap map{VoxelMapConfig{}};             ///< the building
+  VoxelMap with_partition{VoxelMapConfig{}};  ///< the building plus the largest partition
   BlockGrid<uint8_t> candidates{0};
   IncrementalInflator inflator;
   std::vector<VoxelIndex> scratch;
+  size_t sources = 0;  ///< at the last full re-inflation
   IndexBox box;
 
   [[nodiscard]] bool is_source(const VoxelIndex& v) const { return map.is_occupied(v) && !candidates.get(v); }
@@ -58,6 +61,19 @@ struct Scene {
     return (inner(x) && mid(y)) || (inner(y) && mid(x));
   }
 };
+
+// The partition of n voxels on the ground level near the map centre.
+std::vector<VoxelIndex> partition(const Scene& s, int n) {
+  const int length = n / 64;
+  const int room = s.rooms / 2;
+  const int y0 = room * kRoom + kRoom / 2;
+  const int x0 = room * kRoom + 10;
+  std::vector<VoxelIndex> out;
+  for (int z = 0; z < 32; ++z)
+    for (int y = y0; y < y0 + 2; ++y)
+      for (int x = x0; x < x0 + length; ++x) out.push_back({x, y, z});
+  return out;
+}
 
 void flush(Scene& s) {
   s.map.mark_occupied(s.scratch);
@@ -84,8 +100,12 @@ std::unique_ptr<Scene> build_scene(int size_m, int height_m) {
   s->map.for_each_occupied([&](const VoxelIndex& v) {
     if (!s->candidates.get(v)) s->scratch.push_back(v);
   });
+  s->with_partition = s->map.clone();
+  s->with_partition.mark_occupied(partition(*s, kMaxN));
   s->inflator.inflate_full(s->scratch);
+  s->inflator.shrink_buffers();  // the first full update lists every inflated voxel
   s->scratch.clear();
+  s->scratch.shrink_to_fit();
   return s;
 }
 
@@ -96,59 +116,46 @@ Scene& scene(int size_m) {
   return *slot;
 }
 
-// The partition of n voxels on the ground level near the map centre.
-std::vector<VoxelIndex> partition(const Scene& s, int n) {
-  const int length = n / 64;
-  const int room = s.rooms / 2;
-  const int y0 = room * kRoom + kRoom / 2;
-  const int x0 = room * kRoom + 10;
-  std::vector<VoxelIndex> out;
-  for (int z = 0; z < 32; ++z)
-    for (int y = y0; y < y0 + 2; ++y)
-      for (int x = x0; x < x0 + length; ++x) out.push_back({x, y, z});
-  return out;
-}
-
-const OccupancyUpdate& toggle(Scene& s, const std::vector<VoxelIndex>& patch, bool& present) {
-  const OccupancyUpdate& up = present ? s.map.mark_free(patch) : s.map.mark_occupied(patch);
+// Adds or removes the partition. The occupancy edit is precomputed: `map`
+// is the building without it and `with_partition` the building with the
+// largest one, so the predicate reads a real VoxelMap in either state and the
+// timed loop needs no untimed map edit (PauseTiming costs microseconds in a
+// VM). Only voxels of `patch` are listed, so `with_partition` stands for the
+// building plus exactly this patch.
+const InflationUpdate& toggle(Scene& s, const std::vector<VoxelIndex>& patch, bool& present) {
   present = !present;
-  return up;
+  const VoxelMap& map = present ? s.with_partition : s.map;
+  return s.inflator.update({patch}, [&](const VoxelIndex& v) { return map.is_occupied(v) && !s.candidates.get(v); });
 }
 
-const InflationUpdate& incremental(Scene& s, const OccupancyUpdate& up) {
-  return s.inflator.update({up.became_occupied, up.became_unoccupied},
-                           [&](const VoxelIndex& v) { return s.is_source(v); });
-}
-
-void full(Scene& s) {
+void full(Scene& s, bool present) {
+  const VoxelMap& map = present ? s.with_partition : s.map;
   s.scratch.clear();
-  s.map.for_each_occupied([&](const VoxelIndex& v) {
+  map.for_each_occupied([&](const VoxelIndex& v) {
     if (!s.candidates.get(v)) s.scratch.push_back(v);
   });
   s.inflator.inflate_full(s.scratch);
+  s.sources = s.scratch.size();
+  s.scratch.clear();
+  s.scratch.shrink_to_fit();
 }
 
 void restore(Scene& s, const std::vector<VoxelIndex>& patch, bool present) {
-  if (!present) return;
-  incremental(s, toggle(s, patch, present));
+  if (present) toggle(s, patch, present);
 }
 
 void run_incremental(benchmark::State& state, Scene& s, int n) {
   const std::vector<VoxelIndex> patch = partition(s, n);
   bool present = false;
-  size_t flips = 0, changes = 0, iterations = 0;
+  size_t changes = 0, iterations = 0;
   for (auto _ : state) {
-    state.PauseTiming();
-    const OccupancyUpdate& up = toggle(s, patch, present);
-    state.ResumeTiming();
-    const InflationUpdate& inf = incremental(s, up);
+    const InflationUpdate& inf = toggle(s, patch, present);
     benchmark::DoNotOptimize(inf.became_inflated.data());
-    flips += up.became_occupied.size() + up.became_unoccupied.size();
     changes += inf.became_inflated.size() + inf.became_uninflated.size();
     ++iterations;
   }
   restore(s, patch, present);
-  state.counters["changed_voxels"] = double(flips) / double(iterations);
+  state.counters["changed_voxels"] = double(patch.size());
   state.counters["inflation_changes"] = double(changes) / double(iterations);
   state.SetComplexityN(n);
 }
@@ -162,13 +169,11 @@ void BM_InflateFull(benchmark::State& state) {
   const std::vector<VoxelIndex> patch = partition(s, int(state.range(0)));
   bool present = false;
   for (auto _ : state) {
-    state.PauseTiming();
-    toggle(s, patch, present);
-    state.ResumeTiming();
-    full(s);
+    present = !present;
+    full(s, present);
   }
-  restore(s, patch, present);
-  state.counters["sources"] = double(s.scratch.size());
+  if (present) full(s, false);
+  state.counters["sources"] = double(s.sources);
 }
 BENCHMARK(BM_InflateFull)->RangeMultiplier(4)->Range(64, 16384)->Unit(benchmark::kMillisecond)->Iterations(2);
 
@@ -181,14 +186,18 @@ void BM_InflateIncrementalMapSize(benchmark::State& state) {
   state.counters["occupancy_B_per_voxel"] = double(s.map.memory_bytes()) / voxels;
   state.counters["inflator_B_per_voxel"] =
       double(s.inflator.memory_bytes()) / double(s.inflator.num_allocated_voxels());
+  // Occupancy + candidates (stand-in for the traversability byte) + inflator,
+  // per allocated occupancy voxel (the ESDF adds ~2.1: BM_EsdfUpdate).
+  state.counters["stack_B_per_map_voxel"] =
+      double(s.map.memory_bytes() + s.candidates.memory_bytes() + s.inflator.memory_bytes()) / voxels;
 }
 BENCHMARK(BM_InflateIncrementalMapSize)->Arg(20)->Arg(40)->Arg(80)->Unit(benchmark::kMicrosecond);
 
 // Full re-inflation across map sizes (slow on the largest map: one iteration).
 void BM_InflateFullMapSize(benchmark::State& state) {
   Scene& s = scene(int(state.range(0)));
-  for (auto _ : state) full(s);
-  state.counters["sources"] = double(s.scratch.size());
+  for (auto _ : state) full(s, false);
+  state.counters["sources"] = double(s.sources);
 }
 BENCHMARK(BM_InflateFullMapSize)->Arg(20)->Arg(40)->Arg(80)->Unit(benchmark::kMillisecond)->Iterations(1);
 
@@ -205,7 +214,7 @@ void BM_EsdfUpdate(benchmark::State& state) {
   size_t changed = 0, volume = 0, iterations = 0;
   for (auto _ : state) {
     state.PauseTiming();
-    const InflationUpdate& inf = incremental(s, toggle(s, patch, present));
+    const InflationUpdate& inf = toggle(s, patch, present);
     state.ResumeTiming();
     const EsdfUpdate& up = esdf.update(s.inflator, inf);
     changed += up.changed.size();

@@ -1,9 +1,14 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <string>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 // How this realises Eqs. 2-3 of Sec. III-B exactly.
 //
@@ -98,7 +103,7 @@ IncrementalInflator::IncrementalInflator(const Config& config, const GridGeometr
     : config_(config), geometry_(geometry) {
   if (Validation issue = config_.validate(geometry_.resolution_m())) throw ConfigError(*issue);
   kernel_ = InflationKernel::from(config_, geometry_.resolution_m());
-  disc_blocks_.resize(size_t(2 * kernel_.radius) / 8 + 2);
+  build_disc_plans();
 }
 
 IncrementalInflator IncrementalInflator::clone() const {
@@ -106,6 +111,17 @@ IncrementalInflator IncrementalInflator::clone() const {
   out.counts_ = counts_.clone();
   out.columns_ = columns_.clone();
   return out;
+}
+
+void IncrementalInflator::shrink_buffers() {
+  for (std::vector<VoxelIndex>* v : {&update_.became_inflated, &update_.became_uninflated, &pending_on_,
+                                     &pending_off_, &sources_scratch_}) {
+    v->clear();
+    v->shrink_to_fit();
+  }
+  update_.updated = IndexBox{};
+  block_scratch_.clear();
+  block_scratch_.shrink_to_fit();
 }
 
 size_t IncrementalInflator::memory_bytes() const {
@@ -197,56 +213,91 @@ struct LaneMasks {
 };
 const LaneMasks kLaneMasks;
 
-bool any_lane(Lanes v) {
-  uint64_t w[2];
-  std::memcpy(w, &v, sizeof(w));
-  return (w[0] | w[1]) != 0;
+// Bit l set iff lane l of v is nonzero.
+unsigned lane_bits(Lanes v) {
+#if defined(__SSE2__)
+  __m128i x;
+  std::memcpy(&x, &v, sizeof(x));
+  const __m128i nonzero = _mm_xor_si128(_mm_cmpeq_epi16(x, _mm_setzero_si128()), _mm_set1_epi16(-1));
+  return unsigned(_mm_movemask_epi8(_mm_packs_epi16(nonzero, _mm_setzero_si128())));
+#else
+  unsigned bits = 0;
+  for (int l = 0; l < 8; ++l) bits |= unsigned(v[l] != 0) << l;
+  return bits;
+#endif
 }
 }  // namespace
 
+// Plans: for each position of the disc centre inside its block (x & 7, y & 7)
+// the blocks the disc touches (relative to the centre's block) and one
+// masked row op per (row, block), so the hot loop does no coordinate
+// arithmetic.
+void IncrementalInflator::build_disc_plans() {
+  const int32_t R = kernel_.radius;
+  disc_plans_.assign(64, DiscPlan{});
+  disc_ops_.clear();
+  disc_plan_blocks_.clear();
+  size_t max_blocks = 0;
+  for (int cy = 0; cy < 8; ++cy)
+    for (int cx = 0; cx < 8; ++cx) {
+      DiscPlan& plan = disc_plans_[size_t(cx | (cy << 3))];
+      plan.first_block = uint32_t(disc_plan_blocks_.size());
+      plan.first_op = uint32_t(disc_ops_.size());
+      auto slot_of = [&](int32_t dbx, int32_t dby) {
+        for (uint32_t k = plan.first_block; k < disc_plan_blocks_.size(); ++k)
+          if (disc_plan_blocks_[k].dbx == dbx && disc_plan_blocks_[k].dby == dby) return uint16_t(k - plan.first_block);
+        disc_plan_blocks_.push_back({dbx, dby});
+        return uint16_t(disc_plan_blocks_.size() - 1 - plan.first_block);
+      };
+      for (int32_t dy = -R; dy <= R; ++dy) {
+        const int32_t yy = cy + dy, w = kernel_.half_width[size_t(dy + R)];
+        const int32_t dby = floor_div8(yy);
+        const int32_t xl = cx - w, xh = cx + w;
+        for (int32_t b = floor_div8(xl); b <= floor_div8(xh); ++b) {
+          const int lo = std::max(xl, b * 8) - b * 8, hi = std::min(xh, b * 8 + 7) - b * 8;
+          disc_ops_.push_back({slot_of(b, dby), uint8_t((yy & 7) << 3), uint8_t(lo * 8 + hi)});
+        }
+      }
+      plan.num_blocks = uint32_t(disc_plan_blocks_.size()) - plan.first_block;
+      plan.num_ops = uint32_t(disc_ops_.size()) - plan.first_op;
+      max_blocks = std::max<size_t>(max_blocks, plan.num_blocks);
+    }
+  disc_blocks_.assign(max_blocks, nullptr);
+}
+
 template <bool kAdd>
 void IncrementalInflator::disc(int32_t x, int32_t y, int32_t z) {
-  const int32_t R = kernel_.radius;
-  const int32_t bz = floor_div8(z);
+  const DiscPlan& plan = disc_plans_[size_t((x & 7) | ((y & 7) << 3))];
+  const int32_t bx = floor_div8(x), by = floor_div8(y), bz = floor_div8(z);
   const int zoff = (z & 7) << 6;
-  const int32_t bx0 = floor_div8(x - R);
   uint16_t** ptrs = disc_blocks_.data();
-  uint64_t resolved = 0;
-  int32_t current_by = INT32_MIN;
-  for (int32_t dy = -R; dy <= R; ++dy) {
-    const int32_t yy = y + dy;
-    const int32_t by = floor_div8(yy);
-    if (by != current_by) {
-      current_by = by;
-      resolved = 0;
-    }
-    const int32_t w = kernel_.half_width[size_t(dy + R)];
-    const int32_t xl = x - w, xh = x + w;
-    const int row = zoff | ((yy & 7) << 3);
-    for (int32_t b = floor_div8(xl), b_hi = floor_div8(xh); b <= b_hi; ++b) {
-      const int32_t slot = b - bx0;
-      if (!(resolved >> slot & 1)) {
-        ptrs[slot] = counts_cache_.get(counts_, b, by, bz, kAdd);
-        resolved |= uint64_t(1) << slot;
-        if constexpr (!kAdd) TRAVEXPLORER_ASSERT(ptrs[slot] != nullptr, "coverage block of an inflated voxel is missing");
-      }
-      const int lo = std::max(xl, b * 8) & 7, hi = std::min(xh, b * 8 + 7) & 7;
-      const Lanes m = kLaneMasks.mask[lo * 8 + hi];
-      uint16_t* cells = ptrs[slot] + row;
-      Lanes old;
-      std::memcpy(&old, cells, sizeof(Lanes));
-      const Lanes now = kAdd ? Lanes(old + m) : Lanes(old - m);
-      std::memcpy(cells, &now, sizeof(Lanes));
-      // Lanes that passed 0 <-> nonzero: changes of O_inf.
-      const Lanes flipped = Lanes(kAdd ? (old == 0) : (now == 0)) & m;
-      if (!any_lane(flipped)) continue;
-      for (int l = lo; l <= hi; ++l) {
-        if (!flipped[l]) continue;
-        const VoxelIndex v{b * 8 + l, yy, z};
-        (kAdd ? update_.became_inflated : update_.became_uninflated).push_back(v);
-        update_.updated.extend(v);
-      }
-    }
+  const DiscBlock* blocks = &disc_plan_blocks_[plan.first_block];
+  for (uint32_t k = 0; k < plan.num_blocks; ++k) {
+    ptrs[k] = counts_cache_.get(counts_, bx + blocks[k].dbx, by + blocks[k].dby, bz, kAdd);
+    if constexpr (!kAdd) TRAVEXPLORER_ASSERT(ptrs[k] != nullptr, "coverage block of an inflated voxel is missing");
+  }
+  const DiscOp* ops = &disc_ops_[plan.first_op];
+  for (uint32_t k = 0; k < plan.num_ops; ++k) {
+    const DiscOp op = ops[k];
+    const Lanes m = kLaneMasks.mask[op.mask];
+    uint16_t* cells = ptrs[op.block] + zoff + op.row;
+    Lanes old;
+    std::memcpy(&old, cells, sizeof(Lanes));
+    const Lanes now = kAdd ? Lanes(old + m) : Lanes(old - m);
+    std::memcpy(cells, &now, sizeof(Lanes));
+    // Lanes that passed 0 <-> nonzero: changes of O_inf.
+    const Lanes flipped = Lanes(kAdd ? (old == 0) : (now == 0)) & m;
+    unsigned bits = lane_bits(flipped);
+    if (bits == 0) continue;
+    const int32_t x0 = (bx + blocks[op.block].dbx) * 8;
+    const int32_t yy = (by + blocks[op.block].dby) * 8 + (op.row >> 3);
+    std::vector<VoxelIndex>& out = kAdd ? update_.became_inflated : update_.became_uninflated;
+    update_.updated.extend(VoxelIndex{x0 + std::countr_zero(bits), yy, z});
+    update_.updated.extend(VoxelIndex{x0 + 31 - std::countl_zero(bits), yy, z});
+    do {
+      out.push_back({x0 + std::countr_zero(bits), yy, z});
+      bits &= bits - 1;
+    } while (bits != 0);
   }
 }
 

@@ -144,6 +144,10 @@ class IncrementalInflator {
   /// update lists exactly the voxels whose state differs from before the call.
   const InflationUpdate& inflate_full(std::span<const VoxelIndex> sources);
 
+  /// Frees the capacity of the change lists and scratch buffers, e.g. after
+  /// the first inflate_full of a pre-built map listed every inflated voxel.
+  void shrink_buffers();
+
   /// v in O_inf.
   [[nodiscard]] bool is_inflated(const VoxelIndex& v) const { return counts_.get(v) != 0; }
   /// v is a current inflation source (as of the last update).
@@ -180,7 +184,23 @@ class IncrementalInflator {
   internal::BlockPointerCache<uint16_t> counts_cache_;
   internal::BlockPointerCache<uint8_t> columns_cache_;
   InflationUpdate update_;
-  std::vector<uint16_t*> disc_blocks_;   ///< block pointers of one disc row band
+  // Disc plans (see build_disc_plans), one per centre position in its block.
+  struct DiscBlock {
+    int32_t dbx, dby;  ///< block offset from the centre's block
+  };
+  struct DiscOp {
+    uint16_t block;  ///< index into the plan's blocks
+    uint8_t row;     ///< (y & 7) << 3 inside the block
+    uint8_t mask;    ///< lanes lo..hi: lo * 8 + hi
+  };
+  struct DiscPlan {
+    uint32_t first_block = 0, num_blocks = 0, first_op = 0, num_ops = 0;
+  };
+  void build_disc_plans();
+  std::vector<DiscPlan> disc_plans_;
+  std::vector<DiscBlock> disc_plan_blocks_;
+  std::vector<DiscOp> disc_ops_;
+  std::vector<uint16_t*> disc_blocks_;  ///< block pointers of the disc being applied
   std::vector<VoxelIndex> pending_on_;   ///< listed voxels that are sources now
   std::vector<VoxelIndex> pending_off_;  ///< listed voxels that are not
   std::vector<VoxelIndex> sources_scratch_;  ///< inflate_full(map, trav)
