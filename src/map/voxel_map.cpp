@@ -65,6 +65,40 @@ inline void assign(VoxelMap::Cell& c, VoxelMap::Cell value, int l_occ, const Vox
   else if (!occ && was_unknown) up.became_free.push_back(v);
 }
 
+// floor() for finite values in int32 range, without a libm call.
+inline int32_t fast_floor(double x) {
+  const int32_t i = int32_t(x);
+  return i - int32_t(double(i) > x);
+}
+
+enum class PointKind { Skip, Hit, Clipped };
+
+// Classifies a point of integrate_points: Hit within [min_range, max_range],
+// with `end` the point pushed kHitPushM along the ray (its voxel is the hit)
+// and `free_end` the point pulled kHitPushM back towards the origin (the free
+// ray stops there, so it never enters the solid the surface bounds); Clipped
+// beyond max range with `end` = `free_end` at max range; Skip otherwise.
+inline PointKind classify_point(const Vec3f& p_world, const Vec3& o, double min_range_m,
+                                double max_range_m, Vec3f& end, Vec3f& free_end) {
+  if (!p_world.allFinite()) return PointKind::Skip;
+  const Vec3 p = p_world.cast<double>();
+  const Vec3 d = p - o;
+  const double len = d.norm();
+  if (!(len > 1e-9) || !std::isfinite(len) || len < min_range_m) return PointKind::Skip;
+  if (len <= max_range_m) {
+    end = (p + d * (kHitPushM / len)).cast<float>();
+    free_end = (p - d * (std::min(kHitPushM, 0.5 * len) / len)).cast<float>();
+    return PointKind::Hit;
+  }
+  end = free_end = (o + d * (max_range_m / len)).cast<float>();
+  return PointKind::Clipped;
+}
+
+inline VoxelIndex voxel_of_point(const Vec3f& p, double inv_resolution) {
+  return {fast_floor(double(p.x()) * inv_resolution), fast_floor(double(p.y()) * inv_resolution),
+          fast_floor(double(p.z()) * inv_resolution)};
+}
+
 inline int offset_in_block(int32_t x, int32_t y, int32_t z) {
   return (x & 7) | ((y & 7) << 3) | ((z & 7) << 6);
 }
@@ -219,28 +253,23 @@ void VoxelMap::begin_integration() {
   ray_box_ = IndexBox{};
 }
 
-void VoxelMap::add_point(const Vec3f& p_world, const Vec3& origin_world, bool keep_clipped) {
-  if (!p_world.allFinite()) return;
-  const Vec3 p = p_world.cast<double>();
-  const Vec3 d = p - origin_world;
-  const double len = d.norm();
-  if (!(len > 1e-9) || !std::isfinite(len) || len < config_.min_range_m) return;
-  ++stats_.valid_points;
-  const Vec3 dir = d / len;
+void VoxelMap::add_point(const Vec3f& p_world, const Vec3& origin_world) {
   Ray ray;
-  if (len <= config_.max_range_m) {
-    ray.end = (p + dir * kHitPushM).cast<float>();
-    ray.hit = 1;
+  Vec3f hit_end;
+  const PointKind kind = classify_point(p_world, origin_world, config_.min_range_m, config_.max_range_m,
+                                        hit_end, ray.end);
+  if (kind == PointKind::Skip) return;
+  ++stats_.valid_points;
+  if (kind == PointKind::Hit) {
     ++stats_.hit_points;
     last_points_.push_back(p_world);
   } else {
     ++stats_.clipped_points;
-    if (!keep_clipped) return;
-    ray.end = (origin_world + dir * config_.max_range_m).cast<float>();
-    ray.hit = 0;
   }
-  ray.voxel = geometry_.index_of(ray.end);
+  ray.hit = kind == PointKind::Hit ? 1 : 0;
+  ray.voxel = voxel_of_point(hit_end, 1.0 / geometry_.resolution_m());
   ray_box_.extend(ray.voxel);
+  ray_box_.extend(voxel_of_point(ray.end, 1.0 / geometry_.resolution_m()));
   rays_.push_back(ray);
 }
 
@@ -294,7 +323,7 @@ void VoxelMap::cast_free_ray(const Vec3& o, const Ray& ray) {
   // exactly |di|+|dj|+|dk| times so rounding can never overshoot the end.
   const double r = geometry_.resolution_m();
   const VoxelIndex start = geometry_.index_of(o);
-  const VoxelIndex end = ray.voxel;
+  const VoxelIndex end = voxel_of_point(ray.end, 1.0 / r);
   const Vec3 e = ray.end.cast<double>();
   const Vec3 d = e - o;
   int32_t c[3] = {start.x, start.y, start.z};
@@ -316,9 +345,9 @@ void VoxelMap::cast_free_ray(const Vec3& o, const Ray& ray) {
     t_max[a] = (boundary - o[a]) / d[a];
     t_delta[a] = r / std::abs(d[a]);
   }
-  int total = remaining[0] + remaining[1] + remaining[2];
-  // A hit ray stops before its end voxel (the end voxel gets the hit).
-  const int marked = ray.hit ? total : total + 1;
+  // Every voxel from the origin's to the free end's, both included (a hit
+  // voxel among them keeps its hit: apply_scratch applies miss & ~hit).
+  const int marked = remaining[0] + remaining[1] + remaining[2] + 1;
   stats_.ray_steps += size_t(marked);
   if (marked == 0) return;
 
@@ -367,6 +396,37 @@ void VoxelMap::apply_scratch() {
   }
 }
 
+bool VoxelMap::behind_all_surfaces(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
+                                   const VoxelIndex& block) const {
+  // Projects the 8 corners of the cube spanned by the block's voxel centres:
+  // every centre projects inside their bounding rectangle, at a z-depth of at
+  // least their smallest z. The block holds no free voxel when no pixel in
+  // that rectangle is valid, or when that z is beyond every valid depth there.
+  const double r = geometry_.resolution_m();
+  double zmin = std::numeric_limits<double>::infinity();
+  double umin = zmin, vmin = zmin, umax = -zmin, vmax = -zmin;
+  for (int k = 0; k < 8; ++k) {
+    const Vec3 corner((double(block.x * 8) + ((k & 1) ? 7.5 : 0.5)) * r,
+                      (double(block.y * 8) + ((k & 2) ? 7.5 : 0.5)) * r,
+                      (double(block.z * 8) + ((k & 4) ? 7.5 : 0.5)) * r);
+    const Vec3 pc = Rt * (corner - o);
+    if (pc.z() <= 1e-6) return false;  // straddles the camera plane: no bound
+    const double u = K.fx * pc.x() / pc.z() + K.cx, v = K.fy * pc.y() / pc.z() + K.cy;
+    zmin = std::min(zmin, pc.z());
+    umin = std::min(umin, u);
+    umax = std::max(umax, u);
+    vmin = std::min(vmin, v);
+    vmax = std::max(vmax, v);
+  }
+  if (umax < 0.0 || vmax < 0.0 || umin >= double(K.width) || vmin >= double(K.height)) return true;
+  const int u0 = int(std::max(umin, 0.0)) >> 3, u1 = int(std::min(umax, double(K.width - 1))) >> 3;
+  const int v0 = int(std::max(vmin, 0.0)) >> 3, v1 = int(std::min(vmax, double(K.height - 1))) >> 3;
+  float dmax = -1.0f;
+  for (int tv = v0; tv <= v1; ++tv)
+    for (int tu = u0; tu <= u1; ++tu) dmax = std::max(dmax, tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
+  return dmax <= 0.0f || zmin >= double(dmax);
+}
+
 void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K,
                              DepthImageView depth, const IndexBox& frustum) {
   // Visit the 8^3 blocks of the frustum's box; skip a block when its
@@ -394,17 +454,30 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
         if (normals[0].dot(pc) < -block_radius || normals[1].dot(pc) < -block_radius ||
             normals[2].dot(pc) < -block_radius || normals[3].dot(pc) < -block_radius)
           continue;
+        if (behind_all_surfaces(Rt, o, K, {bx, by, bz})) continue;
         ++stats_.blocks_tested;
         uint64_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        for (int z = 0; z < 8; ++z)
-          for (int y = 0; y < 8; ++y)
+        // Voxel centre offsets from the camera, x-dependent parts per column.
+        double dxs[8];
+        for (int x = 0; x < 8; ++x) dxs[x] = (double(bx * 8 + x) + 0.5) * r - o.x();
+        for (int z = 0; z < 8; ++z) {
+          const double dz = (double(bz * 8 + z) + 0.5) * r - o.z();
+          for (int y = 0; y < 8; ++y) {
+            const double dy = (double(by * 8 + y) + 0.5) * r - o.y();
+            const double yz2 = dy * dy + dz * dz;
+            const double a0 = Rt(0, 1) * dy + Rt(0, 2) * dz, a1 = Rt(1, 1) * dy + Rt(1, 2) * dz,
+                         a2 = Rt(2, 1) * dy + Rt(2, 2) * dz;
+            uint64_t& word = bits[(z << 6 | y << 3) >> 6];
+            const int shift = (z << 6 | y << 3) & 63;
             for (int x = 0; x < 8; ++x) {
-              const VoxelIndex v{bx * 8 + x, by * 8 + y, bz * 8 + z};
-              if (rule.is_free(geometry_.center_of(v), depth)) {
-                const int off = x | (y << 3) | (z << 6);
-                bits[off >> 6] |= uint64_t(1) << (off & 63);
-              }
+              int pu = 0, pv = 0;
+              double zc = 0.0;
+              if (rule.project_offset(dxs[x], yz2, a0, a1, a2, pu, pv, zc) &&
+                  DepthFreeSpaceRule::free_before(depth(pu, pv), zc))
+                word |= uint64_t(1) << (shift + x);
             }
+          }
+        }
         stats_.voxels_tested += 512;
         uint64_t any = 0;
         for (uint64_t w : bits) any |= w;
@@ -421,7 +494,7 @@ const OccupancyUpdate& VoxelMap::integrate_points(std::span<const Vec3f> points_
     throw InputError("VoxelMap::integrate_points: origin must be finite and within +-" +
                      std::to_string(limit) + " m");
   begin_integration();
-  for (const Vec3f& p : points_world) add_point(p, origin_world, /*keep_clipped=*/true);
+  for (const Vec3f& p : points_world) add_point(p, origin_world);
   if (rays_.empty()) return update_;
   IndexBox origin_box;
   origin_box.extend(geometry_.index_of(origin_world));
@@ -447,28 +520,10 @@ const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const Cam
     throw InputError("VoxelMap::integrate_depth: camera position must be within +-" +
                      std::to_string(limit) + " m");
   begin_integration();
-  // Hits. Same per-pixel arithmetic as CameraIntrinsics::ray, hoisted per row/column.
-  pixel_x_.resize(size_t(K.width));
-  pixel_y_.resize(size_t(K.height));
-  for (int u = 0; u < K.width; ++u) pixel_x_[size_t(u)] = (double(u) + 0.5 - K.cx) / K.fx;
-  for (int v = 0; v < K.height; ++v) pixel_y_[size_t(v)] = (double(v) + 0.5 - K.cy) / K.fy;
-  bool any_valid = false;
-  for (int v = 0; v < depth.height; ++v) {
-    const float* row = depth.data + size_t(v) * size_t(depth.width);
-    const double y = pixel_y_[size_t(v)];
-    for (int u = 0; u < depth.width; ++u) {
-      const float z = row[u];
-      if (!(z > 0.0f) || !std::isfinite(z)) continue;  // NaN, inf, 0, negative: no measurement
-      any_valid = true;
-      add_point(depth_point_world(T_world_camera, Vec3(pixel_x_[size_t(u)], y, 1.0), z), o,
-                /*keep_clipped=*/false);
-    }
-  }
-  if (!any_valid) return update_;
-
-  // Free space: the box of the pyramid from the camera to z = max range
-  // through the image corners (it contains every voxel within max range that
-  // projects into the image), clipped to the max-range cube.
+  // The box of the pyramid from the camera to z = max range through the image
+  // corners (it contains every voxel within max range that projects into the
+  // image, and every hit), clipped to the max-range cube, plus a voxel margin
+  // for the hit push.
   const double R = config_.max_range_m;
   IndexBox frustum;
   frustum.extend(geometry_.index_of(o));
@@ -481,8 +536,60 @@ const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const Cam
   const VoxelIndex hi = geometry_.index_of(Vec3(o + Vec3::Constant(R)));
   frustum.min = {std::max(frustum.min.x, lo.x), std::max(frustum.min.y, lo.y), std::max(frustum.min.z, lo.z)};
   frustum.max = {std::min(frustum.max.x, hi.x), std::min(frustum.max.y, hi.y), std::min(frustum.max.z, hi.z)};
+  frustum = frustum.expanded(2, 2, 2);
   prepare_scratch(frustum);
-  dedup_ray_ends();
+
+  // Hits, de-duplicated straight into the scratch bits. Same per-pixel
+  // arithmetic as CameraIntrinsics::ray, hoisted per row/column; 8x8-pixel
+  // tiles keep the largest valid depth for culling blocks below.
+  pixel_x_.resize(size_t(K.width));
+  pixel_y_.resize(size_t(K.height));
+  for (int u = 0; u < K.width; ++u) pixel_x_[size_t(u)] = (double(u) + 0.5 - K.cx) / K.fx;
+  for (int v = 0; v < K.height; ++v) pixel_y_[size_t(v)] = (double(v) + 0.5 - K.cy) / K.fy;
+  tiles_x_ = (K.width + 7) / 8;
+  tiles_y_ = (K.height + 7) / 8;
+  tile_max_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), -1.0f);
+  const double inv_res = 1.0 / geometry_.resolution_m();
+  const double min2 = config_.min_range_m * config_.min_range_m, max2 = R * R;
+  const auto Rw = T_world_camera.linear();
+  const Vec3 c0 = Rw.col(0), c1 = Rw.col(1), c2 = Rw.col(2);
+  VoxelIndex prev{INT32_MIN, INT32_MIN, INT32_MIN};
+  bool any_valid = false;
+  for (int v = 0; v < depth.height; ++v) {
+    const float* row = depth.data + size_t(v) * size_t(depth.width);
+    const double y = pixel_y_[size_t(v)];
+    // depth_ray_point_world with the row's part hoisted: dir = c0 x + (c1 y + c2).
+    const Vec3 base = c1 * y + c2 * 1.0;
+    const double yy1 = y * y + 1.0;
+    float* tiles = tile_max_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
+    for (int u = 0; u < depth.width; ++u) {
+      const float zf = row[u];
+      if (!(zf > 0.0f) || !(zf < std::numeric_limits<float>::infinity())) continue;  // NaN, inf, 0, < 0
+      any_valid = true;
+      tiles[u >> 3] = std::max(tiles[u >> 3], zf);
+      const double x = pixel_x_[size_t(u)];
+      const double z = double(zf);
+      const double range2 = z * z * (x * x + yy1);  // |p - o|^2 = z^2 |ray|^2
+      if (range2 < min2) continue;
+      ++stats_.valid_points;
+      if (range2 > max2) {
+        ++stats_.clipped_points;  // carves free space only (carve_frustum)
+        continue;
+      }
+      const Vec3 dir = c0 * x + base;
+      ++stats_.hit_points;
+      last_points_.push_back((o + dir * z).cast<float>());
+      const Vec3 end = o + dir * (z + kHitPushM);
+      const VoxelIndex hv{fast_floor(end.x() * inv_res), fast_floor(end.y() * inv_res),
+                          fast_floor(end.z() * inv_res)};
+      if (hv == prev) continue;  // common: neighbouring pixels
+      prev = hv;
+      TRAVEXPLORER_ASSERT(frustum.contains(hv), "hit outside the frustum box");
+      ScratchBlock& sb = scratch_blocks_[scratch_slot(BlockGrid<Cell>::block_of(hv))];
+      if (!test_and_set(sb.hit, offset_in_block(hv.x, hv.y, hv.z))) ++stats_.unique_hit_voxels;
+    }
+  }
+  if (!any_valid) return update_;
   carve_frustum(DepthFreeSpaceRule(K, T_world_camera, config_.min_range_m, R), K, depth, frustum);
   apply_scratch();
   return update_;

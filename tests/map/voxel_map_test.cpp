@@ -88,16 +88,22 @@ std::vector<Vec3f> back_project(const Frame& f, const std::vector<float>& depth)
 }
 
 // Ground truth: the voxel containing each analytic surface point within max
-// range (pushed a hair into the solid), from exact ray casts against the boxes.
+// range, pushed a hair into the solid along the pixel ray (integrate_depth:
+// 1e-4 m of z-depth; integrate_points: 1e-4 m), from exact ray casts against
+// the boxes.
+enum class Push { DepthZ, Euclidean };
 std::set<VoxelIndex> surface_voxels(const testing::BoxWorld& world, const Frame& f,
-                                    const GridGeometry& grid, double max_range_m) {
+                                    const GridGeometry& grid, double max_range_m,
+                                    Push push = Push::DepthZ) {
   std::set<VoxelIndex> out;
   const Vec3 o = f.T.translation();
   for (int v = 0; v < f.K.height; ++v)
     for (int u = 0; u < f.K.width; ++u) {
-      const Vec3 d = f.T.linear() * f.K.ray(u, v).normalized();
+      const double norm = f.K.ray(u, v).norm();
+      const Vec3 d = f.T.linear() * (f.K.ray(u, v) / norm);
       const double t = world.raycast(o, d, 1e9);
-      if (std::isfinite(t) && t <= max_range_m) out.insert(grid.index_of(Vec3(o + d * (t + 1e-4))));
+      const double pushed = t + (push == Push::DepthZ ? 1e-4 * norm : 1e-4);
+      if (std::isfinite(t) && t <= max_range_m) out.insert(grid.index_of(Vec3(o + d * pushed)));
     }
   return out;
 }
@@ -265,20 +271,33 @@ TEST(VoxelMap, DepthOfBoxWorldMarksExactlyTheSurfaceVoxelsAndFreeSpaceInFront) {
   }
 }
 
-TEST(VoxelMap, IntegrateDepthAndIntegratePointsGiveTheSameHits) {
-  const testing::BoxWorld world = testing::multi_room();
-  const Frame f = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.1), 320, 240);
-  VoxelMap a, b;
-  const std::vector<VoxelIndex> a_occ = a.integrate_depth(f.view(), f.K, f.T).became_occupied;
-  const std::vector<Vec3f> cloud = back_project(f, f.depth);
-  const std::vector<VoxelIndex> b_occ = b.integrate_points(cloud, f.T.translation()).became_occupied;
-  EXPECT_EQ(sorted(a_occ), sorted(b_occ));
-  EXPECT_EQ(occupied_set(a), occupied_set(b));
-  ASSERT_EQ(a.last_points_world().size(), b.last_points_world().size());
-  for (size_t i = 0; i < a.last_points_world().size(); ++i)
-    ASSERT_EQ(a.last_points_world()[i], b.last_points_world()[i]);
-  EXPECT_GT(a.last_stats().clipped_points, 0u);  // the hall extends beyond 5 m
-  EXPECT_EQ(a.last_stats().unique_hit_voxels, b.last_stats().unique_hit_voxels);
+TEST(VoxelMap, IntegratePointsMarksExactlyTheSurfaceVoxelsOfACloud) {
+  const testing::BoxWorld world = testing::room_with_table();
+  const GridGeometry grid(0.05);
+  for (const Pose& T : {camera_pose({-1.5, -1.0, 0.88}, 0.3, 0.3), camera_pose({2.2, -2.2, 0.60}, 2.3, 0.2)}) {
+    const Frame f = render(world, T);
+    VoxelMap map;
+    const std::vector<Vec3f> cloud = back_project(f, f.depth);
+    map.integrate_points(cloud, f.T.translation());
+    EXPECT_EQ(occupied_set(map), surface_voxels(world, f, grid, 5.0, Push::Euclidean));
+    size_t in_range = 0;
+    for (const Vec3f& p : cloud) in_range += (p.cast<double>() - f.T.translation()).norm() <= 5.0;
+    EXPECT_EQ(map.last_points_world().size(), in_range);
+    EXPECT_GE(map.last_stats().rays_cast, map.last_stats().unique_hit_voxels);  // + clipped ends
+    // No voxel entirely inside a solid is free (rays may cross voxels that are
+    // only partly solid, like the 0.70-0.75 m layer of the 0.71-0.75 m top).
+    size_t fully_solid = 0;
+    for (const VoxelIndex& v : world.rasterize(grid)) {
+      const Vec3 lo = grid.center_of(v) - Vec3::Constant(0.025), hi = grid.center_of(v) + Vec3::Constant(0.025);
+      bool inside = false;
+      for (const testing::Box& b : world.boxes)
+        inside |= (lo.array() >= b.min.array() - 1e-9).all() && (hi.array() <= b.max.array() + 1e-9).all();
+      if (!inside) continue;
+      ++fully_solid;
+      EXPECT_NE(map.state(v), VoxelState::Free) << v.x << "," << v.y << "," << v.z;
+    }
+    EXPECT_GT(fully_solid, 10000u);
+  }
 }
 
 // Slow, obviously-correct integrate_depth into an empty map, from the list of
@@ -298,12 +317,10 @@ Snapshot reference_integrate_depth(const std::vector<ValidPixel>& pixels, const 
   std::unordered_map<int64_t, float> depth_of;
   for (const ValidPixel& p : pixels) {
     depth_of[int64_t(p.v) * K.width + p.u] = p.depth_m;
-    const Vec3f pf = depth_point_world(T, K.ray(p.u, p.v), p.depth_m);
-    const Vec3 pd = pf.cast<double>();
-    const double len = (pd - o).norm();
-    if (len > cfg.max_range_m) continue;
-    const Vec3f end = (pd + (pd - o) / len * 1e-4).cast<float>();
-    out[grid.index_of(end)] = like.cell_hit();
+    const Vec3 ray = K.ray(p.u, p.v);
+    const double z = p.depth_m;
+    if (z * z * (ray.x() * ray.x() + (ray.y() * ray.y() + 1.0)) > cfg.max_range_m * cfg.max_range_m) continue;
+    out[grid.index_of(depth_ray_point_world(T, ray, z + 1e-4))] = like.cell_hit();
   }
   const DepthFreeSpaceRule rule(K, T, cfg.min_range_m, cfg.max_range_m);
   const VoxelIndex c = grid.index_of(o);

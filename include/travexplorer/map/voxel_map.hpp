@@ -84,13 +84,21 @@ class DepthFreeSpaceRule {
   /// z > 0 and the pixel is inside the image; false otherwise.
   [[nodiscard]] bool project(const Vec3& c_world, int& u, int& v, double& z_depth) const {
     const double dx = c_world.x() - o_.x(), dy = c_world.y() - o_.y(), dz = c_world.z() - o_.z();
-    const double r2 = dx * dx + dy * dy + dz * dz;
+    return project_offset(dx, dy * dy + dz * dz, Rt_(0, 1) * dy + Rt_(0, 2) * dz,
+                          Rt_(1, 1) * dy + Rt_(1, 2) * dz, Rt_(2, 1) * dy + Rt_(2, 2) * dz, u, v, z_depth);
+  }
+  /// project() of the offset (dx, dy, dz) = c - o given dx and the parts that
+  /// do not depend on it (yz2 = dy^2 + dz^2, a_i = R_i1 dy + R_i2 dz), so a
+  /// caller walking voxels along x hoists them; same arithmetic as project().
+  [[nodiscard]] bool project_offset(double dx, double yz2, double a0, double a1, double a2, int& u, int& v,
+                                    double& z_depth) const {
+    const double r2 = dx * dx + yz2;
     if (r2 > max2_ || r2 < min2_) return false;
-    const double z = Rt_(2, 0) * dx + Rt_(2, 1) * dy + Rt_(2, 2) * dz;
+    const double z = Rt_(2, 0) * dx + a2;
     if (!(z > 1e-9)) return false;
     const double inv_z = 1.0 / z;
-    const double uf = fx_ * ((Rt_(0, 0) * dx + Rt_(0, 1) * dy + Rt_(0, 2) * dz) * inv_z) + cx_;
-    const double vf = fy_ * ((Rt_(1, 0) * dx + Rt_(1, 1) * dy + Rt_(1, 2) * dz) * inv_z) + cy_;
+    const double uf = fx_ * ((Rt_(0, 0) * dx + a0) * inv_z) + cx_;
+    const double vf = fy_ * ((Rt_(1, 0) * dx + a1) * inv_z) + cy_;
     if (!(uf >= 0.0 && uf < double(width_) && vf >= 0.0 && vf < double(height_))) return false;
     u = int(uf);
     v = int(vf);
@@ -101,8 +109,10 @@ class DepthFreeSpaceRule {
   [[nodiscard]] bool is_free(const Vec3& c_world, DepthImageView depth) const {
     int u = 0, v = 0;
     double z = 0.0;
-    if (!project(c_world, u, v, z)) return false;
-    const float d = depth(u, v);
+    return project(c_world, u, v, z) && free_before(depth(u, v), z);
+  }
+  /// The depth test of the rule: d valid (finite, > 0) and z < d.
+  [[nodiscard]] static bool free_before(float d, double z) {
     return d > 0.0f && d < std::numeric_limits<float>::infinity() && z < double(d);
   }
   [[nodiscard]] const Eigen::Matrix3d& R_camera_world() const { return Rt_; }
@@ -116,12 +126,20 @@ class DepthFreeSpaceRule {
   double min2_, max2_;
 };
 
-/// Back-projects pixel ray `ray_camera` (z = 1, e.g. CameraIntrinsics::ray)
-/// at z-depth `depth_m` into the world: the exact arithmetic integrate_depth
-/// uses, so callers can reproduce its point cloud bit for bit.
+/// World point at z-depth `depth_m` along pixel ray `ray_camera` (z = 1, e.g.
+/// CameraIntrinsics::ray), in double precision: the exact arithmetic of
+/// integrate_depth, o + (R_x r_x + (R_y r_y + R_z r_z)) * depth, so callers
+/// can reproduce its points and hit voxels bit for bit.
+[[nodiscard]] inline Vec3 depth_ray_point_world(const Pose& T_world_camera, const Vec3& ray_camera,
+                                                double depth_m) {
+  const auto R = T_world_camera.linear();
+  const Vec3 dir = R.col(0) * ray_camera.x() + (R.col(1) * ray_camera.y() + R.col(2) * ray_camera.z());
+  return T_world_camera.translation() + dir * depth_m;
+}
+/// The point cloud P^t of integrate_depth: depth_ray_point_world as floats.
 [[nodiscard]] inline Vec3f depth_point_world(const Pose& T_world_camera, const Vec3& ray_camera,
                                              float depth_m) {
-  return (T_world_camera * (ray_camera * double(depth_m))).cast<float>();
+  return depth_ray_point_world(T_world_camera, ray_camera, double(depth_m)).cast<float>();
 }
 
 /// Occupancy map of Sec. III-A. Within one integration every voxel gets at
@@ -143,9 +161,11 @@ class VoxelMap {
   [[nodiscard]] VoxelMap clone() const;
 
   /// Integrates a z-depth image (metres; NaN/inf/<=0 pixels change nothing)
-  /// seen from T_world_camera (optical frame). Hits: the voxel of each valid
-  /// pixel's point within max_range_m (Euclidean), pushed 1e-4 m along its ray
-  /// so a surface on a voxel boundary lands in the solid behind it. Free: every
+  /// seen from T_world_camera (optical frame). Hits: for each valid pixel
+  /// whose point is within max_range_m (Euclidean), the voxel containing
+  /// depth_ray_point_world(T, ray, depth + 1e-4): the point pushed 1e-4 m of
+  /// z-depth (1e-4..1.5e-4 m) along its ray, so a surface on a voxel boundary
+  /// lands in the solid behind it (a floor with top z = 0 in voxel k = -1). Free: every
   /// voxel of the frustum that DepthFreeSpaceRule accepts. Throws InputError,
   /// leaving the map unchanged, for a non-finite or non-rigid pose, invalid
   /// intrinsics or a size mismatch. Returns the change set.
@@ -153,12 +173,11 @@ class VoxelMap {
   const OccupancyUpdate& integrate_depth(DepthImageView depth, const CameraIntrinsics& K,
                                          const Pose& T_world_camera);
   /// Integrates world points observed from `origin_world`: a hit at each
-  /// point within max range (pushed 1e-4 m along its ray, as integrate_depth),
-  /// and misses along one 3-D DDA ray from the origin to the first point of
-  /// each distinct endpoint voxel (beyond max range: to max range, end voxel
-  /// included). Its hits equal integrate_depth's on the same points; far from
-  /// the origin, where points are sparser than voxels, its free space can have
-  /// gaps between rays. Non-finite points are skipped. Throws InputError for a
+  /// point within max range (the voxel of the point pushed 1e-4 m along its ray),
+  /// and misses on the voxels of one 3-D DDA segment per distinct endpoint
+  /// voxel, from the origin to its first point pulled 1e-4 m back (so the ray
+  /// never enters the solid behind the surface), or to max range. Far from the origin, where points are sparser than voxels,
+  /// its free space can have gaps between rays. Non-finite points are skipped. Throws InputError for a
   /// non-finite origin or one beyond +-2^20 voxels.
   const OccupancyUpdate& integrate_points(std::span<const Vec3f> points_world,
                                           const Vec3& origin_world);
@@ -222,8 +241,8 @@ class VoxelMap {
   [[nodiscard]] Cell cell_occupied() const { return l_occ_; }
 
  private:
-  // One ray of the current integration: where it ends and whether it ends in
-  // a hit (end voxel occupied) or at max range (end voxel free).
+  // One ray of integrate_points: where its free part ends (included), and
+  // its hit voxel or, at max range, the voxel of its end (for de-duplication).
   struct Ray {
     Vec3f end;
     VoxelIndex voxel;
@@ -239,13 +258,15 @@ class VoxelMap {
   };
 
   void begin_integration();
-  void add_point(const Vec3f& p_world, const Vec3& origin_world, bool keep_clipped);
+  void add_point(const Vec3f& p_world, const Vec3& origin_world);
   void prepare_scratch(IndexBox box);
   void dedup_ray_ends();
   uint32_t scratch_slot(const VoxelIndex& block);
   void cast_free_ray(const Vec3& origin_world, const Ray& ray);
   void carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
                      const IndexBox& frustum);
+  bool behind_all_surfaces(const Eigen::Matrix3d& R_camera_world, const Vec3& origin_world,
+                           const CameraIntrinsics& K, const VoxelIndex& block) const;
   void apply_scratch();
 
   Config config_;
@@ -259,6 +280,8 @@ class VoxelMap {
   std::vector<Ray> rays_;
   std::vector<uint32_t> representatives_;  // rays_ indices that get a free ray
   std::vector<double> pixel_x_, pixel_y_;  // per-column / per-row ray coordinates
+  std::vector<float> tile_max_depth_;      // largest valid depth per 8x8-pixel tile (-1: none)
+  int tiles_x_ = 0, tiles_y_ = 0;
   std::vector<uint32_t> scratch_dir_;      // dense block directory over this call's AABB
   std::vector<ScratchBlock> scratch_blocks_;
   size_t scratch_used_ = 0;
