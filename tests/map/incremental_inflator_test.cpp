@@ -306,6 +306,71 @@ TEST(IncrementalInflator, StraightStairTreadsStayUninflated) {
   EXPECT_TRUE(inflator.is_inflated(edge));
 }
 
+// The map-level overloads with the real TraversabilityLayer (static mode) on
+// the straight stair: the incremental update from the occupancy and candidate
+// change sets equals inflate_full(map, trav) and the oracle; every tread stays
+// traversable after apply_inflation (M_trav = M_m \ O_inf, Eq. 1); then
+// an obstacle placed on tread 5 and removed again is tracked exactly.
+TEST(IncrementalInflator, PipelineWithTraversabilityLayer) {
+  const testing::BoxWorld w = testing::straight_stair(10);
+  VoxelMap map;
+  const GridGeometry& g = map.geometry();
+  OccupancyUpdate occ = map.mark_occupied(w.rasterize(g));  // a copy: the map reuses its buffer
+  TraversabilityLayer trav(TraversabilityConfig{}, g);
+  const std::vector<Vec3> seeds{w.start};
+  TraversabilityUpdate cand = trav.label_static(map, seeds);
+  IncrementalInflator inflator(InflatorConfig{}, g), reference(InflatorConfig{}, g);
+  const InflationUpdate& up = inflator.update(map, trav, occ, cand);
+  trav.apply_inflation(inflator, cand, up);
+  reference.inflate_full(map, trav);
+
+  std::vector<VoxelIndex> sources;
+  map.for_each_occupied([&](const VoxelIndex& v) {
+    if (!trav.is_candidate(v)) sources.push_back(v);
+  });
+  const IndexBox box = box_of(sources).expanded(8, 8, 20);
+  DenseOracle oracle(box, InflatorConfig{});
+  oracle.compute(sources);
+  size_t mismatches = 0;
+  box.for_each([&](const VoxelIndex& v) {
+    mismatches += inflator.is_inflated(v) != oracle.inflated(v);
+    mismatches += reference.is_inflated(v) != oracle.inflated(v);
+  });
+  EXPECT_EQ(mismatches, 0u);
+  auto support = [&](const Vec3& p) {
+    VoxelIndex v = g.index_of(Vec3(p - Vec3(0, 0, 1e-3)));
+    while (!map.is_occupied(v) && v.z > -10) --v.z;
+    return v;
+  };
+  for (const testing::Probe& t : w.tread_tops) {
+    EXPECT_TRUE(trav.is_candidate(support(t.point))) << t.what;
+    EXPECT_FALSE(inflator.is_inflated(support(t.point))) << t.what;
+    EXPECT_TRUE(trav.is_traversable(support(t.point))) << t.what;
+  }
+
+  // A 0.4 m box standing on tread 5 blocks the tread under it; removing it
+  // restores the tread.
+  const Vec3 t5 = w.tread_tops[4].point;
+  std::vector<VoxelIndex> box_voxels;
+  const VoxelIndex base = support(t5);
+  for (int z = 1; z <= 8; ++z)
+    for (int y = -2; y <= 2; ++y)
+      for (int x = -2; x <= 2; ++x) box_voxels.push_back({base.x + x, base.y + y, base.z + z});
+  for (int round = 0; round < 2; ++round) {
+    const OccupancyUpdate& o = round == 0 ? map.mark_occupied(box_voxels) : map.mark_free(box_voxels);
+    OccupancyUpdate occ_step = o;
+    TraversabilityUpdate none;
+    const InflationUpdate& step = inflator.update(map, trav, occ_step, none);
+    EXPECT_FALSE(step.empty());
+    reference.inflate_full(map, trav);
+    size_t diff = 0;
+    box.for_each([&](const VoxelIndex& v) { diff += inflator.is_inflated(v) != reference.is_inflated(v); });
+    EXPECT_EQ(diff, 0u) << "round " << round;
+    // Under the box (0.25 .. 0.4 m above) tread 5 is blocked; afterwards free again.
+    EXPECT_EQ(inflator.is_inflated(base), round == 0) << "round " << round;
+  }
+}
+
 struct RandomCase {
   InflatorConfig config;
   uint32_t seed;
