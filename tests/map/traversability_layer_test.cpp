@@ -198,6 +198,44 @@ TEST(GeometricTraversability, RoomWithTable) {
   EXPECT_TRUE(layer.pending_candidates().lost_candidate.empty());
 }
 
+TEST(GeometricTraversability, TwoFloorsUseTheRobotsSupportLayer) {
+  // A wall through both floors at x = 8.1 m. On the ground floor the balcony
+  // (2.86 m up) is above the band, so the floor under it is reached; on the
+  // upper floor (3.06 m) the rays mark the upper floor's support layer only.
+  BoxWorld w = testing::two_floor_balcony();
+  w.add({8.1, -3.0, -0.2}, {8.2, 3.0, 6.0}, "wall");
+  VoxelMapConfig map_config;
+  map_config.max_range_m = 8.0;
+  VoxelMap map(map_config);
+  TraversabilityConfig config;
+  config.max_ray_length_m = 8.0;
+  const double H = 18 * testing::kRiser;
+  {
+    TraversabilityLayer layer(config, map.geometry());
+    const Vec3 robot(1.0, 1.0, 0.0);
+    observe_geometric(w, map, layer, robot, 0.0);
+    for (double x = 1.1; x < 8.0; x += 0.05) {
+      const VoxelIndex v = map.geometry().index_of(Vec3(x, 1.0, -1e-3));
+      EXPECT_TRUE(layer.in_geometric(v)) << "ground floor at x = " << x;
+    }
+    EXPECT_FALSE(layer.in_geometric(map.geometry().index_of(Vec3(8.15, 1.0, -1e-3)))) << "wall";
+  }
+  {
+    TraversabilityLayer layer(config, map.geometry());
+    const Vec3 robot(6.5, 1.0, H);
+    const VoxelIndex upper = map.geometry().index_of(Vec3(robot - Vec3(0, 0, 1e-3)));
+    ASSERT_EQ(upper.z, 61);
+    observe_geometric(w, map, layer, robot, 0.0);
+    for (double x = 6.55; x < 8.05; x += 0.05)
+      EXPECT_TRUE(layer.in_geometric(map.geometry().index_of(Vec3(x, 1.0, H - 1e-3)))) << "upper floor at x = " << x;
+    layer.for_each_flagged([&](const VoxelIndex& v, uint8_t f) {
+      if (f & TraversabilityLayer::kGeometric) {
+        ASSERT_EQ(v.z, upper.z);
+      }
+    });
+  }
+}
+
 TEST(GeometricTraversability, PenetratingPassesALowObstacleNonPenetratingStops) {
   // A 0.5 m box in the middle of the room: the 0.88 m camera sees the wall
   // behind it, so the band points there cast rays across the box's cells.
