@@ -38,6 +38,8 @@ Validation AtspConfig::validate() const {
 
 namespace internal {
 
+constexpr int kDenseSymmetricMax = 2048;  // 2n above this: costs computed on the fly
+
 namespace {
 using Clock = std::chrono::steady_clock;
 
@@ -83,6 +85,7 @@ struct AtspWorkspace {
   int64_t forbidden = 0;
   std::vector<int64_t> c;   // shifted costs, row-major n x n
   std::vector<int64_t> ct;  // transposed
+  std::vector<int64_t> sym; // dense 2n x 2n edge costs (small instances only)
 
   // Ascent / 1-tree.
   std::vector<double> pi, best_pi, last_v, beta, parent_w;
@@ -114,7 +117,13 @@ struct AtspWorkspace {
   Rng rng;
 
   // ---- costs ----
+  /// Cost of the symmetric edge (u, v): fixed twin edges 0, forbidden
+  /// in-in/out-out edges `forbidden`, else the ATSP arc.
   [[nodiscard]] int64_t C(int u, int v) const {
+    if (!sym.empty()) return sym[size_t(u) * nn + v];
+    return C_direct(u, v);
+  }
+  [[nodiscard]] int64_t C_direct(int u, int v) const {
     if (u >= n) {
       if (v >= n) return forbidden;
       const int i = u - n;
@@ -770,6 +779,12 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
     row_max_sum += row_max;
   }
   ws.forbidden = 2 * (row_max_sum + 1);
+  ws.sym.clear();
+  if (ws.nn <= internal::kDenseSymmetricMax) {  // a flat lookup for the LK hot loop
+    ws.sym.resize(nn * nn);
+    for (int u = 0; u < ws.nn; ++u)
+      for (int v = 0; v < ws.nn; ++v) ws.sym[size_t(u) * nn + v] = ws.C_direct(u, v);
+  }
   for (auto* v : {&ws.pi, &ws.best_pi, &ws.last_v, &ws.beta, &ws.parent_w}) v->assign(nn, 0.0);
   for (auto* v : {&ws.parent, &ws.degree, &ws.mark, &ws.tour, &ws.pos, &ws.queue}) v->assign(nn, 0);
   ws.in_queue.assign(nn, 0);
@@ -784,11 +799,12 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   ws.added.reserve(size_t(2) * config_.max_depth + 4);
   ws.removed.reserve(size_t(2) * config_.max_depth + 4);
 
-  // Held-Karp ascent: at most a quarter of the budget.
+  // Held-Karp ascent: at most 40% of the budget (better candidates and an
+  // earlier proof of optimality pay for it on 50-node instances).
   const auto t_ascent = Clock::now();
   const auto ascent_deadline =
       t_ascent + std::chrono::duration_cast<Clock::duration>(
-                     std::chrono::duration<double>(0.25 * config_.time_limit_s));
+                     std::chrono::duration<double>(0.4 * config_.time_limit_s));
   const int ascent_iters =
       config_.ascent_max_iterations > 0 ? config_.ascent_max_iterations : 4 * ws.nn;
   const double bound_shifted = ws.ascent(ascent_iters, ascent_deadline);
@@ -800,15 +816,17 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   const int64_t shift_total = int64_t(n) * min_cost;
   const int64_t stop_at = std::max(bound, config_.target_length);
 
-  const int max_trials = config_.max_trials > 0 ? config_.max_trials : 10 * n;
+  const int max_trials = config_.max_trials > 0 ? config_.max_trials : std::max(100, 10 * n);
   int64_t best_len = std::numeric_limits<int64_t>::max();
-  auto local_search = [&](std::vector<int>& ord) {
-    // LK on the symmetric tour, Or-opt on the ATSP order, until neither improves.
+  // LK on the symmetric tour; with `polish`, alternate with Or-opt on the
+  // ATSP order until neither improves (Or-opt moves are a subset of the LK
+  // segment-swap moves restricted to candidates, so per kick LK alone is used).
+  auto local_search = [&](std::vector<int>& ord, bool polish) {
     for (int round = 0; round < 4; ++round) {
       lin_kernighan(ws, config_.max_depth);
       ws.tour_to_order(ord);
       int64_t len = ws.length;
-      if (!or_opt(ws, ord, len)) break;
+      if (!polish || !or_opt(ws, ord, len)) break;
       ws.length = len;
       ws.order_to_tour(ord);
     }
@@ -823,7 +841,7 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
     ws.order_to_tour(ws.cur_order);
     ws.length = ws.order_length(ws.cur_order);
     for (int u = 0; u < ws.nn; ++u) ws.activate(u);
-    local_search(ws.cur_order);
+    local_search(ws.cur_order, true);
     int64_t cur_len = ws.length;
     if (cur_len < best_len) best_len = cur_len, ws.best_order = ws.cur_order;
     if (best_len + shift_total <= stop_at) break;
@@ -832,15 +850,30 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
         std::max(0.0, config_.time_limit_s - elapsed()) / double(config_.runs - run);
     const auto run_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                  std::chrono::duration<double>(run_budget));
+    // Kicks from the current tour; after `stall` kicks without a strict
+    // improvement the walk restarts from a random tour (tiny instances have
+    // too few distinct kicks to leave a deep local optimum otherwise).
+    const int stall = std::max(10, 2 * n);
+    int since_improvement = 0;
     for (int trial = 0; trial < max_trials; ++trial) {
       if (Clock::now() > run_deadline || Clock::now() > deadline) break;
       ++result.trials;
-      ws.order = ws.cur_order;
-      double_bridge(ws, ws.order);
+      const bool restart = since_improvement >= stall;
+      if (restart) {
+        for (int i = 0; i < n; ++i) ws.order[i] = i;
+        for (int i = n - 1; i > 0; --i) std::swap(ws.order[i], ws.order[ws.rng.below(i + 1)]);
+        for (int u = 0; u < ws.nn; ++u) ws.activate(u);
+        since_improvement = 0;
+      } else {
+        ws.order = ws.cur_order;
+        double_bridge(ws, ws.order);
+      }
       ws.order_to_tour(ws.order);
       ws.length = ws.order_length(ws.order);
-      local_search(ws.order);
-      if (ws.length <= cur_len) {
+      local_search(ws.order, false);
+      ++since_improvement;
+      if (restart || ws.length <= cur_len) {
+        if (ws.length < cur_len) since_improvement = 0;
         cur_len = ws.length;
         ws.cur_order.swap(ws.order);
         if (cur_len < best_len) {
@@ -853,6 +886,12 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
         }
       }
     }
+  }
+  {  // final Or-opt polish of the best tour
+    int64_t len = best_len;
+    if (or_opt(ws, ws.best_order, len)) best_len = len;
+    ws.q_head = ws.q_size = 0;
+    std::fill(ws.in_queue.begin(), ws.in_queue.end(), 0);
   }
   result.tour = rotate_to_start(ws.best_order, 0);
   result.length = tour_length(costs, result.tour);

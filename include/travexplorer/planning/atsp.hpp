@@ -76,7 +76,7 @@ class CostMatrix {
 struct AtspConfig {
   int exact_max_n = 12;          ///< n <= this: exact Held-Karp DP (0 disables)
   int candidates = 5;            ///< alpha-nearest candidate edges per node (LKH: 5)
-  int max_trials = 0;            ///< kicks per run; 0 = auto (10 n)
+  int max_trials = 0;            ///< kicks per run; 0 = auto (max(100, 10 n))
   int runs = 1;                  ///< independent restarts from new initial tours
   double time_limit_s = 1.0;     ///< wall-time budget for the whole solve
   uint64_t seed = 1;             ///< RNG seed (xoshiro256**); same seed, same tour
