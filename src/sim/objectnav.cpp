@@ -110,6 +110,65 @@ int GoalDistanceField::closest_goal(const Vec3& p) const {
   return n ? owner_[*n] : -1;
 }
 
+ShortestPathFollower::ShortestPathFollower(const GoalDistanceField& field, double stop_distance_m, double lookahead_m)
+    : field_(&field), stop_distance_m_(stop_distance_m), lookahead_m_(lookahead_m) {}
+
+Action ShortestPathFollower::next_action(const Agent& agent) const {
+  const Vec3& p = agent.state().position;
+  const double d = field_->distance(p);
+  if (!std::isfinite(d) || d < stop_distance_m_) return Action::kStop;
+  // One-step lookahead over the 12 headings reachable by turning: take the
+  // feasible forward move that lowers the geodesic distance most, preferring
+  // fewer turns on ties; turn towards it one action at a time.
+  const double step = agent.config().turn_step_deg * std::numbers::pi / 180.0;
+  const int n_headings = int(std::lround(2 * std::numbers::pi / step));
+  int best_turns = 0;
+  double best_d = d - 1e-3;
+  bool found = false;
+  for (int k = 0; k <= n_headings / 2; ++k) {
+    for (int sign : {1, -1}) {
+      if (k == 0 && sign < 0) continue;
+      const int turns = sign * k;
+      const double yaw = agent.state().yaw_rad + turns * step;
+      const auto to = agent.try_move(p, agent.config().forward_step_m * Vec3(std::cos(yaw), std::sin(yaw), 0));
+      if (!to) continue;
+      const double dn = field_->distance(*to);
+      if (dn < best_d - 1e-6) {
+        best_d = dn;
+        best_turns = turns;
+        found = true;
+      }
+    }
+  }
+  if (!found) {
+    // No move improves: head for a waypoint down the field (rare, at tight spots).
+    const NavGraph& g = field_->graph();
+    const auto n = g.nearest_node(p);
+    if (!n) return Action::kStop;
+    int cur = *n;
+    for (int k = 0; k < 64; ++k) {
+      int next = -1;
+      double nd = field_->node_distance(cur);
+      for (const auto& [m, len] : g.neighbours(cur))
+        if (field_->node_distance(m) < nd - 1e-9) {
+          nd = field_->node_distance(m);
+          next = m;
+        }
+      if (next < 0) break;
+      cur = next;
+      if ((g.position(cur) - p).head<2>().norm() >= lookahead_m_) break;
+    }
+    const Vec3 to = g.position(cur) - p;
+    const double turn = std::remainder(std::atan2(to.y(), to.x()) - agent.state().yaw_rad, 2 * std::numbers::pi);
+    if (turn > 0.5 * step) return Action::kTurnLeft;
+    if (turn < -0.5 * step) return Action::kTurnRight;
+    return Action::kMoveForward;
+  }
+  if (best_turns > 0) return Action::kTurnLeft;
+  if (best_turns < 0) return Action::kTurnRight;
+  return Action::kMoveForward;
+}
+
 std::string goals_key(const std::string& scene_id, const std::string& category) {
   const size_t slash = scene_id.find_last_of('/');
   return (slash == std::string::npos ? scene_id : scene_id.substr(slash + 1)) + "_" + category;

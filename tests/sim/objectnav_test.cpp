@@ -170,6 +170,37 @@ TEST_F(GeneratedEpisodes, AreReachableValidAndHalfCrossFloor) {
   for (size_t i = 0; i < ds.episodes.size(); ++i) EXPECT_EQ(again.episodes[i].start_position, ds.episodes[i].start_position);
 }
 
+TEST_F(GeneratedEpisodes, AnOracleSolvesThemWithHabitatMetrics) {
+  int successes = 0, cross_successes = 0;
+  for (const ObjectNavEpisode& e : dataset_->episodes) {
+    const auto& goals = dataset_->goals_by_category.at(goals_key(e.scene_id, e.object_category));
+    const GoalDistanceField field(*graph_, goals);
+    const ShortestPathFollower oracle(field);
+    Agent agent(*tracer_);
+    agent.reset(e.start_position, e.start_yaw_rad);
+    EpisodeEnd end = EpisodeEnd::kStepLimit;
+    for (int step = 0; step < 500; ++step) {
+      const Action a = oracle.next_action(agent);
+      agent.step(a);
+      if (a == Action::kStop) {
+        end = EpisodeEnd::kStopCalled;
+        break;
+      }
+    }
+    const EpisodeMetrics m = evaluate_episode(end, field.distance(agent.state().position), e.geodesic_distance_m,
+                                              agent.path_length_m(), agent.num_steps());
+    if (m.success) {
+      ++successes;
+      cross_successes += e.cross_floor();
+      EXPECT_EQ(building_->floor_of(agent.state().position.z()), building_->scene.instance(field.closest_goal(agent.state().position)).floor);
+      EXPECT_GT(m.spl, 0.5) << "oracle path far longer than the geodesic";
+      EXPECT_LE(m.spl, 1.0);
+    }
+  }
+  EXPECT_GE(successes, 28) << "of 30 episodes";
+  EXPECT_GE(cross_successes, 14) << "of 15 cross-floor episodes";
+}
+
 TEST_F(GeneratedEpisodes, RoundTripThroughJsonAndGzip) {
   for (const std::string name : {"episodes.json", "episodes.json.gz"}) {
     const std::string path = temp_path(name);

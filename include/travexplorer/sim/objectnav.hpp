@@ -52,6 +52,9 @@ class GoalDistanceField {
   [[nodiscard]] double distance(const Vec3& p) const;
   /// Id of the goal whose view point is nearest (geodesically) to `p`, -1 if none.
   [[nodiscard]] int closest_goal(const Vec3& p) const;
+  /// Geodesic distance of graph node n to the nearest view point.
+  [[nodiscard]] double node_distance(int n) const { return dist_[n]; }
+  [[nodiscard]] const NavGraph& graph() const { return *graph_; }
 
  private:
   const NavGraph* graph_;
@@ -120,6 +123,20 @@ void write_objectnav_dataset(const std::string& path, const ObjectNavDataset& da
 /// Habitat rotation quaternion [x, y, z, w] (about +y, agent facing -z) of a z-up yaw, and back.
 [[nodiscard]] std::array<double, 4> to_habitat_rotation(double yaw_rad);
 [[nodiscard]] double from_habitat_rotation(const std::array<double, 4>& q_xyzw);
+
+/// Oracle policy for ObjectNav (like Habitat's ShortestPathFollower): follows
+/// the steepest descent of a GoalDistanceField with the discrete actions and
+/// stops within `stop_distance_m`. Used to prove episodes are solvable.
+class ShortestPathFollower {
+ public:
+  ShortestPathFollower(const GoalDistanceField& field, double stop_distance_m = 0.1, double lookahead_m = 0.6);
+  /// Next action for the agent's current state.
+  [[nodiscard]] Action next_action(const Agent& agent) const;
+
+ private:
+  const GoalDistanceField* field_;
+  double stop_distance_m_, lookahead_m_;
+};
 
 /// Why an episode ended.
 enum class EpisodeEnd { kStopCalled, kStepLimit, kNoFrontier, kStuck };
