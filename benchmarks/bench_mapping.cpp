@@ -12,8 +12,8 @@
 /// Counters on BM_IntegrateDepth compare the occupied voxel sets after one
 /// frame: jaccard = |A n B| / |A u B| and recall_of_octomap = |A n B| / |B|
 /// (A ours, B OctoMap's from the same points). The *_pushed counters are a
-/// diagnostic only: OctoMap fed the endpoints pushed 1e-4 m along their rays,
-/// the boundary rule VoxelMap uses, to show where the two disagree.
+/// diagnostic only: OctoMap fed the endpoints pushed 1e-4 m of z-depth along
+/// their rays, the boundary rule VoxelMap uses, to show where the two disagree.
 ///
 /// Run: build/benchmarks/bench_mapping --benchmark_repetitions=5
 ///      --benchmark_report_aggregates_only=true
@@ -40,7 +40,7 @@ struct Scene {
   Pose T = camera_pose({6.0, 2.0, 0.88}, 0.5 * std::numbers::pi, 0.0);
   std::vector<float> depth;
   octomap::Pointcloud cloud;         // every valid pixel's point, world frame
-  octomap::Pointcloud cloud_pushed;  // the same, pushed 1e-4 m along the ray (diagnostic)
+  octomap::Pointcloud cloud_pushed;  // the same, pushed as VoxelMap pushes hits (diagnostic)
   octomap::point3d origin;
 
   Scene() {
@@ -53,8 +53,7 @@ struct Scene {
         if (!std::isfinite(z) || z <= 0.0f) continue;
         const Vec3f p = depth_point_world(T, K.ray(u, v), z);
         cloud.push_back(p.x(), p.y(), p.z());
-        const Vec3 pd = p.cast<double>();
-        const Vec3f q = (pd + (pd - o) * (1e-4 / (pd - o).norm())).cast<float>();
+        const Vec3f q = depth_ray_point_world(T, K.ray(u, v), double(z) + 1e-4).cast<float>();
         cloud_pushed.push_back(q.x(), q.y(), q.z());
       }
   }
