@@ -38,7 +38,7 @@ Validation AtspConfig::validate() const {
 
 namespace internal {
 
-constexpr int kDenseSymmetricMax = 2048;  // 2n above this: costs computed on the fly
+constexpr int kDenseSymmetricMax = 1024;  // 2n above this (8 MB table): costs computed on the fly
 
 namespace {
 using Clock = std::chrono::steady_clock;

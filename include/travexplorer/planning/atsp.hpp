@@ -78,7 +78,9 @@ struct AtspConfig {
   int candidates = 5;            ///< alpha-nearest candidate edges per node (LKH: 5)
   int max_trials = 0;            ///< kicks per run; 0 = auto (max(100, 10 n))
   int runs = 1;                  ///< independent restarts from new initial tours
-  double time_limit_s = 1.0;     ///< wall-time budget for the whole solve
+  /// Wall-time budget of the whole solve, checked between kicks; the ascent
+  /// gets at most 40% of it. Time-limited runs are not reproducible.
+  double time_limit_s = 1.0;
   uint64_t seed = 1;             ///< RNG seed (xoshiro256**); same seed, same tour
   int ascent_max_iterations = 0; ///< Held-Karp ascent iterations; 0 = auto (4 * 2n)
   int max_depth = 30;            ///< max chained 3-opt basic moves per LK step
