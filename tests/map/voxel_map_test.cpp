@@ -656,12 +656,17 @@ TEST(VoxelMap, MemoryBytesMatchesTheHeapItUses) {
   const testing::BoxWorld world = testing::multi_room();
   const Frame a = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.0), 320, 240);
   const Frame b = render(world, camera_pose({2.0, 4.0, 0.88}, 0.3, 0.3), 320, 240);
-  const size_t heap_before = mallinfo2().uordblks;
+  // In-use heap bytes: small chunks (uordblks) plus mmap-served large ones (hblkhd).
+  auto heap_in_use = [] {
+    const struct mallinfo2 m = mallinfo2();
+    return size_t(m.uordblks + m.hblkhd);
+  };
+  const size_t heap_before = heap_in_use();
   {
     VoxelMap map;
     map.integrate_depth(a.view(), a.K, a.T);
     map.integrate_depth(b.view(), b.K, b.T);
-    const size_t heap_used = mallinfo2().uordblks - heap_before;
+    const size_t heap_used = heap_in_use() - heap_before;
     const double ratio = double(map.memory_bytes()) / double(heap_used);
     EXPECT_NEAR(ratio, 1.0, 0.02) << map.memory_bytes() << " reported, " << heap_used << " on the heap";
     EXPECT_LT(map.occupancy_bytes(), map.memory_bytes());
