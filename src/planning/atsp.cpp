@@ -109,6 +109,8 @@ struct AtspWorkspace {
   // Chain bookkeeping of one LK step.
   std::vector<std::array<int, 4>> moves;
   std::vector<std::array<int, 2>> added, removed;
+  std::vector<uint32_t> chain_stamp;  // == chain_id: node is an end of a chain edge
+  uint32_t chain_id = 0;
 
   // ATSP orders.
   std::vector<int> order, cur_order, best_order, run_best_order, tmp_order, order_pos;
@@ -199,7 +201,22 @@ struct AtspWorkspace {
     moves.clear();
   }
 
-  [[nodiscard]] static bool has_edge(const std::vector<std::array<int, 2>>& list, int u, int v) {
+  /// Starts a new LK chain: empties the added/removed edge lists.
+  void begin_chain() {
+    added.clear();
+    removed.clear();
+    if (++chain_id == 0) {  // wrapped: reset the stamps
+      std::fill(chain_stamp.begin(), chain_stamp.end(), 0u);
+      chain_id = 1;
+    }
+  }
+  void push_edge(std::vector<std::array<int, 2>>& list, int u, int v) {
+    list.push_back({u, v});
+    chain_stamp[u] = chain_stamp[v] = chain_id;
+  }
+  /// Edge (u, v) is in `list`; O(1) unless both ends were touched by the chain.
+  [[nodiscard]] bool has_edge(const std::vector<std::array<int, 2>>& list, int u, int v) const {
+    if (chain_stamp[u] != chain_id || chain_stamp[v] != chain_id) return false;
     for (const auto& e : list)
       if ((e[0] == u && e[1] == v) || (e[0] == v && e[1] == u)) return true;
     return false;
@@ -468,10 +485,10 @@ int best_3opt_move(AtspWorkspace& ws, int t1, int& t2, int64_t& g0, int64_t& gai
     if (t3 == ws.succ(t2) || t3 == ws.pred(t2)) continue;
     const int64_t g1 = g0 - ws.C(t2, t3);
     if (g1 <= 0) continue;
-    if (AtspWorkspace::has_edge(ws.removed, t2, t3)) continue;
+    if (ws.has_edge(ws.removed, t2, t3)) continue;
     for (int x4 = 1; x4 <= 2; ++x4) {
       const int t4 = x4 == 1 ? PRED(t3) : SUC(t3);
-      if (t4 == t1 || ws.fixed(t3, t4) || AtspWorkspace::has_edge(ws.added, t3, t4)) continue;
+      if (t4 == t1 || ws.fixed(t3, t4) || ws.has_edge(ws.added, t3, t4)) continue;
       const int64_t g2 = g1 + ws.C(t3, t4);
       if (x4 == 1) {
         const int64_t g = g2 - ws.C(t4, t1);
@@ -488,11 +505,11 @@ int best_3opt_move(AtspWorkspace& ws, int t1, int& t2, int64_t& g0, int64_t& gai
         if (t5 == t1 || t5 == ws.succ(t4) || t5 == ws.pred(t4)) continue;
         const int64_t g3 = g2 - ws.C(t4, t5);
         if (g3 <= 0) continue;
-        if (AtspWorkspace::has_edge(ws.removed, t4, t5)) continue;
+        if (ws.has_edge(ws.removed, t4, t5)) continue;
         if (x4 == 1) {
           // After the 2-opt t1 t4 ... t2 t3 ...: t6 is t5's predecessor there.
           const int t6 = BTW(t2, t5, t4) ? SUC(t5) : PRED(t5);
-          if (t6 == t1 || ws.fixed(t5, t6) || AtspWorkspace::has_edge(ws.added, t5, t6)) continue;
+          if (t6 == t1 || ws.fixed(t5, t6) || ws.has_edge(ws.added, t5, t6)) continue;
           const int64_t g4 = g3 + ws.C(t5, t6);
           const int64_t g = g4 - ws.C(t6, t1);
           if (g > 0) {
@@ -508,7 +525,7 @@ int best_3opt_move(AtspWorkspace& ws, int t1, int& t2, int64_t& g0, int64_t& gai
             if (x6 == 1 && t5 == t3) continue;
             if (x6 == 2 && t5 == t2) continue;
             const int t6 = x6 == 1 ? SUC(t5) : PRED(t5);
-            if (ws.fixed(t5, t6) || AtspWorkspace::has_edge(ws.added, t5, t6)) continue;
+            if (ws.fixed(t5, t6) || ws.has_edge(ws.added, t5, t6)) continue;
             const int64_t g4 = g3 + ws.C(t5, t6);
             const int64_t g = g4 - ws.C(t6, t1);
             const int mcase = x6 == 1 ? 2 : 3;
@@ -543,10 +560,10 @@ apply:
       break;
   }
   if (gain > 0) return 1;
-  ws.removed.push_back({b3, b4});
-  ws.removed.push_back({b5, b6});
-  ws.added.push_back({t2, b3});
-  ws.added.push_back({b4, b5});
+  ws.push_edge(ws.removed, b3, b4);
+  ws.push_edge(ws.removed, b5, b6);
+  ws.push_edge(ws.added, t2, b3);
+  ws.push_edge(ws.added, b4, b5);
   t2 = b6;
   g0 = best_g4;
   return 2;
@@ -560,9 +577,8 @@ bool improve_from(AtspWorkspace& ws, int t1, int max_depth) {
     int t2 = nb[side];
     if (ws.fixed(t1, t2)) continue;
     ws.moves.clear();
-    ws.added.clear();
-    ws.removed.clear();
-    ws.removed.push_back({t1, t2});
+    ws.begin_chain();
+    ws.push_edge(ws.removed, t1, t2);
     int64_t g0 = ws.C(t1, t2);
     for (int depth = 0; depth < max_depth; ++depth) {
       int64_t gain = 0;
@@ -788,6 +804,8 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   for (auto* v : {&ws.pi, &ws.best_pi, &ws.last_v, &ws.beta, &ws.parent_w}) v->assign(nn, 0.0);
   for (auto* v : {&ws.parent, &ws.degree, &ws.mark, &ws.tour, &ws.pos, &ws.queue}) v->assign(nn, 0);
   ws.in_queue.assign(nn, 0);
+  ws.chain_stamp.assign(nn, 0u);
+  ws.chain_id = 0;
   for (auto* v : {&ws.order, &ws.cur_order, &ws.best_order, &ws.run_best_order, &ws.tmp_order,
                   &ws.order_pos})
     v->assign(size_t(n), 0);
