@@ -1,6 +1,7 @@
 #include "travexplorer/sim/nav_graph.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <queue>
@@ -11,6 +12,8 @@ namespace travexplorer::sim {
 Validation NavGraphConfig::validate() const {
   if (!(resolution_m >= 0.02 && resolution_m <= 0.5))
     return ConfigIssue{"NavGraphConfig.resolution_m", "must be in [0.02, 0.5] (got " + std::to_string(resolution_m) + ")"};
+  if (!(slope_window_m >= 0 && slope_window_m <= 2.0))
+    return ConfigIssue{"NavGraphConfig.slope_window_m", "must be in [0, 2] (got " + std::to_string(slope_window_m) + ")"};
   if (max_levels < 1 || max_levels > 1024)
     return ConfigIssue{"NavGraphConfig.max_levels", "must be in [1, 1024] (got " + std::to_string(max_levels) + ")"};
   return std::nullopt;
@@ -60,6 +63,9 @@ NavGraph::NavGraph(const Agent& agent, const Config& config) : config_(config) {
   // Edges to the 8 neighbours within max_climb; the support under the midpoint
   // must be continuous too (no gap between the two columns).
   std::vector<std::vector<std::pair<int, float>>> adj(positions_.size());
+  // Neighbour of each node in each of the 8 directions (e and e + 4 = -e), -1 if none.
+  std::vector<std::array<int, 8>> nb(positions_.size());
+  for (auto& a : nb) a.fill(-1);
   const int di[4] = {1, 0, 1, 1}, dj[4] = {0, 1, 1, -1};
   for (int j = j0_; j < j0_ + nj_; ++j) {
     for (int i = i0_; i < i0_ + ni_; ++i) {
@@ -85,12 +91,39 @@ NavGraph::NavGraph(const Agent& agent, const Config& config) : config_(config) {
               }
               if (!ok) continue;
             }
-            const float len = float((pa - pb).norm());
-            adj[a].emplace_back(b, len);
-            adj[b].emplace_back(a, len);
+            // Several levels may connect; keep the nearest in height per direction.
+            if (nb[a][e] < 0 || std::abs(positions_[nb[a][e]].z() - pa.z()) > std::abs(pb.z() - pa.z())) nb[a][e] = b;
+            if (nb[b][e + 4] < 0 || std::abs(positions_[nb[b][e + 4]].z() - pb.z()) > std::abs(pa.z() - pb.z())) nb[b][e + 4] = a;
           }
         }
       }
+    }
+  }
+  // Edge length: horizontal length times sqrt(1 + slope^2), the slope being
+  // the height change over a window of +-slope_window_m along the edge's
+  // direction. A flight of stairs thus costs its sloped length (as on a
+  // navmesh) instead of one sqrt(res^2 + riser^2) jump per riser.
+  const int k_win = int(std::lround(config_.slope_window_m / res));
+  for (size_t a = 0; a < positions_.size(); ++a) {
+    for (int e = 0; e < 4; ++e) {
+      const int b = nb[a][e];
+      if (b < 0) continue;
+      int back = int(a), fwd = b, steps = 1;
+      for (int k = 0; k < k_win; ++k) {
+        if (nb[back][e + 4] >= 0) {
+          back = nb[back][e + 4];
+          ++steps;
+        }
+        if (nb[fwd][e] >= 0) {
+          fwd = nb[fwd][e];
+          ++steps;
+        }
+      }
+      const double dxy = (positions_[b] - positions_[a]).head<2>().norm();
+      const double slope = (positions_[fwd].z() - positions_[back].z()) / (steps * dxy);
+      const float len = float(dxy * std::sqrt(1.0 + slope * slope));
+      adj[a].emplace_back(b, len);
+      adj[b].emplace_back(int(a), len);
     }
   }
   edge_start_.assign(positions_.size() + 1, 0);

@@ -57,15 +57,36 @@ TEST(NavGraph, GeodesicAcrossTwoFloorsMatchesAHandComputation) {
     s.add_box(stairs, Box3(Vec3(2.0 + (i - 1) * t, 1, std::max(0.0, i * r - r - 0.1)), Vec3(2.0 + i * t, 2, i * r)));
   const RayTracer tracer(s);
   const Agent agent(tracer);
+  const Vec3 A(1.05, 1.55, 0), B(8.05, 1.55, 3.0);
+  {
+    // Without slope smoothing every edge is its 3-D chord: along y = 1.55 the
+    // route is 7.0 m horizontally and each of the 16 risers turns one 0.1 m
+    // edge into sqrt(0.1^2 + 0.1875^2) = 0.2125 m.
+    NavGraphConfig raw;
+    raw.slope_window_m = 0;
+    const NavGraph g0(agent, raw);
+    EXPECT_NEAR(g0.geodesic_distance(A, B), 7.0 + 16 * (0.2125 - 0.1), 2e-3);
+  }
   const NavGraph g(agent);
-  // Along y = 1.55 from x = 1.05 (floor 0) to x = 8.05 (floor 1): 7.0 m
-  // horizontally; each of the 16 risers turns one 0.1 m edge into
-  // sqrt(0.1^2 + 0.1875^2) = 0.2125 m.
-  const double expected = 7.0 + 16 * (0.2125 - 0.1);
-  EXPECT_NEAR(g.geodesic_distance(Vec3(1.05, 1.55, 0), Vec3(8.05, 1.55, 3.0)), expected, 2e-3);
+  // Default: the flight costs its sloped length. The 3.0 m rise is spread over
+  // at least the 4.5 m between first and last riser and at most that plus the
+  // +-0.4 m slope window and a cell on each side, so the length lies between
+  // the two ramps (a wider ramp is shorter).
+  const double d = g.geodesic_distance(A, B);
+  auto ramp = [](double run) { return 7.0 - run + std::hypot(run, 3.0); };
+  EXPECT_GT(d, ramp(4.5 + 2 * 0.4 + 2 * 0.1));
+  EXPECT_LT(d, ramp(4.5));
+  // The agent walking the same line: 28 steps of 0.25 m, 16 of them also
+  // rising one riser: its path length p is within 3 % of the geodesic l.
+  Agent walker(tracer);
+  walker.reset(A, 0.0);
+  for (int i = 0; i < 28; ++i) ASSERT_TRUE(walker.step(Action::kMoveForward).moved);
+  EXPECT_NEAR(walker.state().position.z(), 3.0, 1e-4);
+  EXPECT_NEAR(walker.path_length_m(), d, 0.03 * d);
+  const double expected = d;
   // Symmetric, and both floors are in one component.
-  EXPECT_NEAR(g.geodesic_distance(Vec3(8.05, 1.55, 3.0), Vec3(1.05, 1.55, 0)), expected, 2e-3);
-  const auto a = g.nearest_node(Vec3(1.05, 1.55, 0)), b = g.nearest_node(Vec3(8.05, 1.55, 3.0));
+  EXPECT_NEAR(g.geodesic_distance(B, A), expected, 2e-3);
+  const auto a = g.nearest_node(A), b = g.nearest_node(B);
   ASSERT_TRUE(a && b);
   EXPECT_EQ(g.components()[*a], g.components()[*b]);
   // The upper-floor node beside the opening is not connected to the stair below it.

@@ -193,7 +193,8 @@ TEST_F(GeneratedEpisodes, AnOracleSolvesThemWithHabitatMetrics) {
       ++successes;
       cross_successes += e.cross_floor();
       EXPECT_EQ(building_->floor_of(agent.state().position.z()), building_->scene.instance(field.closest_goal(agent.state().position)).floor);
-      EXPECT_GT(m.spl, 0.5) << "oracle path far longer than the geodesic";
+      EXPECT_GT(m.spl, 0.8) << "oracle path far longer than the geodesic";
+      EXPECT_GT(m.path_length_m, 0.9 * m.geodesic_distance_m) << "geodesic longer than a real path";
       EXPECT_LE(m.spl, 1.0);
     }
   }

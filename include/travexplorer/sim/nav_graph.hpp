@@ -17,6 +17,9 @@ namespace travexplorer::sim {
 struct NavGraphConfig {
   double resolution_m = 0.1;   ///< grid spacing; column (i, j) samples ((i+0.5)r, (j+0.5)r)
   int max_levels = 32;         ///< surfaces examined per column, top to bottom
+  /// Half-width of the window over which an edge's slope is measured; edge
+  /// length = horizontal length * sqrt(1 + slope^2). 0 measures each edge alone.
+  double slope_window_m = 0.4;
   [[nodiscard]] Validation validate() const;
 };
 
@@ -35,12 +38,12 @@ class NavGraph {
   /// Support point of node n (z = height of the walking surface).
   [[nodiscard]] const Vec3& position(int n) const { return positions_[n]; }
   [[nodiscard]] const std::vector<Vec3>& positions() const { return positions_; }
-  /// Neighbours of node n with 3-D edge lengths.
+  /// Neighbours of node n with edge lengths (slope-corrected, see NavGraphConfig).
   [[nodiscard]] std::vector<std::pair<int, double>> neighbours(int n) const;
   /// Nearest node within `max_distance_m` (3-D) whose height is within max_climb of p.z.
   [[nodiscard]] std::optional<int> nearest_node(const Vec3& p, double max_distance_m = 0.3) const;
   /// Multi-source Dijkstra: geodesic distance of every node to the nearest source
-  /// (kUnreachable where none is reachable). Edge length = 3-D distance of its nodes.
+  /// (kUnreachable where none is reachable).
   /// When `nearest_source` is given it receives, per node, the index into
   /// `sources` of the nearest source (-1 where unreachable).
   [[nodiscard]] std::vector<double> distances_from(const std::vector<int>& sources,
