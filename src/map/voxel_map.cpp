@@ -231,16 +231,14 @@ const OccupancyUpdate& VoxelMap::set_log_odds(const IndexBox& box, float log_odd
 
 // ---------------------------------------------------------------------------
 // Integration, in passes over one call's points:
-//  1. add_point: range-check every point; record a hit ray (end pushed
-//     kHitPushM along the ray) or, for integrate_points, a clipped ray ending
-//     at max range, with its end voxel.
-//  2. dedup_ray_ends: de-duplicate end voxels in per-block scratch bits (hits
-//     and clipped ends separately); the first ray into each distinct end voxel
-//     is its representative.
-//  3. free space: integrate_points casts one 3-D DDA ray per representative;
-//     integrate_depth projects every voxel of the view frustum into the image
-//     (carve_frustum). Both set miss bits.
-//  4. apply_scratch: one update per voxel, hits winning (miss & ~hit).
+//  1. hits: integrate_depth back-projects each valid pixel and marks the voxel
+//     of its pushed point straight in per-block scratch bits (de-duplicated);
+//     integrate_points records rays (add_point) and de-duplicates their end
+//     voxels (dedup_ray_ends), the first ray into each being its representative.
+//  2. free space: integrate_depth projects the voxels of the view frustum into
+//     the image (carve_frustum, DepthFreeSpaceRule); integrate_points casts one
+//     3-D DDA ray per representative. Both set miss bits.
+//  3. apply_scratch: one update per voxel, hits winning (miss & ~hit).
 // The scratch bits live in 8^3-voxel blocks found through a dense directory
 // over the call's block AABB (bounded by max_range_m), so marking a voxel is
 // an array access, not a hash lookup.

@@ -165,8 +165,9 @@ class VoxelMap {
   /// whose point is within max_range_m (Euclidean), the voxel containing
   /// depth_ray_point_world(T, ray, depth + 1e-4): the point pushed 1e-4 m of
   /// z-depth (1e-4..1.5e-4 m) along its ray, so a surface on a voxel boundary
-  /// lands in the solid behind it (a floor with top z = 0 in voxel k = -1). Free: every
-  /// voxel of the frustum that DepthFreeSpaceRule accepts. Throws InputError,
+  /// lands in the solid behind it (a floor with top z = 0 in voxel k = -1).
+  /// Free: every voxel of the frustum that DepthFreeSpaceRule accepts (pixels
+  /// beyond max range carve up to max range, no hit). Throws InputError,
   /// leaving the map unchanged, for a non-finite or non-rigid pose, invalid
   /// intrinsics or a size mismatch. Returns the change set.
   /// O(pixels + frustum voxels within max range); no allocation in steady state.
@@ -176,9 +177,10 @@ class VoxelMap {
   /// point within max range (the voxel of the point pushed 1e-4 m along its ray),
   /// and misses on the voxels of one 3-D DDA segment per distinct endpoint
   /// voxel, from the origin to its first point pulled 1e-4 m back (so the ray
-  /// never enters the solid behind the surface), or to max range. Far from the origin, where points are sparser than voxels,
-  /// its free space can have gaps between rays. Non-finite points are skipped. Throws InputError for a
-  /// non-finite origin or one beyond +-2^20 voxels.
+  /// never enters the solid behind the surface), or to max range (end voxel
+  /// included). Far from the origin, where points are sparser than voxels, its
+  /// free space can have gaps between rays. Non-finite points are skipped.
+  /// Throws InputError for a non-finite origin or one beyond +-2^20 voxels.
   const OccupancyUpdate& integrate_points(std::span<const Vec3f> points_world,
                                           const Vec3& origin_world);
   /// Sets voxels to the clamped maximum (occupied) and reports the changes,
