@@ -138,7 +138,9 @@ TEST(OctomapIo, BinaryRoundTripKeepsTheOccupiedAndFreeSets) {
   EXPECT_EQ(free_set(loaded), free_set(map));
   // Binary keeps only the state: occupied at p_max, free at p_min.
   loaded.cells().for_each([&](const VoxelIndex&, VoxelMap::Cell c) {
-    if (c != VoxelMap::kUnknown) EXPECT_TRUE(c == loaded.cell_max() || c == loaded.cell_min());
+    if (c != VoxelMap::kUnknown) {
+      EXPECT_TRUE(c == loaded.cell_max() || c == loaded.cell_min());
+    }
   });
 }
 
