@@ -129,6 +129,10 @@ struct EsdfCase {
   uint32_t seed;
 };
 
+void PrintTo(const EsdfCase& c, std::ostream* os) {
+  *os << "cap " << c.cap_m << " m, " << c.steps << " steps, seed " << c.seed;
+}
+
 class EsdfRandom : public ::testing::TestWithParam<EsdfCase> {};
 
 // Random source flips drive the inflator; after every step the incrementally
@@ -175,10 +179,16 @@ TEST_P(EsdfRandom, IncrementalEqualsBruteForce) {
   }
 }
 
+std::string esdf_case_name(const ::testing::TestParamInfo<EsdfCase>& info) {
+  const char* names[] = {"Cap020", "Cap035", "Cap100"};
+  return names[info.index];
+}
+
 INSTANTIATE_TEST_SUITE_P(Caps, EsdfRandom,
                          ::testing::Values(EsdfCase{0.2, 16, 60, 6, 300, 11u},
                                            EsdfCase{0.35, 14, 30, 4, 150, 12u},
-                                           EsdfCase{1.0, 24, 12, 3, 30, 13u}));
+                                           EsdfCase{1.0, 24, 12, 3, 30, 13u}),
+                         esdf_case_name);
 
 // compute_full on a box larger than one tile (96 voxels) equals brute force.
 TEST(Esdf, ComputeFullMatchesBruteForceAcrossTiles) {

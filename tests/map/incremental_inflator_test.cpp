@@ -376,6 +376,11 @@ struct RandomCase {
   uint32_t seed;
 };
 
+void PrintTo(const RandomCase& c, std::ostream* os) {
+  *os << "r_xy " << c.config.radius_xy_m << " m, heights " << c.config.min_height_m << ".."
+      << c.config.max_height_m << " m, seed " << c.seed;
+}
+
 class InflatorRandom : public ::testing::TestWithParam<RandomCase> {};
 
 // >= 1000 random steps of occupancy flips and candidate flips (with duplicate
@@ -486,10 +491,16 @@ InflatorConfig config_of(double r_xy, double min_h, double max_h) {
   return c;
 }
 
+std::string case_name(const ::testing::TestParamInfo<RandomCase>& info) {
+  const char* names[] = {"Defaults", "Radius012Height0To030", "Radius005Height005To010"};
+  return names[info.index];
+}
+
 INSTANTIATE_TEST_SUITE_P(Kernels, InflatorRandom,
                          ::testing::Values(RandomCase{InflatorConfig{}, 1u},
                                            RandomCase{config_of(0.12, 0.0, 0.3), 2u},
-                                           RandomCase{config_of(0.05, 0.05, 0.1), 3u}));
+                                           RandomCase{config_of(0.05, 0.05, 0.1), 3u}),
+                         case_name);
 
 TEST(IncrementalInflator, CloneIsIndependentAndMemoryIsCompact) {
   std::vector<VoxelIndex> wall;
