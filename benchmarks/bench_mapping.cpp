@@ -15,6 +15,13 @@
 /// diagnostic only: OctoMap fed the endpoints pushed 1e-4 m of z-depth along
 /// their rays, the boundary rule VoxelMap uses, to show where the two disagree.
 ///
+/// BM_IntegrateDepthOffGrid / BM_OctomapInsertOffGrid: the same scene and
+/// camera shifted by (0.013, 0.021, 0.017) m, so that no surface lies exactly
+/// on a voxel boundary (as in real data). multi_room's faces all sit on the
+/// 0.05 m grid, where OctoMap bins float-rounded endpoints to either side of
+/// the face; the off-grid scene shows the agreement away from that degenerate
+/// case. Both scenes are reported; neither replaces the other.
+///
 /// Run: build/benchmarks/bench_mapping --benchmark_repetitions=5
 ///      --benchmark_report_aggregates_only=true
 
@@ -43,8 +50,14 @@ struct Scene {
   octomap::Pointcloud cloud_pushed;  // the same, pushed as VoxelMap pushes hits (diagnostic)
   octomap::point3d origin;
 
-  Scene() {
-    depth = testing::multi_room().render_depth(K, T, 1000.0);
+  explicit Scene(const Vec3& offset = Vec3::Zero()) {
+    testing::BoxWorld world = testing::multi_room();
+    for (testing::Box& b : world.boxes) {
+      b.min += offset;
+      b.max += offset;
+    }
+    T.translation() += offset;
+    depth = world.render_depth(K, T, 1000.0);
     const Vec3 o = T.translation();
     origin = octomap::point3d(float(o.x()), float(o.y()), float(o.z()));
     for (int v = 0; v < K.height; ++v)
@@ -62,6 +75,10 @@ struct Scene {
 
 const Scene& scene() {
   static const Scene s;
+  return s;
+}
+const Scene& scene_off_grid() {
+  static const Scene s(Vec3(0.013, 0.021, 0.017));
   return s;
 }
 
@@ -112,8 +129,7 @@ size_t intersection_size(const std::vector<uint64_t>& a, const std::vector<uint6
   return n;
 }
 
-void BM_IntegrateDepth(benchmark::State& state) {
-  const Scene& s = scene();
+void integrate_depth_bench(benchmark::State& state, const Scene& s) {
   VoxelMap map(map_config());
   map.integrate_depth(s.view(), s.K, s.T);  // warm the scratch buffers
   for (auto _ : state) {
@@ -144,10 +160,11 @@ void BM_IntegrateDepth(benchmark::State& state) {
   state.counters["points"] = double(s.cloud.size());
   state.counters["free_voxels"] = double(map.num_known() - ours.size());
 }
+void BM_IntegrateDepth(benchmark::State& state) { integrate_depth_bench(state, scene()); }
+void BM_IntegrateDepthOffGrid(benchmark::State& state) { integrate_depth_bench(state, scene_off_grid()); }
 BENCHMARK(BM_IntegrateDepth)->Unit(benchmark::kMillisecond);
 
-void BM_OctomapInsert(benchmark::State& state) {
-  const Scene& s = scene();
+void octomap_insert_bench(benchmark::State& state, const Scene& s) {
   octomap::OcTree tree(kResolution);
   configure(tree);
   for (auto _ : state) {
@@ -159,7 +176,11 @@ void BM_OctomapInsert(benchmark::State& state) {
   }
   state.counters["points"] = double(s.cloud.size());
 }
+void BM_OctomapInsert(benchmark::State& state) { octomap_insert_bench(state, scene()); }
+void BM_OctomapInsertOffGrid(benchmark::State& state) { octomap_insert_bench(state, scene_off_grid()); }
 BENCHMARK(BM_OctomapInsert)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IntegrateDepthOffGrid)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OctomapInsertOffGrid)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace travexplorer
