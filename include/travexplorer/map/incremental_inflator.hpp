@@ -108,11 +108,13 @@ class BlockPointerCache {
 ///
 /// Storage (3 bytes per allocated voxel): a per-voxel byte holding the source
 /// bit (bit 7) and the column count (bits 0-6) = number of sources at
-/// (x, y, z + dz), dz in [dz_min, dz_max]; and a uint16 coverage count = number
-/// of disc cells d with a nonzero column count at v - d (bit 15 is scratch
-/// of inflate_full). The kernel is thus
-/// decomposed into a 1-D window along z and a disc in xy; v in O_inf iff its
-/// coverage count is nonzero. Not thread-safe; move-only, copy with clone().
+/// (x, y, z + dz), dz in [dz_min, dz_max]; and a uint16 coverage count =
+/// number of disc cells d with a nonzero column count at v - d (bit 15 is
+/// scratch of inflate_full). The kernel is thus decomposed into a 1-D window
+/// along z and a disc in xy; v is in O_inf iff its coverage count is nonzero.
+/// A source flip costs <= L column updates (L = kernel layers) plus one disc
+/// per column count that flips 0 <-> nonzero: O(n |N_inf|) worst case,
+/// independent of the map size. Not thread-safe; move-only, copy with clone().
 class IncrementalInflator {
  public:
   using Config = InflatorConfig;
@@ -127,7 +129,8 @@ class IncrementalInflator {
 
   /// Incremental update (Eqs. 2-3): re-evaluates the source status of every
   /// voxel named by the occupancy and candidate change sets and updates O_inf
-  /// around the ones that changed. Cost O(n) in changed voxels.
+  /// around the ones that changed. Cost O(n) in changed voxels. The returned
+  /// update is valid until the next call; allocation-free in steady state.
   const InflationUpdate& update(const VoxelMap& map, const TraversabilityLayer& trav,
                                 const OccupancyUpdate& occupancy, const TraversabilityUpdate& candidates);
   /// The same for any source definition: `maybe_changed` lists voxels whose
