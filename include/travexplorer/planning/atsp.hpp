@@ -8,8 +8,10 @@
 /// ascent over minimum 1-trees of that graph gives a lower bound and node
 /// penalties pi; alpha-nearness under pi picks the candidate edges.
 /// Iterated Lin-Kernighan (sequential 3-opt basic moves chained to variable
-/// depth, don't-look bits, double-bridge kicks) plus an Or-opt pass improve the
-/// tour. Instances with n <= exact_max_n are solved exactly by Held-Karp DP.
+/// depth, don't-look bits, double-bridge kicks, random restarts after 2n kicks
+/// without improvement) improves the tour; an Or-opt pass polishes each run's
+/// first local optimum and the final tour. Instances with n <= exact_max_n are
+/// solved exactly by Held-Karp DP.
 ///
 /// Costs are int64 (path lengths from the planner are scaled to integers, see
 /// CostMatrix::from_real). The diagonal is ignored everywhere.
