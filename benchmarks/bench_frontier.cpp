@@ -1,0 +1,105 @@
+// Traversable frontier update (Sec. III-C): incremental update around B_m^t
+// vs full re-extraction, after integrating one 640x480 frame into a
+// multi-room map.
+//
+// FROZEN SETTINGS -- do not change; figures in the docs compare against them.
+//   World testing::multi_room(); resolution 0.05 m; VoxelMap, Traversability
+//   (geometric mode), Inflator and Frontier configs at their defaults.
+//   Camera from_hfov(640, 480, 79 deg), 5 m range, height 0.88 m above the
+//   support point, pitch 0. Map A: 4 x 3 standing points (x 1.5..10.5 step 3,
+//   y 1.5, 6, 8.5), 8 headings each (45 deg steps). Frame: from (7.5, 3.5)
+//   yaw 2.3 rad; map B = A + this frame. The inputs are the M_trav change
+//   sets A -> B and B -> A (the reverse lists on a second layer), applied
+//   alternately, so every iteration is one real incremental update.
+//   BM_FrontierFull: extract_full on map B.
+// Run: build/benchmarks/bench_frontier --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <vector>
+
+#include "support/box_world.hpp"
+#include "travexplorer/frontier/frontier_manager.hpp"
+#include "travexplorer/map/incremental_inflator.hpp"
+#include "travexplorer/map/traversability_layer.hpp"
+#include "travexplorer/map/voxel_map.hpp"
+
+namespace travexplorer {
+namespace {
+
+struct Mapper {
+  Mapper() : trav(TraversabilityConfig{}, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {}
+  const TraversableUpdate& frame(const testing::BoxWorld& w, const CameraIntrinsics& K, const Vec3& support,
+                                 double yaw) {
+    const Pose T = camera_pose(support + Vec3(0, 0, 0.88), yaw, 0.0);
+    const std::vector<float> depth = w.render_depth(K, T, 5.0);
+    const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
+    trav.update_geometric(map, map.last_points_world(), support);
+    const InflationUpdate& inf = inflator.update(map, trav, occ, trav.pending_candidates());
+    return trav.apply_inflation(inflator, trav.pending_candidates(), inf);
+  }
+  VoxelMap map;
+  TraversabilityLayer trav;
+  IncrementalInflator inflator;
+};
+
+struct Fixture {
+  Fixture() {
+    const testing::BoxWorld w = testing::multi_room();
+    const CameraIntrinsics K = CameraIntrinsics::from_hfov(640, 480, 79.0);
+    for (Mapper* m : {&a, &b})
+      for (double x = 1.5; x <= 10.5; x += 3.0)
+        for (double y : {1.5, 6.0, 8.5})
+          for (int k = 0; k < 8; ++k) m->frame(w, K, Vec3(x, y, 0), k * M_PI / 4);
+    const TraversableUpdate& u = b.frame(w, K, Vec3(7.5, 3.5, 0), 2.3);
+    forward.became_traversable = u.became_traversable;
+    forward.became_untraversable = u.became_untraversable;
+    forward.updated = u.updated;
+    backward.became_traversable = u.became_untraversable;
+    backward.became_untraversable = u.became_traversable;
+    backward.updated = u.updated;
+  }
+  Mapper a, b;  ///< map A and map B = A + one frame
+  TraversableUpdate forward, backward;
+};
+
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+
+void BM_FrontierIncremental(benchmark::State& state) {
+  Fixture& f = fixture();
+  FrontierManager m(FrontierConfig{}, f.a.map.geometry());
+  m.extract_full(f.a.trav);
+  bool on_b = false;
+  for (auto _ : state) {
+    if (!on_b) m.update(f.b.trav, f.forward);
+    else m.update(f.a.trav, f.backward);
+    on_b = !on_b;
+    benchmark::DoNotOptimize(m.clusters().data());
+  }
+  state.counters["changed_voxels"] = double(f.forward.became_traversable.size() + f.forward.became_untraversable.size());
+  state.counters["clusters"] = double(m.clusters().size());
+  state.counters["evaluated"] = double(m.last_stats().evaluated);
+  state.counters["grown_cells"] = double(m.last_stats().grown_cells);
+}
+BENCHMARK(BM_FrontierIncremental)->Unit(benchmark::kMicrosecond);
+
+void BM_FrontierFull(benchmark::State& state) {
+  Fixture& f = fixture();
+  FrontierManager m(FrontierConfig{}, f.b.map.geometry());
+  for (auto _ : state) {
+    m.extract_full(f.b.trav);
+    benchmark::DoNotOptimize(m.clusters().data());
+  }
+  state.counters["clusters"] = double(m.clusters().size());
+  state.counters["evaluated"] = double(m.last_stats().evaluated);
+}
+BENCHMARK(BM_FrontierFull)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace travexplorer
+
+BENCHMARK_MAIN();
