@@ -84,9 +84,10 @@ const ValueMapFrameStats& ValueMap::update(double score, DepthImageView depth, c
           if (pc.z() > double(meas) + config_.depth_tolerance_m) continue;
           double theta = std::atan2(d.y(), d.x()) - heading;
           theta = std::remainder(theta, 2.0 * std::numbers::pi);
+          // A pitched camera sees image corners beyond +-FOV/2 horizontally; there omega = 0 (no-op).
+          if (std::abs(theta) >= 0.5 * fov) continue;
           const double cw = std::cos(std::numbers::pi * theta / fov);
           const double omega = cw * cw;
-          if (std::abs(theta) >= 0.5 * fov) continue;  // outside the horizontal FOV: omega would wrap
           if (out_block == nullptr) out_block = &cells_.allocate_block(b->index).data[0];
           ValueCell& cell = out_block[off];
           cell = fuse(cell, omega, score);
