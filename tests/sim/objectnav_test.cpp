@@ -18,6 +18,19 @@ std::string temp_path(const std::string& name) {
   return (dir / name).string();
 }
 
+TEST(ObjectNavConfig, DefaultsAreValidAndBadFieldsAreNamed) {
+  EXPECT_FALSE(EpisodeGeneratorConfig{}.validate().has_value());
+  EXPECT_EQ(EpisodeGeneratorConfig{}.categories, hm3d_categories());
+  EpisodeGeneratorConfig bad;
+  bad.cross_floor_fraction = 1.5;
+  ASSERT_TRUE(bad.validate().has_value());
+  EXPECT_EQ(bad.validate()->field, "EpisodeGeneratorConfig.cross_floor_fraction");
+  MetricsConfig m;
+  m.success_distance_m = 0;
+  ASSERT_TRUE(m.validate().has_value());
+  EXPECT_EQ(m.validate()->field, "MetricsConfig.success_distance_m");
+}
+
 TEST(ObjectNavMetrics, MatchTheHabitatDefinitions) {
   EXPECT_FALSE(MetricsConfig{}.validate().has_value());
   EXPECT_DOUBLE_EQ(MetricsConfig{}.success_distance_m, 0.2);
