@@ -67,12 +67,13 @@ struct InflationKernel {
 
 namespace internal {
 /// Direct-mapped cache in front of BlockGrid's hash table: block index ->
-/// data pointer, 8x8x8 entries indexed by the low 3 bits of each block
-/// coordinate, so the blocks of any 64-voxel cube never collide. Valid while
+/// data pointer, 2^kBits entries per axis indexed by the low kBits bits of
+/// each block coordinate, so the blocks of any (8 * 2^kBits)-voxel cube never
+/// collide (64 voxels at the default kBits = 3). Valid while
 /// the grid's blocks live (BlockGrid never frees a single block); reset()
 /// after grid.clear() or when another owner may have allocated blocks that
 /// were cached as missing.
-template <typename T>
+template <typename T, int kBits = 3>
 class BlockPointerCache {
  public:
   BlockPointerCache() { reset(); }
@@ -81,7 +82,9 @@ class BlockPointerCache {
   /// absent and not allocated.
   template <typename Grid>
   T* get(Grid& grid, int32_t bx, int32_t by, int32_t bz, bool allocate) {
-    const size_t slot = size_t(bx & 7) | (size_t(by & 7) << 3) | (size_t(bz & 7) << 6);
+    constexpr int32_t kAxisMask = (1 << kBits) - 1;
+    const size_t slot = size_t(bx & kAxisMask) | (size_t(by & kAxisMask) << kBits) |
+                        (size_t(bz & kAxisMask) << (2 * kBits));
     const uint64_t key = pack_index({bx, by, bz});
     if (keys_[slot] == key && (data_[slot] != nullptr || !allocate)) return data_[slot];
     T* data = nullptr;
@@ -97,8 +100,9 @@ class BlockPointerCache {
 
  private:
   static constexpr uint64_t kEmpty = ~uint64_t(0);  // pack_index never sets bit 63
-  std::array<uint64_t, 512> keys_;
-  std::array<T*, 512> data_{};
+  static constexpr size_t kEntries = size_t(1) << (3 * kBits);
+  std::array<uint64_t, kEntries> keys_;
+  std::array<T*, kEntries> data_{};
 };
 }  // namespace internal
 
