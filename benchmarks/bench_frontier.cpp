@@ -6,9 +6,10 @@
 //   World testing::multi_room(); resolution 0.05 m; VoxelMap, Traversability
 //   (geometric mode), Inflator and Frontier configs at their defaults.
 //   Camera from_hfov(640, 480, 79 deg), 5 m range, height 0.88 m above the
-//   support point, pitch 0. Map A: 4 x 3 standing points (x 1.5..10.5 step 3,
-//   y 1.5, 6, 8.5), 8 headings each (45 deg steps). Frame: from (7.5, 3.5)
-//   yaw 2.3 rad; map B = A + this frame. The inputs are the M_trav change
+//   support point, pitch 0. Map A: standing points x 1.5, 4.5, 7.5 by
+//   y 1.5, 6, 8.5 plus (10.5, 8.5), 8 headings each (45 deg steps); the room
+//   at x > 9.5, y < 5 is unseen. Frame: from (10.5, 3.5) yaw -1.2 rad into
+//   that room; map B = A + this frame. The inputs are the M_trav change
 //   sets A -> B and B -> A (the reverse lists on a second layer), applied
 //   alternately, so every iteration is one real incremental update.
 //   BM_FrontierFull: extract_full on map B.
@@ -44,15 +45,22 @@ struct Mapper {
   IncrementalInflator inflator;
 };
 
+std::vector<Vec3> standing_points() {
+  std::vector<Vec3> out;
+  for (double x : {1.5, 4.5, 7.5})
+    for (double y : {1.5, 6.0, 8.5}) out.emplace_back(x, y, 0.0);
+  out.emplace_back(10.5, 8.5, 0.0);
+  return out;
+}
+
 struct Fixture {
   Fixture() {
     const testing::BoxWorld w = testing::multi_room();
     const CameraIntrinsics K = CameraIntrinsics::from_hfov(640, 480, 79.0);
     for (Mapper* m : {&a, &b})
-      for (double x = 1.5; x <= 10.5; x += 3.0)
-        for (double y : {1.5, 6.0, 8.5})
-          for (int k = 0; k < 8; ++k) m->frame(w, K, Vec3(x, y, 0), k * M_PI / 4);
-    const TraversableUpdate& u = b.frame(w, K, Vec3(7.5, 3.5, 0), 2.3);
+      for (const Vec3& p : standing_points())
+        for (int k = 0; k < 8; ++k) m->frame(w, K, p, k * M_PI / 4);
+    const TraversableUpdate& u = b.frame(w, K, Vec3(10.5, 3.5, 0), -1.2);
     forward.became_traversable = u.became_traversable;
     forward.became_untraversable = u.became_untraversable;
     forward.updated = u.updated;

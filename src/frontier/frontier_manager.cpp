@@ -2,8 +2,10 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 
 #include "travexplorer/frontier/baseline_frontiers.hpp"
@@ -61,6 +63,25 @@ uint64_t hash_cells(std::span<const VoxelIndex> cells) {
 
 }  // namespace
 
+/// Direct-mapped block index -> data pointer cache (8x8x8 slots by the low
+/// bits of the block coordinates); valid while no block is allocated.
+struct FrontierManager::BlockCache {
+  std::array<uint64_t, 512> keys;
+  std::array<uint32_t*, 512> data;
+  void reset() { keys.fill(~uint64_t(0)); }
+  uint32_t* word(BlockGrid<uint32_t>& grid, const VoxelIndex& v) {
+    const VoxelIndex b = BlockGrid<uint32_t>::block_of(v);
+    const size_t slot = size_t(b.x & 7) | (size_t(b.y & 7) << 3) | (size_t(b.z & 7) << 6);
+    const uint64_t key = pack_index(b);
+    if (keys[slot] != key) {
+      auto* blk = grid.find_block(b);
+      keys[slot] = key;
+      data[slot] = blk ? blk->data.data() : nullptr;
+    }
+    return data[slot] ? data[slot] + BlockGrid<uint32_t>::offset_of(v) : nullptr;
+  }
+};
+
 Validation ActivePerceptionConfig::validate() const {
   auto bad = [](const char* f, const std::string& m) { return ConfigIssue{std::string("ActivePerception.") + f, m}; };
   if (!std::isfinite(d_blind_m) || d_blind_m < 0.0) return bad("d_blind_m", "must be finite and >= 0" + got(d_blind_m));
@@ -106,7 +127,12 @@ FrontierManager::FrontierManager(const Config& config, const GridGeometry& geome
     : config_(config), geometry_(geometry) {
   if (Validation issue = config_.validate(geometry.resolution_m())) throw ConfigError(*issue);
   column_layers_ = geometry_.voxels_for(config_.column_half_height_m);
+  cache_ = std::make_unique<BlockCache>();
 }
+
+FrontierManager::FrontierManager(FrontierManager&&) noexcept = default;
+FrontierManager& FrontierManager::operator=(FrontierManager&&) noexcept = default;
+FrontierManager::~FrontierManager() = default;
 
 bool FrontierManager::test_candidate(const TraversabilityLayer& trav, const VoxelIndex& v) const {
   TravReader reader(trav);
@@ -239,6 +265,9 @@ void FrontierManager::extract_baseline(const VoxelMap& map, const Vec3& robot_su
 
 void FrontierManager::grow_from_seeds(const TraversabilityLayer* trav) {
   grown_.clear();
+  // No block is allocated while growing: a direct-mapped block cache is valid throughout.
+  cache_->reset();
+  auto word = [&](const VoxelIndex& v) { return cache_->word(cells_, v); };
   for (const VoxelIndex& s : seeds_) {
     uint32_t* ws = cells_.find(s);
     if (ws == nullptr || !(*ws & kCandidateBit) || (*ws & kVisitedBit)) continue;
@@ -250,14 +279,14 @@ void FrontierManager::grow_from_seeds(const TraversabilityLayer* trav) {
       const VoxelIndex c = queue_[head];
       component_.push_back(c);
       grown_.push_back(c);
-      const uint32_t id = *cells_.find(c) & kIdMask;
+      const uint32_t id = *word(c) & kIdMask;
       if (id != 0) remove_cluster(index_of_id_[id]);  // the component continues into a kept cluster: absorb it
       for (int dz = -1; dz <= 1; ++dz)
         for (int dy = -1; dy <= 1; ++dy)
           for (int dx = -1; dx <= 1; ++dx) {
             if (dx == 0 && dy == 0 && dz == 0) continue;
             const VoxelIndex n{c.x + dx, c.y + dy, c.z + dz};
-            uint32_t* wn = cells_.find(n);
+            uint32_t* wn = word(n);
             if (wn == nullptr || !(*wn & kCandidateBit) || (*wn & kVisitedBit)) continue;
             *wn |= kVisitedBit;
             queue_.push_back(n);
@@ -265,7 +294,7 @@ void FrontierManager::grow_from_seeds(const TraversabilityLayer* trav) {
     }
     build_component(component_, trav);
   }
-  for (const VoxelIndex& c : grown_) *cells_.find(c) &= ~kVisitedBit;
+  for (const VoxelIndex& c : grown_) *word(c) &= ~kVisitedBit;
   stats_.grown_cells = grown_.size();
   for (Removed& r : removed_) {
     r.cells.clear();

@@ -7,6 +7,7 @@
 /// 3-D frontiers) go through the same clustering (baseline_frontiers.hpp).
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -33,9 +34,12 @@ enum class FrontierSource : uint8_t { Geometric = 0, Semantic = 1 };
 /// Settings of FOV-aware active perception (Sec. III-D).
 struct ActivePerceptionConfig {
   double d_blind_m = 1.0;            ///< blind-spot frontier: ||p_i - x_r|| < d_blind
-  int n_down = 150;                  ///< N_down: points below Pi_vg that trigger a downward look
+  int n_down = 100;                  ///< N_down: points below Pi_vg that trigger a downward look (scale with the image size)
   double vg_depth_m = 0.3;           ///< Pi_vg lies this far below the robot's support surface
-  double vg_forward_m = 2.5;         ///< only points within this horizontal distance count
+  /// Only points within this horizontal distance ahead count. A level camera
+  /// 0.88 m up sees a descending flight only past the edge's shadow, about
+  /// 2.7 m ahead when standing 2 m from the edge.
+  double vg_forward_m = 4.0;
   double look_down_pitch_rad = 0.5;  ///< pitch commanded by LookDown (about 29 deg)
   double default_pitch_rad = 0.0;    ///< pitch restored by LookUp
   double descend_rate_m = 0.03;      ///< support-height drop between calls that counts as descending
@@ -101,8 +105,9 @@ class FrontierManager {
 
   /// Throws ConfigError when config.validate(geometry.resolution_m()) fails.
   FrontierManager(const Config& config, const GridGeometry& geometry);
-  FrontierManager(FrontierManager&&) noexcept = default;
-  FrontierManager& operator=(FrontierManager&&) noexcept = default;
+  FrontierManager(FrontierManager&&) noexcept;
+  FrontierManager& operator=(FrontierManager&&) noexcept;
+  ~FrontierManager();
   FrontierManager(const FrontierManager&) = delete;
   FrontierManager& operator=(const FrontierManager&) = delete;
 
@@ -177,6 +182,8 @@ class FrontierManager {
   std::vector<VoxelIndex> dirty_, seeds_, queue_, component_, grown_;
   std::vector<Removed> removed_;
   std::vector<std::vector<VoxelIndex>> spare_cells_;
+  struct BlockCache;
+  std::unique_ptr<BlockCache> cache_;  ///< region growing's block-pointer cache
 };
 
 }  // namespace travexplorer
