@@ -96,6 +96,14 @@ TEST_F(MeshIo, Hm3dLayoutRoundTrip) {
   EXPECT_GT(s.rooms().size(), 0u);  // regions become rooms
 }
 
+TEST(MeshIoErrors, DefaultConfigIsValid) {
+  EXPECT_FALSE(MeshImportConfig{}.validate().has_value());
+  MeshImportConfig bad;
+  bad.floor_to_floor_m = -3;
+  ASSERT_TRUE(bad.validate().has_value());
+  EXPECT_EQ(bad.validate()->field, "MeshImportConfig.floor_to_floor_m");
+}
+
 TEST(MeshIoErrors, NameTheFileAndTheProblem) {
   auto message = [](auto&& f) {
     try {
