@@ -1,6 +1,7 @@
-# The model-server clients use Debian's compiled cpp-httplib and libjpeg;
-# list the library first so the static archive's references resolve.
-if(TARGET test_model_clients)
-  find_package(JPEG REQUIRED)
-  target_link_libraries(test_model_clients PRIVATE travexplorer::travexplorer cpp-httplib JPEG::JPEG)
-endif()
+# The model-server clients (src/semantics/model_server_clients.cpp,
+# jpeg_codec.cpp) use Debian's compiled cpp-httplib and libjpeg. The static
+# archive's consumers must link them, or any binary that happens to pull those
+# objects (e.g. through a shared template instantiation) fails to link.
+# Stopgap until the top-level CMakeLists.txt links them into `travexplorer`
+# itself (plain names, so the exported target needs no find_dependency).
+target_link_libraries(travexplorer PRIVATE cpp-httplib jpeg)

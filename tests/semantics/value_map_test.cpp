@@ -4,13 +4,26 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 #include <numbers>
 
 #include "support/box_world.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+
+// Counts heap allocations so the steady-state test can assert none happen.
+static std::atomic<size_t> g_allocations{0};
+void* operator new(size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }  // NOLINT
 
 namespace travexplorer {
 namespace {
@@ -90,6 +103,20 @@ TEST(ValueMap, OnlyVisibleTraversableVoxelsUpdated) {
   vm.update(0.0, {back.data(), K.width, K.height}, K, camera_pose(cam, std::numbers::pi, 0.5), f.layer);
   EXPECT_NEAR(vm.value(front).s, 0.65, 1e-6);
   EXPECT_THROW(vm.update(1.5, dv, K, T, f.layer), InputError);
+}
+
+TEST(ValueMap, SteadyStateAllocatesNothing) {
+  WalledFloor f;
+  const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);
+  const Pose T = camera_pose({0, 0, 1.0}, 0.0, 0.5);
+  const auto depth = f.world.render_depth(K, T, 10.0);
+  const DepthImageView dv{depth.data(), K.width, K.height};
+  ValueMap vm(ValueMapConfig{}, f.gt.geometry());
+  vm.update(0.3, dv, K, T, f.layer);  // first view allocates the value blocks
+  const size_t before = g_allocations.load();
+  for (int i = 0; i < 5; ++i) vm.update(0.1 * i, dv, K, T, f.layer);
+  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_GT(vm.last_stats().voxels_updated, 100u);
 }
 
 TEST(ValueMap, UtilityIsNeighbourhoodMax) {
