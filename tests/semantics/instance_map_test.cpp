@@ -212,3 +212,49 @@ TEST(InstanceMap, RejectsMaskOfWrongSize) {
 
 }  // namespace
 }  // namespace travexplorer
+
+#include "travexplorer/semantics/simulated_perception.hpp"
+
+namespace travexplorer {
+namespace {
+
+// End to end with the paper's simulated noise: a bed looked at from a sweep of
+// poses becomes reliable; a sofa (a bed look-alike) never does.
+TEST(InstanceMap, SimulatedPaperNoiseEndToEnd) {
+  BoxWorld w;
+  w.add({-1, -4, -0.1}, {6, 4, 0}, "floor");
+  w.add({2.5, -1.8, 0}, {3.5, -0.8, 0.5}, "bed");
+  w.add({2.5, 0.8, 0}, {3.3, 2.2, 0.45}, "sofa");
+  const std::vector<SimInstance> table{{0, "floor", "bedroom"}, {1, "bed", "bedroom"}, {2, "sofa", "bedroom"}};
+  int reliable_beds = 0, seeds = 0, sofa_clusters = 0;
+  for (uint64_t seed = 1; seed <= 6; ++seed, ++seeds) {
+    SimulatedSegmenter seg(SimulatedSegmenterConfig::paper(seed), table);
+    VoxelMap map;
+    InstanceMap im(InstanceMapConfig{}, {"bed"}, {"stairs"});
+    const std::vector<std::string> q{"bed", "stairs"};
+    for (int f = 0; f < 16; ++f) {
+      const Pose T = camera_pose({0.3 + 0.05 * f, 0.0, 1.0}, -0.3 + 0.04 * f, 0.35);
+      const auto depth = w.render_depth(kK, T, 10.0);
+      const auto ids = w.render_box_ids(kK, T, 10.0);
+      const std::vector<int32_t> ids32(ids.begin(), ids.end());
+      const DepthImageView dv{depth.data(), kK.width, kK.height};
+      map.integrate_depth(dv, kK, T);
+      const PerceptionFrame frame{nullptr, dv, {ids32.data(), kK.width, kK.height}, uint64_t(f)};
+      im.integrate(seg.segment(frame, q), dv, kK, T, map);
+    }
+    for (const auto& c : im.clusters()) {
+      const bool on_bed = c.centroid_world.y() < -0.5;
+      if (c.query == im.query_index("bed") && !on_bed) {
+        ++sofa_clusters;
+        EXPECT_FALSE(im.is_reliable(c)) << "seed " << seed << ": sofa taken for a bed, gamma " << c.gamma;
+      }
+      if (c.query == im.query_index("bed") && on_bed && im.is_reliable(c)) ++reliable_beds;
+      if (c.query == im.query_index("stairs")) EXPECT_FALSE(im.is_reliable(c)) << "spurious stairs";
+    }
+  }
+  EXPECT_EQ(reliable_beds, seeds);
+  EXPECT_GT(sofa_clusters, 0) << "the look-alike path was exercised";
+}
+
+}  // namespace
+}  // namespace travexplorer
