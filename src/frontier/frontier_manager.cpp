@@ -20,26 +20,48 @@ constexpr VoxelIndex kN4[4] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}};
 std::string got(double v) { return " (got " + std::to_string(v) + ")"; }
 std::string got(int v) { return " (got " + std::to_string(v) + ")"; }
 
-/// Reads the traversable bit through a one-block cache (columns stay in a block).
+/// Direct-mapped block index -> data pointer cache (8x8x8 slots by the low
+/// bits of the block coordinates, so the blocks of any 64-voxel cube never
+/// collide). Entries for missing blocks must be forgotten when one is allocated.
+template <typename T>
+class DirectCache {
+ public:
+  DirectCache() { reset(); }
+  void reset() { keys_.fill(~uint64_t(0)); }
+  template <typename Grid>
+  T* word(Grid& grid, const VoxelIndex& v) {
+    const VoxelIndex b{v.x >> 3, v.y >> 3, v.z >> 3};
+    const size_t slot = size_t(b.x & 7) | (size_t(b.y & 7) << 3) | (size_t(b.z & 7) << 6);
+    const uint64_t key = pack_index(b);
+    if (keys_[slot] != key) {
+      auto* blk = grid.find_block(b);
+      keys_[slot] = key;
+      data_[slot] = blk ? blk->data.data() : nullptr;
+    }
+    return data_[slot] ? data_[slot] + ((v.x & 7) | ((v.y & 7) << 3) | ((v.z & 7) << 6)) : nullptr;
+  }
+  void forget(const VoxelIndex& v) {
+    const VoxelIndex b{v.x >> 3, v.y >> 3, v.z >> 3};
+    keys_[size_t(b.x & 7) | (size_t(b.y & 7) << 3) | (size_t(b.z & 7) << 6)] = ~uint64_t(0);
+  }
+
+ private:
+  std::array<uint64_t, 512> keys_;
+  std::array<T*, 512> data_{};
+};
+
+/// Reads the traversable bit of the layer through a DirectCache.
 class TravReader {
  public:
   explicit TravReader(const TraversabilityLayer& trav) : grid_(trav.flags()) {}
   bool operator()(const VoxelIndex& v) {
-    const VoxelIndex b = BlockGrid<uint8_t>::block_of(v);
-    if (!(b == block_) || !valid_) {
-      const auto* blk = grid_.find_block(b);
-      data_ = blk ? blk->data.data() : nullptr;
-      block_ = b;
-      valid_ = true;
-    }
-    return data_ != nullptr && (data_[BlockGrid<uint8_t>::offset_of(v)] & TraversabilityLayer::kTraversable);
+    const uint8_t* w = cache_.word(grid_, v);
+    return w != nullptr && (*w & TraversabilityLayer::kTraversable);
   }
 
  private:
   const BlockGrid<uint8_t>& grid_;
-  VoxelIndex block_;
-  const uint8_t* data_ = nullptr;
-  bool valid_ = false;
+  DirectCache<const uint8_t> cache_;
 };
 
 bool candidate_rule(TravReader& trav, const VoxelIndex& v, int headroom, int column) {
@@ -63,24 +85,8 @@ uint64_t hash_cells(std::span<const VoxelIndex> cells) {
 
 }  // namespace
 
-/// Direct-mapped block index -> data pointer cache (8x8x8 slots by the low
-/// bits of the block coordinates); valid while no block is allocated.
-struct FrontierManager::BlockCache {
-  std::array<uint64_t, 512> keys;
-  std::array<uint32_t*, 512> data;
-  void reset() { keys.fill(~uint64_t(0)); }
-  uint32_t* word(BlockGrid<uint32_t>& grid, const VoxelIndex& v) {
-    const VoxelIndex b = BlockGrid<uint32_t>::block_of(v);
-    const size_t slot = size_t(b.x & 7) | (size_t(b.y & 7) << 3) | (size_t(b.z & 7) << 6);
-    const uint64_t key = pack_index(b);
-    if (keys[slot] != key) {
-      auto* blk = grid.find_block(b);
-      keys[slot] = key;
-      data[slot] = blk ? blk->data.data() : nullptr;
-    }
-    return data[slot] ? data[slot] + BlockGrid<uint32_t>::offset_of(v) : nullptr;
-  }
-};
+/// The cell grid's block cache (see DirectCache).
+struct FrontierManager::BlockCache : DirectCache<uint32_t> {};
 
 Validation ActivePerceptionConfig::validate() const {
   auto bad = [](const char* f, const std::string& m) { return ConfigIssue{std::string("ActivePerception.") + f, m}; };
@@ -158,7 +164,7 @@ size_t FrontierManager::num_active() const { return clusters_.size() - num_dorma
 void FrontierManager::remove_cluster(size_t index) {
   FrontierCluster& c = clusters_[index];
   for (const VoxelIndex& v : c.cells)
-    if (uint32_t* w = cells_.find(v)) *w &= ~kIdMask;
+    if (uint32_t* w = cache_->word(cells_, v)) *w &= ~kIdMask;
   removed_.push_back(Removed{c.id, c.dormant, c.hash, std::move(c.cells)});
   index_of_id_[c.id] = kDead;
   if (index + 1 != clusters_.size()) {
@@ -170,8 +176,10 @@ void FrontierManager::remove_cluster(size_t index) {
 }
 
 void FrontierManager::reset_state() {
+  cache_->reset();
   while (!clusters_.empty()) remove_cluster(clusters_.size() - 1);
   cells_.clear();
+  cache_->reset();
 }
 
 void FrontierManager::update(const TraversabilityLayer& trav, const TraversableUpdate& changes) {
@@ -180,15 +188,17 @@ void FrontierManager::update(const TraversabilityLayer& trav, const TraversableU
   if (changes.became_traversable.empty() && changes.became_untraversable.empty()) return;
   const int kh = config_.headroom_layers, col = column_layers_;
   TravReader reader(trav);
+  cache_->reset();
   dirty_.clear();
   seeds_.clear();
   // The voxels whose candidate test reads a changed voxel u: u itself, the
   // K_h voxels below it, and the +-column voxels of its 4-neighbour columns.
   auto mark = [&](const VoxelIndex& v) {
-    uint32_t* w = cells_.find(v);
+    uint32_t* w = cache_->word(cells_, v);
     if (w == nullptr) {
       if (!reader(v)) return;  // neither traversable nor a stored candidate
       w = &cells_.at(v);
+      cache_->forget(v);
     } else if (!(*w & kCandidateBit) && !reader(v)) {
       return;
     }
@@ -204,30 +214,40 @@ void FrontierManager::update(const TraversabilityLayer& trav, const TraversableU
   for (const VoxelIndex& u : changes.became_traversable) mark_around(u);
   for (const VoxelIndex& u : changes.became_untraversable) mark_around(u);
 
-  // Remove the clusters whose AABB intersects the expanded B_m^t.
-  IndexBox reach = changes.updated;
-  for (const VoxelIndex& u : changes.became_traversable) reach.extend(u);
-  for (const VoxelIndex& u : changes.became_untraversable) reach.extend(u);
-  reach = reach.expanded(1, 1, std::max(kh, col));
   removed_.clear();
-  for (size_t i = clusters_.size(); i-- > 0;) {
-    if (!clusters_[i].box.intersects(reach)) continue;
-    for (const VoxelIndex& v : clusters_[i].cells) seeds_.push_back(v);
-    remove_cluster(i);
+  if (config_.aabb_removal) {
+    // The paper's rule: remove every cluster whose AABB intersects the expanded B_m^t.
+    IndexBox reach = changes.updated;
+    for (const VoxelIndex& u : changes.became_traversable) reach.extend(u);
+    for (const VoxelIndex& u : changes.became_untraversable) reach.extend(u);
+    reach = reach.expanded(1, 1, std::max(kh, col));
+    for (size_t i = clusters_.size(); i-- > 0;) {
+      if (!clusters_[i].box.intersects(reach)) continue;
+      for (const VoxelIndex& v : clusters_[i].cells) seeds_.push_back(v);
+      remove_cluster(i);
+    }
   }
-  // Re-test the dirty voxels.
+  // Re-test the dirty voxels. A lost candidate removes its cluster and seeds
+  // its 26-neighbours (every piece of a component it splits touches it); a new
+  // candidate is a seed (growth absorbs the clusters it connects to).
   for (const VoxelIndex& v : dirty_) {
-    uint32_t& w = *cells_.find(v);
+    uint32_t& w = *cache_->word(cells_, v);
     w &= ~kDirtyBit;
+    const bool was = w & kCandidateBit;
     const bool now = candidate_rule(reader, v, kh, col);
     ++stats_.evaluated;
+    if (now == was) continue;
     if (now) {
       w |= kCandidateBit;
       seeds_.push_back(v);
-    } else {
-      TRAVEXPLORER_ASSERT((w & kIdMask) == 0, "a lost candidate's cluster lies in the removal box");
-      w &= ~kCandidateBit;
+      continue;
     }
+    w &= ~kCandidateBit;
+    if (const uint32_t id = w & kIdMask) remove_cluster(index_of_id_[id]);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (dx != 0 || dy != 0 || dz != 0) seeds_.push_back({v.x + dx, v.y + dy, v.z + dz});
   }
   grow_from_seeds(&trav);
 }
@@ -269,7 +289,7 @@ void FrontierManager::grow_from_seeds(const TraversabilityLayer* trav) {
   cache_->reset();
   auto word = [&](const VoxelIndex& v) { return cache_->word(cells_, v); };
   for (const VoxelIndex& s : seeds_) {
-    uint32_t* ws = cells_.find(s);
+    uint32_t* ws = word(s);
     if (ws == nullptr || !(*ws & kCandidateBit) || (*ws & kVisitedBit)) continue;
     *ws |= kVisitedBit;
     component_.clear();
@@ -399,8 +419,9 @@ void FrontierManager::add_cluster(std::span<const VoxelIndex> cells, const Trave
   if (index_of_id_.size() <= c.id) index_of_id_.resize(size_t(c.id) + 1 + index_of_id_.size() / 2, kDead);
   index_of_id_[c.id] = uint32_t(clusters_.size());
   for (const VoxelIndex& v : cells) {
-    uint32_t& w = cells_.at(v);
-    w = (w & ~kIdMask) | c.id;
+    uint32_t* w = cache_->word(cells_, v);
+    TRAVEXPLORER_ASSERT(w != nullptr, "a cluster cell is a stored candidate");
+    *w = (*w & ~kIdMask) | c.id;
   }
   clusters_.push_back(std::move(c));
 }

@@ -205,11 +205,15 @@ TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
   EXPECT_EQ(cell_sets(f), cell_sets(full));
 }
 
-TEST(FrontierManager, IncrementalEqualsFullOnRandomIntegrations) {
+class IncrementalEqualsFull : public ::testing::TestWithParam<bool> {};
+
+TEST_P(IncrementalEqualsFull, OnRandomIntegrations) {
   const BoxWorld w = testing::two_floor_balcony();
   Pipeline p(w, TraversabilityMode::Semantic);
   const CameraIntrinsics K = CameraIntrinsics::from_hfov(80, 60, 79.0);
-  FrontierManager inc(FrontierConfig{}, p.map.geometry());
+  FrontierConfig cfg;
+  cfg.aabb_removal = GetParam();
+  FrontierManager inc(cfg, p.map.geometry());
   FrontierManager full(FrontierConfig{}, p.map.geometry());
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> ux(-2.5, 13.0), uy(-2.5, 2.5), yaw(-M_PI, M_PI), pitch(-0.3, 0.9), u01(0, 1);
@@ -256,6 +260,8 @@ TEST(FrontierManager, IncrementalEqualsFullOnRandomIntegrations) {
   for (const FrontierCluster& c : inc.clusters())
     for (const VoxelIndex& v : c.cells) ASSERT_TRUE(p.trav.is_traversable(v));
 }
+INSTANTIATE_TEST_SUITE_P(RemovalRule, IncrementalEqualsFull, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "AabbOfBmt" : "ChangedCells"; });
 
 TEST(FrontierManager, DormantSurvivesAnUnrelatedUpdateAndFindWorks) {
   StaticScene s(testing::cliff());

@@ -59,6 +59,11 @@ struct FrontierConfig {
   int min_cluster_size = 8;            ///< components with fewer cells are dropped
   int max_cluster_size = 400;          ///< clusters with more cells are split (principal axis)
   double max_cluster_extent_m = 1.0;   ///< ... and clusters with a cell farther than this (xy) from the centroid
+  /// Incremental removal. false (default): remove only the clusters holding
+  /// a voxel whose candidacy changed, plus those region growing reaches.
+  /// true: also every cluster whose AABB intersects B_m^t expanded by the
+  /// rule's reach, as the paper describes (same result, more regrowth).
+  bool aabb_removal = false;
   /// Projected2D: the height band above the robot's floor that forms the 2-D map.
   double band_min_m = 0.10;
   double band_max_m = 0.88;
@@ -112,14 +117,17 @@ class FrontierManager {
   FrontierManager& operator=(const FrontierManager&) = delete;
 
   /// Incremental update from the M_trav change set of apply_inflation():
-  /// re-tests the candidates around every changed voxel, removes the clusters
-  /// whose AABB intersects B_m^t expanded by the candidate rule's reach
-  /// (1, 1, max(K_h, column)), resets their visited flags and re-grows them
-  /// and the new candidates by 26-connected region growing; growth continues
-  /// beyond the box where a component does, absorbing (removing) any other
-  /// cluster it reaches, so only whole components are rebuilt. Rebuilt
-  /// clusters with the cell set of a removed one keep its id and dormant flag.
-  /// Cost O(changed voxels + cells of the touched components). Traversable mode only.
+  /// re-tests the candidates whose rule reads a changed voxel (the voxel, the
+  /// K_h below it, the +-column voxels of its 4-neighbour columns), removes
+  /// the clusters holding a lost candidate (with aabb_removal also those
+  /// whose AABB intersects B_m^t expanded by (1, 1, max(K_h, column))) and
+  /// re-grows from the new candidates and the neighbours of lost ones by
+  /// 26-connected region growing; growth runs beyond any box as far as a
+  /// component does, absorbing (removing) every cluster it reaches, so only
+  /// whole components are rebuilt. Visited flags are reset after growing.
+  /// Rebuilt clusters with the cell set of a removed one keep its id and
+  /// dormant flag. Cost O(changed voxels + cells of the touched components).
+  /// Traversable mode only.
   void update(const TraversabilityLayer& trav, const TraversableUpdate& changes);
   /// Reference: forgets every candidate and re-extracts from all of M_trav.
   /// Clusters whose cell set existed before keep their id and dormant flag.
