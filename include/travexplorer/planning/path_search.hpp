@@ -1,0 +1,188 @@
+#pragma once
+/// PathSearch: the 3-D path search of Sec. V-B over the traversable support
+/// voxels M_trav, with foothold-scale neighbourhoods, the step cost
+/// J_step = r ||dk|| + lambda_esdf Phi(v_j) (Eq. J_step, Phi from Esdf), and a
+/// multi-target Dijkstra that fills a whole row of J_geo in one run.
+///
+/// Graph: every traversable voxel is a node (dense ids, sorted by x, y, z);
+/// v_i -> v_j is an edge when (dx^2 + dy^2) r^2 <= foothold_radius^2,
+/// (dx, dy) != (0, 0) and |dz| r <= max_climb. Edges are stored once per map
+/// change in CSR form. Costs are integers in millimetres: the length term is
+/// rounded UP (ceil(1000 r ||dk||)), so any path costs at least the Euclidean
+/// length between its end voxel centres (the TourPlanner's cache rule relies
+/// on this); the safety term is round(1000 lambda_esdf Phi). Searches use a
+/// circular bucket queue (Dial) and per-node arrays stamped with a search
+/// generation, so a search allocates nothing in steady state.
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "travexplorer/core/error.hpp"
+#include "travexplorer/core/types.hpp"
+#include "travexplorer/core/voxel_grid.hpp"
+
+namespace travexplorer {
+
+class TraversabilityLayer;
+struct TraversableUpdate;
+class Esdf;
+struct EsdfUpdate;
+
+/// M_inf of Sec. V-A: the J_geo of an unreachable pair, in millimetres
+/// (2^30 mm, about 1074 km). Finite costs are always below it; a tour of up to
+/// 1000 nodes of M_inf arcs stays within the ATSP solver's 2^40 headroom.
+inline constexpr uint32_t kInfiniteCostMm = uint32_t(1) << 30;
+
+/// Settings of PathSearch (Sec. V-B). The paper gives no values; these are ours.
+struct PathSearchConfig {
+  /// Horizontal reach of one step: offsets with (dx^2 + dy^2) r^2 <= radius^2.
+  /// 0.12 m at r = 0.05 reaches (2, 1): a one-voxel hole in a tread is stepped
+  /// over, a two-voxel one is not. Keep it below the inflation radius (0.18 m)
+  /// so a step never jumps over a wall: an obstacle between two traversable
+  /// voxels would be within the radius of one of them and inflate it.
+  double foothold_radius_m = 0.12;
+  /// Largest |dz| of one step (the robot's max climb, INTERFACES.md).
+  double max_climb_m = 0.20;
+  /// lambda_esdf: safety weight (metres of path per unit Phi, per step).
+  double lambda_esdf_m = 0.05;
+  /// d_safe of Phi = max(0, (d_safe - d_obs) / d_safe).
+  double d_safe_m = 0.30;
+  /// snap(): how far (m) a query point may be from the nearest traversable voxel.
+  double snap_radius_m = 0.30;
+  /// Names the bad field, e.g. "PathSearch.foothold_radius_m: must be >= resolution ...".
+  [[nodiscard]] Validation validate(double resolution_m) const;
+};
+
+/// Counters of the last search (for tests and benchmarks).
+struct PathSearchStats {
+  uint32_t settled = 0;       ///< nodes popped and settled
+  uint32_t relaxed = 0;       ///< edge relaxations that improved a distance
+  uint32_t targets_found = 0; ///< distinct targets settled
+};
+
+/// A recovered path: support voxels from the source to the target.
+struct VoxelPath {
+  std::vector<VoxelIndex> voxels;  ///< source first, target last
+  uint32_t cost_mm = 0;            ///< J_geo of the path (sum of J_step), mm
+};
+
+/// Foothold graph over M_trav and its shortest-path searches. Not thread-safe.
+/// Queries between map changes are const except search (reuses buffers).
+class PathSearch {
+ public:
+  using Config = PathSearchConfig;
+
+  /// Throws ConfigError when config.validate(resolution) fails.
+  PathSearch(const Config& config, const GridGeometry& geometry);
+
+  /// Rebuilds nodes, CSR edges and safety penalties from M_trav (and the
+  /// ESDF, if given: Phi of every node; without it Phi = 0). O(N log N).
+  void rebuild(const TraversabilityLayer& trav, const Esdf* esdf = nullptr);
+  /// The same from an explicit voxel set (duplicates allowed).
+  void rebuild(std::span<const VoxelIndex> traversable, const Esdf* esdf = nullptr);
+  /// Applies a change of M_trav: rebuilds when `update` lists any voxel
+  /// (updating the CSR in place is not worth its complexity at 100k nodes,
+  /// see docs/planning.md). Returns true when the graph changed.
+  bool update(const TraversabilityLayer& trav, const TraversableUpdate& update, const Esdf* esdf = nullptr);
+  /// Refreshes Phi of the nodes the ESDF update changed. Returns true when a cost changed.
+  bool update_costs(const Esdf& esdf, const EsdfUpdate& update);
+  /// Sets Phi in [0, 1] of one node directly (callers with their own clearance, tests).
+  void set_safety_penalty(int32_t node, double phi);
+
+  /// Incremented by every change of nodes, edges or costs.
+  [[nodiscard]] uint64_t version() const { return version_; }
+  /// Bounding box (voxels) of every node added, removed or re-costed since
+  /// version `since`; `std::nullopt` when unknown (too old: treat as everything).
+  [[nodiscard]] std::optional<IndexBox> changed_since(uint64_t since) const;
+
+  /// Node id of a traversable voxel, or -1.
+  [[nodiscard]] int32_t node_of(const VoxelIndex& v) const;
+  /// The node nearest (Euclidean, voxel centres) to voxel v within
+  /// snap_radius_m, or -1.
+  [[nodiscard]] int32_t snap(const VoxelIndex& v) const;
+  /// snap() of the support voxel under a standing point (the voxel containing
+  /// p - (0, 0, 1e-3)).
+  [[nodiscard]] int32_t snap_point(const Vec3& standing_point_world) const;
+  [[nodiscard]] const VoxelIndex& voxel_of(int32_t node) const { return voxels_[size_t(node)]; }
+  [[nodiscard]] size_t num_nodes() const { return voxels_.size(); }
+  [[nodiscard]] size_t num_edges() const { return edge_to_.size(); }
+  /// CSR view: edges of node n are [edge_begin(n), edge_begin(n + 1)).
+  [[nodiscard]] uint32_t edge_begin(int32_t node) const { return edge_begin_[size_t(node)]; }
+  [[nodiscard]] uint32_t edge_target(uint32_t e) const { return edge_to_[e]; }
+  /// J_step of edge e in mm: length term + the target's safety term.
+  [[nodiscard]] uint32_t edge_cost_mm(uint32_t e) const { return edge_len_mm_[e] + penalty_mm_[edge_to_[e]]; }
+  /// Safety term round(1000 lambda_esdf Phi) of a node, mm.
+  [[nodiscard]] uint32_t penalty_mm(int32_t node) const { return penalty_mm_[size_t(node)]; }
+
+  /// Multi-target Dijkstra from `source` (bucket queue): costs_mm[i] =
+  /// J_geo(source, targets[i]) in mm, kInfiniteCostMm when unreachable or
+  /// targets[i] < 0. Stops when every target is settled or the queue is
+  /// empty; with no targets it settles every reachable node. The parents stay
+  /// valid for path() until the next search.
+  const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
+  /// Baseline: the same search with a std::priority_queue (lazy deletion).
+  /// Same costs; used by the tests and bench_path. Invalidates path().
+  const PathSearchStats& search_heap(int32_t source, std::span<const int32_t> targets,
+                                     std::span<uint32_t> costs_mm);
+  /// Cost (mm) of `node` in the last search, kInfiniteCostMm if not settled.
+  [[nodiscard]] uint32_t settled_cost(int32_t node) const;
+  /// The path of the last search() to a settled node by parent backtracking;
+  /// std::nullopt when the node was not settled.
+  [[nodiscard]] std::optional<VoxelPath> path(int32_t target) const;
+  /// Single pair: search + path. std::nullopt when unreachable or either is -1.
+  [[nodiscard]] std::optional<VoxelPath> find_path(int32_t source, int32_t target);
+
+  [[nodiscard]] const Config& config() const { return config_; }
+  [[nodiscard]] const GridGeometry& geometry() const { return geometry_; }
+  [[nodiscard]] const PathSearchStats& last_stats() const { return stats_; }
+
+ private:
+  struct Offset {
+    int32_t dx, dy;
+  };
+  void build(std::vector<VoxelIndex>& voxels, const Esdf* esdf);
+  [[nodiscard]] int32_t column_of(int32_t x, int32_t y) const;
+  void record_change(const IndexBox& box);
+  void begin_search(std::span<const int32_t> targets);
+
+  Config config_;
+  GridGeometry geometry_;
+  int32_t climb_voxels_ = 4;
+  std::vector<Offset> offsets_;              // horizontal offsets of one step
+  std::vector<uint32_t> offset_len_mm_;      // [offset * (2 climb + 1) + dz + climb]
+  // Nodes sorted by (x, y, z); columns of equal (x, y) are contiguous.
+  std::vector<VoxelIndex> voxels_;
+  std::vector<uint32_t> column_begin_;       // node range of column c: [begin[c], begin[c + 1])
+  std::vector<uint64_t> column_keys_;        // open-addressing table: packed (x, y) -> column
+  std::vector<int32_t> column_slots_;
+  uint64_t column_mask_ = 0;
+  // CSR.
+  std::vector<uint32_t> edge_begin_;
+  std::vector<uint32_t> edge_to_;
+  std::vector<uint16_t> edge_len_mm_;
+  std::vector<uint32_t> penalty_mm_;
+  // Change log for changed_since().
+  uint64_t version_ = 0;
+  struct Change {
+    uint64_t version;
+    IndexBox box;
+  };
+  std::vector<Change> changes_;
+  uint64_t oldest_logged_ = 0;  // changed_since(v) is known for v >= this
+  // Per-search state, stamped with the search generation.
+  uint32_t generation_ = 0;
+  std::vector<uint32_t> stamp_;   // 2 gen: reached, 2 gen + 1: settled
+  std::vector<uint32_t> dist_;
+  std::vector<uint32_t> parent_;
+  std::vector<uint32_t> target_stamp_;
+  std::vector<std::vector<uint32_t>> buckets_;
+  uint32_t bucket_mask_ = 0;
+  std::vector<std::pair<uint32_t, uint32_t>> heap_;
+  int32_t source_ = -1;
+  bool parents_valid_ = false;
+  PathSearchStats stats_;
+};
+
+}  // namespace travexplorer

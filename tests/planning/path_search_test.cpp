@@ -1,0 +1,334 @@
+// PathSearch (Sec. V-B) on box worlds with known answers: stairs are climbed
+// over their treads and landings, never through walls or undersides; small
+// gaps are bridged, cliffs are not; multi-target rows equal single-pair
+// searches; the bucket queue equals a heap Dijkstra on random graphs.
+#include "travexplorer/planning/path_search.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "support/box_world.hpp"
+#include "travexplorer/map/esdf.hpp"
+#include "travexplorer/map/incremental_inflator.hpp"
+#include "travexplorer/map/traversability_layer.hpp"
+#include "travexplorer/map/voxel_map.hpp"
+
+namespace travexplorer {
+namespace {
+
+using testing::BoxWorld;
+
+/// The static pipeline of the CLI: rasterise, label, inflate, ESDF, graph.
+struct Pipeline {
+  VoxelMap map;
+  TraversabilityLayer trav;
+  IncrementalInflator inflator;
+  Esdf esdf;
+  PathSearch search;
+  explicit Pipeline(const BoxWorld& w, const std::vector<Vec3>& seeds, const PathSearchConfig& pc = {})
+      : trav(TraversabilityConfig{}, map.geometry()),
+        inflator(InflatorConfig{}, map.geometry()),
+        esdf(EsdfConfig{}, map.geometry()),
+        search(pc, map.geometry()) {
+    map.mark_occupied(w.rasterize(map.geometry()));
+    trav.label_static(map, seeds);
+    const InflationUpdate& inf = inflator.inflate_full(map, trav);
+    trav.apply_inflation(inflator, trav.pending_candidates(), inf);
+    IndexBox domain;
+    map.for_each_occupied([&](const VoxelIndex& v) { domain.extend(v); });
+    esdf.compute_full(inflator, domain.expanded(20, 20, 20));
+    search.rebuild(trav, &esdf);
+  }
+};
+
+double top_z(const GridGeometry& g, const VoxelIndex& v) { return (v.z + 1) * g.resolution_m(); }
+
+/// Checks the geometry of a path: consecutive voxels are graph edges, every
+/// voxel is traversable with free headroom, and no step passes through an
+/// occupied voxel at body height (no walls, no undersides).
+void check_path_geometry(const Pipeline& p, const VoxelPath& path) {
+  const GridGeometry& g = p.map.geometry();
+  ASSERT_GE(path.voxels.size(), 2u);
+  uint32_t sum = 0;
+  for (size_t i = 0; i < path.voxels.size(); ++i) {
+    const VoxelIndex& v = path.voxels[i];
+    ASSERT_TRUE(p.trav.is_traversable(v)) << "path voxel " << i << " not traversable";
+    for (int h = 1; h <= 17; ++h) ASSERT_FALSE(p.map.is_occupied({v.x, v.y, v.z + h})) << "no headroom at " << i;
+    if (i == 0) continue;
+    const int32_t a = p.search.node_of(path.voxels[i - 1]), b = p.search.node_of(v);
+    bool edge = false;
+    for (uint32_t e = p.search.edge_begin(a); e < p.search.edge_begin(a + 1); ++e)
+      if (int32_t(p.search.edge_target(e)) == b) {
+        edge = true;
+        sum += p.search.edge_cost_mm(e);
+      }
+    ASSERT_TRUE(edge) << "step " << i << " is not an edge";
+    // Body-height samples along the step: never inside an occupied voxel.
+    const Vec3 c0 = g.center_of(path.voxels[i - 1]), c1 = g.center_of(v);
+    for (double t : {0.0, 0.25, 0.5, 0.75, 1.0})
+      for (double h : {0.3, 0.5, 0.7}) {
+        const Vec3 q = c0 + t * (c1 - c0) + Vec3(0, 0, 0.5 * g.resolution_m() + h);
+        ASSERT_FALSE(p.map.is_occupied(g.index_of(q))) << "step " << i << " passes through an obstacle";
+      }
+  }
+  EXPECT_EQ(sum, path.cost_mm) << "path cost = sum of J_step";
+}
+
+void check_stair_world(const BoxWorld& w) {
+  SCOPED_TRACE(w.name);
+  Pipeline p(w, {w.start});
+  const GridGeometry& g = p.map.geometry();
+  ASSERT_GT(p.search.num_nodes(), 1000u);
+  const int32_t s = p.search.snap_point(w.start), t = p.search.snap_point(w.upper);
+  ASSERT_GE(s, 0);
+  ASSERT_GE(t, 0);
+  const auto path = p.search.find_path(s, t);
+  ASSERT_TRUE(path.has_value()) << "upper floor reachable from the ground floor";
+  check_path_geometry(p, *path);
+  // Monotone-ish: never more than one riser below the highest point so far.
+  double highest = -1e9;
+  for (const VoxelIndex& v : path->voxels) {
+    highest = std::max(highest, top_z(g, v));
+    EXPECT_GE(top_z(g, v), highest - 0.2) << "the path goes down on the way up";
+  }
+  // Over every tread and every landing: some path voxel stands on the box of
+  // that tread (centre inside its footprint, top at its height). kTol: the
+  // shortest path may cut a landing's corner (the L-stair has no walls), one
+  // foothold step from its edge.
+  constexpr double kTol = 0.1;
+  std::vector<testing::Probe> probes = w.tread_tops;
+  for (const testing::Probe& pr : w.traversable)
+    if (pr.what == "landing") probes.push_back(pr);
+  ASSERT_FALSE(probes.empty());
+  for (const testing::Probe& pr : probes) {
+    const testing::Box* box = nullptr;
+    for (const testing::Box& b : w.boxes)
+      if (b.label == "stairs" && std::abs(b.max.z() - pr.point.z()) < 1e-9 && pr.point.x() >= b.min.x() &&
+          pr.point.x() <= b.max.x() && pr.point.y() >= b.min.y() && pr.point.y() <= b.max.y())
+        box = &b;
+    ASSERT_NE(box, nullptr) << pr.what;
+    bool on = false;
+    for (const VoxelIndex& v : path->voxels) {
+      const Vec3 c = g.center_of(v);
+      on |= c.x() >= box->min.x() - kTol && c.x() <= box->max.x() + kTol && c.y() >= box->min.y() - kTol &&
+            c.y() <= box->max.y() + kTol &&
+            std::abs(top_z(g, v) - box->max.z()) <= 0.101;
+    }
+    std::string near;
+    for (const VoxelIndex& v : path->voxels) {
+      const Vec3 c = g.center_of(v);
+      if (std::abs(top_z(g, v) - box->max.z()) <= 0.3)
+        near += " (" + std::to_string(c.x()) + "," + std::to_string(c.y()) + "," + std::to_string(top_z(g, v)) + ")";
+    }
+    EXPECT_TRUE(on) << "path misses " << pr.what << "; path near its height:" << near;
+  }
+  // Cost is at least the Euclidean length between the end voxels (ceil rounding).
+  const double euclid_mm = 1000.0 * (g.center_of(path->voxels.front()) - g.center_of(path->voxels.back())).norm();
+  EXPECT_GE(double(path->cost_mm), euclid_mm);
+}
+
+TEST(PathSearch, DefaultConfigIsValidAndBadFieldsAreNamed) {
+  EXPECT_FALSE(PathSearchConfig{}.validate(0.05).has_value());
+  PathSearchConfig c;
+  c.foothold_radius_m = 0.01;
+  ASSERT_TRUE(c.validate(0.05).has_value());
+  EXPECT_EQ(c.validate(0.05)->field, "PathSearch.foothold_radius_m");
+  c = {};
+  c.d_safe_m = 0.0;
+  EXPECT_EQ(c.validate(0.05)->field, "PathSearch.d_safe_m");
+  EXPECT_THROW(PathSearch(c, GridGeometry(0.05)), ConfigError);
+}
+
+TEST(PathSearch, StraightStairGoesOverTheTreads) { check_stair_world(testing::straight_stair()); }
+TEST(PathSearch, LStairGoesOverTheLanding) { check_stair_world(testing::l_stair()); }
+TEST(PathSearch, UStairGoesOverBothFlights) { check_stair_world(testing::u_stair()); }
+TEST(PathSearch, TwoFloorBalconyReachesTheUpperFloor) { check_stair_world(testing::two_floor_balcony()); }
+
+TEST(PathSearch, BalconyUndersideIsNeverUsed) {
+  const BoxWorld w = testing::two_floor_balcony();
+  Pipeline p(w, {w.start});
+  // From the ground under the balcony to the balcony top: must go via the stair.
+  const int32_t s = p.search.snap_point({5.04 - 1.2, 1.0, 0.0});
+  const int32_t t = p.search.snap_point({5.04 - 1.2, 1.0, 3.06});
+  ASSERT_GE(s, 0);
+  ASSERT_GE(t, 0);
+  const auto path = p.search.find_path(s, t);
+  ASSERT_TRUE(path.has_value());
+  check_path_geometry(p, *path);
+  // It visits the stair (x in [0, 5.04], y in [-3, -2]).
+  bool on_stair = false;
+  for (const VoxelIndex& v : path->voxels) {
+    const Vec3 c = p.map.geometry().center_of(v);
+    on_stair |= c.y() < -2.0 && c.x() > 0.5 && c.x() < 4.5;
+  }
+  EXPECT_TRUE(on_stair);
+}
+
+/// Traversable voxels of the straight stair with whole x-columns removed
+/// across the flight (a FOV gap on tread 5).
+std::vector<VoxelIndex> with_gap(const Pipeline& p, int32_t x0, int32_t width) {
+  std::vector<VoxelIndex> out;
+  p.trav.for_each_traversable([&](const VoxelIndex& v) {
+    if (v.x < x0 || v.x >= x0 + width) out.push_back(v);
+  });
+  return out;
+}
+
+TEST(PathSearch, OneMissingTreadVoxelIsBridgedAWideGapIsNot) {
+  const BoxWorld w = testing::straight_stair();
+  Pipeline p(w, {w.start});
+  const GridGeometry& g = p.map.geometry();
+  const int32_t x_gap = g.index_of(Vec3(w.tread_tops[4].point)).x;  // middle of tread 5
+  const VoxelIndex sv = p.search.voxel_of(p.search.snap_point(w.start));
+  const VoxelIndex tv = p.search.voxel_of(p.search.snap_point(w.upper));
+  {
+    PathSearch s(PathSearchConfig{}, g);
+    s.rebuild(with_gap(p, x_gap, 1), &p.esdf);
+    ASSERT_LT(s.num_nodes(), p.search.num_nodes());
+    const auto path = s.find_path(s.node_of(sv), s.node_of(tv));
+    ASSERT_TRUE(path.has_value()) << "a one-voxel gap is stepped over";
+    bool crosses = false;
+    for (size_t i = 1; i < path->voxels.size(); ++i)
+      crosses |= path->voxels[i - 1].x < x_gap && path->voxels[i].x > x_gap;
+    EXPECT_TRUE(crosses);
+  }
+  {
+    PathSearch s(PathSearchConfig{}, g);
+    s.rebuild(with_gap(p, x_gap - 1, 3), &p.esdf);
+    const int32_t targets[1] = {s.node_of(tv)};
+    uint32_t cost = 0;
+    s.search(s.node_of(sv), targets, std::span<uint32_t>(&cost, 1));
+    EXPECT_EQ(cost, kInfiniteCostMm) << "a three-voxel gap is not bridged";
+    EXPECT_FALSE(s.find_path(s.node_of(sv), s.node_of(tv)).has_value());
+  }
+}
+
+TEST(PathSearch, CliffOf04mIsNotBridgedA02mStepIs) {
+  {
+    const BoxWorld w = testing::cliff(0.4);
+    Pipeline p(w, {w.start, w.upper});
+    const int32_t s = p.search.snap_point(w.start), t = p.search.snap_point(w.upper);
+    ASSERT_GE(s, 0);
+    ASSERT_GE(t, 0) << "both levels are labelled";
+    const int32_t targets[1] = {t};
+    uint32_t cost = 0;
+    p.search.search(s, targets, std::span<uint32_t>(&cost, 1));
+    EXPECT_EQ(cost, kInfiniteCostMm);
+    EXPECT_FALSE(p.search.path(t).has_value());
+  }
+  {
+    const BoxWorld w = testing::cliff(0.2);
+    Pipeline p(w, {w.start, w.upper});
+    const auto path = p.search.find_path(p.search.snap_point(w.start), p.search.snap_point(w.upper));
+    ASSERT_TRUE(path.has_value()) << "a 0.2 m step is within the max climb";
+    check_path_geometry(p, *path);
+  }
+}
+
+TEST(PathSearch, MultiTargetRowsEqualSinglePairSearches) {
+  const BoxWorld w = testing::two_floor_balcony();
+  Pipeline p(w, {w.start});
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int32_t> pick(0, int32_t(p.search.num_nodes()) - 1);
+  std::vector<int32_t> targets;
+  for (int i = 0; i < 10; ++i) targets.push_back(pick(rng));
+  targets.push_back(-1);  // no node: M_inf
+  std::vector<uint32_t> row(targets.size()), heap_row(targets.size());
+  for (int32_t src : {targets[0], targets[3], targets[7]}) {
+    p.search.search(src, targets, row);
+    p.search.search_heap(src, targets, heap_row);
+    EXPECT_EQ(row, heap_row);
+    EXPECT_EQ(row.back(), kInfiniteCostMm);
+    for (size_t i = 0; i + 1 < targets.size(); ++i) {
+      const auto single = p.search.find_path(src, targets[i]);
+      ASSERT_TRUE(single.has_value());
+      EXPECT_EQ(single->cost_mm, row[i]);
+      if (targets[i] == src) {
+        EXPECT_EQ(row[i], 0u);
+      }
+    }
+  }
+}
+
+TEST(PathSearch, UnreachablePairsGiveMInf) {
+  // Two separate floor patches 1 m apart.
+  std::vector<VoxelIndex> vox;
+  for (int x = 0; x < 10; ++x)
+    for (int y = 0; y < 10; ++y) {
+      vox.push_back({x, y, 0});
+      vox.push_back({x + 30, y, 0});
+    }
+  PathSearch s(PathSearchConfig{}, GridGeometry(0.05));
+  s.rebuild(vox);
+  const int32_t a = s.node_of({0, 0, 0}), b = s.node_of({30, 0, 0}), c = s.node_of({9, 9, 0});
+  const int32_t targets[3] = {b, c, a};
+  uint32_t costs[3];
+  s.search(a, targets, costs);
+  EXPECT_EQ(costs[0], kInfiniteCostMm);
+  EXPECT_EQ(costs[2], 0u);
+  // 9 diagonal steps of ceil(50 sqrt 2) = 71 mm.
+  EXPECT_EQ(costs[1], 9u * 71u);
+  EXPECT_EQ(s.node_of({5, 5, 5}), -1);
+  EXPECT_EQ(s.snap({5, 5, 3}), s.node_of({5, 5, 0}));
+  EXPECT_EQ(s.snap({20, 5, 0}), -1) << "0.5 m away is beyond the snap radius";
+}
+
+TEST(PathSearch, BucketQueueEqualsHeapDijkstraOnRandomGraphs) {
+  std::mt19937 rng(42);
+  for (int trial = 0; trial < 20; ++trial) {
+    // A random terrain: heights in steps of 0-6 voxels, holes, stacked levels.
+    std::vector<VoxelIndex> vox, lower;
+    std::uniform_int_distribution<int> hole(0, 9), dz(-1, 1), level(0, 4);
+    const double fx = 3.0 + trial % 5, fy = 4.0 + trial % 3;
+    for (int x = 0; x < 40; ++x)
+      for (int y = 0; y < 40; ++y) {
+        const int h = int(std::lround(6.0 * std::sin(x / fx) + 6.0 * std::cos(y / fy))) + dz(rng);
+        if (hole(rng) < 2) continue;
+        vox.push_back({x, y, h});
+        lower.push_back({x, y, h});
+        if (level(rng) == 0) vox.push_back({x, y, h + 20});
+      }
+    PathSearch s(PathSearchConfig{}, GridGeometry(0.05));
+    s.rebuild(vox);
+    std::uniform_real_distribution<double> phi(0.0, 1.0);
+    for (size_t n = 0; n < s.num_nodes(); ++n)
+      if (hole(rng) < 3) s.set_safety_penalty(int32_t(n), phi(rng));
+    std::uniform_int_distribution<int32_t> pick(0, int32_t(s.num_nodes()) - 1);
+    const int32_t src = s.node_of(lower[size_t(pick(rng)) % lower.size()]);  // on the connected level
+    s.search(src, {}, {});
+    std::vector<uint32_t> a(s.num_nodes()), b(s.num_nodes());
+    for (size_t n = 0; n < a.size(); ++n) a[n] = s.settled_cost(int32_t(n));
+    s.search_heap(src, {}, {});
+    for (size_t n = 0; n < b.size(); ++n) b[n] = s.settled_cost(int32_t(n));
+    ASSERT_EQ(a, b) << "trial " << trial;
+    EXPECT_GT(std::count_if(a.begin(), a.end(), [](uint32_t c) { return c < kInfiniteCostMm; }), 100);
+  }
+}
+
+TEST(PathSearch, ChangesAreLoggedAndUpdatesRebuild) {
+  std::vector<VoxelIndex> vox;
+  for (int x = 0; x < 10; ++x) vox.push_back({x, 0, 0});
+  PathSearch s(PathSearchConfig{}, GridGeometry(0.05));
+  s.rebuild(vox);
+  const uint64_t v1 = s.version();
+  EXPECT_TRUE(s.changed_since(v1)->empty());
+  s.rebuild(vox);
+  EXPECT_EQ(s.version(), v1) << "an identical rebuild changes nothing";
+  vox.push_back({10, 0, 1});
+  s.rebuild(vox);
+  const auto box = s.changed_since(v1);
+  ASSERT_TRUE(box.has_value());
+  EXPECT_EQ(box->min, VoxelIndex(10, 0, 1));
+  EXPECT_EQ(box->max, VoxelIndex(10, 0, 1));
+  s.set_safety_penalty(s.node_of({3, 0, 0}), 1.0);
+  EXPECT_EQ(s.changed_since(v1)->min, VoxelIndex(3, 0, 0));
+  EXPECT_EQ(s.penalty_mm(s.node_of({3, 0, 0})), 50u);
+}
+
+}  // namespace
+}  // namespace travexplorer
