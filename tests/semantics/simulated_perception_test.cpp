@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <thread>
 #include <vector>
 
 namespace travexplorer {
@@ -113,6 +114,29 @@ TEST(SimulatedSegmenter, ReproducibleAndOrderIndependent) {
   EXPECT_GT(differ, 10) << "another seed gives other draws";
 }
 
+TEST(SimulatedSegmenter, ConcurrentCallsMatchSerialOnes) {
+  Scene s;
+  s.rect(1, 10, 10, 30, 30);
+  s.rect(2, 80, 10, 40, 40);
+  const std::vector<std::string> q{"bed", "sofa", "stairs"};
+  const SimulatedSegmenter seg(SimulatedSegmenterConfig::harsh(5), kInstances);
+  std::vector<size_t> serial, par(100, 0);
+  for (uint64_t f = 0; f < 100; ++f) {
+    const auto r = seg.segment(s.frame(f), q);
+    serial.push_back(r.per_query[0].masks.size() * 100 + r.per_query[1].masks.size() * 10 + r.per_query[2].masks.size());
+  }
+  auto worker = [&](uint64_t first) {
+    for (uint64_t f = first; f < 100; f += 2) {
+      const auto r = seg.segment(s.frame(f), q);
+      par[f] = r.per_query[0].masks.size() * 100 + r.per_query[1].masks.size() * 10 + r.per_query[2].masks.size();
+    }
+  };
+  std::thread a(worker, 0), b(worker, 1);
+  a.join();
+  b.join();
+  EXPECT_EQ(par, serial);
+}
+
 TEST(SimulatedSegmenter, EmpiricalRatesMatchModel) {
   Scene s;
   s.rect(1, 5, 5, 30, 30);    // bed, 900 px at 2.5 m: miss 0.175
@@ -142,7 +166,9 @@ TEST(SimulatedSegmenter, EmpiricalRatesMatchModel) {
       lo = std::min(lo, m.confidence);
       hi = std::max(hi, m.confidence);
       // Erosion of 1-2 px: a 30x30 box keeps 28x28 or 26x26 pixels.
-      if (hits(QueryMasks{"", {m}}, s, 1)) EXPECT_TRUE(m.mask.count() == 784u || m.mask.count() == 676u) << m.mask.count();
+      if (hits(QueryMasks{"", {m}}, s, 1)) {
+        EXPECT_TRUE(m.mask.count() == 784u || m.mask.count() == 676u) << m.mask.count();
+      }
     }
   }
   auto tol = [&](double p) { return 4.5 * std::sqrt(p * (1 - p) / N) + 1e-9; };

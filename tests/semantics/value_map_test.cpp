@@ -16,14 +16,19 @@
 #include "travexplorer/map/voxel_map.hpp"
 
 // Counts heap allocations so the steady-state test can assert none happen.
+// (GCC 12 falsely flags malloc/free inside replaced operators.)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 static std::atomic<size_t> g_allocations{0};
 void* operator new(size_t n) {
   ++g_allocations;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
+void* operator new[](size_t n) { return operator new(n); }
 void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, size_t) noexcept { std::free(p); }  // NOLINT
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete[](void* p, size_t) noexcept { std::free(p); }
 
 namespace travexplorer {
 namespace {
