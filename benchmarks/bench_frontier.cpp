@@ -79,6 +79,9 @@ Fixture& fixture() {
 
 void BM_FrontierIncremental(benchmark::State& state) {
   Fixture& f = fixture();
+  FrontierManager probe(FrontierConfig{}, f.a.map.geometry());  // counters of the A -> B step
+  probe.extract_full(f.a.trav);
+  probe.update(f.b.trav, f.forward);
   FrontierManager m(FrontierConfig{}, f.a.map.geometry());
   m.extract_full(f.a.trav);
   bool on_b = false;
@@ -89,9 +92,10 @@ void BM_FrontierIncremental(benchmark::State& state) {
     benchmark::DoNotOptimize(m.clusters().data());
   }
   state.counters["changed_voxels"] = double(f.forward.became_traversable.size() + f.forward.became_untraversable.size());
-  state.counters["clusters"] = double(m.clusters().size());
-  state.counters["evaluated"] = double(m.last_stats().evaluated);
-  state.counters["grown_cells"] = double(m.last_stats().grown_cells);
+  state.counters["clusters_B"] = double(probe.clusters().size());
+  state.counters["evaluated"] = double(probe.last_stats().evaluated);
+  state.counters["grown_cells"] = double(probe.last_stats().grown_cells);
+  state.counters["removed"] = double(probe.last_stats().removed);
 }
 BENCHMARK(BM_FrontierIncremental)->Unit(benchmark::kMicrosecond);
 
@@ -102,7 +106,7 @@ void BM_FrontierFull(benchmark::State& state) {
     m.extract_full(f.b.trav);
     benchmark::DoNotOptimize(m.clusters().data());
   }
-  state.counters["clusters"] = double(m.clusters().size());
+  state.counters["clusters_B"] = double(m.clusters().size());
   state.counters["evaluated"] = double(m.last_stats().evaluated);
 }
 BENCHMARK(BM_FrontierFull)->Unit(benchmark::kMicrosecond);
