@@ -62,6 +62,15 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
   for (int32_t dy = -R; dy <= R; ++dy)
     for (int32_t dx = -R; dx <= R; ++dx)
       if ((dx != 0 || dy != 0) && double(dx * dx + dy * dy) <= reach * reach + 1e-6) offsets_.push_back({dx, dy});
+  // Common 8-neighbours of (0, 0) and each long offset.
+  via_begin_.push_back(0);
+  for (const Offset& o : offsets_) {
+    if (std::max(std::abs(o.dx), std::abs(o.dy)) >= 2)
+      for (int32_t dy = -1; dy <= 1; ++dy)
+        for (int32_t dx = -1; dx <= 1; ++dx)
+          if ((dx != 0 || dy != 0) && std::abs(o.dx - dx) <= 1 && std::abs(o.dy - dy) <= 1) via_.push_back({dx, dy});
+    via_begin_.push_back(uint32_t(via_.size()));
+  }
   const int32_t span = 2 * climb_voxels_ + 1;
   offset_len_mm_.resize(offsets_.size() * size_t(span));
   uint32_t max_len = 0;
@@ -108,6 +117,7 @@ bool PathSearch::update_costs(const Esdf& esdf, const EsdfUpdate& update) {
         1000.0 * config_.lambda_esdf_m * safety_penalty(esdf.distance_m(v), config_.d_safe_m)));
     if (mm != penalty_mm_[size_t(n)]) {
       penalty_mm_[size_t(n)] = mm;
+      state_[size_t(n)].penalty = mm;
       box.extend(v);
     }
   }
@@ -122,6 +132,7 @@ void PathSearch::set_safety_penalty(int32_t node, double phi) {
   const uint32_t mm = uint32_t(std::lround(1000.0 * config_.lambda_esdf_m * phi));
   if (mm == penalty_mm_[size_t(node)]) return;
   penalty_mm_[size_t(node)] = mm;
+  state_[size_t(node)].penalty = mm;
   IndexBox box;
   box.extend(voxels_[size_t(node)]);
   record_change(box);
@@ -196,13 +207,25 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
     column_slots_[s] = int32_t(c);
   }
 
-  // CSR edges.
+  // CSR edges. A long step (beyond the 8-neighbourhood) is an edge only when
+  // no two-step path through a common 8-neighbour column exists, i.e. exactly
+  // where it bridges a gap; elsewhere the two short steps stand for it.
   edge_begin_.assign(n + 1, 0);
   edge_to_.clear();
   edge_len_mm_.clear();
-  edge_to_.reserve(n * 12);
-  edge_len_mm_.reserve(n * 12);
+  edge_to_.reserve(n * 9);
+  edge_len_mm_.reserve(n * 9);
   const int32_t span = 2 * climb_voxels_ + 1;
+  const int32_t climb = climb_voxels_;
+  auto reachable_via = [&](const VoxelIndex& v, const Offset& via, int32_t zt) {
+    const int32_t c = column_of(v.x + via.dx, v.y + via.dy);
+    if (c < 0) return false;
+    for (uint32_t j = column_begin_[size_t(c)]; j < column_begin_[size_t(c) + 1]; ++j) {
+      const int32_t z = voxels_[j].z;
+      if (std::abs(z - v.z) <= climb && std::abs(zt - z) <= climb) return true;
+    }
+    return false;
+  };
   for (size_t i = 0; i < n; ++i) {
     edge_begin_[i] = uint32_t(edge_to_.size());
     const VoxelIndex& v = voxels_[i];
@@ -211,18 +234,21 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
       if (c < 0) continue;
       for (uint32_t j = column_begin_[size_t(c)]; j < column_begin_[size_t(c) + 1]; ++j) {
         const int32_t dz = voxels_[j].z - v.z;
-        if (dz < -climb_voxels_) continue;
-        if (dz > climb_voxels_) break;
+        if (dz < -climb) continue;
+        if (dz > climb) break;
+        bool covered = false;
+        for (uint32_t k = via_begin_[o]; k < via_begin_[o + 1] && !covered; ++k)
+          covered = reachable_via(v, via_[k], voxels_[j].z);
+        if (covered) continue;
         edge_to_.push_back(j);
-        edge_len_mm_.push_back(uint16_t(offset_len_mm_[o * size_t(span) + size_t(dz + climb_voxels_)]));
+        edge_len_mm_.push_back(uint16_t(offset_len_mm_[o * size_t(span) + size_t(dz + climb)]));
       }
     }
   }
   edge_begin_[n] = uint32_t(edge_to_.size());
 
-  stamp_.assign(n, 0);
-  dist_.assign(n, 0);
-  parent_.assign(n, 0);
+  state_.assign(n, NodeState{});
+  for (size_t i = 0; i < n; ++i) state_[i].penalty = penalty_mm_[i];
   target_stamp_.assign(n, 0);
   generation_ = 0;
   source_ = -1;
@@ -279,7 +305,7 @@ int32_t PathSearch::snap_point(const Vec3& p) const {
 
 void PathSearch::begin_search(std::span<const int32_t> targets) {
   if (generation_ >= (uint32_t(1) << 30)) {
-    std::fill(stamp_.begin(), stamp_.end(), 0);
+    for (NodeState& st : state_) st.stamp = 0;
     std::fill(target_stamp_.begin(), target_stamp_.end(), 0);
     generation_ = 0;
   }
@@ -303,9 +329,9 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
     }
   const bool all_nodes = targets.empty();
   if (source >= 0 && (remaining > 0 || all_nodes)) {
-    dist_[size_t(source)] = 0;
-    parent_[size_t(source)] = uint32_t(source);
-    stamp_[size_t(source)] = reached;
+    state_[size_t(source)].dist = 0;
+    state_[size_t(source)].parent = uint32_t(source);
+    state_[size_t(source)].stamp = reached;
     buckets_[0].push_back(uint32_t(source));
     size_t queued = 1;
     for (uint32_t d = 0; queued > 0; ++d) {
@@ -314,8 +340,8 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
         const uint32_t u = bucket.back();
         bucket.pop_back();
         --queued;
-        if (stamp_[u] == settled) continue;
-        stamp_[u] = settled;
+        if (state_[u].stamp == settled) continue;
+        state_[u].stamp = settled;
         ++stats_.settled;
         if (target_stamp_[u] == generation_) {
           ++stats_.targets_found;
@@ -326,11 +352,11 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
         }
         for (uint32_t e = edge_begin_[u], end = edge_begin_[u + 1]; e < end; ++e) {
           const uint32_t v = edge_to_[e];
-          const uint32_t nd = d + edge_len_mm_[e] + penalty_mm_[v];
-          if (stamp_[v] < reached || (stamp_[v] == reached && nd < dist_[v])) {
-            stamp_[v] = reached;
-            dist_[v] = nd;
-            parent_[v] = u;
+          const uint32_t nd = d + edge_len_mm_[e] + state_[v].penalty;
+          if (state_[v].stamp < reached || (state_[v].stamp == reached && nd < state_[v].dist)) {
+            state_[v].stamp = reached;
+            state_[v].dist = nd;
+            state_[v].parent = u;
             buckets_[nd & bucket_mask_].push_back(v);
             ++queued;
             ++stats_.relaxed;
@@ -363,15 +389,15 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue(std::greater<Entry>{},
                                                                             std::move(heap_));
   if (source >= 0 && (remaining > 0 || all_nodes)) {
-    dist_[size_t(source)] = 0;
-    parent_[size_t(source)] = uint32_t(source);
-    stamp_[size_t(source)] = reached;
+    state_[size_t(source)].dist = 0;
+    state_[size_t(source)].parent = uint32_t(source);
+    state_[size_t(source)].stamp = reached;
     queue.push({0, uint32_t(source)});
     while (!queue.empty()) {
       const auto [d, u] = queue.top();
       queue.pop();
-      if (stamp_[u] == settled) continue;
-      stamp_[u] = settled;
+      if (state_[u].stamp == settled) continue;
+      state_[u].stamp = settled;
       ++stats_.settled;
       if (target_stamp_[u] == generation_) {
         ++stats_.targets_found;
@@ -379,11 +405,11 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
       }
       for (uint32_t e = edge_begin_[u], end = edge_begin_[u + 1]; e < end; ++e) {
         const uint32_t v = edge_to_[e];
-        const uint32_t nd = d + edge_len_mm_[e] + penalty_mm_[v];
-        if (stamp_[v] < reached || (stamp_[v] == reached && nd < dist_[v])) {
-          stamp_[v] = reached;
-          dist_[v] = nd;
-          parent_[v] = u;
+        const uint32_t nd = d + edge_len_mm_[e] + state_[v].penalty;
+        if (state_[v].stamp < reached || (state_[v].stamp == reached && nd < state_[v].dist)) {
+          state_[v].stamp = reached;
+          state_[v].dist = nd;
+          state_[v].parent = u;
           queue.push({nd, v});
           ++stats_.relaxed;
         }
@@ -403,16 +429,16 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
 }
 
 uint32_t PathSearch::settled_cost(int32_t node) const {
-  if (node < 0 || size_t(node) >= stamp_.size() || generation_ == 0) return kInfiniteCostMm;
-  if (stamp_[size_t(node)] != 2 * generation_ + 1) return kInfiniteCostMm;
-  return std::min(dist_[size_t(node)], kInfiniteCostMm);
+  if (node < 0 || size_t(node) >= state_.size() || generation_ == 0) return kInfiniteCostMm;
+  if (state_[size_t(node)].stamp != 2 * generation_ + 1) return kInfiniteCostMm;
+  return std::min(state_[size_t(node)].dist, kInfiniteCostMm);
 }
 
 std::optional<VoxelPath> PathSearch::path(int32_t target) const {
   if (!parents_valid_ || settled_cost(target) >= kInfiniteCostMm) return std::nullopt;
   VoxelPath out;
-  out.cost_mm = dist_[size_t(target)];
-  for (uint32_t n = uint32_t(target);; n = parent_[n]) {
+  out.cost_mm = state_[size_t(target)].dist;
+  for (uint32_t n = uint32_t(target);; n = state_[n].parent) {
     out.voxels.push_back(voxels_[n]);
     if (int32_t(n) == source_) break;
   }

@@ -6,7 +6,11 @@
 ///
 /// Graph: every traversable voxel is a node (dense ids, sorted by x, y, z);
 /// v_i -> v_j is an edge when (dx^2 + dy^2) r^2 <= foothold_radius^2,
-/// (dx, dy) != (0, 0) and |dz| r <= max_climb. Edges are stored once per map
+/// (dx, dy) != (0, 0) and |dz| r <= max_climb, except that a long step
+/// (beyond the 8-neighbourhood) is left out where two short steps through a
+/// common 8-neighbour make the same move: long steps exist exactly at gaps,
+/// the graph keeps its connectivity and stays as sparse as an 8-neighbourhood
+/// (open floor costs the octile metric). Edges are stored once per map
 /// change in CSR form. Costs are integers in millimetres: the length term is
 /// rounded UP (ceil(1000 r ||dk||)), so any path costs at least the Euclidean
 /// length between its end voxel centres (the TourPlanner's cache rule relies
@@ -151,6 +155,8 @@ class PathSearch {
   GridGeometry geometry_;
   int32_t climb_voxels_ = 4;
   std::vector<Offset> offsets_;              // horizontal offsets of one step
+  std::vector<uint32_t> via_begin_;          // per offset: range of via_ (long offsets only)
+  std::vector<Offset> via_;                  // common 8-neighbours of (0, 0) and a long offset
   std::vector<uint32_t> offset_len_mm_;      // [offset * (2 climb + 1) + dz + climb]
   // Nodes sorted by (x, y, z); columns of equal (x, y) are contiguous.
   std::vector<VoxelIndex> voxels_;
@@ -173,9 +179,13 @@ class PathSearch {
   uint64_t oldest_logged_ = 0;  // changed_since(v) is known for v >= this
   // Per-search state, stamped with the search generation.
   uint32_t generation_ = 0;
-  std::vector<uint32_t> stamp_;   // 2 gen: reached, 2 gen + 1: settled
-  std::vector<uint32_t> dist_;
-  std::vector<uint32_t> parent_;
+  struct NodeState {
+    uint32_t stamp = 0;  // 2 gen: reached, 2 gen + 1: settled
+    uint32_t dist = 0;
+    uint32_t parent = 0;
+    uint32_t penalty = 0;  // mirror of penalty_mm_ (one cache line per relaxation)
+  };
+  std::vector<NodeState> state_;
   std::vector<uint32_t> target_stamp_;
   std::vector<std::vector<uint32_t>> buckets_;
   uint32_t bucket_mask_ = 0;
