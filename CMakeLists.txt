@@ -54,7 +54,8 @@ target_include_directories(travexplorer PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(travexplorer
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE travexplorer_warnings ${OCTOMAP_LIBRARIES})
+  PRIVATE travexplorer_warnings ${OCTOMAP_LIBRARIES}
+          cpp-httplib jpeg)  # model-server clients (Debian's compiled cpp-httplib, libjpeg)
 target_include_directories(travexplorer SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_compile_features(travexplorer PUBLIC cxx_std_20)
 set_target_properties(travexplorer PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
