@@ -102,7 +102,12 @@ void PathSearch::rebuild(std::span<const VoxelIndex> traversable, const Esdf* es
 }
 
 bool PathSearch::update(const TraversabilityLayer& trav, const TraversableUpdate& update, const Esdf* esdf) {
-  if (update.became_traversable.empty() && update.became_untraversable.empty()) return false;
+  // Nothing to do when every listed voxel already has the right node status
+  // (lists name voxels that "maybe changed").
+  bool differs = false;
+  for (const auto* list : {&update.became_traversable, &update.became_untraversable})
+    for (const VoxelIndex& v : *list) differs = differs || (trav.is_traversable(v) != (node_of(v) >= 0));
+  if (!differs) return false;
   const uint64_t before = version_;
   rebuild(trav, esdf);
   return version_ != before;

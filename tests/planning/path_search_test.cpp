@@ -325,6 +325,16 @@ TEST(PathSearch, ChangesAreLoggedAndUpdatesRebuild) {
   ASSERT_TRUE(box.has_value());
   EXPECT_EQ(box->min, VoxelIndex(10, 0, 1));
   EXPECT_EQ(box->max, VoxelIndex(10, 0, 1));
+  // update(): a change set whose voxels already have the right status is a no-op.
+  {
+    VoxelMap map;
+    TraversabilityLayer trav(TraversabilityConfig{}, map.geometry());
+    TraversableUpdate none;
+    none.became_untraversable.push_back({50, 50, 50});
+    const uint64_t before = s.version();
+    EXPECT_FALSE(s.update(trav, none));
+    EXPECT_EQ(s.version(), before);
+  }
   s.set_safety_penalty(s.node_of({3, 0, 0}), 1.0);
   EXPECT_EQ(s.changed_since(v1)->min, VoxelIndex(3, 0, 0));
   EXPECT_EQ(s.penalty_mm(s.node_of({3, 0, 0})), 50u);

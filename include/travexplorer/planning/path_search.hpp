@@ -86,9 +86,10 @@ class PathSearch {
   void rebuild(const TraversabilityLayer& trav, const Esdf* esdf = nullptr);
   /// The same from an explicit voxel set (duplicates allowed).
   void rebuild(std::span<const VoxelIndex> traversable, const Esdf* esdf = nullptr);
-  /// Applies a change of M_trav: rebuilds when `update` lists any voxel
-  /// (updating the CSR in place is not worth its complexity at 100k nodes,
-  /// see docs/planning.md). Returns true when the graph changed.
+  /// Applies a change of M_trav: rebuilds when some voxel listed by `update`
+  /// changed its node status (updating the CSR in place is not worth its
+  /// complexity at 100k nodes, see docs/planning.md); the ESDF, if given,
+  /// re-costs the nodes. Returns true when the graph changed.
   bool update(const TraversabilityLayer& trav, const TraversableUpdate& update, const Esdf* esdf = nullptr);
   /// Refreshes Phi of the nodes the ESDF update changed. Returns true when a cost changed.
   bool update_costs(const Esdf& esdf, const EsdfUpdate& update);
