@@ -106,7 +106,9 @@ void expect_on_support(const FrontierManager& f, const BoxWorld& w, const Traver
       ASSERT_TRUE(trav.is_traversable(v));
       const std::string l = label_at(w, g, v, below_top_m);
       ASSERT_TRUE(l == "floor" || l == "stairs" || l == "balcony") << w.name << ": frontier in '" << l << "' at " << g.center_of(v).transpose();
-      if (strict) ASSERT_FALSE(w.inside(g.center_of({v.x, v.y, v.z + 1}))) << w.name << ": frontier below a surface";
+      if (strict) {
+        ASSERT_FALSE(w.inside(g.center_of({v.x, v.y, v.z + 1}))) << w.name << ": frontier below a surface";
+      }
       ASSERT_TRUE(c.box.contains(v));
     }
   }
@@ -244,8 +246,9 @@ TEST_P(IncrementalEqualsFull, OnRandomIntegrations) {
       }
     }
     // Make a random cluster dormant; it must stay dormant while unchanged.
-    if (!inc.clusters().empty() && step % 7 == 0)
+    if (!inc.clusters().empty() && step % 7 == 0) {
       ASSERT_TRUE(inc.set_dormant(inc.clusters()[size_t(step) % inc.clusters().size()].id));
+    }
     before.clear();
     for (const FrontierCluster& c : inc.clusters()) {
       before[c.cells] = {c.id, c.dormant};

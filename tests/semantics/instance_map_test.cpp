@@ -249,7 +249,9 @@ TEST(InstanceMap, SimulatedPaperNoiseEndToEnd) {
         EXPECT_FALSE(im.is_reliable(c)) << "seed " << seed << ": sofa taken for a bed, gamma " << c.gamma;
       }
       if (c.query == im.query_index("bed") && on_bed && im.is_reliable(c)) ++reliable_beds;
-      if (c.query == im.query_index("stairs")) EXPECT_FALSE(im.is_reliable(c)) << "spurious stairs";
+      if (c.query == im.query_index("stairs")) {
+        EXPECT_FALSE(im.is_reliable(c)) << "spurious stairs";
+      }
     }
   }
   EXPECT_EQ(reliable_beds, seeds);
