@@ -653,6 +653,9 @@ TEST(VoxelMap, IntegrateDepthAllocatesNothingInSteadyState) {
 
 #if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
 TEST(VoxelMap, MemoryBytesMatchesTheHeapItUses) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer replaces malloc, so glibc's mallinfo2 does not see the heap";
+#endif
   const testing::BoxWorld world = testing::multi_room();
   const Frame a = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.0), 320, 240);
   const Frame b = render(world, camera_pose({2.0, 4.0, 0.88}, 0.3, 0.3), 320, 240);
