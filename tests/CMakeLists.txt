@@ -44,3 +44,12 @@ add_test(NAME find_package_consumer
     -DBUILD_DIR=${PROJECT_BINARY_DIR}
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/find_package_work
     -P ${CMAKE_CURRENT_SOURCE_DIR}/find_package/run.cmake)
+
+# The README's main job (the mapping demo) runs and maps every tread.
+if(TARGET travexplorer-demo)
+  add_test(NAME demo_maps_every_tread
+    COMMAND $<TARGET_FILE:travexplorer-demo> --out ${CMAKE_CURRENT_BINARY_DIR}/demo_out)
+  set_tests_properties(demo_maps_every_tread PROPERTIES
+    PASS_REGULAR_EXPRESSION "treads traversable 18/18"
+    FAIL_REGULAR_EXPRESSION "travexplorer-demo:")
+endif()

@@ -210,7 +210,9 @@ TEST(AtspOpenTour, MatrixLayoutAndVisitingOrder) {
     EXPECT_EQ(m(0, k + 1), robot_row[size_t(k)]);  // c_{r,A}
     EXPECT_EQ(m(k + 1, 0), 0);                      // c_{A,r} = 0
     for (int j = 0; j < 3; ++j)
-      if (j != k) EXPECT_EQ(m(k + 1, j + 1), cand(k, j));
+      if (j != k) {
+        EXPECT_EQ(m(k + 1, j + 1), cand(k, j));
+      }
   }
   EXPECT_EQ(rotate_to_start(std::vector<int>{2, 3, 0, 1}, 0), (std::vector<int>{0, 1, 2, 3}));
 }

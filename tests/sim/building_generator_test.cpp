@@ -134,7 +134,9 @@ TEST(BuildingGenerator, StairsFollowTheBuildingCode) {
       // The stair's highest tread is one riser below the upper floor.
       EXPECT_NEAR(b.scene.instance(st.instance_id).bounds.max().z(), 3.0 * (st.lower_floor + 1) - st.riser_m, 1e-5);
     }
-    if (!b.stairs.empty()) EXPECT_GE(open, 1) << "seed " << seed;
+    if (!b.stairs.empty()) {
+      EXPECT_GE(open, 1) << "seed " << seed;
+    }
   }
   EXPECT_EQ(kinds.size(), 3u);
 }

@@ -39,7 +39,9 @@ TEST(NavGraph, GeodesicGoesAroundAWall) {
   // No floor node lies inside the wall or within the body radius of it (the
   // wall's top is a surface too, but one unreachable from the floor).
   for (const Vec3& p : g.positions())
-    if (p.y() > 1.2 && p.z() < 0.2) EXPECT_TRUE(p.x() < 2.9 - 0.18 + 1e-9 || p.x() > 3.1 + 0.18 - 1e-9) << p.transpose();
+    if (p.y() > 1.2 && p.z() < 0.2) {
+      EXPECT_TRUE(p.x() < 2.9 - 0.18 + 1e-9 || p.x() > 3.1 + 0.18 - 1e-9) << p.transpose();
+    }
 }
 
 TEST(NavGraph, GeodesicAcrossTwoFloorsMatchesAHandComputation) {
