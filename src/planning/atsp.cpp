@@ -15,6 +15,8 @@
 
 #include "travexplorer/planning/atsp.hpp"
 
+#include "travexplorer/core/rng.hpp"
+
 namespace travexplorer {
 
 Validation AtspConfig::validate() const {
@@ -42,38 +44,6 @@ constexpr int kDenseSymmetricMax = 1024;  // 2n above this (8 MB table): costs c
 
 namespace {
 using Clock = std::chrono::steady_clock;
-
-/// xoshiro256** seeded through splitmix64: deterministic for a seed.
-class Rng {
- public:
-  explicit Rng(uint64_t seed = 1) { reseed(seed); }
-  void reseed(uint64_t seed) {
-    for (auto& s : s_) {
-      seed += 0x9E3779B97F4A7C15ull;
-      uint64_t z = seed;
-      z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-      z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-      s = z ^ (z >> 31);
-    }
-  }
-  uint64_t next() {
-    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
-    const uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = rotl(s_[3], 45);
-    return result;
-  }
-  /// Uniform integer in [0, bound).
-  int below(int bound) { return int((next() >> 33) % uint64_t(bound)); }
-
- private:
-  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  std::array<uint64_t, 4> s_{};
-};
 
 constexpr double kFixedWeight = -1e18;  // forces twin edges into every 1-tree
 }  // namespace
