@@ -308,7 +308,7 @@ int32_t PathSearch::snap_point(const Vec3& p) const {
   return snap(geometry_.index_of(Vec3(p - Vec3(0, 0, 1e-3))));
 }
 
-void PathSearch::begin_search(std::span<const int32_t> targets) {
+uint32_t PathSearch::begin_search(int32_t source, std::span<const int32_t> targets) {
   if (generation_ >= (uint32_t(1) << 30)) {
     for (NodeState& st : state_) st.stamp = 0;
     std::fill(target_stamp_.begin(), target_stamp_.end(), 0);
@@ -316,22 +316,22 @@ void PathSearch::begin_search(std::span<const int32_t> targets) {
   }
   ++generation_;
   stats_ = {};
-  (void)targets;
-}
-
-const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_t> targets,
-                                          std::span<uint32_t> costs_mm) {
-  TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
-  begin_search(targets);
-  const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
   source_ = source;
   parents_valid_ = source >= 0;
-  uint32_t remaining = 0;
+  uint32_t remaining = 0;  // distinct valid targets
   for (int32_t t : targets)
     if (t >= 0 && target_stamp_[size_t(t)] != generation_) {
       target_stamp_[size_t(t)] = generation_;
       ++remaining;
     }
+  return remaining;
+}
+
+const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_t> targets,
+                                          std::span<uint32_t> costs_mm) {
+  TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
+  uint32_t remaining = begin_search(source, targets);
+  const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
   const bool all_nodes = targets.empty();
   if (source >= 0 && (remaining > 0 || all_nodes)) {
     state_[size_t(source)].dist = 0;
@@ -379,16 +379,8 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
 const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const int32_t> targets,
                                                std::span<uint32_t> costs_mm) {
   TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
-  begin_search(targets);
+  uint32_t remaining = begin_search(source, targets);
   const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
-  source_ = source;
-  parents_valid_ = source >= 0;
-  uint32_t remaining = 0;
-  for (int32_t t : targets)
-    if (t >= 0 && target_stamp_[size_t(t)] != generation_) {
-      target_stamp_[size_t(t)] = generation_;
-      ++remaining;
-    }
   const bool all_nodes = targets.empty();
   using Entry = std::pair<uint32_t, uint32_t>;  // (distance, node)
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue(std::greater<Entry>{},

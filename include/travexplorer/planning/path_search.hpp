@@ -150,7 +150,8 @@ class PathSearch {
   void build(std::vector<VoxelIndex>& voxels, const Esdf* esdf);
   [[nodiscard]] int32_t column_of(int32_t x, int32_t y) const;
   void record_change(const IndexBox& box);
-  void begin_search(std::span<const int32_t> targets);
+  /// Starts a search generation from `source`; stamps the targets and returns how many distinct valid ones there are.
+  uint32_t begin_search(int32_t source, std::span<const int32_t> targets);
 
   Config config_;
   GridGeometry geometry_;
