@@ -55,7 +55,8 @@ target_include_directories(travexplorer PUBLIC
 target_link_libraries(travexplorer
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE travexplorer_warnings ${OCTOMAP_LIBRARIES}
-          cpp-httplib jpeg)  # model-server clients (Debian's compiled cpp-httplib, libjpeg)
+          cpp-httplib jpeg  # model-server clients (Debian's compiled cpp-httplib, libjpeg)
+          yaml-cpp)         # explorer config files
 target_include_directories(travexplorer SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_compile_features(travexplorer PUBLIC cxx_std_20)
 set_target_properties(travexplorer PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)

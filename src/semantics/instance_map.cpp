@@ -45,6 +45,8 @@ Validation InstanceMapConfig::validate() const {
     return issue("goal_max_drop_m", "must be finite and >= 0" + got(goal_max_drop_m));
   if (!(goal_max_rise_m >= 0) || !std::isfinite(goal_max_rise_m))
     return issue("goal_max_rise_m", "must be finite and >= 0" + got(goal_max_rise_m));
+  if (!(stairs_goal_max_rise_m >= 0) || !std::isfinite(stairs_goal_max_rise_m))
+    return issue("stairs_goal_max_rise_m", "must be finite and >= 0" + got(stairs_goal_max_rise_m));
   if (stairs_label.empty()) return issue("stairs_label", "must not be empty");
   return std::nullopt;
 }
@@ -330,7 +332,8 @@ std::optional<VoxelIndex> InstanceMap::goal_voxel(const SemanticCluster& c, cons
   const double r2 = (config_.goal_search_radius_m / res) * (config_.goal_search_radius_m / res);
   // A support voxel k has its surface at (k + 1) res.
   const int32_t k_lo = int32_t(std::floor((z_min - config_.goal_max_drop_m) / res)) - 1;
-  const int32_t k_hi = int32_t(std::floor((z_min + config_.goal_max_rise_m) / res));
+  const double max_rise_m = c.query == stairs_query_ ? config_.stairs_goal_max_rise_m : config_.goal_max_rise_m;
+  const int32_t k_hi = int32_t(std::floor((z_min + max_rise_m) / res));
   std::optional<VoxelIndex> best;
   double best_cost = std::numeric_limits<double>::infinity();
   for (int32_t y = box.min.y - r; y <= box.max.y + r; ++y)

@@ -34,6 +34,10 @@ struct InstanceMapConfig {
   double goal_search_radius_m = 1.5;     ///< horizontal search radius for a goal voxel
   double goal_max_drop_m = 1.5;          ///< goal support may lie this far below the cluster bottom
   double goal_max_rise_m = 0.3;          ///< ... and this far above it
+  /// Stairs: the goal may lie this far above the cluster's lowest point (a
+  /// descending flight seen from the floor above has its lowest visible tread
+  /// far below the floor one walks to).
+  double stairs_goal_max_rise_m = 3.2;
   std::string stairs_label = "stairs";   ///< landmark label that feeds O_stair
   /// Names the first bad field, e.g. "InstanceMap.delta_asso_m: must be > 0 (got 0)".
   [[nodiscard]] Validation validate() const;

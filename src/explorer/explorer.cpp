@@ -1,0 +1,785 @@
+// The closed loop of Fig. 2: see explorer.hpp for the contract and
+// docs/explorer.md for the state machine and the choices the paper leaves open.
+
+#include "travexplorer/explorer/explorer.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+namespace travexplorer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+constexpr uint64_t kTargetIdBase = uint64_t(1) << 40;
+constexpr uint64_t kStairIdBase = uint64_t(2) << 40;
+
+double yaw_of(const Pose& T) {
+  const Eigen::Matrix3d R = T.linear();
+  return std::atan2(R(1, 0), R(0, 0));
+}
+
+std::string format_prompt(const std::string& pattern, const std::string& target) {
+  std::string out = pattern;
+  const size_t at = out.find("{}");
+  if (at != std::string::npos) out.replace(at, 2, target);
+  return out;
+}
+
+}  // namespace
+
+const char* to_string(ExplorerAction action) {
+  switch (action) {
+    case ExplorerAction::Stop: return "stop";
+    case ExplorerAction::MoveForward: return "move_forward";
+    case ExplorerAction::TurnLeft: return "turn_left";
+    case ExplorerAction::TurnRight: return "turn_right";
+    case ExplorerAction::LookUp: return "look_up";
+    case ExplorerAction::LookDown: return "look_down";
+  }
+  return "?";
+}
+
+const char* to_string(ExplorerPhase phase) {
+  switch (phase) {
+    case ExplorerPhase::LookAround: return "look_around";
+    case ExplorerPhase::Explore: return "explore";
+    case ExplorerPhase::Approach: return "approach";
+    case ExplorerPhase::Done: return "done";
+  }
+  return "?";
+}
+
+const char* to_string(ExplorerStopReason reason) {
+  switch (reason) {
+    case ExplorerStopReason::None: return "none";
+    case ExplorerStopReason::TargetReached: return "target_reached";
+    case ExplorerStopReason::NoFrontier: return "no_frontier";
+    case ExplorerStopReason::Stuck: return "stuck";
+  }
+  return "?";
+}
+
+Validation ExplorerBehaviourConfig::validate() const {
+  auto bad = [](const std::string& f, const std::string& m) { return ConfigIssue{"Explorer." + f, m}; };
+  if (traversable_categories.empty()) return bad("traversable_categories", "must not be empty");
+  if (!(stop_distance_m > 0) || !std::isfinite(stop_distance_m))
+    return bad("stop_distance_m", "must be finite and > 0 (got " + std::to_string(stop_distance_m) + ")");
+  if (!(stop_max_rise_m >= 0) || !std::isfinite(stop_max_rise_m)) return bad("stop_max_rise_m", "must be finite and >= 0");
+  if (!(stop_max_drop_m >= 0) || !std::isfinite(stop_max_drop_m)) return bad("stop_max_drop_m", "must be finite and >= 0");
+  if (stairs_detected_pixels < 1) return bad("stairs_detected_pixels", "must be >= 1");
+  if (look_around_turns < 0 || look_around_turns > 100) return bad("look_around_turns", "must be in [0, 100]");
+  if (max_renewed_look_arounds < 0) return bad("max_renewed_look_arounds", "must be >= 0");
+  if (no_candidate_steps < 1) return bad("no_candidate_steps", "must be >= 1");
+  if (max_stuck_steps < 5) return bad("max_stuck_steps", "must be >= 5");
+  if (frontier_limit < 1) return bad("frontier_limit", "must be >= 1");
+  if (value_prompt.empty()) return bad("value_prompt", "must not be empty");
+  return std::nullopt;
+}
+
+Validation ExplorerConfig::validate() const {
+  if (auto v = map.validate()) return v;
+  const double r = map.resolution_m;
+  if (auto v = traversability.validate(r)) return v;
+  if (auto v = inflation.validate(r)) return v;
+  if (auto v = esdf.validate(r)) return v;
+  if (auto v = frontier.validate(r)) return v;
+  if (auto v = instances.validate()) return v;
+  if (auto v = value_map.validate()) return v;
+  if (auto v = path.validate(r)) return v;
+  if (auto v = tour.validate()) return v;
+  if (auto v = execute.validate()) return v;
+  if (auto v = behaviour.validate()) return v;
+  return std::nullopt;
+}
+
+namespace {
+constexpr std::string_view kMethods[] = {"travexplorer", "frontier2d-value", "nearest-frontier", "frontier3d"};
+constexpr std::string_view kAblations[] = {"no-penetration", "semantic-only", "no-active-perception", "no-value-map",
+                                           "no-instance-fusion"};
+}  // namespace
+
+std::span<const std::string_view> explorer_methods() { return kMethods; }
+std::span<const std::string_view> explorer_ablations() { return kAblations; }
+
+void apply_method(ExplorerConfig& config, std::string_view method) {
+  ExplorerMethodConfig& m = config.method;
+  m = ExplorerMethodConfig{};
+  m.name = std::string(method);
+  if (method == "travexplorer") return;
+  if (method == "frontier2d-value") {
+    // VLFM / ApexNav style: a 2-D map of the start floor (frontiers of the
+    // projected map, M_g only: stairs are obstacles of the height band).
+    m.frontier_mode = FrontierMode::Projected2D;
+    m.single_floor = true;
+    m.semantic_traversability = false;
+    m.active_perception = false;
+    return;
+  }
+  if (method == "nearest-frontier") {
+    // CoW style: the nearest frontier, no value map, no tour; the detector
+    // still decides when to stop.
+    m.value_map = false;
+    m.semantics = false;
+    m.tour = false;
+    return;
+  }
+  if (method == "frontier3d") {
+    // FUEL style: unconstrained 3-D frontiers (free voxels next to unknown).
+    m.frontier_mode = FrontierMode::Unconstrained3D;
+    return;
+  }
+  std::string known;
+  for (auto k : kMethods) known += (known.empty() ? "" : ", ") + std::string(k);
+  throw ConfigError(ConfigIssue{"method", "unknown method '" + std::string(method) + "' (known: " + known + ")"});
+}
+
+void apply_ablation(ExplorerConfig& config, std::string_view ablation) {
+  ExplorerMethodConfig& m = config.method;
+  if (ablation == "no-penetration") {
+    config.traversability.penetrating = false;
+  } else if (ablation == "semantic-only") {
+    m.semantic_only = true;
+  } else if (ablation == "no-active-perception") {
+    m.active_perception = false;
+  } else if (ablation == "no-value-map") {
+    m.value_map = false;
+  } else if (ablation == "no-instance-fusion") {
+    m.instance_fusion = false;
+  } else {
+    std::string known;
+    for (auto k : kAblations) known += (known.empty() ? "" : ", ") + std::string(k);
+    throw ConfigError(ConfigIssue{"ablation", "unknown ablation '" + std::string(ablation) + "' (known: " + known + ")"});
+  }
+  m.name += "+" + std::string(ablation);
+}
+
+// ---------------------------------------------------------------------------
+
+struct Explorer::Impl {
+  Impl(const ExplorerConfig& c, const std::string& target)
+      : map(c.map),
+        trav(c.traversability, map.geometry()),
+        inflator(c.inflation, map.geometry()),
+        esdf(c.esdf, map.geometry()),
+        frontiers(frontier_config(c), map.geometry()),
+        perception(c.frontier.perception),
+        instances(instance_config(c), std::vector<std::string>{target}, c.behaviour.landmark_queries),
+        value(c.value_map, map.geometry()),
+        search(c.path, map.geometry()),
+        tour(c.tour),
+        exec(c.execute) {}
+
+  static FrontierConfig frontier_config(const ExplorerConfig& c) {
+    FrontierConfig f = c.frontier;
+    f.mode = c.method.frontier_mode;
+    return f;
+  }
+  static InstanceMapConfig instance_config(const ExplorerConfig& c) {
+    InstanceMapConfig i = c.instances;
+    if (!c.method.instance_fusion) {
+      // Single-frame detections: one detection above the detection threshold
+      // makes an instance reliable (no accumulation of evidence, Eqs. 4-6).
+      i.min_observations = 1;
+      i.reliable_confidence = 0.0;
+    }
+    return i;
+  }
+
+  VoxelMap map;
+  TraversabilityLayer trav;
+  IncrementalInflator inflator;
+  Esdf esdf;
+  FrontierManager frontiers;
+  ActivePerception perception;
+  InstanceMap instances;
+  ValueMap value;
+  PathSearch search;
+  TourPlanner tour;
+  ExecuteReview exec;
+  bool graph_built = false;
+
+  std::vector<Candidate> pool;
+  TourPlan empty_plan;
+  const TourPlan* plan = nullptr;
+
+  // Perception scratch.
+  Mask traversable_mask;
+  SegmentationResult segmentation;
+  ScoreResult score;
+
+  // Look-around script (actions still to emit).
+  std::vector<ExplorerAction> script;
+  int renewed_look_arounds = 0;
+  int no_candidate_steps = 0;
+
+  // Current goal.
+  std::optional<uint64_t> goal_id;
+  VoxelIndex goal_voxel;
+  CandidateKind goal_kind = CandidateKind::GeometricFrontier;
+  ExplorerAction last_action = ExplorerAction::Stop;
+
+  // Cross-floor transition (Sec. V-A: O_stair starts it).
+  bool transition = false;
+  double transition_z0 = 0.0;
+  int transition_steps = 0;
+  int transition_stair = -1;
+  std::vector<std::pair<int, int>> stair_uses;  // (cluster id, uses)
+  std::vector<int> failed_targets;              // target cluster ids given up
+
+  // Stop handling.
+  int align_attempts = 0;
+
+  // Progress watchdog.
+  std::vector<Vec3> recent_positions;
+
+  double start_floor_z = 0.0;
+  bool started = false;
+
+  int stair_uses_of(int cluster) const {
+    for (const auto& [id, n] : stair_uses)
+      if (id == cluster) return n;
+    return 0;
+  }
+  void add_stair_use(int cluster) {
+    for (auto& [id, n] : stair_uses)
+      if (id == cluster) {
+        ++n;
+        return;
+      }
+    stair_uses.emplace_back(cluster, 1);
+  }
+};
+
+Explorer::Explorer(const Config& config, const Segmenter* segmenter, const ImageTextScorer* scorer)
+    : config_(config), segmenter_(segmenter), scorer_(scorer) {
+  ensure_valid(config_);
+  reset("object");
+}
+
+Explorer::~Explorer() = default;
+
+void Explorer::reset(const std::string& target_category) {
+  target_ = normalize_label(target_category);
+  if (target_.empty()) throw InputError("", 0, "target_category", "must not be empty");
+  impl_ = std::make_unique<Impl>(config_, target_);
+  impl_->plan = &impl_->empty_plan;
+  prompt_ = format_prompt(config_.behaviour.value_prompt, target_);
+  queries_.clear();
+  auto add = [&](const std::string& q) {
+    const std::string n = normalize_label(q);
+    if (std::find(queries_.begin(), queries_.end(), n) == queries_.end()) queries_.push_back(n);
+  };
+  add(target_);
+  for (const auto& q : config_.behaviour.landmark_queries) add(q);
+  for (const auto& q : config_.behaviour.traversable_categories) add(q);
+  output_ = ExplorerOutput{};
+  timings_ = ExplorerTimings{};
+  steps_ = 0;
+  path_world_.clear();
+  goal_kind_ = GoalKind::None;
+  goal_world_.reset();
+  trajectory_.clear();
+  if (config_.method.semantic_only) impl_->trav.set_mode(TraversabilityMode::Semantic);
+  // The look-around: look down, a full turn, look up.
+  auto& script = impl_->script;
+  if (config_.behaviour.look_around_down) script.push_back(ExplorerAction::LookDown);
+  for (int i = 0; i < config_.behaviour.look_around_turns; ++i) script.push_back(ExplorerAction::TurnLeft);
+  if (config_.behaviour.look_around_down) script.push_back(ExplorerAction::LookUp);
+  std::reverse(script.begin(), script.end());  // popped from the back
+}
+
+const VoxelMap& Explorer::map() const { return impl_->map; }
+const TraversabilityLayer& Explorer::traversability() const { return impl_->trav; }
+const IncrementalInflator& Explorer::inflator() const { return impl_->inflator; }
+const Esdf& Explorer::esdf() const { return impl_->esdf; }
+const FrontierManager& Explorer::frontiers() const { return impl_->frontiers; }
+const InstanceMap& Explorer::instances() const { return impl_->instances; }
+const ValueMap& Explorer::value_map() const { return impl_->value; }
+const PathSearch& Explorer::path_search() const { return impl_->search; }
+const TourPlan& Explorer::tour() const { return *impl_->plan; }
+std::span<const Candidate> Explorer::candidate_pool() const { return impl_->pool; }
+
+const ExplorerOutput& Explorer::step(const ExplorerObservation& observation) {
+  ExplorerPerception p;
+  const auto t0 = Clock::now();
+  Impl& s = *impl_;
+  if (segmenter_ != nullptr) {
+    PerceptionFrame frame;
+    frame.rgb = observation.rgb;
+    frame.depth = observation.depth;
+    frame.instance_ids = observation.instance_ids;
+    frame.frame_id = observation.frame_id;
+    s.segmentation = segmenter_->segment(frame, queries_);
+    p.segmentation = &s.segmentation;
+    if (scorer_ != nullptr && config_.method.value_map) {
+      s.score = scorer_->score(frame, prompt_);
+      p.score = &s.score;
+    }
+  }
+  const double perception_ms = ms_since(t0);
+  const ExplorerOutput& out = step(observation, p);
+  timings_.perception_ms = perception_ms;
+  return out;
+}
+
+namespace {
+
+/// Horizontal distance from p to the nearest point of the cluster and the
+/// cluster's vertical extent.
+struct ClusterGeometry {
+  double horizontal_m = std::numeric_limits<double>::infinity();
+  double z_min = std::numeric_limits<double>::infinity();
+  double z_max = -std::numeric_limits<double>::infinity();
+};
+
+ClusterGeometry cluster_geometry(const SemanticCluster& c, const Vec3& p) {
+  ClusterGeometry g;
+  for (const Vec3f& q : c.points_world) {
+    const double dx = q.x() - p.x(), dy = q.y() - p.y();
+    g.horizontal_m = std::min(g.horizontal_m, std::sqrt(dx * dx + dy * dy));
+    g.z_min = std::min(g.z_min, double(q.z()));
+    g.z_max = std::max(g.z_max, double(q.z()));
+  }
+  return g;
+}
+
+}  // namespace
+
+const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const ExplorerPerception& perception) {
+  const auto t_start = Clock::now();
+  Impl& s = *impl_;
+  const ExplorerConfig& c = config_;
+  const ExplorerBehaviourConfig& b = c.behaviour;
+  timings_ = ExplorerTimings{};
+  ++steps_;
+
+  if (output_.phase == ExplorerPhase::Done) return output_;
+  if (auto v = obs.K.validate()) throw InputError("", 0, "observation.K", v->what());
+  if (obs.depth.width != obs.K.width || obs.depth.height != obs.K.height || obs.depth.data == nullptr)
+    throw InputError("", 0, "observation.depth", "must be " + std::to_string(obs.K.width) + "x" +
+                                                     std::to_string(obs.K.height) + " like the intrinsics");
+  if (!obs.instance_ids.empty() && (obs.instance_ids.width != obs.K.width || obs.instance_ids.height != obs.K.height))
+    throw InputError("", 0, "observation.instance_ids", "must have the depth image's size");
+  if (!is_valid_pose(obs.T_world_camera)) throw InputError("", 0, "observation.T_world_camera", "not a finite rigid transform");
+  if (!is_valid_pose(obs.T_world_base)) throw InputError("", 0, "observation.T_world_base", "not a finite rigid transform");
+
+  const Vec3 x_r = obs.T_world_base.translation();
+  const double yaw = yaw_of(obs.T_world_base);
+  const PlanarPose pose{x_r, yaw};
+  trajectory_.push_back({x_r, yaw});
+  if (!s.started) {
+    s.started = true;
+    s.start_floor_z = x_r.z();
+  }
+
+  // --- 1. Review of the last forward action (Sec. V-C).
+  auto t = Clock::now();
+  auto propagate = [&](const OccupancyUpdate& occ) {
+    auto t_inf = Clock::now();
+    const TraversabilityUpdate& cand = s.trav.pending_candidates();
+    const InflationUpdate& inf = s.inflator.update(s.map, s.trav, occ, cand);
+    const TraversableUpdate& tu = s.trav.apply_inflation(s.inflator, cand, inf);
+    timings_.inflation_ms += ms_since(t_inf);
+    auto t_esdf = Clock::now();
+    const EsdfUpdate& eu = s.esdf.update(s.inflator, inf);
+    timings_.esdf_ms += ms_since(t_esdf);
+    auto t_fr = Clock::now();
+    if (c.method.frontier_mode == FrontierMode::Traversable) s.frontiers.update(s.trav, tu);
+    timings_.frontier_ms += ms_since(t_fr);
+    auto t_graph = Clock::now();
+    if (!s.graph_built) {
+      s.search.rebuild(s.trav, &s.esdf);
+      s.graph_built = true;
+    } else {
+      s.search.update(s.trav, tu, &s.esdf);
+      s.search.update_costs(s.esdf, eu);
+    }
+    timings_.graph_ms += ms_since(t_graph);
+  };
+  if (s.last_action == ExplorerAction::MoveForward && s.goal_id) {
+    const ReviewResult& r = s.exec.review(pose, s.map, s.goal_voxel);
+    if (r.stuck && r.occupancy != nullptr) propagate(*r.occupancy);
+    if (r.dormant_goal) {
+      if (s.goal_kind == CandidateKind::GeometricFrontier || s.goal_kind == CandidateKind::SemanticFrontier)
+        s.frontiers.set_dormant(uint32_t(*s.goal_id));
+      else if (s.goal_kind == CandidateKind::TargetObject)
+        s.failed_targets.push_back(int(*s.goal_id - kTargetIdBase));
+      else if (s.goal_kind == CandidateKind::StairLandmark)
+        s.add_stair_use(int(*s.goal_id - kStairIdBase)), s.add_stair_use(int(*s.goal_id - kStairIdBase));
+      s.goal_id.reset();
+    }
+  }
+  timings_.control_ms += ms_since(t);
+
+  // --- 2. Occupancy.
+  t = Clock::now();
+  const OccupancyUpdate& occ = s.map.integrate_depth(obs.depth, obs.K, obs.T_world_camera);
+  timings_.mapping_ms = ms_since(t);
+
+  // --- 3. Traversability sources and the mode (Sec. III-A).
+  t = Clock::now();
+  const SegmentationResult* seg = perception.segmentation;
+  if (seg != nullptr && !seg->ok) seg = nullptr;
+  int stair_pixels = 0;
+  bool have_mask = false;
+  if (seg != nullptr && (c.method.semantic_traversability || c.method.semantic_only)) {
+    Mask& m = s.traversable_mask;
+    if (m.width != obs.K.width || m.height != obs.K.height) m = Mask(obs.K.width, obs.K.height);
+    std::fill(m.data.begin(), m.data.end(), uint8_t(0));
+    const std::string& stairs_label = c.instances.stairs_label;
+    for (const QueryMasks& q : seg->per_query) {
+      const bool is_trav = std::find(b.traversable_categories.begin(), b.traversable_categories.end(), q.query) !=
+                           b.traversable_categories.end();
+      if (!is_trav) continue;
+      for (const SegmentMask& sm : q.masks) {
+        if (sm.mask.width != m.width || sm.mask.height != m.height) continue;
+        if (sm.confidence < c.instances.min_detection_confidence) continue;
+        const size_t n = m.data.size();
+        int count = 0;
+        for (size_t i = 0; i < n; ++i)
+          if (sm.mask.data[i]) {
+            m.data[i] = 1;
+            ++count;
+          }
+        if (q.query == stairs_label) stair_pixels += count;
+        have_mask = true;
+      }
+    }
+  }
+  if (!c.method.semantic_only) s.trav.update_geometric(s.map, s.map.last_points_world(), x_r);
+  if (have_mask) s.trav.update_semantic(s.map, obs.depth, s.traversable_mask.view(), obs.K, obs.T_world_camera);
+  if (c.method.semantic_traversability && !c.method.semantic_only) {
+    double d_stairs = std::numeric_limits<double>::infinity();
+    for (const SemanticCluster& cl : s.instances.clusters()) {
+      if (!s.instances.is_landmark(cl.query)) continue;
+      for (const Vec3f& q : cl.points_world) d_stairs = std::min(d_stairs, (q.cast<double>() - x_r).norm());
+    }
+    // The planner asks for m = s while it heads for a stair landmark or
+    // crosses floors (Sec. V-A: O_stair starts the transition).
+    const bool request = s.transition || (s.goal_id && s.goal_kind == CandidateKind::StairLandmark && goal_world_ &&
+                                          (*goal_world_ - x_r).norm() < 2.5);
+    s.trav.update_mode(stair_pixels >= b.stairs_detected_pixels, d_stairs, request);
+  }
+  timings_.traversability_ms = ms_since(t);
+
+  // --- 4. Inflation, M_trav, ESDF, frontiers, path graph.
+  propagate(occ);
+  t = Clock::now();
+  if (c.method.frontier_mode != FrontierMode::Traversable) s.frontiers.extract_baseline(s.map, x_r);
+  timings_.frontier_ms += ms_since(t);
+
+  // --- 5. Semantics: InstanceMap (Eqs. 4-6) and ValueMap (Eq. 7).
+  t = Clock::now();
+  if (seg != nullptr) s.instances.integrate(*seg, obs.depth, obs.K, obs.T_world_camera, s.map);
+  if (c.method.value_map && perception.score != nullptr && perception.score->ok)
+    s.value.update(std::clamp(perception.score->score, 0.0, 1.0), obs.depth, obs.K, obs.T_world_camera, s.trav);
+  timings_.semantics_ms = ms_since(t);
+
+  // --- 6. Active perception (Sec. III-D).
+  t = Clock::now();
+  CameraAction camera = CameraAction::None;
+  if (c.method.active_perception && c.method.frontier_mode == FrontierMode::Traversable) {
+    PerceptionInput in;
+    in.robot_world = x_r;
+    in.robot_support_z_m = x_r.z();
+    in.yaw_rad = yaw;
+    in.pitch_down_rad = obs.camera_pitch_down_rad;
+    in.points_world = s.map.last_points_world();
+    camera = s.perception.decide(s.frontiers, in).action;
+  }
+  timings_.frontier_ms += ms_since(t);
+
+  // --- 7. Candidate pool and the tour (Sec. V-A).
+  t = Clock::now();
+  const double res = c.map.resolution_m;
+  const GridGeometry& grid = s.map.geometry();
+  std::vector<Candidate>& pool = s.pool;
+  pool.clear();
+  // O_tar: reliable target instances with a goal voxel.
+  const SemanticCluster* best_target = nullptr;
+  for (const ObjectCandidate& o : s.instances.targets(s.trav)) {
+    if (!o.reliable || !o.goal) continue;
+    if (std::find(s.failed_targets.begin(), s.failed_targets.end(), o.cluster_id) != s.failed_targets.end()) continue;
+    if (c.method.single_floor && std::abs((o.goal->z + 1) * res - s.start_floor_z) > c.traversability.max_climb_m)
+      continue;
+    pool.push_back({kTargetIdBase + uint64_t(o.cluster_id), CandidateKind::TargetObject, *o.goal, 0.0});
+    if (best_target == nullptr) best_target = s.instances.find(o.cluster_id);
+  }
+  // F: active frontiers, nearest first, at most frontier_limit.
+  {
+    struct Near {
+      double d2;
+      const FrontierCluster* f;
+    };
+    std::vector<Near> near;
+    for (const FrontierCluster& f : s.frontiers.clusters()) {
+      if (f.dormant) continue;
+      Vec3 rep = f.representative_world;
+      int32_t node = s.search.node_of(f.representative);
+      VoxelIndex goal = f.representative;
+      if (node < 0) {
+        node = s.search.snap(f.representative);
+        if (node < 0) continue;
+        goal = s.search.voxel_of(node);
+      }
+      rep = grid.center_of(goal);
+      if (c.method.single_floor && std::abs((goal.z + 1) * res - s.start_floor_z) > c.traversability.max_climb_m)
+        continue;
+      near.push_back({(rep - x_r).squaredNorm(), &f});
+    }
+    if (s.transition) {
+      // During a cross-floor transition only frontiers off the floor the
+      // transition started from count, while there are any.
+      const bool any_off_floor = std::any_of(near.begin(), near.end(), [&](const Near& n) {
+        return std::abs(n.f->representative_world.z() - s.transition_z0) > 0.3;
+      });
+      if (any_off_floor)
+        near.erase(std::remove_if(near.begin(), near.end(),
+                                  [&](const Near& n) {
+                                    return std::abs(n.f->representative_world.z() - s.transition_z0) <= 0.3;
+                                  }),
+                   near.end());
+    }
+    std::sort(near.begin(), near.end(), [](const Near& a, const Near& b2) {
+      if (a.d2 != b2.d2) return a.d2 < b2.d2;
+      return a.f->id < b2.f->id;
+    });
+    if (near.size() > size_t(b.frontier_limit)) near.resize(size_t(b.frontier_limit));
+    for (const Near& n : near) {
+      VoxelIndex goal = n.f->representative;
+      if (s.search.node_of(goal) < 0) goal = s.search.voxel_of(s.search.snap(goal));
+      double u = 0.0;
+      if (c.method.value_map && c.method.semantics) u = std::clamp(s.value.utility(goal, s.trav), 0.0, 1.0);
+      pool.push_back({n.f->id,
+                      n.f->source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier
+                                                              : CandidateKind::GeometricFrontier,
+                      goal, u});
+    }
+  }
+  // O_stair: stair landmarks, least used first.
+  if (!c.method.single_floor && c.method.semantic_traversability) {
+    int min_uses = std::numeric_limits<int>::max();
+    const std::vector<ObjectCandidate> stairs = s.instances.stairs(s.trav);
+    for (const ObjectCandidate& o : stairs)
+      if (o.reliable && o.goal) min_uses = std::min(min_uses, s.stair_uses_of(o.cluster_id));
+    for (const ObjectCandidate& o : stairs) {
+      if (!o.reliable || !o.goal || s.stair_uses_of(o.cluster_id) > min_uses) continue;
+      if (s.transition && o.cluster_id == s.transition_stair) continue;
+      pool.push_back({kStairIdBase + uint64_t(o.cluster_id), CandidateKind::StairLandmark, *o.goal, 0.0});
+    }
+  }
+
+  const VoxelIndex robot_voxel = grid.index_of(Vec3(x_r - Vec3(0, 0, 1e-3)));
+  const TourPlan& plan = s.tour.plan(s.search, robot_voxel, pool);
+  s.plan = &plan;
+  std::optional<size_t> next = plan.next;
+  if (!c.method.tour && !plan.order.empty()) {
+    // Greedy: the reachable candidate with the least J_geo(x_r, v) + J_front(v).
+    int64_t best = std::numeric_limits<int64_t>::max();
+    next.reset();
+    for (size_t j = 0; j < plan.order.size(); ++j) {
+      if (plan.robot_cost_mm[j] >= kInfiniteCostMm) continue;
+      const int64_t cost = int64_t(plan.robot_cost_mm[j]) + s.tour.front_cost_mm(pool[plan.order[j]]);
+      if (cost < best) best = cost, next = plan.order[j];
+    }
+  }
+  std::optional<VoxelPath> path;
+  if (next) {
+    if (next == plan.next && plan.path) {
+      path = plan.path;
+    } else {
+      const int32_t src = s.search.snap(robot_voxel);
+      const int32_t dst = s.search.node_of(pool[*next].goal) >= 0 ? s.search.node_of(pool[*next].goal)
+                                                                    : s.search.snap(pool[*next].goal);
+      path = s.search.find_path(src, dst);
+      if (!path) next.reset();
+    }
+  }
+  // Track the goal.
+  if (next) {
+    const Candidate& g = pool[*next];
+    if (!s.goal_id || *s.goal_id != g.id) s.align_attempts = 0;
+    s.goal_id = g.id;
+    s.goal_voxel = g.goal;
+    s.goal_kind = g.kind;
+    goal_world_ = grid.center_of(g.goal) + Vec3(0, 0, 0.5 * res);
+    switch (g.kind) {
+      case CandidateKind::TargetObject: goal_kind_ = GoalKind::Target; break;
+      case CandidateKind::StairLandmark: goal_kind_ = GoalKind::Stair; break;
+      case CandidateKind::GeometricFrontier: goal_kind_ = GoalKind::Frontier; break;
+      case CandidateKind::SemanticFrontier: goal_kind_ = GoalKind::SemanticFrontier; break;
+    }
+    path_world_.clear();
+    for (const VoxelIndex& v : path->voxels) path_world_.push_back(grid.center_of(v) + Vec3(0, 0, 0.5 * res));
+    s.no_candidate_steps = 0;
+  } else {
+    s.goal_id.reset();
+    goal_kind_ = GoalKind::None;
+    goal_world_.reset();
+    path_world_.clear();
+  }
+  timings_.planning_ms = ms_since(t);
+
+  // --- 8. Decide the action.
+  t = Clock::now();
+  ExplorerOutput o;
+  o.phase = ExplorerPhase::Explore;
+  auto finish = [&](ExplorerAction a) {
+    o.action = a;
+    s.last_action = a;
+    if (a == ExplorerAction::MoveForward || a == ExplorerAction::TurnLeft || a == ExplorerAction::TurnRight) {
+      // x_hat of the action model is recorded by ExecuteReview::next_action for
+      // its own choices; scripted turns need no review.
+    }
+    output_ = o;
+    timings_.control_ms += ms_since(t);
+    timings_.total_ms = ms_since(t_start);
+    return std::cref(output_);
+  };
+  auto turn_towards = [&](const Vec3& p) {
+    const double want = std::atan2(p.y() - x_r.y(), p.x() - x_r.x());
+    return wrap_angle(want - yaw) > 0 ? ExplorerAction::TurnLeft : ExplorerAction::TurnRight;
+  };
+
+  // Progress watchdog.
+  s.recent_positions.push_back(x_r);
+  const size_t window = size_t(b.max_stuck_steps);
+  if (s.recent_positions.size() > window) s.recent_positions.erase(s.recent_positions.begin());
+
+  // The stop test: a reliable target within stop distance on this storey, visible now.
+  if (best_target != nullptr) {
+    o.phase = ExplorerPhase::Approach;
+    for (const ObjectCandidate& oc : s.instances.targets(s.trav)) {
+      if (!oc.reliable) continue;
+      if (std::find(s.failed_targets.begin(), s.failed_targets.end(), oc.cluster_id) != s.failed_targets.end()) continue;
+      const SemanticCluster* cl = s.instances.find(oc.cluster_id);
+      if (cl == nullptr) continue;
+      const ClusterGeometry g = cluster_geometry(*cl, x_r);
+      const bool same_storey = g.z_max > x_r.z() - b.stop_max_rise_m && g.z_min < x_r.z() + b.stop_max_drop_m;
+      if (g.horizontal_m > b.stop_distance_m || !same_storey) continue;
+      const int visible = s.instances.visible_support(*cl, obs.K, obs.T_world_camera, s.map);
+      if (visible >= c.instances.min_visible_points) {
+        o.phase = ExplorerPhase::Done;
+        o.stop_reason = ExplorerStopReason::TargetReached;
+        return finish(ExplorerAction::Stop);
+      }
+      // Within reach but not in view: face it (and level the camera).
+      if (++s.align_attempts > 16) {
+        s.failed_targets.push_back(oc.cluster_id);
+        break;
+      }
+      const Vec3 centre = cl->centroid_world;
+      const double d_yaw = wrap_angle(std::atan2(centre.y() - x_r.y(), centre.x() - x_r.x()) - yaw);
+      if (std::abs(d_yaw) > 0.3) return finish(turn_towards(centre));
+      if (obs.camera_pitch_down_rad > 0.1) return finish(ExplorerAction::LookUp);
+      if (obs.camera_pitch_down_rad < -0.1) return finish(ExplorerAction::LookDown);
+      return finish(ExplorerAction::TurnLeft);
+    }
+  }
+
+  // Scripted look-around (abandoned as soon as a reliable target exists).
+  if (!s.script.empty()) {
+    if (best_target != nullptr) {
+      s.script.clear();
+      if (obs.camera_pitch_down_rad > 0.1) return finish(ExplorerAction::LookUp);
+    } else {
+      o.phase = ExplorerPhase::LookAround;
+      const ExplorerAction a = s.script.back();
+      s.script.pop_back();
+      return finish(a);
+    }
+  }
+
+  // Stuck watchdog (outside the look-around).
+  if (s.recent_positions.size() >= window &&
+      (s.recent_positions.front() - s.recent_positions.back()).norm() < 0.25 &&
+      [&] {
+        double spread = 0;
+        for (const Vec3& p : s.recent_positions) spread = std::max(spread, (p - s.recent_positions.front()).norm());
+        return spread < 0.5;
+      }()) {
+    o.phase = ExplorerPhase::Done;
+    o.stop_reason = ExplorerStopReason::Stuck;
+    return finish(ExplorerAction::Stop);
+  }
+
+  // Cross-floor transition bookkeeping.
+  if (s.transition) {
+    ++s.transition_steps;
+    if (std::abs(x_r.z() - s.transition_z0) > 2.0 || s.transition_steps > 250) {
+      s.transition = false;
+      s.add_stair_use(s.transition_stair);
+    }
+  }
+
+  if (!next) {
+    if (++s.no_candidate_steps >= b.no_candidate_steps) {
+      if (s.transition) {
+        s.transition = false;
+        s.add_stair_use(s.transition_stair);
+        s.add_stair_use(s.transition_stair);
+        s.no_candidate_steps = 0;
+      } else if (s.renewed_look_arounds < b.max_renewed_look_arounds) {
+        ++s.renewed_look_arounds;
+        s.no_candidate_steps = 0;
+        for (int i = 0; i < b.look_around_turns; ++i) s.script.push_back(ExplorerAction::TurnLeft);
+      } else {
+        o.phase = ExplorerPhase::Done;
+        o.stop_reason = ExplorerStopReason::NoFrontier;
+        return finish(ExplorerAction::Stop);
+      }
+    }
+    if (obs.camera_pitch_down_rad > 0.1) return finish(ExplorerAction::LookUp);
+    return finish(ExplorerAction::TurnLeft);
+  }
+
+  // Camera decisions of active perception cost one step each in the discrete mode.
+  if (camera == CameraAction::LookDown && obs.camera_pitch_down_rad < c.frontier.perception.look_down_pitch_rad - 0.1)
+    return finish(ExplorerAction::LookDown);
+  if (camera == CameraAction::LookUp && obs.camera_pitch_down_rad > 0.1) return finish(ExplorerAction::LookUp);
+
+  // Execute: follow the path to the goal.
+  const DiscreteAction a = s.exec.next_action(pose, path_world_);
+  if (a == DiscreteAction::Stop) {
+    // At the goal: frontiers not cleared by arriving are irreducible; a stair
+    // goal starts the cross-floor transition; a target goal that does not
+    // satisfy the stop test is given up.
+    const Candidate& g = pool[*next];
+    switch (g.kind) {
+      case CandidateKind::GeometricFrontier:
+      case CandidateKind::SemanticFrontier: s.frontiers.set_dormant(uint32_t(g.id)); break;
+      case CandidateKind::StairLandmark:
+        if (!s.transition) {
+          s.transition = true;
+          s.transition_z0 = x_r.z();
+          s.transition_steps = 0;
+          s.transition_stair = int(g.id - kStairIdBase);
+        } else {
+          s.add_stair_use(int(g.id - kStairIdBase));
+        }
+        break;
+      case CandidateKind::TargetObject: s.failed_targets.push_back(int(g.id - kTargetIdBase)); break;
+    }
+    s.goal_id.reset();
+    return finish(goal_world_ ? turn_towards(*goal_world_) : ExplorerAction::TurnLeft);
+  }
+  switch (a) {
+    case DiscreteAction::MoveForward: return finish(ExplorerAction::MoveForward);
+    case DiscreteAction::TurnLeft: return finish(ExplorerAction::TurnLeft);
+    case DiscreteAction::TurnRight: return finish(ExplorerAction::TurnRight);
+    case DiscreteAction::Stop: break;
+  }
+  return finish(ExplorerAction::TurnLeft);
+}
+
+}  // namespace travexplorer

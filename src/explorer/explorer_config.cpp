@@ -1,0 +1,332 @@
+// ExplorerConfig <-> YAML: one table binds every field to its YAML path
+// ("section.key"), so reading, writing and error messages share one list.
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <sstream>
+#include <variant>
+
+#include "travexplorer/explorer/explorer.hpp"
+
+namespace travexplorer {
+
+namespace {
+
+/// A frontier mode as its YAML spelling.
+const char* mode_name(FrontierMode m) {
+  switch (m) {
+    case FrontierMode::Traversable: return "traversable";
+    case FrontierMode::Projected2D: return "projected2d";
+    case FrontierMode::Unconstrained3D: return "unconstrained3d";
+  }
+  return "traversable";
+}
+
+using FieldRef = std::variant<double*, int*, bool*, std::string*, std::vector<std::string>*, uint64_t*, FrontierMode*>;
+
+struct Field {
+  std::string path;  // "section.key"
+  FieldRef ref;
+};
+
+std::vector<Field> bind(ExplorerConfig& c) {
+  std::vector<Field> f;
+  auto add = [&](const std::string& path, FieldRef r) { f.push_back({path, r}); };
+  // map (VoxelMap)
+  add("map.resolution_m", &c.map.resolution_m);
+  add("map.p_hit", &c.map.p_hit);
+  add("map.p_miss", &c.map.p_miss);
+  add("map.p_min", &c.map.p_min);
+  add("map.p_max", &c.map.p_max);
+  add("map.p_occupied", &c.map.p_occupied);
+  add("map.max_range_m", &c.map.max_range_m);
+  add("map.min_range_m", &c.map.min_range_m);
+  // traversability
+  auto& t = c.traversability;
+  add("traversability.h_min_m", &t.h_min_m);
+  add("traversability.h_max_m", &t.h_max_m);
+  add("traversability.penetrating", &t.penetrating);
+  add("traversability.max_ray_length_m", &t.max_ray_length_m);
+  add("traversability.robot_height_m", &t.robot_height_m);
+  add("traversability.max_climb_m", &t.max_climb_m);
+  add("traversability.max_slope_deg", &t.max_slope_deg);
+  add("traversability.footprint_radius_m", &t.footprint_radius_m);
+  add("traversability.n_enter", &t.n_enter);
+  add("traversability.n_exit", &t.n_exit);
+  add("traversability.stair_far_m", &t.stair_far_m);
+  // inflation
+  add("inflation.radius_xy_m", &c.inflation.radius_xy_m);
+  add("inflation.min_height_m", &c.inflation.min_height_m);
+  add("inflation.max_height_m", &c.inflation.max_height_m);
+  // esdf
+  add("esdf.max_distance_m", &c.esdf.max_distance_m);
+  // frontier
+  auto& fr = c.frontier;
+  add("frontier.headroom_layers", &fr.headroom_layers);
+  add("frontier.column_half_height_m", &fr.column_half_height_m);
+  add("frontier.min_cluster_size", &fr.min_cluster_size);
+  add("frontier.max_cluster_size", &fr.max_cluster_size);
+  add("frontier.max_cluster_extent_m", &fr.max_cluster_extent_m);
+  add("frontier.aabb_removal", &fr.aabb_removal);
+  add("frontier.band_min_m", &fr.band_min_m);
+  add("frontier.band_max_m", &fr.band_max_m);
+  auto& ap = fr.perception;
+  add("active_perception.d_blind_m", &ap.d_blind_m);
+  add("active_perception.n_down", &ap.n_down);
+  add("active_perception.vg_depth_m", &ap.vg_depth_m);
+  add("active_perception.vg_forward_m", &ap.vg_forward_m);
+  add("active_perception.look_down_pitch_rad", &ap.look_down_pitch_rad);
+  add("active_perception.default_pitch_rad", &ap.default_pitch_rad);
+  add("active_perception.descend_rate_m", &ap.descend_rate_m);
+  // instances
+  auto& im = c.instances;
+  add("instances.delta_asso_m", &im.delta_asso_m);
+  add("instances.downsample_voxel_m", &im.downsample_voxel_m);
+  add("instances.min_detection_confidence", &im.min_detection_confidence);
+  add("instances.min_detection_points", &im.min_detection_points);
+  add("instances.reliable_confidence", &im.reliable_confidence);
+  add("instances.min_observations", &im.min_observations);
+  add("instances.max_depth_m", &im.max_depth_m);
+  add("instances.pixel_stride", &im.pixel_stride);
+  add("instances.min_visible_points", &im.min_visible_points);
+  add("instances.visibility_margin_m", &im.visibility_margin_m);
+  add("instances.goal_search_radius_m", &im.goal_search_radius_m);
+  add("instances.goal_max_drop_m", &im.goal_max_drop_m);
+  add("instances.goal_max_rise_m", &im.goal_max_rise_m);
+  add("instances.stairs_goal_max_rise_m", &im.stairs_goal_max_rise_m);
+  add("instances.stairs_label", &im.stairs_label);
+  // value map
+  add("value_map.max_range_m", &c.value_map.max_range_m);
+  add("value_map.depth_tolerance_m", &c.value_map.depth_tolerance_m);
+  add("value_map.neighbourhood_radius_m", &c.value_map.neighbourhood_radius_m);
+  // path search
+  add("path.foothold_radius_m", &c.path.foothold_radius_m);
+  add("path.max_climb_m", &c.path.max_climb_m);
+  add("path.lambda_esdf_m", &c.path.lambda_esdf_m);
+  add("path.d_safe_m", &c.path.d_safe_m);
+  add("path.snap_radius_m", &c.path.snap_radius_m);
+  // tour
+  add("tour.lambda_g_m", &c.tour.lambda_g_m);
+  add("tour.lambda_s_m", &c.tour.lambda_s_m);
+  add("tour.lambda_value_m", &c.tour.lambda_value_m);
+  add("tour.atsp.time_limit_s", &c.tour.atsp.time_limit_s);
+  add("tour.atsp.seed", &c.tour.atsp.seed);
+  add("tour.atsp.runs", &c.tour.atsp.runs);
+  add("tour.atsp.candidates", &c.tour.atsp.candidates);
+  add("tour.atsp.max_trials", &c.tour.atsp.max_trials);
+  add("tour.atsp.exact_max_n", &c.tour.atsp.exact_max_n);
+  // execute-review
+  auto& ex = c.execute;
+  add("execute.lookahead_m", &ex.lookahead_m);
+  add("execute.forward_step_m", &ex.forward_step_m);
+  add("execute.turn_step_deg", &ex.turn_step_deg);
+  add("execute.turn_threshold_deg", &ex.turn_threshold_deg);
+  add("execute.stuck_distance_m", &ex.stuck_distance_m);
+  add("execute.goal_reached_m", &ex.goal_reached_m);
+  add("execute.front_distance_m", &ex.front_distance_m);
+  add("execute.front_min_height_m", &ex.front_min_height_m);
+  add("execute.front_max_height_m", &ex.front_max_height_m);
+  add("execute.max_failures", &ex.max_failures);
+  add("execute.same_goal_radius_m", &ex.same_goal_radius_m);
+  // behaviour
+  auto& b = c.behaviour;
+  add("explorer.traversable_categories", &b.traversable_categories);
+  add("explorer.landmark_queries", &b.landmark_queries);
+  add("explorer.value_prompt", &b.value_prompt);
+  add("explorer.stop_distance_m", &b.stop_distance_m);
+  add("explorer.stop_max_rise_m", &b.stop_max_rise_m);
+  add("explorer.stop_max_drop_m", &b.stop_max_drop_m);
+  add("explorer.stairs_detected_pixels", &b.stairs_detected_pixels);
+  add("explorer.look_around_turns", &b.look_around_turns);
+  add("explorer.look_around_down", &b.look_around_down);
+  add("explorer.max_renewed_look_arounds", &b.max_renewed_look_arounds);
+  add("explorer.no_candidate_steps", &b.no_candidate_steps);
+  add("explorer.max_stuck_steps", &b.max_stuck_steps);
+  add("explorer.frontier_limit", &b.frontier_limit);
+  // method switches
+  auto& m = c.method;
+  add("method.name", &m.name);
+  add("method.frontier_mode", &m.frontier_mode);
+  add("method.single_floor", &m.single_floor);
+  add("method.semantic_traversability", &m.semantic_traversability);
+  add("method.semantic_only", &m.semantic_only);
+  add("method.active_perception", &m.active_perception);
+  add("method.value_map", &m.value_map);
+  add("method.instance_fusion", &m.instance_fusion);
+  add("method.tour", &m.tour);
+  add("method.semantics", &m.semantics);
+  return f;
+}
+
+[[noreturn]] void fail(const std::string& source, const YAML::Node& node, const std::string& field,
+                       const std::string& message) {
+  const int line = node.IsDefined() ? node.Mark().line + 1 : 0;
+  throw InputError(source, line, field, message);
+}
+
+void read_field(const std::string& source, const std::string& path, const YAML::Node& node, FieldRef ref) {
+  std::visit(
+      [&](auto* p) {
+        using T = std::remove_pointer_t<decltype(p)>;
+        if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+          if (!node.IsSequence()) fail(source, node, path, "expected a list of strings");
+          std::vector<std::string> out;
+          for (const YAML::Node& e : node) {
+            if (!e.IsScalar()) fail(source, e, path, "expected a list of strings");
+            out.push_back(e.as<std::string>());
+          }
+          *p = std::move(out);
+        } else {
+          if (!node.IsScalar()) fail(source, node, path, "expected a single value");
+          const std::string text = node.Scalar();
+          if constexpr (std::is_same_v<T, std::string>) {
+            *p = text;
+          } else if constexpr (std::is_same_v<T, FrontierMode>) {
+            if (text == "traversable") *p = FrontierMode::Traversable;
+            else if (text == "projected2d") *p = FrontierMode::Projected2D;
+            else if (text == "unconstrained3d") *p = FrontierMode::Unconstrained3D;
+            else fail(source, node, path, "expected traversable, projected2d or unconstrained3d (got '" + text + "')");
+          } else if constexpr (std::is_same_v<T, bool>) {
+            if (text == "true" || text == "True" || text == "yes") *p = true;
+            else if (text == "false" || text == "False" || text == "no") *p = false;
+            else fail(source, node, path, "expected true or false (got '" + text + "')");
+          } else if constexpr (std::is_same_v<T, double>) {
+            double v = 0;
+            try {
+              size_t used = 0;
+              v = std::stod(text, &used);
+              if (used != text.size()) throw std::invalid_argument("trailing");
+            } catch (const std::exception&) {
+              fail(source, node, path, "expected a number (got '" + text + "')");
+            }
+            if (!std::isfinite(v)) fail(source, node, path, "expected a finite number (got '" + text + "')");
+            *p = v;
+          } else {  // int or uint64_t
+            long long v = 0;
+            try {
+              size_t used = 0;
+              v = std::stoll(text, &used);
+              if (used != text.size()) throw std::invalid_argument("trailing");
+            } catch (const std::exception&) {
+              fail(source, node, path, "expected an integer (got '" + text + "')");
+            }
+            if constexpr (std::is_same_v<T, int>) {
+              if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max())
+                fail(source, node, path, "integer out of range (got '" + text + "')");
+            } else {
+              if (v < 0) fail(source, node, path, "expected a non-negative integer (got '" + text + "')");
+            }
+            *p = T(v);
+          }
+        }
+      },
+      ref);
+}
+
+}  // namespace
+
+ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::string& source_name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source_name, e.mark.line + 1, "", "malformed YAML: " + e.msg);
+  }
+  ExplorerConfig config;
+  if (root.IsNull()) return config;
+  if (!root.IsMap()) fail(source_name, root, "", "expected a mapping of sections at the top level");
+  std::vector<Field> fields = bind(config);
+  // The method first: apply_method resets the switches, explicit keys then override.
+  if (const YAML::Node mn = root["method"]; mn && mn.IsMap() && mn["name"]) {
+    if (!mn["name"].IsScalar()) fail(source_name, mn["name"], "method.name", "expected a method name");
+    try {
+      apply_method(config, mn["name"].Scalar());
+    } catch (const ConfigError& e) {
+      fail(source_name, mn["name"], "method.name", e.what());
+    }
+  }
+  for (const auto& section : root) {
+    const std::string sname = section.first.as<std::string>();
+    if (!section.second.IsMap()) fail(source_name, section.second, sname, "expected a mapping of keys");
+    for (const auto& kv : section.second) {
+      const std::string key = kv.first.as<std::string>();
+      std::string path = sname + "." + key;
+      // tour.atsp is a nested mapping.
+      if (kv.second.IsMap() && path == "tour.atsp") {
+        for (const auto& a : kv.second) {
+          const std::string apath = path + "." + a.first.as<std::string>();
+          auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.path == apath; });
+          if (it == fields.end()) fail(source_name, a.first, apath, "unknown key");
+          read_field(source_name, apath, a.second, it->ref);
+        }
+        continue;
+      }
+      auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.path == path; });
+      if (it == fields.end()) fail(source_name, kv.first, path, "unknown key");
+      read_field(source_name, path, kv.second, it->ref);
+    }
+  }
+  if (Validation v = config.validate()) throw InputError(source_name, 0, v->field, v->message);
+  return config;
+}
+
+ExplorerConfig load_explorer_config(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, 0, "", "cannot open the config file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return parse_explorer_config(ss.str(), path);
+}
+
+std::string to_yaml(const ExplorerConfig& config_in) {
+  ExplorerConfig config = config_in;
+  std::vector<Field> fields = bind(config);
+  std::ostringstream out;
+  out.precision(17);
+  std::string section;
+  bool in_atsp = false;
+  for (const Field& f : fields) {
+    const size_t dot = f.path.find('.');
+    const std::string sec = f.path.substr(0, dot);
+    std::string key = f.path.substr(dot + 1);
+    if (sec != section) {
+      out << sec << ":\n";
+      section = sec;
+      in_atsp = false;
+    }
+    std::string indent = "  ";
+    if (key.rfind("atsp.", 0) == 0) {
+      if (!in_atsp) out << "  atsp:\n";
+      in_atsp = true;
+      key = key.substr(5);
+      indent = "    ";
+    }
+    out << indent << key << ": ";
+    std::visit(
+        [&](auto* p) {
+          using T = std::remove_pointer_t<decltype(p)>;
+          if constexpr (std::is_same_v<T, std::vector<std::string>>) {
+            out << "[";
+            for (size_t i = 0; i < p->size(); ++i) out << (i ? ", " : "") << '"' << (*p)[i] << '"';
+            out << "]";
+          } else if constexpr (std::is_same_v<T, std::string>) {
+            out << '"' << *p << '"';
+          } else if constexpr (std::is_same_v<T, FrontierMode>) {
+            out << mode_name(*p);
+          } else if constexpr (std::is_same_v<T, bool>) {
+            out << (*p ? "true" : "false");
+          } else {
+            out << *p;
+          }
+        },
+        f.ref);
+    out << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace travexplorer
