@@ -1,5 +1,6 @@
 #include "travexplorer/map/esdf.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -8,6 +9,7 @@ namespace travexplorer {
 
 namespace {
 constexpr int32_t kTile = 96;  // inner tile edge, voxels: bounds the scratch memory
+constexpr size_t kMaxIncremental = 65536;  // listed inflation changes beyond which update() recomputes the box
 
 int32_t floor_div8(int32_t v) { return v >> 3; }
 
@@ -51,6 +53,51 @@ void lower_envelope(const int32_t* f, int32_t n, int32_t q0, int32_t n_out, int3
     out[i * out_stride] = uint16_t(std::min(cap, d * d + f[v[j]]));
   }
 }
+
+// The same for m parabolas at sorted distinct positions pos[k] with values
+// f[k] < cap: out[i] = min(cap, min_k f[k] + (q0 + i - pos[k])^2). v receives
+// envelope members (indices into pos/f).
+void sparse_lower_envelope(const int32_t* pos, const int32_t* f, int32_t m, int32_t q0, int32_t n_out, int32_t cap,
+                           int32_t* v, double* z, uint16_t* out, ptrdiff_t out_stride) {
+  if (m == 0) {
+    for (int32_t i = 0; i < n_out; ++i) out[i * out_stride] = uint16_t(cap);
+    return;
+  }
+  if (m == 1) {
+    const int32_t p = pos[0], fp = f[0];
+    for (int32_t i = 0; i < n_out; ++i) {
+      const int32_t d = q0 + i - p;
+      out[i * out_stride] = uint16_t(std::min(cap, d * d + fp));
+    }
+    return;
+  }
+  int32_t k = 0;
+  v[0] = 0;
+  z[0] = -std::numeric_limits<double>::infinity();
+  z[1] = std::numeric_limits<double>::infinity();
+  for (int32_t c = 1; c < m; ++c) {
+    const int32_t p = pos[c];
+    const double fp = double(f[c]) + double(p) * p;
+    double s;
+    for (;;) {
+      const int32_t pv = pos[v[k]];
+      s = (fp - (double(f[v[k]]) + double(pv) * pv)) / (2.0 * (p - pv));
+      if (s > z[k]) break;
+      --k;  // z[0] = -inf stops this at k = 0
+    }
+    ++k;
+    v[k] = c;
+    z[k] = s;
+    z[k + 1] = std::numeric_limits<double>::infinity();
+  }
+  int32_t j = 0;
+  for (int32_t i = 0; i < n_out; ++i) {
+    const int32_t q = q0 + i;
+    while (z[j + 1] < q) ++j;
+    const int32_t d = q - pos[v[j]];
+    out[i * out_stride] = uint16_t(std::min(cap, d * d + f[v[j]]));
+  }
+}
 }  // namespace
 
 Validation EsdfConfig::validate(double resolution_m) const {
@@ -78,10 +125,11 @@ Esdf::Esdf(const Config& config, const GridGeometry& geometry)
                                       : std::min(config_.max_distance_m, std::sqrt(double(k)) * geometry_.resolution_m());
 }
 
-const EsdfUpdate& Esdf::update(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
+const EsdfUpdate& Esdf::update_box_recompute(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
   TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
                       "inflator and ESDF resolutions differ");
   update_.clear();
+  stats_ = EsdfUpdateStats{};
   if (inflation.updated.empty()) return update_;
   // A voxel's capped distance can change only within cap_vox_ of a changed
   // voxel (d^2 < D implies |d|_inf <= cap_vox_).
@@ -91,10 +139,316 @@ const EsdfUpdate& Esdf::update(const IncrementalInflator& inflator, const Inflat
   return update_;
 }
 
+const EsdfUpdate& Esdf::update(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
+  TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
+                      "inflator and ESDF resolutions differ");
+  update_.clear();
+  stats_ = EsdfUpdateStats{};
+  if (inflation.updated.empty()) return update_;
+  if (inflation.became_inflated.size() + inflation.became_uninflated.size() > kMaxIncremental) {
+    update_box_recompute(inflator, inflation);
+    stats_.box_fallback = true;
+    return update_;
+  }
+  // Net changes against the stored field: O_old = {d_old == 0}. A voxel
+  // listed although it flipped back (or listed twice) drops out here.
+  added_.clear();
+  removed_.clear();
+  auto stored = [&](const VoxelIndex& v) -> uint16_t {
+    const uint16_t* block = field_cache_.get(field_, floor_div8(v.x), floor_div8(v.y), floor_div8(v.z), false);
+    return block == nullptr ? cap_sq_ : block[(v.x & 7) | ((v.y & 7) << 3) | ((v.z & 7) << 6)];
+  };
+  for (const VoxelIndex& v : inflation.became_inflated)
+    if (inflator.is_inflated(v) && stored(v) != 0) added_.push_back(v);
+  for (const VoxelIndex& v : inflation.became_uninflated)
+    if (!inflator.is_inflated(v) && stored(v) == 0) removed_.push_back(v);
+  stats_.added = added_.size();
+  stats_.removed = removed_.size();
+  if (added_.empty() && removed_.empty()) return update_;
+
+  cluster_changes();
+  obstacle_cache_.reset();  // the inflator may have allocated blocks since the last call
+  const int32_t R = cap_vox_;
+  for (const Region& region : regions_) {
+    const IndexBox reach = region.changes.expanded(R, R, R);
+    ++stats_.regions;
+    for (int32_t z0 = reach.min.z; z0 <= reach.max.z; z0 += kTile)
+      for (int32_t y0 = reach.min.y; y0 <= reach.max.y; y0 += kTile)
+        for (int32_t x0 = reach.min.x; x0 <= reach.max.x; x0 += kTile) {
+          IndexBox tile;
+          tile.min = {x0, y0, z0};
+          tile.max = {std::min(reach.max.x, x0 + kTile - 1), std::min(reach.max.y, y0 + kTile - 1),
+                      std::min(reach.max.z, z0 + kTile - 1)};
+          update_tile(inflator, tile);
+        }
+  }
+  return update_;
+}
+
+// Clusters the net changes into boxes: their AABBs per 32^3 cell, then
+// greedily merged while one box padded by the cap is no larger than the two
+// padded boxes it replaces (so compact changes share one region and distant
+// ones keep separate regions). Overlapping regions are harmless: a voxel
+// visited again already holds its final value and keeps it (see update_tile).
+void Esdf::cluster_changes() {
+  constexpr int kCellBits = 5;
+  auto cell_key = [](const VoxelIndex& v) {
+    return pack_index({v.x >> kCellBits, v.y >> kCellBits, v.z >> kCellBits});
+  };
+  cell_keys_.clear();
+  for (const auto* list : {&added_, &removed_})
+    for (const VoxelIndex& v : *list) cell_keys_.push_back(cell_key(v));
+  std::sort(cell_keys_.begin(), cell_keys_.end());
+  cell_keys_.erase(std::unique(cell_keys_.begin(), cell_keys_.end()), cell_keys_.end());
+  regions_.assign(cell_keys_.size(), Region{});
+  for (const auto* list : {&added_, &removed_})
+    for (const VoxelIndex& v : *list) {
+      const size_t i = size_t(std::lower_bound(cell_keys_.begin(), cell_keys_.end(), cell_key(v)) - cell_keys_.begin());
+      regions_[i].changes.extend(v);
+    }
+  const int32_t R = cap_vox_;
+  auto cost = [R](const IndexBox& b) { return b.expanded(R, R, R).volume(); };
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t i = 0; i < regions_.size(); ++i)
+      for (size_t j = i + 1; j < regions_.size();) {
+        IndexBox u = regions_[i].changes;
+        u.extend(regions_[j].changes);
+        if (cost(u) <= cost(regions_[i].changes) + cost(regions_[j].changes)) {
+          regions_[i].changes = u;
+          regions_[j] = regions_.back();
+          regions_.pop_back();
+          merged = true;
+        } else {
+          ++j;
+        }
+      }
+  }
+}
+
+// One tile of a region. For every voxel v of the tile (exactly, with
+// A = added_, R = removed_ and all lists restricted to the tile's reach):
+//   d_R(v) == d_old(v) < D  -> v's nearest obstacle may be gone: recomputed
+//                              from all obstacles (dense EDT of the AABB of
+//                              such voxels);
+//   otherwise               -> d_new = min(d_old, d_A) (its nearest obstacle
+//                              is still there; new ones can only be closer).
+// Both give the final value, so a second visit (overlapping regions) reads
+// the final value as d_old and keeps it: min(final, d_A) = final as A is in
+// O_new, and a recompute yields the final value again.
+void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile) {
+  const int32_t R = cap_vox_;
+  const uint16_t D = cap_sq_;
+  const IndexBox reach = tile.expanded(R, R, R);
+  const VoxelIndex base = reach.min;
+  auto pack = [&](const VoxelIndex& v) {
+    return (uint64_t(v.z - base.z) << 20) | (uint64_t(v.y - base.y) << 10) | uint64_t(v.x - base.x);
+  };
+  tile_added_.clear();
+  tile_removed_.clear();
+  for (const VoxelIndex& v : added_)
+    if (reach.contains(v)) tile_added_.push_back(pack(v));
+  for (const VoxelIndex& v : removed_)
+    if (reach.contains(v)) tile_removed_.push_back(pack(v));
+  if (tile_added_.empty() && tile_removed_.empty()) return;
+
+  const int32_t ix = tile.max.x - tile.min.x + 1, iy = tile.max.y - tile.min.y + 1, iz = tile.max.z - tile.min.z + 1;
+  const size_t volume = size_t(ix) * iy * iz;
+  ++stats_.tiles;
+  stats_.examined_voxels += volume;
+  update_.recomputed.extend(tile);
+
+  // d_old of the tile (D where no block is stored).
+  old_.resize(volume);
+  for (int32_t yi = 0; yi < iy; ++yi)
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
+      const int xy = (x & 7) | ((y & 7) << 3);
+      uint16_t* col = &old_[(size_t(yi) * ix + xi) * iz];
+      for (int32_t z0 = tile.min.z; z0 <= tile.max.z;) {
+        const int32_t z1 = std::min(tile.max.z, z0 | 7);
+        const uint16_t* block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), false);
+        uint16_t* dst = col + (z0 - tile.min.z);
+        if (block == nullptr) {
+          std::fill(dst, dst + (z1 - z0 + 1), D);
+        } else {
+          for (int32_t z = z0; z <= z1; ++z) dst[z - z0] = block[xy | ((z & 7) << 6)];
+        }
+        z0 = z1 + 1;
+      }
+    }
+  const bool any_added = !tile_added_.empty(), any_removed = !tile_removed_.empty();
+  if (any_added) {
+    dist_added_.resize(volume);
+    sparse_edt(tile_added_, tile, dist_added_.data());
+  }
+  // Voxels whose nearest obstacle may have been removed.
+  IndexBox raise;
+  if (any_removed) {
+    dist_removed_.resize(volume);
+    sparse_edt(tile_removed_, tile, dist_removed_.data());
+    for (int32_t yi = 0; yi < iy; ++yi)
+      for (int32_t xi = 0; xi < ix; ++xi) {
+        const size_t k0 = (size_t(yi) * ix + xi) * iz;
+        const uint16_t* o = &old_[k0];
+        const uint16_t* r = &dist_removed_[k0];
+        int32_t lo = -1, hi = -1;
+        for (int32_t zi = 0; zi < iz; ++zi)
+          if (o[zi] < D && o[zi] == r[zi]) {
+            if (lo < 0) lo = zi;
+            hi = zi;
+          }
+        if (lo >= 0) {
+          raise.extend(VoxelIndex{tile.min.x + xi, tile.min.y + yi, tile.min.z + lo});
+          raise.extend(VoxelIndex{tile.min.x + xi, tile.min.y + yi, tile.min.z + hi});
+        }
+      }
+  }
+  int32_t rx = 0, rz = 0;
+  if (!raise.empty()) {
+    rx = raise.max.x - raise.min.x + 1;
+    rz = raise.max.z - raise.min.z + 1;
+    box_out_.resize(size_t(raise.volume()));
+    compute_box(inflator, raise, box_out_.data());
+    stats_.recomputed_voxels += size_t(raise.volume());
+  }
+
+  // New values: write and record what changed.
+  uint16_t values[8];
+  for (int32_t yi = 0; yi < iy; ++yi)
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
+      const int xy = (x & 7) | ((y & 7) << 3);
+      const size_t k0 = (size_t(yi) * ix + xi) * iz;
+      const uint16_t* o = &old_[k0];
+      const uint16_t* a = any_added ? &dist_added_[k0] : nullptr;
+      const bool raise_column = !raise.empty() && x >= raise.min.x && x <= raise.max.x && y >= raise.min.y &&
+                                y <= raise.max.y;
+      const uint16_t* exact =
+          raise_column ? &box_out_[(size_t(y - raise.min.y) * rx + (x - raise.min.x)) * rz] : nullptr;
+      for (int32_t z0 = tile.min.z; z0 <= tile.max.z;) {
+        const int32_t z1 = std::min(tile.max.z, z0 | 7);
+        bool any_change = false, below_cap = false;
+        for (int32_t z = z0; z <= z1; ++z) {
+          const int32_t zi = z - tile.min.z;
+          uint16_t v = o[zi];
+          if (exact != nullptr && z >= raise.min.z && z <= raise.max.z) {
+            v = exact[z - raise.min.z];
+          } else if (a != nullptr) {
+            v = std::min(v, a[zi]);
+          }
+          values[z - z0] = v;
+          any_change |= v != o[zi];
+          below_cap |= v < D;
+        }
+        if (any_change) {
+          uint16_t* block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), below_cap);
+          if (block != nullptr) {
+            for (int32_t z = z0; z <= z1; ++z) {
+              const uint16_t v = values[z - z0];
+              if (v == o[z - tile.min.z]) continue;
+              block[xy | ((z & 7) << 6)] = v;
+              const VoxelIndex c{x, y, z};
+              update_.changed.push_back(c);
+              update_.updated.extend(c);
+            }
+          }
+        }
+        z0 = z1 + 1;
+      }
+    }
+}
+
+// Capped squared EDT of a sparse voxel set on `tile` (separable, exact):
+// pass 1 along x only on the rows holding sources, pass 2 along y only on the
+// layers holding such rows, pass 3 along z over those layers for every
+// column of the tile. Sources are packed (z << 20 | y << 10 | x) relative to
+// the tile's reach (tile padded by the cap).
+void Esdf::sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out) {
+  const int32_t R = cap_vox_;
+  const int32_t D = cap_sq_;
+  const int32_t ix = tile.max.x - tile.min.x + 1, iy = tile.max.y - tile.min.y + 1, iz = tile.max.z - tile.min.z + 1;
+  std::sort(sources.begin(), sources.end());
+  sources.erase(std::unique(sources.begin(), sources.end()), sources.end());
+  constexpr uint64_t kMask = 1023;
+  // Pass 1: per source row, the squared distance along x for every tile x.
+  rows_.clear();
+  row_y_.clear();
+  layer_z_.clear();
+  layer_first_row_.clear();
+  const size_t n = sources.size();
+  for (size_t i = 0; i < n;) {
+    const uint64_t row_key = sources[i] >> 10;
+    size_t j = i + 1;
+    while (j < n && (sources[j] >> 10) == row_key) ++j;
+    const int32_t ry = int32_t(row_key & kMask), rz = int32_t(row_key >> 10);
+    if (layer_z_.empty() || layer_z_.back() != rz) {
+      layer_z_.push_back(rz);
+      layer_first_row_.push_back(int32_t(row_y_.size()));
+    }
+    row_y_.push_back(ry);
+    const size_t r0 = rows_.size();
+    rows_.resize(r0 + size_t(ix));
+    uint16_t* g = &rows_[r0];
+    size_t k = i;
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const int32_t q = xi + R;
+      while (k + 1 < j && int32_t(sources[k + 1] & kMask) <= q) ++k;
+      int32_t d = std::abs(q - int32_t(sources[k] & kMask));
+      if (k + 1 < j) d = std::min(d, int32_t(sources[k + 1] & kMask) - q);
+      g[xi] = uint16_t(std::min(D, d * d));
+    }
+    i = j;
+  }
+  const int32_t nl = int32_t(layer_z_.size());
+  layer_first_row_.push_back(int32_t(row_y_.size()));
+  // Pass 2: per layer and tile x, the lower envelope along y of that layer's rows.
+  layers_.resize(size_t(ix) * iy * nl);
+  const size_t n_env = size_t(std::max({iy, iz, int32_t(row_y_.size()), nl})) + 2;
+  if (env_v_.size() < n_env) {
+    env_v_.resize(n_env);
+    env_z_.resize(n_env);
+    env_f_.resize(n_env);
+    env_p_.resize(n_env);
+  }
+  const ptrdiff_t y_stride = ptrdiff_t(ix) * nl;
+  for (int32_t l = 0; l < nl; ++l) {
+    const int32_t r0 = layer_first_row_[size_t(l)], r1 = layer_first_row_[size_t(l) + 1];
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      uint16_t* dst = &layers_[size_t(xi) * nl + l];
+      int32_t m = 0;
+      for (int32_t r = r0; r < r1; ++r) {
+        const int32_t f = rows_[size_t(r) * ix + xi];
+        if (f >= D) continue;
+        env_p_[size_t(m)] = row_y_[size_t(r)];
+        env_f_[size_t(m)] = f;
+        ++m;
+      }
+      sparse_lower_envelope(env_p_.data(), env_f_.data(), m, R, iy, D, env_v_.data(), env_z_.data(), dst, y_stride);
+    }
+  }
+  // Pass 3: per tile column, the lower envelope along z of the layers.
+  for (int32_t yi = 0; yi < iy; ++yi)
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const uint16_t* col = &layers_[(size_t(yi) * ix + xi) * nl];
+      int32_t m = 0;
+      for (int32_t l = 0; l < nl; ++l) {
+        const int32_t f = col[l];
+        if (f >= D) continue;
+        env_p_[size_t(m)] = layer_z_[size_t(l)];
+        env_f_[size_t(m)] = f;
+        ++m;
+      }
+      sparse_lower_envelope(env_p_.data(), env_f_.data(), m, R, iz, D, env_v_.data(), env_z_.data(),
+                            out + (size_t(yi) * ix + xi) * iz, 1);
+    }
+}
+
 void Esdf::compute_full(const IncrementalInflator& inflator, const IndexBox& domain) {
   TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
                       "inflator and ESDF resolutions differ");
   update_.clear();
+  stats_ = EsdfUpdateStats{};
   field_.clear();
   field_cache_.reset();
   if (domain.empty()) return;
@@ -111,14 +465,16 @@ void Esdf::recompute(const IncrementalInflator& inflator, const IndexBox& inner,
         tile.min = {x0, y0, z0};
         tile.max = {std::min(inner.max.x, x0 + kTile - 1), std::min(inner.max.y, y0 + kTile - 1),
                     std::min(inner.max.z, z0 + kTile - 1)};
-        recompute_tile(inflator, tile, record);
+        box_out_.resize(size_t(tile.volume()));
+        compute_box(inflator, tile, box_out_.data());
+        write_box(tile, box_out_.data(), record);
       }
 }
 
 // Exact squared EDT of O_inf on `inner`, from obstacles in `inner` padded by
 // the cap. Pass order x, y, z; each pass keeps only what the next one needs
 // (inner x after the x pass, inner y after the y pass).
-void Esdf::recompute_tile(const IncrementalInflator& inflator, const IndexBox& inner, bool record) {
+void Esdf::compute_box(const IncrementalInflator& inflator, const IndexBox& inner, uint16_t* result) {
   const int32_t R = cap_vox_;
   const int32_t D = cap_sq_;
   const IndexBox outer = inner.expanded(R, R, R);
@@ -132,9 +488,12 @@ void Esdf::recompute_tile(const IncrementalInflator& inflator, const IndexBox& i
   pass_x_.resize(size_t(ix) * oy * oz);
   pass_y_.resize(size_t(ix) * iy * oz);
   const size_t n_max = size_t(std::max(oy, oz)) + 2;
-  env_v_.resize(n_max);
-  env_z_.resize(n_max);
-  env_f_.resize(n_max);
+  if (env_v_.size() < n_max) {
+    env_v_.resize(n_max);
+    env_z_.resize(n_max);
+    env_f_.resize(n_max);
+    env_p_.resize(n_max);
+  }
 
   // Pass x: 1-D distance to the nearest obstacle along each row of the outer box.
   for (int32_t zo = 0; zo < oz; ++zo) {
@@ -186,13 +545,23 @@ void Esdf::recompute_tile(const IncrementalInflator& inflator, const IndexBox& i
       lower_envelope(env_f_.data(), oy, R, iy, D, env_v_.data(), env_z_.data(),
                      &pass_y_[size_t(xi) * oz + zo], ptrdiff_t(ix) * oz);  // element (yi, xi, zo)
     }
-  // Pass z, then write the inner box.
-  std::vector<uint16_t>& column = pass_x_;  // reuse: one z column of results
+  // Pass z into the result.
   for (int32_t yi = 0; yi < iy; ++yi)
     for (int32_t xi = 0; xi < ix; ++xi) {
       const uint16_t* col = &pass_y_[(size_t(yi) * ix + xi) * oz];
       for (int32_t zo = 0; zo < oz; ++zo) env_f_[size_t(zo)] = col[zo];
-      lower_envelope(env_f_.data(), oz, R, iz, D, env_v_.data(), env_z_.data(), column.data(), 1);
+      lower_envelope(env_f_.data(), oz, R, iz, D, env_v_.data(), env_z_.data(),
+                     result + (size_t(yi) * ix + xi) * iz, 1);
+    }
+}
+
+void Esdf::write_box(const IndexBox& inner, const uint16_t* values_all, bool record) {
+  const int32_t D = cap_sq_;
+  const int32_t ix = inner.max.x - inner.min.x + 1, iy = inner.max.y - inner.min.y + 1,
+                iz = inner.max.z - inner.min.z + 1;
+  for (int32_t yi = 0; yi < iy; ++yi)
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const uint16_t* column = values_all + (size_t(yi) * ix + xi) * iz;
       const int32_t x = inner.min.x + xi, y = inner.min.y + yi;
       const int xy = (x & 7) | ((y & 7) << 3);
       for (int32_t z0 = inner.min.z; z0 <= inner.max.z;) {

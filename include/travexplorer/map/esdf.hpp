@@ -27,12 +27,23 @@ struct EsdfConfig {
 struct EsdfUpdate {
   std::vector<VoxelIndex> changed;  ///< voxels whose capped distance changed
   IndexBox updated;                 ///< AABB of `changed`
-  IndexBox recomputed;              ///< the box whose distances were recomputed
+  IndexBox recomputed;              ///< AABB of the voxels examined (update: the regions within the cap of a change)
   void clear() {
     changed.clear();
     updated = IndexBox{};
     recomputed = IndexBox{};
   }
+};
+
+/// Counters of the last Esdf::update (tests and benchmarks).
+struct EsdfUpdateStats {
+  size_t added = 0;              ///< net new obstacle voxels (listed, inflated now, distance 0 was not stored)
+  size_t removed = 0;            ///< net removed obstacle voxels (listed, not inflated now, distance 0 was stored)
+  size_t regions = 0;            ///< clusters of changes processed
+  size_t tiles = 0;              ///< tiles of those regions
+  size_t examined_voxels = 0;    ///< voxels within the cap of a change whose distance was re-derived
+  size_t recomputed_voxels = 0;  ///< of those, voxels recomputed from all obstacles (nearest obstacle removed)
+  bool box_fallback = false;     ///< the change was too large: update_box_recompute was used
 };
 
 /// Phi of Sec. V-B: max(0, (d_safe - d_obs) / d_safe); 1 on an obstacle, 0
@@ -46,9 +57,16 @@ struct EsdfUpdate {
 /// cap. Storage: the squared voxel distance, min(d^2, D) as uint16 per voxel
 /// (2 bytes), with D = ceil((max_distance / r)^2) standing for "at the cap";
 /// blocks are allocated only where some distance is below the cap.
-/// Updates recompute the change box padded by the cap with an exact
-/// separable squared EDT (Felzenszwalb-Huttenlocher) over obstacles gathered
-/// from that box padded again by the cap, which is exact for capped distances.
+/// update() is incremental and exact (docs/algorithms.md, ESDF): with
+/// A = net new and R = net removed obstacle voxels, only voxels within the cap
+/// of A or R can change. Around each cluster of changes it computes the
+/// capped squared EDTs of A and of R alone (sparse separable
+/// Felzenszwalb-Huttenlocher passes over the few rows and layers holding
+/// them); a voxel whose stored distance is realised by R (d_old == d_R < cap)
+/// lost its nearest obstacle and is recomputed from all obstacles (dense
+/// separable EDT over the bounding box of such voxels); every other voxel
+/// takes min(d_old, d_A). update_box_recompute() is the former method (the
+/// change box padded by the cap, recomputed densely), kept as the baseline.
 /// Large boxes are processed in tiles (bounded scratch memory). Not
 /// thread-safe for updates; queries are const.
 class Esdf {
@@ -63,9 +81,19 @@ class Esdf {
   Esdf& operator=(const Esdf&) = delete;
 
   /// Brings the field up to date with `inflation` (the update just returned by
-  /// `inflator`). Cost O(V) in the volume of the change box padded twice by
-  /// the cap; independent of the map size.
+  /// `inflator`), incrementally: cost O(V) in the volume within the cap of the
+  /// net changes (plus a dense pass over voxels whose nearest obstacle was
+  /// removed); independent of the map size; allocation-free in steady state.
+  /// Exact (equal to compute_full) provided the field was exact before, i.e.
+  /// every inflator update since the last compute_full went through update()
+  /// or update_box_recompute(), and compute_full's domain covered the cap
+  /// around every later change. Very large changes (> 65536 listed voxels)
+  /// fall back to update_box_recompute.
   const EsdfUpdate& update(const IncrementalInflator& inflator, const InflationUpdate& inflation);
+  /// Baseline: recomputes the change box padded by the cap densely from the
+  /// obstacles of that box padded again by the cap. Cost O(V) in the volume
+  /// of the change box padded twice by the cap.
+  const EsdfUpdate& update_box_recompute(const IncrementalInflator& inflator, const InflationUpdate& inflation);
   /// Reference: forgets every stored distance and recomputes every voxel of
   /// `domain` from scratch; voxels outside read as the cap afterwards.
   void compute_full(const IncrementalInflator& inflator, const IndexBox& domain);
@@ -85,6 +113,8 @@ class Esdf {
   [[nodiscard]] int32_t cap_voxels() const { return cap_vox_; }
 
   [[nodiscard]] const EsdfUpdate& last_update() const { return update_; }
+  /// Counters of the last update() (zero after update_box_recompute / compute_full, box_fallback aside).
+  [[nodiscard]] const EsdfUpdateStats& last_stats() const { return stats_; }
   [[nodiscard]] const GridGeometry& geometry() const { return geometry_; }
   [[nodiscard]] const Config& config() const { return config_; }
   /// Bytes held by the field (2 per allocated voxel + tables).
@@ -92,8 +122,20 @@ class Esdf {
   [[nodiscard]] size_t num_allocated_voxels() const { return field_.num_voxels(); }
 
  private:
+  struct Region {
+    IndexBox changes;  ///< AABB of the changes of this cluster
+  };
   void recompute(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
-  void recompute_tile(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
+  /// Exact capped squared EDT of all of O_inf on `inner` (<= 96 voxels per axis)
+  /// into out[(yi * ix + xi) * iz + zi].
+  void compute_box(const IncrementalInflator& inflator, const IndexBox& inner, uint16_t* out);
+  /// Writes values laid out as compute_box's over `inner` into the field.
+  void write_box(const IndexBox& inner, const uint16_t* values, bool record);
+  /// Capped squared EDT of the voxels `sources` (all within the cap of
+  /// `tile`) on `tile`, same layout; sorts `sources`.
+  void sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out);
+  void cluster_changes();
+  void update_tile(const IncrementalInflator& inflator, const IndexBox& tile);
 
   Config config_;
   GridGeometry geometry_;
@@ -104,7 +146,8 @@ class Esdf {
   internal::BlockPointerCache<uint16_t> field_cache_;
   internal::BlockPointerCache<const uint16_t> obstacle_cache_;
   EsdfUpdate update_;
-  // Scratch of one tile, reused.
+  EsdfUpdateStats stats_;
+  // Scratch of one dense tile, reused.
   std::vector<uint8_t> row_obstacle_;
   std::vector<int32_t> row_left_;
   std::vector<uint16_t> pass_x_;  ///< after the x pass: inner x, outer y, outer z
@@ -112,6 +155,18 @@ class Esdf {
   std::vector<int32_t> env_v_;    ///< lower envelope: parabola apexes
   std::vector<double> env_z_;     ///< lower envelope: breakpoints
   std::vector<int32_t> env_f_;    ///< 1-D input of the envelope
+  std::vector<int32_t> env_p_;    ///< 1-D input positions (sparse envelope)
+  std::vector<uint16_t> box_out_;  ///< compute_box result
+  // Scratch of the incremental update, reused.
+  std::vector<VoxelIndex> added_, removed_;     ///< net changes of this update
+  std::vector<uint64_t> cell_keys_;             ///< clustering: coarse cells holding changes
+  std::vector<Region> regions_;
+  std::vector<uint64_t> tile_added_, tile_removed_;  ///< packed tile-relative sources
+  std::vector<uint16_t> old_, dist_added_, dist_removed_;  ///< per tile voxel
+  std::vector<uint16_t> rows_;                  ///< sparse pass 1: one x row per source row
+  std::vector<int32_t> row_y_;
+  std::vector<uint16_t> layers_;                ///< sparse pass 2: per (y, x) column, one value per layer
+  std::vector<int32_t> layer_z_, layer_first_row_;
 };
 
 }  // namespace travexplorer
