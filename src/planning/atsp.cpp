@@ -60,8 +60,8 @@ struct AtspWorkspace {
   // Ascent / 1-tree.
   std::vector<double> pi, best_pi, last_v, beta, parent_w;
   std::vector<int> parent, degree, prim_order, mark;
-  std::vector<int> rem_city, rem_twin, par_city, par_twin;
-  std::vector<double> key_city, key_twin;
+  std::vector<int> rem_city, par_city;  // contracted Prim: remaining pairs, their parents
+  std::vector<double> key_city;
   int special_second = -1;  // the special node's cheapest non-fixed neighbour
 
   // Candidates: cand[u * k + r], -1 padded.
@@ -71,10 +71,12 @@ struct AtspWorkspace {
   std::vector<int> tour, pos;
   int64_t length = 0;
 
-  // Active queue (don't-look bits).
-  std::vector<int> queue;
-  std::vector<char> in_queue;
-  int q_head = 0, q_size = 0;
+  // Active queue (don't-look bits) of symmetric nodes for LK, and of cities
+  // for the order search.
+  std::vector<int> queue, cqueue;
+  std::vector<char> in_queue, c_in_queue;
+  int q_head = 0, q_size = 0, cq_head = 0, cq_size = 0;
+  std::vector<int64_t> fw, bw;  // prefix sums of forward / backward arc costs (2n)
 
   // Chain bookkeeping of one LK step.
   std::vector<std::array<int, 4>> moves;
@@ -209,6 +211,30 @@ struct AtspWorkspace {
     return u;
   }
 
+  void push_city(int x) {
+    if (c_in_queue[size_t(x)]) return;
+    c_in_queue[size_t(x)] = 1;
+    int p = cq_head + cq_size;
+    if (p >= n) p -= n;
+    cqueue[size_t(p)] = x;
+    ++cq_size;
+  }
+  int pop_city() {
+    const int x = cqueue[size_t(cq_head)];
+    if (++cq_head == n) cq_head = 0;
+    --cq_size;
+    c_in_queue[size_t(x)] = 0;
+    return x;
+  }
+  void clear_city_queue() {
+    cq_head = cq_size = 0;
+    std::fill(c_in_queue.begin(), c_in_queue.end(), 0);
+  }
+  void clear_queue() {
+    q_head = q_size = 0;
+    std::fill(in_queue.begin(), in_queue.end(), 0);
+  }
+
   // ---- conversions ----
   void order_to_tour(const std::vector<int>& ord) {
     for (int i = 0; i < n; ++i) {
@@ -238,83 +264,91 @@ struct AtspWorkspace {
   /// Transformed weight of an allowed, non-fixed edge.
   [[nodiscard]] double w(int u, int v) const { return double(C(u, v)) + pi[u] + pi[v]; }
 
-  /// Minimum 1-tree under pi; fills parent/parent_w/order/degree; returns
-  /// the bound L(pi) = w(T) - 2 sum(pi).
+  /// Minimum 1-tree under pi; fills parent/parent_w/prim_order/degree;
+  /// returns the bound L(pi) = w(T) - 2 sum(pi).
+  ///
+  /// The fixed twin edges (weight -inf) are in every minimum 1-tree, so Prim
+  /// runs on the contracted graph: one super-node per city pair (i, i+n) for
+  /// i >= 1, plus the root n (the special node's twin). Two pairs A, B are
+  /// joined by the cheaper of the arcs A -> B (edge (A+n, B)) and B -> A (edge
+  /// (B+n, A)): n^2/2 relaxations instead of the (2n)^2/2 of Prim on the
+  /// symmetric graph, in one fused relax-and-argmin scan per step.
   double one_tree() {
     std::fill(degree.begin(), degree.end(), 0);
-    // Dense Prim over nodes 1..nn-1, rooted at node n (the twin of the special
-    // node). Cities only neighbour twins, so the remaining cities and twins are
-    // kept in separate compact lists with their keys alongside (flat scans).
+    const double* pin = pi.data();       // pi of the in-nodes (cities)
+    const double* pout = pi.data() + n;  // pi of the out-nodes (twins)
     rem_city.clear();
-    rem_twin.clear();
-    for (int i = 1; i < n; ++i) rem_city.push_back(i);
-    for (int i = 1; i < n; ++i) rem_twin.push_back(i);  // twin node i+n
-    key_city.assign(rem_city.size(), std::numeric_limits<double>::infinity());
-    key_twin.assign(rem_twin.size(), std::numeric_limits<double>::infinity());
-    par_city.assign(rem_city.size(), -1);
-    par_twin.assign(rem_twin.size(), -1);
-    int u = n;
+    key_city.clear();
+    par_city.clear();  // 2 * A + dir: dir 0 = arc A -> B, dir 1 = arc B -> A
+    const int64_t* row0 = c.data();
+    double best = std::numeric_limits<double>::infinity();
+    int best_r = -1;
+    for (int b = 1; b < n; ++b) {  // the root's edges are the arcs 0 -> b
+      const double wv = double(row0[b]) + pout[0] + pin[b];
+      rem_city.push_back(b);
+      key_city.push_back(wv);
+      par_city.push_back(0);
+      if (wv < best) best = wv, best_r = b - 1;
+    }
     parent[n] = -1;
     parent_w[n] = 0.0;
     prim_order.clear();
     prim_order.push_back(n);
     double total = 0.0;
-    for (;;) {
-      if (u < n) {  // city j: in-arcs i -> j are edges to twins i+n
-        const int j = u;
-        const int64_t* col = ct.data() + size_t(j) * n;
-        const double pu = pi[u];
-        const double* pt = pi.data() + n;
-        for (size_t r = 0; r < rem_twin.size(); ++r) {
-          const int i = rem_twin[r];
-          const double wv = i == j ? kFixedWeight : double(col[i]) + pu + pt[i];
-          if (wv < key_twin[r]) key_twin[r] = wv, par_twin[r] = u;
-        }
-      } else {  // twin of i: out-arcs i -> j are edges to cities j
-        const int i = u - n;
-        const int64_t* row = c.data() + size_t(i) * n;
-        const double pu = pi[u];
-        const double* pc = pi.data();
-        for (size_t r = 0; r < rem_city.size(); ++r) {
-          const int j = rem_city[r];
-          const double wv = j == i ? kFixedWeight : double(row[j]) + pu + pc[j];
-          if (wv < key_city[r]) key_city[r] = wv, par_city[r] = u;
-        }
-      }
-      if (rem_city.empty() && rem_twin.empty()) break;
-      double best = std::numeric_limits<double>::infinity();
-      int best_r = -1;
-      bool best_is_city = true;
-      for (size_t r = 0; r < key_city.size(); ++r)
-        if (key_city[r] < best) best = key_city[r], best_r = int(r);
-      for (size_t r = 0; r < key_twin.size(); ++r)
-        if (key_twin[r] < best) best = key_twin[r], best_r = int(r), best_is_city = false;
-      auto& rem = best_is_city ? rem_city : rem_twin;
-      auto& keys = best_is_city ? key_city : key_twin;
-      auto& pars = best_is_city ? par_city : par_twin;
-      u = best_is_city ? rem[best_r] : rem[best_r] + n;
-      const int p = pars[best_r];
-      rem[best_r] = rem.back();
-      rem.pop_back();
-      keys[best_r] = keys.back();
-      keys.pop_back();
-      pars[best_r] = pars.back();
-      pars.pop_back();
-      parent[u] = p;
-      parent_w[u] = best;
-      total += fixed(u, p) ? pi[u] + pi[p] : best;
-      ++degree[u];
-      ++degree[p];
+    while (best_r >= 0) {
+      const int b = rem_city[size_t(best_r)];
+      const int p = par_city[size_t(best_r)];
+      const int a = p >> 1;
+      const double wb = best;
+      const size_t last = rem_city.size() - 1;
+      rem_city[size_t(best_r)] = rem_city[last];
+      key_city[size_t(best_r)] = key_city[last];
+      par_city[size_t(best_r)] = par_city[last];
+      rem_city.pop_back();
+      key_city.pop_back();
+      par_city.pop_back();
+      // dir 0: edge (a+n, b), then the fixed edge (b, b+n); dir 1: edge (b+n, a).
+      const int u = (p & 1) ? b + n : b;
+      const int pu = (p & 1) ? a : a + n;
+      const int twin = (p & 1) ? b : b + n;
+      parent[u] = pu;
+      parent_w[u] = wb;
+      parent[twin] = u;
+      parent_w[twin] = kFixedWeight;
       prim_order.push_back(u);
+      prim_order.push_back(twin);
+      ++degree[u];
+      ++degree[pu];
+      ++degree[b];
+      ++degree[b + n];
+      total += wb + pin[b] + pout[b];
+      // Relax from pair b and find the next minimum in the same scan.
+      const int64_t* row = c.data() + size_t(b) * n;   // arcs b -> x
+      const int64_t* col = ct.data() + size_t(b) * n;  // arcs x -> b
+      const double pob = pout[b], pib = pin[b];
+      best = std::numeric_limits<double>::infinity();
+      best_r = -1;
+      const int m = int(rem_city.size());
+      int* rem = rem_city.data();
+      double* key = key_city.data();
+      int* par = par_city.data();
+      for (int r = 0; r < m; ++r) {
+        const int x = rem[r];
+        const double w1 = double(row[x]) + pob + pin[x];
+        const double w2 = double(col[x]) + pout[x] + pib;
+        const double wv = w2 < w1 ? w2 : w1;
+        if (wv < key[r]) key[r] = wv, par[r] = 2 * b + (w2 < w1 ? 1 : 0);
+        if (key[r] < best) best = key[r], best_r = r;
+      }
     }
     // The special node 0: its fixed edge to n plus its cheapest other edge.
     total += pi[0] + pi[n];
     ++degree[0];
     ++degree[n];
-    double best = std::numeric_limits<double>::infinity();
+    best = std::numeric_limits<double>::infinity();
     special_second = -1;
     for (int i = 1; i < n; ++i) {
-      const double wv = w(i + n, 0);
+      const double wv = double(c[size_t(i) * n]) + pout[i] + pin[0];
       if (wv < best) best = wv, special_second = i + n;
     }
     total += best;
@@ -556,7 +590,7 @@ bool improve_from(AtspWorkspace& ws, int t1, int max_depth) {
       if (r == 1) {
         ws.length -= gain;
         for (const auto& mv : ws.moves)
-          for (int x : mv) ws.activate(x);
+          for (int x : mv) ws.activate(x), ws.push_city(x >= ws.n ? x - ws.n : x);
         ws.moves.clear();
         return true;
       }
@@ -574,67 +608,194 @@ void lin_kernighan(AtspWorkspace& ws, int max_depth) {
   }
 }
 
-/// Or-opt on the ATSP order: move a segment of 1..3 cities, without reversal,
-/// next to one of its candidate neighbours. Returns true when it improved.
-bool or_opt(AtspWorkspace& ws, std::vector<int>& ord, int64_t& length) {
-  const int n = ws.n;
-  if (n < 5) return false;
-  auto& pos = ws.order_pos;
-  for (int i = 0; i < n; ++i) pos[ord[i]] = i;
-  auto cost = [&](int a, int b) { return ws.c[size_t(a) * n + b]; };
-  auto at = [&](int p) { return ord[((p % n) + n) % n]; };
-  bool improved_any = false;
-  bool improved = true;
-  int rounds = 0;
-  while (improved && rounds++ < 8) {
-    improved = false;
-    for (int s_idx = 0; s_idx < n; ++s_idx) {
-      for (int len = 1; len <= 3; ++len) {
-        const int ps = s_idx;
-        const int s = ord[ps], e = at(ps + len - 1), p = at(ps - 1), q = at(ps + len);
-        const int64_t remove_gain = cost(p, s) + cost(e, q) - cost(p, q);
-        if (remove_gain <= 0) continue;
-        int best_x = -1;
-        int64_t best_delta = remove_gain;
-        auto in_segment = [&](int v) {
-          int d = pos[v] - ps;
-          if (d < 0) d += n;
-          return d < len;
-        };
-        auto consider = [&](int x) {
-          const int y = at(pos[x] + 1);
-          if (x == p || in_segment(x) || in_segment(y)) return;
-          const int64_t delta = cost(x, s) + cost(e, y) - cost(x, y);
-          if (delta < best_delta) best_delta = delta, best_x = x;
-        };
-        const int* cs = ws.cand.data() + size_t(s) * ws.k;  // twins i+n: arcs i -> s
-        for (int r = 0; r < ws.k && cs[r] >= 0; ++r) consider(cs[r] - n);
-        const int* ce = ws.cand.data() + size_t(e + n) * ws.k;  // cities j: arcs e -> j
-        for (int r = 0; r < ws.k && ce[r] >= 0; ++r) consider(at(pos[ce[r]] - 1));
-        if (best_x < 0) continue;
-        // New cyclic order: q .. x, s .. e, y .. p.
-        auto& tmp = ws.tmp_order;
-        int w = 0;
-        for (int v = q;; v = at(pos[v] + 1)) {
-          tmp[w++] = v;
-          if (v == best_x) break;
-        }
-        for (int l = 0; l < len; ++l) tmp[w++] = at(ps + l);
-        for (int v = at(pos[best_x] + 1); w < n; v = at(pos[v] + 1)) tmp[w++] = v;
-        std::copy(tmp.begin(), tmp.begin() + n, ord.begin());
-        for (int i = 0; i < n; ++i) pos[ord[i]] = i;
-        length -= remove_gain - best_delta;
-        ws.activate(s);
-        ws.activate(e + n);
-        ws.activate(p + n);
-        ws.activate(q);
-        ws.activate(best_x + n);
-        improved = improved_any = true;
-        break;
+/// Local search on the ATSP order with the moves the 2n-node LK cannot make
+/// cheaply: moves that reverse a path. For asymmetric costs a reversal changes
+/// every arc inside the path, so the deltas use prefix sums of the forward and
+/// the backward arc costs along the order (O(1) per move, O(n) per applied
+/// move):
+///  - 2-opt: a->b..c->d becomes a->c..b->d (b..c reversed);
+///  - Or-opt: a path of 1..3 cities moves between x and y, in either
+///    orientation.
+/// Both are examined from the alpha-nearest candidate arcs of the cities in
+/// the city queue (don't-look bits); applied moves queue their end cities
+/// again and activate their nodes for the next LK pass. Returns true when the
+/// order improved (`length` updated).
+class OrderSearch {
+ public:
+  OrderSearch(AtspWorkspace& ws, std::vector<int>& ord) : ws_(ws), ord_(ord), n_(ws.n) {}
+
+  bool run(int64_t& length) {
+    if (n_ < 5) {
+      ws_.clear_city_queue();
+      return false;
+    }
+    refresh();
+    bool improved = false;
+    while (ws_.cq_size > 0) {
+      const int u = ws_.pop_city();
+      if (two_opt(u) || or_opt(u)) {
+        improved = true;
+        ws_.push_city(u);
       }
     }
+    length = fw_total();
+    return improved;
   }
-  return improved_any;
+
+ private:
+  [[nodiscard]] int64_t cost(int a, int b) const { return ws_.c[size_t(a) * n_ + b]; }
+  [[nodiscard]] int at(int p) const { return ord_[p >= n_ ? p - n_ : p]; }
+  [[nodiscard]] int64_t fw_total() const { return ws_.fw[size_t(n_)]; }
+  /// Forward cost of the path at positions i..j (i <= j < i + n, i < n).
+  [[nodiscard]] int64_t fwd(int i, int j) const { return ws_.fw[size_t(j)] - ws_.fw[size_t(i)]; }
+  /// Cost of the same path walked backwards (ord[j] -> ... -> ord[i]).
+  [[nodiscard]] int64_t bwd(int i, int j) const { return ws_.bw[size_t(j)] - ws_.bw[size_t(i)]; }
+
+  void refresh() {
+    auto& pos = ws_.order_pos;
+    for (int i = 0; i < n_; ++i) pos[size_t(ord_[size_t(i)])] = i;
+    ws_.fw[0] = ws_.bw[0] = 0;
+    for (int p = 0; p + 1 < 2 * n_; ++p) {
+      const int a = at(p), b = at(p + 1 >= 2 * n_ ? 0 : p + 1);
+      ws_.fw[size_t(p) + 1] = ws_.fw[size_t(p)] + cost(a, b);
+      ws_.bw[size_t(p) + 1] = ws_.bw[size_t(p)] + cost(b, a);
+    }
+  }
+  void touched(int x) {
+    ws_.push_city(x);
+    ws_.activate(x);
+    ws_.activate(x + n_);
+  }
+
+  /// 2-opt moves that add an arc from u's candidates: u -> c (u = a) and
+  /// b -> u (u = d).
+  bool two_opt(int u) {
+    const auto& pos = ws_.order_pos;
+    const int k = ws_.k;
+    {  // a = u: new arc a -> c, c an out-candidate of a
+      const int pa = pos[size_t(u)];
+      const int i = pa + 1 == n_ ? 0 : pa + 1;
+      const int b = ord_[size_t(i)];
+      const int64_t ab = cost(u, b);
+      const int* cl = ws_.cand.data() + size_t(u + n_) * k;
+      for (int r = 0; r < k && cl[r] >= 0; ++r) {
+        const int c = cl[r];
+        if (c == b) continue;
+        int j = pos[size_t(c)];
+        if (j < i) j += n_;
+        const int d = at(j + 1);
+        const int64_t delta = cost(u, c) + cost(b, d) - ab - cost(c, d) + bwd(i, j) - fwd(i, j);
+        if (delta < 0) return apply_reversal(i, j);
+      }
+    }
+    {  // d = u: new arc b -> d, b an in-candidate of d
+      const int pd = pos[size_t(u)];
+      const int pc = pd == 0 ? n_ - 1 : pd - 1;
+      const int c = ord_[size_t(pc)];
+      const int64_t cd = cost(c, u);
+      const int* cl = ws_.cand.data() + size_t(u) * k;  // twins b+n: arcs b -> d
+      for (int r = 0; r < k && cl[r] >= 0; ++r) {
+        const int b = cl[r] - n_;
+        if (b == c) continue;
+        const int i = pos[size_t(b)];
+        const int a = at(i == 0 ? n_ - 1 : i - 1);
+        if (a == u) continue;
+        int j = pc;
+        if (j < i) j += n_;
+        const int64_t delta = cost(a, c) + cost(b, u) - cost(a, b) - cd + bwd(i, j) - fwd(i, j);
+        if (delta < 0) return apply_reversal(i, j);
+      }
+    }
+    return false;
+  }
+
+  /// Reverses the path at positions i..j (j < i + n) in place.
+  bool apply_reversal(int i, int j) {
+    const int a = at(i == 0 ? n_ - 1 : i - 1), b = at(i), c = at(j), d = at(j + 1);
+    for (int lo = i, hi = j; lo < hi; ++lo, --hi) {
+      const int pl = lo >= n_ ? lo - n_ : lo, ph = hi >= n_ ? hi - n_ : hi;
+      std::swap(ord_[size_t(pl)], ord_[size_t(ph)]);
+    }
+    refresh();
+    touched(a), touched(b), touched(c), touched(d);
+    return true;
+  }
+
+  /// Or-opt moves of the paths that start or end at u.
+  bool or_opt(int u) {
+    const auto& pos = ws_.order_pos;
+    const int pu = pos[size_t(u)];
+    for (int len = 1; len <= 3 && len + 3 <= n_; ++len) {
+      for (int end = 0; end < (len == 1 ? 1 : 2); ++end) {
+        int ps = end ? pu - len + 1 : pu;
+        if (ps < 0) ps += n_;
+        if (try_segment(ps, len)) return true;
+      }
+    }
+    return false;
+  }
+
+  bool try_segment(int ps, int len) {
+    const auto& pos = ws_.order_pos;
+    const int k = ws_.k;
+    const int pe = ps + len - 1;
+    const int s = at(ps), e = at(pe), p = at(ps == 0 ? n_ - 1 : ps - 1), q = at(pe + 1);
+    const int64_t remove_gain = cost(p, s) + cost(e, q) - cost(p, q);
+    if (remove_gain <= 0) return false;
+    const int64_t flip = bwd(ps, pe) - fwd(ps, pe);  // extra cost of walking it reversed
+    auto in_segment = [&](int v) {
+      int d = pos[size_t(v)] - ps;
+      if (d < 0) d += n_;
+      return d < len;
+    };
+    int best_x = -1;
+    bool best_rev = false;
+    int64_t best_add = remove_gain;
+    auto consider = [&](int x, bool rev) {
+      if (x == p || in_segment(x)) return;
+      const int y = at(pos[size_t(x)] + 1);
+      const int64_t add = rev ? cost(x, e) + cost(s, y) - cost(x, y) + flip
+                              : cost(x, s) + cost(e, y) - cost(x, y);
+      if (add < best_add) best_add = add, best_x = x, best_rev = rev;
+    };
+    auto pred_of = [&](int y) { return at(pos[size_t(y)] == 0 ? n_ - 1 : pos[size_t(y)] - 1); };
+    const int* in_s = ws_.cand.data() + size_t(s) * k;       // x -> s
+    const int* out_e = ws_.cand.data() + size_t(e + n_) * k;  // e -> y
+    const int* in_e = ws_.cand.data() + size_t(e) * k;       // x -> e (reversed)
+    const int* out_s = ws_.cand.data() + size_t(s + n_) * k;  // s -> y (reversed)
+    for (int r = 0; r < k; ++r) {
+      if (in_s[r] >= 0) consider(in_s[r] - n_, false);
+      if (out_e[r] >= 0 && !in_segment(out_e[r])) consider(pred_of(out_e[r]), false);
+      if (len > 1) {
+        if (in_e[r] >= 0) consider(in_e[r] - n_, true);
+        if (out_s[r] >= 0 && !in_segment(out_s[r])) consider(pred_of(out_s[r]), true);
+      }
+    }
+    if (best_x < 0) return false;
+    // New cyclic order: q .. x, the path (reversed or not), y .. p.
+    auto& tmp = ws_.tmp_order;
+    int w = 0;
+    for (int pv = pe + 1;; ++pv) {
+      const int v = at(pv >= 2 * n_ ? pv - 2 * n_ : pv);
+      tmp[size_t(w++)] = v;
+      if (v == best_x) break;
+    }
+    for (int l = 0; l < len; ++l) tmp[size_t(w++)] = at(best_rev ? pe - l : ps + l);
+    const int y = at(pos[size_t(best_x)] + 1);
+    for (int pv = pos[size_t(y)]; w < n_; ++pv) tmp[size_t(w++)] = at(pv >= n_ ? pv - n_ : pv);
+    std::copy(tmp.begin(), tmp.begin() + n_, ord_.begin());
+    refresh();
+    touched(p), touched(s), touched(e), touched(q), touched(best_x), touched(y);
+    return true;
+  }
+
+  AtspWorkspace& ws_;
+  std::vector<int>& ord_;
+  const int n_;
+};
+
+bool order_search(AtspWorkspace& ws, std::vector<int>& ord, int64_t& length) {
+  return OrderSearch(ws, ord).run(length);
 }
 
 /// Greedy initial tour from a random city along alpha-nearest candidate arcs.
@@ -685,6 +846,7 @@ void double_bridge(AtspWorkspace& ws, std::vector<int>& ord) {
   for (int m : marks) {
     ws.activate(m);
     ws.activate(m + n);
+    ws.push_city(m);
   }
 }
 
@@ -774,14 +936,19 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   for (auto* v : {&ws.pi, &ws.best_pi, &ws.last_v, &ws.beta, &ws.parent_w}) v->assign(nn, 0.0);
   for (auto* v : {&ws.parent, &ws.degree, &ws.mark, &ws.tour, &ws.pos, &ws.queue}) v->assign(nn, 0);
   ws.in_queue.assign(nn, 0);
+  ws.c_in_queue.assign(size_t(n), 0);
+  ws.cqueue.assign(size_t(n), 0);
+  ws.cq_head = ws.cq_size = 0;
+  ws.fw.assign(nn, 0);
+  ws.bw.assign(nn, 0);
   ws.chain_stamp.assign(nn, 0u);
   ws.chain_id = 0;
   for (auto* v : {&ws.order, &ws.cur_order, &ws.best_order, &ws.run_best_order, &ws.tmp_order,
                   &ws.order_pos})
     v->assign(size_t(n), 0);
   ws.visited.assign(size_t(n), 0);
-  for (auto* v : {&ws.rem_city, &ws.rem_twin, &ws.par_city, &ws.par_twin}) v->reserve(size_t(n));
-  for (auto* v : {&ws.key_city, &ws.key_twin}) v->reserve(size_t(n));
+  for (auto* v : {&ws.rem_city, &ws.par_city}) v->reserve(size_t(n));
+  ws.key_city.reserve(size_t(n));
   ws.prim_order.reserve(nn);
   ws.moves.reserve(size_t(4) * config_.max_depth + 8);
   ws.added.reserve(size_t(2) * config_.max_depth + 4);
@@ -806,20 +973,23 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
 
   const int max_trials = config_.max_trials > 0 ? config_.max_trials : std::max(100, 10 * n);
   int64_t best_len = std::numeric_limits<int64_t>::max();
-  // LK on the symmetric tour; with `polish`, alternate with Or-opt on the
-  // ATSP order until neither improves (Or-opt moves are a subset of the LK
-  // segment-swap moves restricted to candidates, so per kick LK alone is used).
-  auto local_search = [&](std::vector<int>& ord, bool polish) {
-    for (int round = 0; round < 4; ++round) {
+  // LK on the symmetric tour alternating with the order search (reversal
+  // moves) until neither improves.
+  auto local_search = [&](std::vector<int>& ord) {
+    for (int round = 0; round < 8; ++round) {
       lin_kernighan(ws, config_.max_depth);
       ws.tour_to_order(ord);
       int64_t len = ws.length;
-      if (!polish || !or_opt(ws, ord, len)) break;
+      if (!order_search(ws, ord, len)) break;
       ws.length = len;
       ws.order_to_tour(ord);
     }
-    ws.q_head = ws.q_size = 0;
-    std::fill(ws.in_queue.begin(), ws.in_queue.end(), 0);
+    ws.clear_queue();
+    ws.clear_city_queue();
+  };
+  auto activate_all = [&] {
+    for (int u = 0; u < ws.nn; ++u) ws.activate(u);
+    for (int x = 0; x < n; ++x) ws.push_city(x);
   };
   bool done = false;
   for (int run = 0; run < config_.runs && !done; ++run) {
@@ -828,8 +998,8 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
     initial_order(ws, ws.cur_order);
     ws.order_to_tour(ws.cur_order);
     ws.length = ws.order_length(ws.cur_order);
-    for (int u = 0; u < ws.nn; ++u) ws.activate(u);
-    local_search(ws.cur_order, true);
+    activate_all();
+    local_search(ws.cur_order);
     int64_t cur_len = ws.length;
     if (cur_len < best_len) best_len = cur_len, ws.best_order = ws.cur_order;
     if (best_len + shift_total <= stop_at) break;
@@ -850,7 +1020,7 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
       if (restart) {
         for (int i = 0; i < n; ++i) ws.order[i] = i;
         for (int i = n - 1; i > 0; --i) std::swap(ws.order[i], ws.order[ws.rng.below(i + 1)]);
-        for (int u = 0; u < ws.nn; ++u) ws.activate(u);
+        activate_all();
         since_improvement = 0;
       } else {
         ws.order = ws.cur_order;
@@ -858,7 +1028,7 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
       }
       ws.order_to_tour(ws.order);
       ws.length = ws.order_length(ws.order);
-      local_search(ws.order, false);
+      local_search(ws.order);
       ++since_improvement;
       if (restart || ws.length <= cur_len) {
         if (ws.length < cur_len) since_improvement = 0;
@@ -875,11 +1045,12 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
       }
     }
   }
-  {  // final Or-opt polish of the best tour
+  {  // final polish of the best tour by the order search
+    for (int x = 0; x < n; ++x) ws.push_city(x);
     int64_t len = best_len;
-    if (or_opt(ws, ws.best_order, len)) best_len = len;
-    ws.q_head = ws.q_size = 0;
-    std::fill(ws.in_queue.begin(), ws.in_queue.end(), 0);
+    if (order_search(ws, ws.best_order, len)) best_len = len;
+    ws.clear_queue();
+    ws.clear_city_queue();
   }
   result.tour = rotate_to_start(ws.best_order, 0);
   result.length = tour_length(costs, result.tour);
