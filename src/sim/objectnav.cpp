@@ -357,6 +357,7 @@ json to_json(const ObjectNavDataset& ds) {
     eps.push_back(std::move(je));
   }
   root["episodes"] = std::move(eps);
+  if (!ds.generator_json.empty()) root["travexplorer_generator"] = json::parse(ds.generator_json);
   return root;
 }
 
@@ -390,7 +391,12 @@ std::string read_file(const std::string& path) {
 }  // namespace
 
 void write_objectnav_dataset(const std::string& path, const ObjectNavDataset& dataset) {
-  const std::string text = to_json(dataset).dump();
+  std::string text;
+  try {
+    text = to_json(dataset).dump();
+  } catch (const json::exception& ex) {
+    throw InputError(path, 0, "travexplorer_generator", std::string("generator_json is not valid JSON: ") + ex.what());
+  }
   const std::string tmp = path + ".tmp";
   if (ends_with(path, ".gz")) {
     gzFile f = gzopen(tmp.c_str(), "wb");
@@ -480,6 +486,11 @@ ObjectNavDataset read_objectnav_dataset(const std::string& path) {
       }
       ds.goals_by_category[key] = std::move(goals);
     }
+  }
+  if (root.contains("travexplorer_generator")) {
+    if (!root["travexplorer_generator"].is_object())
+      throw InputError(path, 0, "travexplorer_generator", "must be an object");
+    ds.generator_json = root["travexplorer_generator"].dump();
   }
   if (!root.contains("episodes")) throw InputError(path, 0, "episodes", "missing field");
   const json& eps = root["episodes"];

@@ -85,6 +85,10 @@ struct ObjectNavDataset {
   std::map<std::string, std::vector<ObjectGoal>> goals_by_category;
   std::map<std::string, int> category_to_task_category_id;
   std::map<std::string, int> category_to_scene_annotation_category_id;
+  /// JSON text of the top-level "travexplorer_generator" object (generator
+  /// settings and seeds, see benchmark_set.hpp); empty when the file has none.
+  /// Habitat's loader ignores the key.
+  std::string generator_json;
 };
 
 /// Habitat's goals_key: basename(scene_id) + "_" + category.
