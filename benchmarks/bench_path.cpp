@@ -8,8 +8,19 @@
 // search from a ground-floor corner to a third-floor corner (two targets: the
 // goal and a far corner of floor 2), i.e. nearly the whole graph (~100k
 // traversable voxels) is settled.
+//
+// Graph updates (also frozen): a frame change of 500 voxels, applied in
+// place (BM_PathUpdateIncremental) and by a full rebuild of the same set
+// (BM_PathUpdateRebuild); iterations alternate "remove the 500" and "add
+// them back". Arg 0: one 25 x 20 patch of floor 2 (x in [6, 7.25), y in
+// [3, 4) m), the shape of newly seen floor; arg 1: 500 voxels scattered over
+// the whole graph (seed 1), the worst case for locality.
+// BM_PathSearchAfterUpdates: BM_PathSearch's query on a graph that went
+// through 200 frame changes (ids no longer in (x, y, z) order).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <random>
 #include <vector>
 
 #include "support/box_world.hpp"
@@ -110,6 +121,102 @@ void BM_PathGraphRebuild(benchmark::State& state) {
   state.counters["nodes"] = double(w.search.num_nodes());
 }
 BENCHMARK(BM_PathGraphRebuild)->Unit(benchmark::kMillisecond);
+
+/// The changed set of arg `kind` (see the header comment).
+std::vector<VoxelIndex> change_set(const World& w, int kind) {
+  std::vector<VoxelIndex> all;
+  w.trav.for_each_traversable([&](const VoxelIndex& v) { all.push_back(v); });
+  std::sort(all.begin(), all.end());
+  std::vector<VoxelIndex> out;
+  const GridGeometry& g = w.map.geometry();
+  if (kind == 0) {
+    for (const VoxelIndex& v : all) {
+      const Vec3 c = g.center_of(v);
+      if (c.x() >= 6.0 && c.x() < 7.25 && c.y() >= 3.0 && c.y() < 4.0 && std::abs(c.z() - 3.035) < 0.1)
+        out.push_back(v);
+    }
+  } else {
+    std::mt19937 rng(1);
+    std::shuffle(all.begin(), all.end(), rng);
+    out.assign(all.begin(), all.begin() + 500);
+  }
+  return out;
+}
+
+void BM_PathUpdateIncremental(benchmark::State& state) {
+  World& w = world();
+  PathSearch search(PathSearchConfig{}, w.map.geometry());
+  search.rebuild(w.trav, &w.esdf);
+  const std::vector<VoxelIndex> change = change_set(w, int(state.range(0)));
+  const std::span<const VoxelIndex> none;
+  bool present = true;
+  for (auto _ : state) {
+    if (present) {
+      search.update(none, change, &w.esdf);
+    } else {
+      search.update(change, none, &w.esdf);
+    }
+    present = !present;
+  }
+  state.counters["changed"] = double(change.size());
+  state.counters["nodes"] = double(search.num_nodes());
+}
+BENCHMARK(BM_PathUpdateIncremental)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_PathUpdateRebuild(benchmark::State& state) {
+  World& w = world();
+  PathSearch search(PathSearchConfig{}, w.map.geometry());
+  const std::vector<VoxelIndex> change = change_set(w, int(state.range(0)));
+  std::vector<VoxelIndex> with, without;
+  w.trav.for_each_traversable([&](const VoxelIndex& v) { with.push_back(v); });
+  std::vector<VoxelIndex> sorted_change = change;
+  std::sort(sorted_change.begin(), sorted_change.end());
+  for (const VoxelIndex& v : with)
+    if (!std::binary_search(sorted_change.begin(), sorted_change.end(), v)) without.push_back(v);
+  bool present = true;
+  for (auto _ : state) {
+    search.rebuild(present ? without : with, &w.esdf);
+    present = !present;
+  }
+  state.counters["changed"] = double(change.size());
+  state.counters["nodes"] = double(search.num_nodes());
+}
+BENCHMARK(BM_PathUpdateRebuild)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+void BM_PathSearchAfterUpdates(benchmark::State& state) {
+  World& w = world();
+  PathSearch search(PathSearchConfig{}, w.map.geometry());
+  search.rebuild(w.trav, &w.esdf);
+  std::vector<VoxelIndex> all;
+  w.trav.for_each_traversable([&](const VoxelIndex& v) { all.push_back(v); });
+  std::sort(all.begin(), all.end());
+  // 200 frame changes: a random 10 x 10 column patch vanishes, the previous one comes back.
+  std::mt19937 rng(2);
+  std::uniform_int_distribution<size_t> pick(0, all.size() - 1);
+  std::vector<VoxelIndex> gone;
+  for (int frame = 0; frame < 200; ++frame) {
+    const VoxelIndex c = all[pick(rng)];
+    std::vector<VoxelIndex> patch;
+    for (const VoxelIndex& v : all)
+      if (std::abs(v.x - c.x) < 5 && std::abs(v.y - c.y) < 5 && std::abs(v.z - c.z) <= 4) patch.push_back(v);
+    search.update(gone, patch, &w.esdf);
+    gone = patch;
+  }
+  search.update(gone, {}, &w.esdf);
+  const VoxelIndex sv = w.search.voxel_of(w.source);
+  const int32_t source = search.node_of(sv);
+  std::vector<int32_t> targets;
+  for (int32_t t : w.targets) targets.push_back(search.node_of(w.search.voxel_of(t)));
+  std::vector<uint32_t> costs(targets.size());
+  for (auto _ : state) {
+    search.search(source, targets, costs);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.counters["nodes"] = double(search.num_nodes());
+  state.counters["settled"] = double(search.last_stats().settled);
+  state.counters["cost_m"] = costs[0] / 1000.0;
+}
+BENCHMARK(BM_PathSearchAfterUpdates)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace travexplorer

@@ -19,7 +19,16 @@ bool xyz_less(const VoxelIndex& a, const VoxelIndex& b) {
   return a.z < b.z;
 }
 
+constexpr uint32_t kChunkBase = 8;  // smallest edge chunk
+constexpr uint32_t kNoChunk = UINT32_MAX;
+
 uint64_t column_key(int32_t x, int32_t y) { return (uint64_t(uint32_t(x)) << 32) | uint64_t(uint32_t(y)); }
+
+uint8_t size_class_of(size_t count) {
+  uint8_t c = 0;
+  while ((size_t(kChunkBase) << c) < count) ++c;
+  return c;
+}
 
 uint64_t mix(uint64_t h) {
   h = (h ^ (h >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -59,16 +68,24 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
   climb_voxels_ = int32_t(std::floor(config_.max_climb_m / r + 1e-6));
   const double reach = config_.foothold_radius_m / r;
   const int32_t R = int32_t(std::floor(reach + 1e-6));
+  reach_voxels_ = R;
   for (int32_t dy = -R; dy <= R; ++dy)
     for (int32_t dx = -R; dx <= R; ++dx)
       if ((dx != 0 || dy != 0) && double(dx * dx + dy * dy) <= reach * reach + 1e-6) offsets_.push_back({dx, dy});
+  auto offset_index = [&](int32_t dx, int32_t dy) {
+    for (size_t o = 0; o < offsets_.size(); ++o)
+      if (offsets_[o].dx == dx && offsets_[o].dy == dy) return uint32_t(o);
+    TRAVEXPLORER_ASSERT(false, "every 8-neighbour is an offset (foothold_radius_m >= resolution)");
+    return uint32_t(0);
+  };
   // Common 8-neighbours of (0, 0) and each long offset.
   via_begin_.push_back(0);
   for (const Offset& o : offsets_) {
     if (std::max(std::abs(o.dx), std::abs(o.dy)) >= 2)
       for (int32_t dy = -1; dy <= 1; ++dy)
         for (int32_t dx = -1; dx <= 1; ++dx)
-          if ((dx != 0 || dy != 0) && std::abs(o.dx - dx) <= 1 && std::abs(o.dy - dy) <= 1) via_.push_back({dx, dy});
+          if ((dx != 0 || dy != 0) && std::abs(o.dx - dx) <= 1 && std::abs(o.dy - dy) <= 1)
+            via_.push_back(offset_index(dx, dy));
     via_begin_.push_back(uint32_t(via_.size()));
   }
   const int32_t span = 2 * climb_voxels_ + 1;
@@ -87,11 +104,17 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
   while (buckets <= max_edge) buckets <<= 1;
   buckets_.resize(buckets);
   bucket_mask_ = buckets - 1;
+  free_chunks_.resize(size_t(size_class_of(offsets_.size() * size_t(span))) + 1);
+  window_heads_.resize(offsets_.size());
+  scratch_edges_.reserve(offsets_.size() * size_t(span));
+  column_keys_.assign(16, 0);
+  column_heads_.assign(16, -1);
+  column_mask_ = 15;
 }
 
 void PathSearch::rebuild(const TraversabilityLayer& trav, const Esdf* esdf) {
   std::vector<VoxelIndex> voxels;
-  voxels.reserve(voxels_.size() + 16);
+  voxels.reserve(live_nodes_ + 16);
   trav.for_each_traversable([&](const VoxelIndex& v) { voxels.push_back(v); });
   build(voxels, esdf);
 }
@@ -101,16 +124,210 @@ void PathSearch::rebuild(std::span<const VoxelIndex> traversable, const Esdf* es
   build(voxels, esdf);
 }
 
+uint32_t PathSearch::penalty_of(const VoxelIndex& v, const Esdf* esdf) const {
+  if (esdf == nullptr) return 0;
+  return uint32_t(std::lround(1000.0 * config_.lambda_esdf_m * safety_penalty(esdf->distance_m(v), config_.d_safe_m)));
+}
+
 bool PathSearch::update(const TraversabilityLayer& trav, const TraversableUpdate& update, const Esdf* esdf) {
-  // Nothing to do when every listed voxel already has the right node status
-  // (lists name voxels that "maybe changed").
-  bool differs = false;
-  for (const auto* list : {&update.became_traversable, &update.became_untraversable})
-    for (const VoxelIndex& v : *list) differs = differs || (trav.is_traversable(v) != (node_of(v) >= 0));
-  if (!differs) return false;
-  const uint64_t before = version_;
-  rebuild(trav, esdf);
-  return version_ != before;
+  // The lists name voxels that "maybe changed": the layer is the truth.
+  IndexBox box;
+  for (const auto* list : {&update.became_untraversable, &update.became_traversable})
+    for (const VoxelIndex& v : *list) {
+      const int32_t n = node_of(v);
+      const bool want = trav.is_traversable(v);
+      if (want == (n >= 0)) continue;
+      if (want) {
+        add_node(v, penalty_of(v, esdf));
+      } else {
+        remove_node(n);
+      }
+      box.extend(v);
+      mark_dependents(v);
+    }
+  if (box.empty()) return false;
+  for (int32_t n : dirty_)
+    if (adj_[size_t(n)].live) compute_edges(n);  // a dirty node may have been removed later
+  dirty_.clear();
+  record_change(box.expanded(1, 1, climb_voxels_));
+  return true;
+}
+
+bool PathSearch::update(std::span<const VoxelIndex> added, std::span<const VoxelIndex> removed, const Esdf* esdf) {
+  IndexBox box;
+  for (const VoxelIndex& v : removed) {
+    const int32_t n = node_of(v);
+    if (n < 0) continue;
+    remove_node(n);
+    box.extend(v);
+    mark_dependents(v);
+  }
+  for (const VoxelIndex& v : added) {
+    if (node_of(v) >= 0) continue;
+    add_node(v, penalty_of(v, esdf));
+    box.extend(v);
+    mark_dependents(v);
+  }
+  if (box.empty()) return false;
+  for (int32_t n : dirty_)
+    if (adj_[size_t(n)].live) compute_edges(n);  // a dirty node may have been removed later
+  dirty_.clear();
+  record_change(box.expanded(1, 1, climb_voxels_));
+  return true;
+}
+
+void PathSearch::mark_dependents(const VoxelIndex& v) {
+  // u's edge list depends on v when v is a step target of u or a via of one
+  // of u's long steps: both put v at a step offset of u within the climb.
+  // v itself (when live) is in its own column at dz = 0.
+  if (dirty_.empty()) {
+    if (++dirty_generation_ == 0) {
+      std::fill(dirty_stamp_.begin(), dirty_stamp_.end(), 0);
+      dirty_generation_ = 1;
+    }
+  }
+  auto mark_column = [&](int32_t head) {
+    for (int32_t j = head; j >= 0; j = next_in_column_[size_t(j)]) {
+      const int32_t dz = voxels_[size_t(j)].z - v.z;
+      if (dz < -climb_voxels_) continue;
+      if (dz > climb_voxels_) break;
+      if (dirty_stamp_[size_t(j)] != dirty_generation_) {
+        dirty_stamp_[size_t(j)] = dirty_generation_;
+        dirty_.push_back(j);
+      }
+    }
+  };
+  mark_column(column_head(v.x, v.y));
+  for (const Offset& o : offsets_) mark_column(column_head(v.x + o.dx, v.y + o.dy));
+}
+
+int32_t PathSearch::add_node(const VoxelIndex& v, uint32_t penalty_mm) {
+  int32_t id;
+  if (!free_ids_.empty()) {
+    id = free_ids_.back();
+    free_ids_.pop_back();
+  } else {
+    TRAVEXPLORER_ASSERT(voxels_.size() < (size_t(1) << 31) - 1, "too many traversable voxels");
+    id = int32_t(voxels_.size());
+    voxels_.emplace_back();
+    next_in_column_.push_back(-1);
+    adj_.emplace_back();
+    penalty_mm_.push_back(0);
+    state_.emplace_back();
+    target_stamp_.push_back(0);
+    dirty_stamp_.push_back(0);
+  }
+  const size_t i = size_t(id);
+  voxels_[i] = v;
+  penalty_mm_[i] = penalty_mm;
+  state_[i] = NodeState{};
+  state_[i].penalty = penalty_mm;
+  target_stamp_[i] = 0;
+  dirty_stamp_[i] = 0;
+  adj_[i] = Adjacency{};
+  adj_[i].live = true;
+  adj_[i].begin = kNoChunk;  // compute_edges() allocates (the node is marked dirty)
+  ++live_nodes_;
+  // Link into the z-sorted column list.
+  const int64_t slot = column_slot(v.x, v.y);
+  if (slot < 0) {
+    next_in_column_[i] = -1;
+    column_insert(v.x, v.y, id);
+  } else {
+    int32_t& head = column_heads_[size_t(slot)];
+    if (voxels_[size_t(head)].z > v.z) {
+      next_in_column_[i] = head;
+      head = id;
+    } else {
+      int32_t p = head;
+      while (next_in_column_[size_t(p)] >= 0 && voxels_[size_t(next_in_column_[size_t(p)])].z < v.z)
+        p = next_in_column_[size_t(p)];
+      next_in_column_[i] = next_in_column_[size_t(p)];
+      next_in_column_[size_t(p)] = id;
+    }
+  }
+  parents_valid_ = false;
+  return id;
+}
+
+void PathSearch::remove_node(int32_t node) {
+  TRAVEXPLORER_ASSERT(is_node(node), "remove_node of a free id");
+  const size_t i = size_t(node);
+  const VoxelIndex v = voxels_[i];
+  const int64_t slot = column_slot(v.x, v.y);
+  TRAVEXPLORER_ASSERT(slot >= 0, "a live node has a column");
+  int32_t& head = column_heads_[size_t(slot)];
+  if (head == node) {
+    if (next_in_column_[i] < 0) {
+      column_erase(size_t(slot));
+    } else {
+      head = next_in_column_[i];
+    }
+  } else {
+    int32_t p = head;
+    while (next_in_column_[size_t(p)] != node) p = next_in_column_[size_t(p)];
+    next_in_column_[size_t(p)] = next_in_column_[i];
+  }
+  next_in_column_[i] = -1;
+  Adjacency& a = adj_[i];
+  if (a.begin != kNoChunk) free_chunks_[a.size_class].push_back(a.begin);
+  live_edges_ -= a.count;
+  a = Adjacency{};
+  penalty_mm_[i] = 0;
+  state_[i] = NodeState{};
+  target_stamp_[i] = 0;
+  free_ids_.push_back(node);
+  --live_nodes_;
+  parents_valid_ = false;
+}
+
+uint32_t PathSearch::alloc_chunk(uint8_t size_class) {
+  std::vector<uint32_t>& free = free_chunks_[size_class];
+  if (!free.empty()) {
+    const uint32_t begin = free.back();
+    free.pop_back();
+    return begin;
+  }
+  const size_t begin = edges_.size();
+  TRAVEXPLORER_ASSERT(begin + (size_t(kChunkBase) << size_class) < (size_t(1) << 32), "edge pool overflow");
+  edges_.resize(begin + (size_t(kChunkBase) << size_class));
+  return uint32_t(begin);
+}
+
+void PathSearch::compute_edges(int32_t node) {
+  // A long step (beyond the 8-neighbourhood) is an edge only when no two-step
+  // path through a common 8-neighbour column exists, i.e. exactly where it
+  // bridges a gap; elsewhere the two short steps stand for it.
+  const VoxelIndex v = voxels_[size_t(node)];
+  const int32_t climb = climb_voxels_;
+  const size_t span = size_t(2 * climb + 1);
+  for (size_t o = 0; o < offsets_.size(); ++o) window_heads_[o] = column_head(v.x + offsets_[o].dx, v.y + offsets_[o].dy);
+  scratch_edges_.clear();
+  for (size_t o = 0; o < offsets_.size(); ++o) {
+    for (int32_t j = window_heads_[o]; j >= 0; j = next_in_column_[size_t(j)]) {
+      const int32_t zt = voxels_[size_t(j)].z;
+      const int32_t dz = zt - v.z;
+      if (dz < -climb) continue;
+      if (dz > climb) break;
+      bool covered = false;
+      for (uint32_t k = via_begin_[o]; k < via_begin_[o + 1] && !covered; ++k)
+        for (int32_t w = window_heads_[via_[k]]; w >= 0 && !covered; w = next_in_column_[size_t(w)]) {
+          const int32_t z = voxels_[size_t(w)].z;
+          covered = std::abs(z - v.z) <= climb && std::abs(zt - z) <= climb;
+        }
+      if (covered) continue;
+      scratch_edges_.push_back({uint32_t(j), offset_len_mm_[o * span + size_t(dz + climb)]});
+    }
+  }
+  Adjacency& a = adj_[size_t(node)];
+  if (a.begin == kNoChunk || scratch_edges_.size() > (size_t(kChunkBase) << a.size_class)) {
+    if (a.begin != kNoChunk) free_chunks_[a.size_class].push_back(a.begin);
+    a.size_class = size_class_of(scratch_edges_.size());
+    a.begin = alloc_chunk(a.size_class);
+  }
+  live_edges_ = live_edges_ - a.count + scratch_edges_.size();
+  a.count = uint16_t(scratch_edges_.size());
+  std::copy(scratch_edges_.begin(), scratch_edges_.end(), edges_.begin() + a.begin);
 }
 
 bool PathSearch::update_costs(const Esdf& esdf, const EsdfUpdate& update) {
@@ -118,8 +335,7 @@ bool PathSearch::update_costs(const Esdf& esdf, const EsdfUpdate& update) {
   for (const VoxelIndex& v : update.changed) {
     const int32_t n = node_of(v);
     if (n < 0) continue;
-    const uint32_t mm = uint32_t(std::lround(
-        1000.0 * config_.lambda_esdf_m * safety_penalty(esdf.distance_m(v), config_.d_safe_m)));
+    const uint32_t mm = penalty_of(v, &esdf);
     if (mm != penalty_mm_[size_t(n)]) {
       penalty_mm_[size_t(n)] = mm;
       state_[size_t(n)].penalty = mm;
@@ -132,7 +348,7 @@ bool PathSearch::update_costs(const Esdf& esdf, const EsdfUpdate& update) {
 }
 
 void PathSearch::set_safety_penalty(int32_t node, double phi) {
-  TRAVEXPLORER_ASSERT(node >= 0 && size_t(node) < voxels_.size(), "node out of range");
+  TRAVEXPLORER_ASSERT(is_node(node), "node out of range");
   TRAVEXPLORER_ASSERT(phi >= 0.0 && phi <= 1.0, "Phi must be in [0, 1]");
   const uint32_t mm = uint32_t(std::lround(1000.0 * config_.lambda_esdf_m * phi));
   if (mm == penalty_mm_[size_t(node)]) return;
@@ -167,117 +383,137 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
   voxels.erase(std::unique(voxels.begin(), voxels.end()), voxels.end());
   TRAVEXPLORER_ASSERT(voxels.size() < (size_t(1) << 31), "too many traversable voxels");
   std::vector<uint32_t> penalty(voxels.size(), 0);
-  if (esdf != nullptr)
-    for (size_t i = 0; i < voxels.size(); ++i)
-      penalty[i] = uint32_t(std::lround(1000.0 * config_.lambda_esdf_m *
-                                        safety_penalty(esdf->distance_m(voxels[i]), config_.d_safe_m)));
-  // What changed: a merge walk over the old and new sorted node sets.
-  IndexBox changed;
+  for (size_t i = 0; i < voxels.size(); ++i) penalty[i] = penalty_of(voxels[i], esdf);
+  // What changed: a merge walk over the old (sorted here) and new node sets.
+  IndexBox structural, recosted;
   {
+    std::vector<std::pair<VoxelIndex, uint32_t>> old;
+    old.reserve(live_nodes_);
+    for (size_t i = 0; i < adj_.size(); ++i)
+      if (adj_[i].live) old.emplace_back(voxels_[i], penalty_mm_[i]);
+    std::sort(old.begin(), old.end(), [](const auto& a, const auto& b) { return xyz_less(a.first, b.first); });
     size_t a = 0, b = 0;
-    while (a < voxels_.size() || b < voxels.size()) {
-      if (b == voxels.size() || (a < voxels_.size() && xyz_less(voxels_[a], voxels[b]))) {
-        changed.extend(voxels_[a++]);
-      } else if (a == voxels_.size() || xyz_less(voxels[b], voxels_[a])) {
-        changed.extend(voxels[b++]);
+    while (a < old.size() || b < voxels.size()) {
+      if (b == voxels.size() || (a < old.size() && xyz_less(old[a].first, voxels[b]))) {
+        structural.extend(old[a++].first);
+      } else if (a == old.size() || xyz_less(voxels[b], old[a].first)) {
+        structural.extend(voxels[b++]);
       } else {
-        if (penalty_mm_[a] != penalty[b]) changed.extend(voxels[b]);
+        if (old[a].second != penalty[b]) recosted.extend(voxels[b]);
         ++a;
         ++b;
       }
     }
   }
+  const size_t n = voxels.size();
   voxels_.swap(voxels);
   penalty_mm_.swap(penalty);
-  const size_t n = voxels_.size();
-
-  // Columns and their hash table.
-  column_begin_.clear();
+  next_in_column_.assign(n, -1);
+  adj_.assign(n, Adjacency{});
+  free_ids_.clear();
+  for (auto& f : free_chunks_) f.clear();
+  live_nodes_ = n;
+  live_edges_ = 0;
+  // Columns: nodes of a column are consecutive, z ascending.
+  size_t columns = 0;
   for (size_t i = 0; i < n; ++i)
-    if (i == 0 || voxels_[i].x != voxels_[i - 1].x || voxels_[i].y != voxels_[i - 1].y)
-      column_begin_.push_back(uint32_t(i));
-  const size_t num_columns = column_begin_.size();
-  column_begin_.push_back(uint32_t(n));
+    if (i == 0 || voxels_[i].x != voxels_[i - 1].x || voxels_[i].y != voxels_[i - 1].y) ++columns;
   size_t capacity = 16;
-  while (capacity < 2 * num_columns) capacity <<= 1;
+  while (capacity < 2 * columns) capacity <<= 1;
   column_keys_.assign(capacity, 0);
-  column_slots_.assign(capacity, -1);
+  column_heads_.assign(capacity, -1);
   column_mask_ = capacity - 1;
-  for (size_t c = 0; c < num_columns; ++c) {
-    const VoxelIndex& v = voxels_[column_begin_[c]];
-    const uint64_t key = column_key(v.x, v.y);
-    uint64_t s = mix(key) & column_mask_;
-    while (column_slots_[s] >= 0) s = (s + 1) & column_mask_;
-    column_keys_[s] = key;
-    column_slots_[s] = int32_t(c);
-  }
-
-  // CSR edges. A long step (beyond the 8-neighbourhood) is an edge only when
-  // no two-step path through a common 8-neighbour column exists, i.e. exactly
-  // where it bridges a gap; elsewhere the two short steps stand for it.
-  edge_begin_.assign(n + 1, 0);
-  edge_to_.clear();
-  edge_len_mm_.clear();
-  edge_to_.reserve(n * 9);
-  edge_len_mm_.reserve(n * 9);
-  const int32_t span = 2 * climb_voxels_ + 1;
-  const int32_t climb = climb_voxels_;
-  auto reachable_via = [&](const VoxelIndex& v, const Offset& via, int32_t zt) {
-    const int32_t c = column_of(v.x + via.dx, v.y + via.dy);
-    if (c < 0) return false;
-    for (uint32_t j = column_begin_[size_t(c)]; j < column_begin_[size_t(c) + 1]; ++j) {
-      const int32_t z = voxels_[j].z;
-      if (std::abs(z - v.z) <= climb && std::abs(zt - z) <= climb) return true;
-    }
-    return false;
-  };
+  num_columns_ = 0;
   for (size_t i = 0; i < n; ++i) {
-    edge_begin_[i] = uint32_t(edge_to_.size());
-    const VoxelIndex& v = voxels_[i];
-    for (size_t o = 0; o < offsets_.size(); ++o) {
-      const int32_t c = column_of(v.x + offsets_[o].dx, v.y + offsets_[o].dy);
-      if (c < 0) continue;
-      for (uint32_t j = column_begin_[size_t(c)]; j < column_begin_[size_t(c) + 1]; ++j) {
-        const int32_t dz = voxels_[j].z - v.z;
-        if (dz < -climb) continue;
-        if (dz > climb) break;
-        bool covered = false;
-        for (uint32_t k = via_begin_[o]; k < via_begin_[o + 1] && !covered; ++k)
-          covered = reachable_via(v, via_[k], voxels_[j].z);
-        if (covered) continue;
-        edge_to_.push_back(j);
-        edge_len_mm_.push_back(uint16_t(offset_len_mm_[o * size_t(span) + size_t(dz + climb)]));
-      }
+    adj_[i].live = true;
+    if (i == 0 || voxels_[i].x != voxels_[i - 1].x || voxels_[i].y != voxels_[i - 1].y) {
+      column_insert(voxels_[i].x, voxels_[i].y, int32_t(i));
+    } else {
+      next_in_column_[i - 1] = int32_t(i);
     }
   }
-  edge_begin_[n] = uint32_t(edge_to_.size());
+  // Edges, chunk after chunk in id order (a CSR with padded rows).
+  edges_.clear();
+  edges_.reserve(n * 9);
+  for (size_t i = 0; i < n; ++i) {
+    adj_[i].begin = kNoChunk;
+    compute_edges(int32_t(i));
+  }
 
   state_.assign(n, NodeState{});
   for (size_t i = 0; i < n; ++i) state_[i].penalty = penalty_mm_[i];
   target_stamp_.assign(n, 0);
+  dirty_stamp_.assign(n, 0);
+  dirty_generation_ = 0;
+  dirty_.clear();
   generation_ = 0;
   source_ = -1;
   parents_valid_ = false;
+  IndexBox changed = structural.expanded(1, 1, climb_voxels_);
+  changed.extend(recosted);
   if (!changed.empty() || version_ == 0) record_change(changed);
 }
 
-int32_t PathSearch::column_of(int32_t x, int32_t y) const {
-  if (column_slots_.empty()) return -1;
+void PathSearch::column_reserve(size_t columns) {
+  size_t capacity = 16;
+  while (capacity < 2 * columns) capacity <<= 1;
+  if (capacity <= column_heads_.size()) return;
+  std::vector<uint64_t> keys(capacity, 0);
+  std::vector<int32_t> heads(capacity, -1);
+  keys.swap(column_keys_);
+  heads.swap(column_heads_);
+  column_mask_ = capacity - 1;
+  for (size_t s = 0; s < heads.size(); ++s) {
+    if (heads[s] < 0) continue;
+    uint64_t t = mix(keys[s]) & column_mask_;
+    while (column_heads_[t] >= 0) t = (t + 1) & column_mask_;
+    column_keys_[t] = keys[s];
+    column_heads_[t] = heads[s];
+  }
+}
+
+void PathSearch::column_insert(int32_t x, int32_t y, int32_t head) {
+  if (2 * (num_columns_ + 1) > column_heads_.size()) column_reserve(column_heads_.size());  // doubles
+  const uint64_t key = column_key(x, y);
+  uint64_t s = mix(key) & column_mask_;
+  while (column_heads_[s] >= 0) s = (s + 1) & column_mask_;
+  column_keys_[s] = key;
+  column_heads_[s] = head;
+  ++num_columns_;
+}
+
+void PathSearch::column_erase(size_t slot) {
+  // Backward-shift deletion keeps every probe chain unbroken.
+  size_t hole = slot;
+  for (size_t j = (hole + 1) & column_mask_; column_heads_[j] >= 0; j = (j + 1) & column_mask_) {
+    const size_t home = mix(column_keys_[j]) & column_mask_;
+    // The entry at j may move to the hole when its home is not in (hole, j].
+    const bool stays = hole < j ? (home > hole && home <= j) : (home > hole || home <= j);
+    if (stays) continue;
+    column_keys_[hole] = column_keys_[j];
+    column_heads_[hole] = column_heads_[j];
+    hole = j;
+  }
+  column_heads_[hole] = -1;
+  --num_columns_;
+}
+
+int64_t PathSearch::column_slot(int32_t x, int32_t y) const {
   const uint64_t key = column_key(x, y);
   uint64_t s = mix(key) & column_mask_;
   while (true) {
-    const int32_t c = column_slots_[s];
-    if (c < 0) return -1;
-    if (column_keys_[s] == key) return c;
+    if (column_heads_[s] < 0) return -1;
+    if (column_keys_[s] == key) return int64_t(s);
     s = (s + 1) & column_mask_;
   }
 }
 
 int32_t PathSearch::node_of(const VoxelIndex& v) const {
-  const int32_t c = column_of(v.x, v.y);
-  if (c < 0) return -1;
-  for (uint32_t j = column_begin_[size_t(c)]; j < column_begin_[size_t(c) + 1]; ++j)
-    if (voxels_[j].z == v.z) return int32_t(j);
+  for (int32_t j = column_head(v.x, v.y); j >= 0; j = next_in_column_[size_t(j)]) {
+    const int32_t z = voxels_[size_t(j)].z;
+    if (z == v.z) return j;
+    if (z > v.z) break;
+  }
   return -1;
 }
 
@@ -290,13 +526,11 @@ int32_t PathSearch::snap(const VoxelIndex& v) const {
   for (int32_t dy = -R; dy <= R; ++dy)
     for (int32_t dx = -R; dx <= R; ++dx) {
       if (double(dx * dx + dy * dy) > limit) continue;
-      const int32_t c = column_of(v.x + dx, v.y + dy);
-      if (c < 0) continue;
-      for (uint32_t j = column_begin_[size_t(c)]; j < column_begin_[size_t(c) + 1]; ++j) {
-        const int64_t d2 = (voxels_[j] - v).squared_norm();
+      for (int32_t j = column_head(v.x + dx, v.y + dy); j >= 0; j = next_in_column_[size_t(j)]) {
+        const int64_t d2 = (voxels_[size_t(j)] - v).squared_norm();
         if (double(d2) <= limit && d2 < best_d2) {
           best_d2 = d2;
-          best = int32_t(j);
+          best = j;
         }
       }
     }
@@ -355,9 +589,10 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
             break;
           }
         }
-        for (uint32_t e = edge_begin_[u], end = edge_begin_[u + 1]; e < end; ++e) {
-          const uint32_t v = edge_to_[e];
-          const uint32_t nd = d + edge_len_mm_[e] + state_[v].penalty;
+        const Adjacency& a = adj_[u];
+        for (const Edge *e = edges_.data() + a.begin, *end = e + a.count; e < end; ++e) {
+          const uint32_t v = e->to;
+          const uint32_t nd = d + e->len_mm + state_[v].penalty;
           if (state_[v].stamp < reached || (state_[v].stamp == reached && nd < state_[v].dist)) {
             state_[v].stamp = reached;
             state_[v].dist = nd;
@@ -400,9 +635,10 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
         ++stats_.targets_found;
         if (--remaining == 0 && !all_nodes) break;
       }
-      for (uint32_t e = edge_begin_[u], end = edge_begin_[u + 1]; e < end; ++e) {
-        const uint32_t v = edge_to_[e];
-        const uint32_t nd = d + edge_len_mm_[e] + state_[v].penalty;
+      const Adjacency& a = adj_[u];
+      for (const Edge *e = edges_.data() + a.begin, *end = e + a.count; e < end; ++e) {
+        const uint32_t v = e->to;
+        const uint32_t nd = d + e->len_mm + state_[v].penalty;
         if (state_[v].stamp < reached || (state_[v].stamp == reached && nd < state_[v].dist)) {
           state_[v].stamp = reached;
           state_[v].dist = nd;
@@ -431,15 +667,22 @@ uint32_t PathSearch::settled_cost(int32_t node) const {
   return std::min(state_[size_t(node)].dist, kInfiniteCostMm);
 }
 
-std::optional<VoxelPath> PathSearch::path(int32_t target) const {
-  if (!parents_valid_ || settled_cost(target) >= kInfiniteCostMm) return std::nullopt;
-  VoxelPath out;
+bool PathSearch::path(int32_t target, VoxelPath& out) const {
+  out.voxels.clear();
+  out.cost_mm = 0;
+  if (!parents_valid_ || settled_cost(target) >= kInfiniteCostMm) return false;
   out.cost_mm = state_[size_t(target)].dist;
   for (uint32_t n = uint32_t(target);; n = state_[n].parent) {
     out.voxels.push_back(voxels_[n]);
     if (int32_t(n) == source_) break;
   }
   std::reverse(out.voxels.begin(), out.voxels.end());
+  return true;
+}
+
+std::optional<VoxelPath> PathSearch::path(int32_t target) const {
+  VoxelPath out;
+  if (!path(target, out)) return std::nullopt;
   return out;
 }
 

@@ -62,7 +62,7 @@ void check_path_geometry(const Pipeline& p, const VoxelPath& path) {
     if (i == 0) continue;
     const int32_t a = p.search.node_of(path.voxels[i - 1]), b = p.search.node_of(v);
     bool edge = false;
-    for (uint32_t e = p.search.edge_begin(a); e < p.search.edge_begin(a + 1); ++e)
+    for (uint32_t e = p.search.edge_begin(a); e < p.search.edge_end(a); ++e)
       if (int32_t(p.search.edge_target(e)) == b) {
         edge = true;
         sum += p.search.edge_cost_mm(e);
@@ -310,6 +310,191 @@ TEST(PathSearch, BucketQueueEqualsHeapDijkstraOnRandomGraphs) {
   }
 }
 
+/// The graph and every search of `inc` (after updates) equal those of
+/// `fresh` (rebuilt from the same set): nodes, edge lists in order (target
+/// voxel, J_step), penalties, snapping, all-node costs and recovered paths.
+void expect_same_as_rebuild(PathSearch& inc, PathSearch& fresh, std::mt19937& rng, const std::string& where) {
+  SCOPED_TRACE(where);
+  ASSERT_EQ(inc.num_nodes(), fresh.num_nodes());
+  ASSERT_EQ(inc.num_edges(), fresh.num_edges());
+  std::vector<int32_t> live;
+  for (size_t n = 0; n < inc.node_id_bound(); ++n) {
+    if (!inc.is_node(int32_t(n))) continue;
+    const int32_t a = int32_t(n);
+    live.push_back(a);
+    const VoxelIndex& v = inc.voxel_of(a);
+    ASSERT_EQ(inc.node_of(v), a);
+    const int32_t b = fresh.node_of(v);
+    ASSERT_GE(b, 0) << "a node the rebuild does not have";
+    ASSERT_EQ(inc.penalty_mm(a), fresh.penalty_mm(b));
+    ASSERT_EQ(inc.edge_end(a) - inc.edge_begin(a), fresh.edge_end(b) - fresh.edge_begin(b));
+    for (uint32_t i = inc.edge_begin(a), j = fresh.edge_begin(b); i < inc.edge_end(a); ++i, ++j) {
+      ASSERT_TRUE(inc.is_node(int32_t(inc.edge_target(i))));
+      ASSERT_EQ(inc.voxel_of(int32_t(inc.edge_target(i))), fresh.voxel_of(int32_t(fresh.edge_target(j))));
+      ASSERT_EQ(inc.edge_cost_mm(i), fresh.edge_cost_mm(j));
+    }
+  }
+  ASSERT_EQ(live.size(), inc.num_nodes());
+  if (live.empty()) return;
+  std::uniform_int_distribution<size_t> pick(0, live.size() - 1);
+  for (int q = 0; q < 20; ++q) {
+    const VoxelIndex v = inc.voxel_of(live[pick(rng)]) + VoxelIndex(q % 5 - 2, q % 3 - 1, q % 7 - 3);
+    const int32_t a = inc.snap(v), b = fresh.snap(v);
+    ASSERT_EQ(a < 0, b < 0);
+    if (a >= 0) {
+      ASSERT_EQ(inc.voxel_of(a), fresh.voxel_of(b));
+    }
+  }
+  for (int k = 0; k < 2; ++k) {
+    const int32_t src = live[pick(rng)];
+    const int32_t fsrc = fresh.node_of(inc.voxel_of(src));
+    inc.search(src, {}, {});
+    fresh.search(fsrc, {}, {});
+    for (int32_t a : live) {
+      ASSERT_EQ(inc.settled_cost(a), fresh.settled_cost(fresh.node_of(inc.voxel_of(a))));
+    }
+    for (int t = 0; t < 5; ++t) {
+      const int32_t a = live[pick(rng)];
+      const auto pa = inc.path(a);
+      const auto pb = fresh.path(fresh.node_of(inc.voxel_of(a)));
+      ASSERT_EQ(pa.has_value(), pb.has_value());
+      if (pa) {
+        EXPECT_EQ(pa->voxels, pb->voxels) << "the same path, not only the same cost";
+        EXPECT_EQ(pa->cost_mm, pb->cost_mm);
+      }
+    }
+    std::vector<uint32_t> heap_costs(live.size()), bucket_costs(live.size());
+    inc.search(src, live, bucket_costs);
+    inc.search_heap(src, live, heap_costs);
+    ASSERT_EQ(bucket_costs, heap_costs);
+  }
+}
+
+TEST(PathSearch, IncrementalUpdatesEqualAFreshRebuildAfterEveryStep) {
+  std::mt19937 rng(11);
+  // Universe: a random terrain with stacked levels and columns holding
+  // several voxels within the climb (explicit sets allow it).
+  std::vector<VoxelIndex> universe;
+  std::uniform_int_distribution<int> dz(-1, 1), coin(0, 9);
+  for (int x = 0; x < 36; ++x)
+    for (int y = 0; y < 36; ++y) {
+      const int h = int(std::lround(5.0 * std::sin(x / 4.0) + 5.0 * std::cos(y / 5.0))) + dz(rng);
+      universe.push_back({x, y, h});
+      if (coin(rng) < 2) universe.push_back({x, y, h + 20});
+      if (coin(rng) == 0) universe.push_back({x, y, h + 2});
+    }
+  std::vector<char> in(universe.size(), 0);
+  std::vector<VoxelIndex> initial;
+  for (size_t i = 0; i < universe.size(); ++i)
+    if (coin(rng) < 7) {
+      in[i] = 1;
+      initial.push_back(universe[i]);
+    }
+  const GridGeometry g(0.05);
+  PathSearch inc(PathSearchConfig{}, g), fresh(PathSearchConfig{}, g);
+  inc.rebuild(initial);
+  std::uniform_int_distribution<size_t> any(0, universe.size() - 1);
+  std::uniform_int_distribution<int> radius(1, 6);
+  size_t total_changed = 0;
+  for (int step = 0; step < 60; ++step) {
+    std::vector<VoxelIndex> added, removed;
+    const int mode = step % 3;
+    if (mode == 0) {
+      // A frame-like change: one blob disappears, another appears.
+      const VoxelIndex c1 = universe[any(rng)], c2 = universe[any(rng)];
+      const int r1 = radius(rng), r2 = radius(rng);
+      for (size_t i = 0; i < universe.size(); ++i) {
+        const VoxelIndex& v = universe[i];
+        if (std::abs(v.x - c1.x) <= r1 && std::abs(v.y - c1.y) <= r1 && in[i] && coin(rng) < 8) removed.push_back(v);
+        if (std::abs(v.x - c2.x) <= r2 && std::abs(v.y - c2.y) <= r2 && !in[i] && coin(rng) < 8) added.push_back(v);
+      }
+    } else {
+      // Scattered toggles, with duplicates and no-ops (voxels already in the
+      // requested state, voxels listed in both lists).
+      for (int k = 0; k < 40; ++k) {
+        const size_t i = any(rng);
+        (in[i] ? removed : added).push_back(universe[i]);
+        if (coin(rng) == 0) added.push_back(universe[any(rng)]);
+        if (coin(rng) == 0) removed.push_back(universe[any(rng)]);
+        if (coin(rng) == 0) removed.push_back(universe[i]);
+      }
+    }
+    // Reference semantics: removals first, then additions.
+    for (const VoxelIndex& v : removed)
+      for (size_t i = 0; i < universe.size(); ++i)
+        if (universe[i] == v) in[i] = 0;
+    for (const VoxelIndex& v : added)
+      for (size_t i = 0; i < universe.size(); ++i)
+        if (universe[i] == v) in[i] = 1;
+    std::vector<VoxelIndex> current;
+    for (size_t i = 0; i < universe.size(); ++i)
+      if (in[i]) current.push_back(universe[i]);
+    const uint64_t before = inc.version();
+    const bool changed = inc.update(added, removed);
+    fresh.rebuild(current);
+    total_changed += added.size() + removed.size();
+    EXPECT_EQ(changed, inc.version() != before);
+    for (const VoxelIndex& v : removed) {
+      bool now_in = false;
+      for (const VoxelIndex& a : added) now_in |= a == v;
+      if (!now_in) {
+        EXPECT_EQ(inc.node_of(v), -1);
+      }
+    }
+    expect_same_as_rebuild(inc, fresh, rng, "step " + std::to_string(step));
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_GT(total_changed, 2000u);
+  EXPECT_GT(inc.node_id_bound(), inc.num_nodes()) << "freed ids exist (ids are not dense after updates)";
+  // A rebuild makes ids dense again.
+  std::vector<VoxelIndex> current;
+  for (size_t i = 0; i < universe.size(); ++i)
+    if (in[i]) current.push_back(universe[i]);
+  inc.rebuild(current);
+  EXPECT_EQ(inc.node_id_bound(), inc.num_nodes());
+  expect_same_as_rebuild(inc, fresh, rng, "after rebuild");
+}
+
+TEST(PathSearch, TraversableUpdatesOfTheRealPipelineEqualARebuild) {
+  // The explorer's flow on a stair world: obstacles appear and vanish,
+  // incremental inflation and M_trav produce TraversableUpdates, the graph is
+  // patched with them (Phi of new nodes from the ESDF).
+  const BoxWorld w = testing::straight_stair();
+  Pipeline p(w, {w.start});
+  const GridGeometry& g = p.map.geometry();
+  PathSearch fresh(PathSearchConfig{}, g);
+  std::mt19937 rng(5);
+  std::vector<VoxelIndex> nodes;
+  p.trav.for_each_traversable([&](const VoxelIndex& v) { nodes.push_back(v); });
+  ASSERT_GT(nodes.size(), 1000u);
+  std::uniform_int_distribution<size_t> pick(0, nodes.size() - 1);
+  std::vector<std::vector<VoxelIndex>> posts;
+  size_t changes = 0;
+  for (int step = 0; step < 12; ++step) {
+    const OccupancyUpdate* occ = nullptr;
+    if (step % 3 == 2 && !posts.empty()) {
+      occ = &p.map.mark_free(posts.front());  // an obstacle goes away
+      posts.erase(posts.begin());
+    } else {
+      // A post 0.3-0.6 m above a random traversable voxel (inside the inflation band).
+      const VoxelIndex base = nodes[pick(rng)];
+      std::vector<VoxelIndex> post;
+      for (int dx = 0; dx < 2; ++dx)
+        for (int h = 6; h <= 12; ++h) post.push_back(base + VoxelIndex(dx, 0, h));
+      occ = &p.map.mark_occupied(post);
+      posts.push_back(post);
+    }
+    const InflationUpdate& inf = p.inflator.update(p.map, p.trav, *occ, p.trav.pending_candidates());
+    const TraversableUpdate& tu = p.trav.apply_inflation(p.inflator, p.trav.pending_candidates(), inf);
+    changes += tu.became_traversable.size() + tu.became_untraversable.size();
+    p.search.update(p.trav, tu, &p.esdf);
+    fresh.rebuild(p.trav, &p.esdf);
+    expect_same_as_rebuild(p.search, fresh, rng, "step " + std::to_string(step));
+    if (::testing::Test::HasFatalFailure()) return;
+  }
+  EXPECT_GT(changes, 100u) << "the posts really changed M_trav";
+}
+
 TEST(PathSearch, ChangesAreLoggedAndUpdatesRebuild) {
   std::vector<VoxelIndex> vox;
   for (int x = 0; x < 10; ++x) vox.push_back({x, 0, 0});
@@ -323,8 +508,9 @@ TEST(PathSearch, ChangesAreLoggedAndUpdatesRebuild) {
   s.rebuild(vox);
   const auto box = s.changed_since(v1);
   ASSERT_TRUE(box.has_value());
-  EXPECT_EQ(box->min, VoxelIndex(10, 0, 1));
-  EXPECT_EQ(box->max, VoxelIndex(10, 0, 1));
+  // The added node, grown by (1, 1, climb = 4): both ends of every edge it changed.
+  EXPECT_EQ(box->min, VoxelIndex(9, -1, -3));
+  EXPECT_EQ(box->max, VoxelIndex(11, 1, 5));
   // update(): a change set whose voxels already have the right status is a no-op.
   {
     VoxelMap map;
@@ -336,7 +522,9 @@ TEST(PathSearch, ChangesAreLoggedAndUpdatesRebuild) {
     EXPECT_EQ(s.version(), before);
   }
   s.set_safety_penalty(s.node_of({3, 0, 0}), 1.0);
-  EXPECT_EQ(s.changed_since(v1)->min, VoxelIndex(3, 0, 0));
+  EXPECT_EQ(s.changed_since(v1)->min, VoxelIndex(3, -1, -3)) << "a re-costed node is not grown";
+  EXPECT_EQ(s.changed_since(s.version() - 1)->min, VoxelIndex(3, 0, 0));
+  EXPECT_EQ(s.changed_since(s.version() - 1)->max, VoxelIndex(3, 0, 0));
   EXPECT_EQ(s.penalty_mm(s.node_of({3, 0, 0})), 50u);
 }
 

@@ -4,17 +4,26 @@
 /// J_step = r ||dk|| + lambda_esdf Phi(v_j) (Eq. J_step, Phi from Esdf), and a
 /// multi-target Dijkstra that fills a whole row of J_geo in one run.
 ///
-/// Graph: every traversable voxel is a node (dense ids, sorted by x, y, z);
-/// v_i -> v_j is an edge when (dx^2 + dy^2) r^2 <= foothold_radius^2,
-/// (dx, dy) != (0, 0) and |dz| r <= max_climb, except that a long step
-/// (beyond the 8-neighbourhood) is left out where two short steps through a
-/// common 8-neighbour make the same move: long steps exist exactly at gaps,
-/// the graph keeps its connectivity and stays as sparse as an 8-neighbourhood
-/// (open floor costs the octile metric). Edges are stored once per map
-/// change in CSR form. Costs are integers in millimetres: the length term is
-/// rounded UP (ceil(1000 r ||dk||)), so any path costs at least the Euclidean
-/// length between its end voxel centres (the TourPlanner's cache rule relies
-/// on this); the safety term is round(1000 lambda_esdf Phi). Searches use a
+/// Graph: every traversable voxel is a node; v_i -> v_j is an edge when
+/// (dx^2 + dy^2) r^2 <= foothold_radius^2, (dx, dy) != (0, 0) and
+/// |dz| r <= max_climb, except that a long step (beyond the 8-neighbourhood)
+/// is left out where two short steps through a common 8-neighbour make the
+/// same move: long steps exist exactly at gaps, the graph keeps its
+/// connectivity and stays as sparse as an 8-neighbourhood (open floor costs
+/// the octile metric).
+///
+/// Node ids are stable between map changes: rebuild() numbers the nodes
+/// densely in (x, y, z) order; update() keeps the ids of surviving nodes,
+/// frees those of removed ones and reuses them (LIFO) for added ones, so after
+/// an update ids are below node_id_bound() but not dense (test with
+/// is_node()). Each node owns a chunk of a shared edge pool (capacity 8, 16,
+/// 32, ... edges, a free list per size), so update() rewrites only the edge
+/// lists of the nodes within one step of a change: O(change), not O(graph).
+///
+/// Costs are integers in millimetres: the length term is rounded UP
+/// (ceil(1000 r ||dk||)), so any path costs at least the Euclidean length
+/// between its end voxel centres (the TourPlanner's cache rule relies on
+/// this); the safety term is round(1000 lambda_esdf Phi). Searches use a
 /// circular bucket queue (Dial) and per-node arrays stamped with a search
 /// generation, so a search allocates nothing in steady state.
 
@@ -81,16 +90,24 @@ class PathSearch {
   /// Throws ConfigError when config.validate(resolution) fails.
   PathSearch(const Config& config, const GridGeometry& geometry);
 
-  /// Rebuilds nodes, CSR edges and safety penalties from M_trav (and the
-  /// ESDF, if given: Phi of every node; without it Phi = 0). O(N log N).
+  /// Rebuilds nodes (dense ids in (x, y, z) order), edges and safety
+  /// penalties from M_trav (and the ESDF, if given: Phi of every node;
+  /// without it Phi = 0). O(N log N); the reference for update().
   void rebuild(const TraversabilityLayer& trav, const Esdf* esdf = nullptr);
   /// The same from an explicit voxel set (duplicates allowed).
   void rebuild(std::span<const VoxelIndex> traversable, const Esdf* esdf = nullptr);
-  /// Applies a change of M_trav: rebuilds when some voxel listed by `update`
-  /// changed its node status (updating the CSR in place is not worth its
-  /// complexity at 100k nodes, see docs/planning.md); the ESDF, if given,
-  /// re-costs the nodes. Returns true when the graph changed.
+  /// Applies a change of M_trav in place: every voxel listed by `update`
+  /// whose node status differs from trav.is_traversable() is added or
+  /// removed, and only the edge lists of nodes within one foothold step of
+  /// a changed voxel are recomputed (O(changed voxels), no allocation once
+  /// the buffers have grown). Added nodes take Phi from the ESDF, if given
+  /// (else 0); the Phi of surviving nodes changes only via update_costs().
+  /// The graph then equals rebuild() of the same set (up to node ids).
+  /// Returns true when the graph changed.
   bool update(const TraversabilityLayer& trav, const TraversableUpdate& update, const Esdf* esdf = nullptr);
+  /// The same from explicit lists: `removed` voxels that are nodes are
+  /// removed first, then `added` voxels that are not nodes are added.
+  bool update(std::span<const VoxelIndex> added, std::span<const VoxelIndex> removed, const Esdf* esdf = nullptr);
   /// Refreshes Phi of the nodes the ESDF update changed. Returns true when a cost changed.
   bool update_costs(const Esdf& esdf, const EsdfUpdate& update);
   /// Sets Phi in [0, 1] of one node directly (callers with their own clearance, tests).
@@ -99,25 +116,39 @@ class PathSearch {
   /// Incremented by every change of nodes, edges or costs.
   [[nodiscard]] uint64_t version() const { return version_; }
   /// Bounding box (voxels) of every node added, removed or re-costed since
-  /// version `since`; `std::nullopt` when unknown (too old: treat as everything).
+  /// version `since`, where added and removed nodes are grown by (1, 1,
+  /// climb) so the box holds both ends of every edge that appeared, vanished
+  /// or changed cost; `std::nullopt` when unknown (too old: treat as everything).
   [[nodiscard]] std::optional<IndexBox> changed_since(uint64_t since) const;
 
   /// Node id of a traversable voxel, or -1.
   [[nodiscard]] int32_t node_of(const VoxelIndex& v) const;
   /// The node nearest (Euclidean, voxel centres) to voxel v within
-  /// snap_radius_m, or -1.
+  /// snap_radius_m, or -1 (ties: the first in (dy, dx, z) scan order).
   [[nodiscard]] int32_t snap(const VoxelIndex& v) const;
   /// snap() of the support voxel under a standing point (the voxel containing
   /// p - (0, 0, 1e-3)).
   [[nodiscard]] int32_t snap_point(const Vec3& standing_point_world) const;
+  /// Voxel of a live node (is_node(node)).
   [[nodiscard]] const VoxelIndex& voxel_of(int32_t node) const { return voxels_[size_t(node)]; }
-  [[nodiscard]] size_t num_nodes() const { return voxels_.size(); }
-  [[nodiscard]] size_t num_edges() const { return edge_to_.size(); }
-  /// CSR view: edges of node n are [edge_begin(n), edge_begin(n + 1)).
-  [[nodiscard]] uint32_t edge_begin(int32_t node) const { return edge_begin_[size_t(node)]; }
-  [[nodiscard]] uint32_t edge_target(uint32_t e) const { return edge_to_[e]; }
+  /// Number of live nodes.
+  [[nodiscard]] size_t num_nodes() const { return live_nodes_; }
+  /// Every node id is < node_id_bound(); equals num_nodes() right after rebuild().
+  [[nodiscard]] size_t node_id_bound() const { return voxels_.size(); }
+  /// True when `node` is the id of a live node.
+  [[nodiscard]] bool is_node(int32_t node) const {
+    return node >= 0 && size_t(node) < adj_.size() && adj_[size_t(node)].live;
+  }
+  /// Number of edges of all live nodes.
+  [[nodiscard]] size_t num_edges() const { return live_edges_; }
+  /// Edges of a live node n are [edge_begin(n), edge_end(n)), in (offset, z) order.
+  [[nodiscard]] uint32_t edge_begin(int32_t node) const { return adj_[size_t(node)].begin; }
+  [[nodiscard]] uint32_t edge_end(int32_t node) const {
+    return adj_[size_t(node)].begin + adj_[size_t(node)].count;
+  }
+  [[nodiscard]] uint32_t edge_target(uint32_t e) const { return edges_[e].to; }
   /// J_step of edge e in mm: length term + the target's safety term.
-  [[nodiscard]] uint32_t edge_cost_mm(uint32_t e) const { return edge_len_mm_[e] + penalty_mm_[edge_to_[e]]; }
+  [[nodiscard]] uint32_t edge_cost_mm(uint32_t e) const { return edges_[e].len_mm + penalty_mm_[edges_[e].to]; }
   /// Safety term round(1000 lambda_esdf Phi) of a node, mm.
   [[nodiscard]] uint32_t penalty_mm(int32_t node) const { return penalty_mm_[size_t(node)]; }
 
@@ -125,7 +156,7 @@ class PathSearch {
   /// J_geo(source, targets[i]) in mm, kInfiniteCostMm when unreachable or
   /// targets[i] < 0. Stops when every target is settled or the queue is
   /// empty; with no targets it settles every reachable node. The parents stay
-  /// valid for path() until the next search.
+  /// valid for path() until the next search or map change.
   const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
   /// Baseline: the same search with a std::priority_queue (lazy deletion).
   /// Same costs; used by the tests and bench_path. Invalidates path().
@@ -136,6 +167,8 @@ class PathSearch {
   /// The path of the last search() to a settled node by parent backtracking;
   /// std::nullopt when the node was not settled.
   [[nodiscard]] std::optional<VoxelPath> path(int32_t target) const;
+  /// The same into `out`, reusing its buffer; false (out cleared) when not settled.
+  bool path(int32_t target, VoxelPath& out) const;
   /// Single pair: search + path. std::nullopt when unreachable or either is -1.
   [[nodiscard]] std::optional<VoxelPath> find_path(int32_t source, int32_t target);
 
@@ -147,8 +180,37 @@ class PathSearch {
   struct Offset {
     int32_t dx, dy;
   };
+  struct Edge {
+    uint32_t to;
+    uint32_t len_mm;
+  };
+  struct Adjacency {
+    uint32_t begin = 0;   // first slot of the node's chunk in edges_
+    uint16_t count = 0;   // edges in use
+    uint8_t size_class = 0;  // chunk capacity 8 << size_class
+    bool live = false;
+  };
   void build(std::vector<VoxelIndex>& voxels, const Esdf* esdf);
-  [[nodiscard]] int32_t column_of(int32_t x, int32_t y) const;
+  /// Adds a node (not present) and links it into its column; returns its id.
+  int32_t add_node(const VoxelIndex& v, uint32_t penalty_mm);
+  /// Unlinks and frees a live node.
+  void remove_node(int32_t node);
+  /// Recomputes the edge list of a live node into its chunk (reallocated when too small).
+  void compute_edges(int32_t node);
+  /// Marks every live node whose edge list may depend on voxel v.
+  void mark_dependents(const VoxelIndex& v);
+  [[nodiscard]] uint32_t penalty_of(const VoxelIndex& v, const Esdf* esdf) const;
+  uint32_t alloc_chunk(uint8_t size_class);
+  // Column table: packed (x, y) -> first node of the column (z ascending
+  // list through next_in_column_); linear probing, backward-shift deletion.
+  [[nodiscard]] int64_t column_slot(int32_t x, int32_t y) const;
+  [[nodiscard]] int32_t column_head(int32_t x, int32_t y) const {
+    const int64_t s = column_slot(x, y);
+    return s < 0 ? -1 : column_heads_[size_t(s)];
+  }
+  void column_insert(int32_t x, int32_t y, int32_t head);
+  void column_erase(size_t slot);
+  void column_reserve(size_t columns);
   void record_change(const IndexBox& box);
   /// Starts a search generation from `source`; stamps the targets and returns how many distinct valid ones there are.
   uint32_t begin_search(int32_t source, std::span<const int32_t> targets);
@@ -156,21 +218,33 @@ class PathSearch {
   Config config_;
   GridGeometry geometry_;
   int32_t climb_voxels_ = 4;
+  int32_t reach_voxels_ = 2;                 // R: |dx|, |dy| <= R for every offset
   std::vector<Offset> offsets_;              // horizontal offsets of one step
   std::vector<uint32_t> via_begin_;          // per offset: range of via_ (long offsets only)
-  std::vector<Offset> via_;                  // common 8-neighbours of (0, 0) and a long offset
+  std::vector<uint32_t> via_;                // offset indices of the common 8-neighbours of (0, 0) and a long offset
   std::vector<uint32_t> offset_len_mm_;      // [offset * (2 climb + 1) + dz + climb]
-  // Nodes sorted by (x, y, z); columns of equal (x, y) are contiguous.
+  // Nodes by id (free ids: adj_[id].live == false).
   std::vector<VoxelIndex> voxels_;
-  std::vector<uint32_t> column_begin_;       // node range of column c: [begin[c], begin[c + 1])
-  std::vector<uint64_t> column_keys_;        // open-addressing table: packed (x, y) -> column
-  std::vector<int32_t> column_slots_;
-  uint64_t column_mask_ = 0;
-  // CSR.
-  std::vector<uint32_t> edge_begin_;
-  std::vector<uint32_t> edge_to_;
-  std::vector<uint16_t> edge_len_mm_;
+  std::vector<int32_t> next_in_column_;
+  std::vector<Adjacency> adj_;
   std::vector<uint32_t> penalty_mm_;
+  std::vector<int32_t> free_ids_;
+  size_t live_nodes_ = 0;
+  size_t live_edges_ = 0;
+  // Edge pool and its free chunks per size class.
+  std::vector<Edge> edges_;
+  std::vector<std::vector<uint32_t>> free_chunks_;
+  std::vector<Edge> scratch_edges_;
+  std::vector<int32_t> window_heads_;        // per offset: column head around the node being computed
+  // Column table.
+  std::vector<uint64_t> column_keys_;
+  std::vector<int32_t> column_heads_;        // -1: empty slot
+  uint64_t column_mask_ = 0;
+  size_t num_columns_ = 0;
+  // update() scratch.
+  std::vector<uint32_t> dirty_stamp_;
+  uint32_t dirty_generation_ = 0;
+  std::vector<int32_t> dirty_;
   // Change log for changed_since().
   uint64_t version_ = 0;
   struct Change {
