@@ -1,0 +1,276 @@
+#include "episode.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+
+#include "common.hpp"
+#include "pictures.hpp"
+#include "travexplorer/semantics/simulated_perception.hpp"
+
+namespace fs = std::filesystem;
+
+namespace travexplorer::simapp {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+sim::Action to_sim_action(ExplorerAction action) {
+  switch (action) {
+    case ExplorerAction::Stop: return sim::Action::kStop;
+    case ExplorerAction::MoveForward: return sim::Action::kMoveForward;
+    case ExplorerAction::TurnLeft: return sim::Action::kTurnLeft;
+    case ExplorerAction::TurnRight: return sim::Action::kTurnRight;
+    case ExplorerAction::LookUp: return sim::Action::kLookUp;
+    case ExplorerAction::LookDown: return sim::Action::kLookDown;
+  }
+  return sim::Action::kStop;
+}
+
+const char* failure_name(sim::FailureCategory f) {
+  return f == sim::FailureCategory::kNone ? "none" : sim::to_string(f);
+}
+
+const char* stop_reason_name(ExplorerStopReason r) {
+  switch (r) {
+    case ExplorerStopReason::None: return "none";
+    case ExplorerStopReason::TargetReached: return "target_reached";
+    case ExplorerStopReason::NoFrontier: return "no_frontier";
+    case ExplorerStopReason::Stuck: return "stuck";
+  }
+  return "none";
+}
+
+/// DistanceToGoal at `p`; when p is just off the graph (the agent overhangs an
+/// edge) the nearest node within 1 m plus the snapping offset. nullopt when none.
+std::optional<double> distance_to_goal(const sim::GoalDistanceField& field, const Vec3& p) {
+  const double d = field.distance(p);
+  if (std::isfinite(d)) return d;
+  if (const auto n = field.graph().nearest_node(p, 1.0)) {
+    const double dn = field.node_distance(*n);
+    if (std::isfinite(dn)) return dn + (field.graph().position(*n) - p).norm();
+  }
+  return std::nullopt;
+}
+
+SimulatedSegmenterConfig segmenter_config(PerceptionPreset preset, uint64_t seed) {
+  switch (preset) {
+    case PerceptionPreset::Perfect: return SimulatedSegmenterConfig::perfect(seed);
+    case PerceptionPreset::Paper: return SimulatedSegmenterConfig::paper(seed);
+    case PerceptionPreset::Harsh: return SimulatedSegmenterConfig::harsh(seed);
+  }
+  return SimulatedSegmenterConfig::paper(seed);
+}
+
+SimulatedScorerConfig scorer_config(PerceptionPreset preset, uint64_t seed) {
+  SimulatedScorerConfig c;
+  c.seed = seed;
+  if (preset == PerceptionPreset::Perfect) c.noise_sigma = 0.0;
+  if (preset == PerceptionPreset::Harsh) c.noise_sigma *= 2.0;
+  return c;
+}
+
+int floor_of(double z_m, double floor_to_floor_m) { return int(std::lround(z_m / floor_to_floor_m)); }
+
+}  // namespace
+
+const char* to_string(PictureMode mode) {
+  switch (mode) {
+    case PictureMode::None: return "none";
+    case PictureMode::Failures: return "failures";
+    case PictureMode::All: return "all";
+  }
+  return "none";
+}
+
+const char* to_string(PerceptionPreset preset) {
+  switch (preset) {
+    case PerceptionPreset::Perfect: return "perfect";
+    case PerceptionPreset::Paper: return "paper";
+    case PerceptionPreset::Harsh: return "harsh";
+  }
+  return "paper";
+}
+
+uint64_t episode_seed(uint64_t run_seed, const std::string& episode_id) {
+  return mix_seed(run_seed, fnv1a64(episode_id));
+}
+
+std::vector<SimInstance> sim_instances(const sim::Scene& scene) {
+  std::vector<SimInstance> out;
+  out.reserve(scene.instances().size());
+  for (const sim::Instance& inst : scene.instances()) {
+    SimInstance s;
+    s.id = inst.id;
+    s.category = inst.category;
+    if (inst.room_id >= 0 && size_t(inst.room_id) < scene.rooms().size()) s.room_type = scene.room(inst.room_id).type;
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedScene& scene, const EpisodeTask& task,
+                           const std::atomic<bool>* cancel) {
+  const auto t_episode = Clock::now();
+  const sim::ObjectNavEpisode& ep = *task.episode;
+  const uint64_t seed = episode_seed(settings.seed, ep.episode_id);
+
+  // Perception backends on this scene's instances, seeded per episode.
+  const std::vector<SimInstance> instances = sim_instances(scene.scene);
+  const SimulatedSegmenter segmenter(segmenter_config(settings.perception, mix_seed(seed, 1)), instances);
+  const SimulatedImageTextScorer scorer(scorer_config(settings.perception, mix_seed(seed, 2)), instances);
+
+  sim::AgentConfig agent_config = settings.agent;
+  agent_config.noise_seed = mix_seed(seed, 3);
+  sim::Agent agent(*scene.tracer, agent_config);
+  try {
+    agent.reset(ep.start_position, ep.start_yaw_rad);
+  } catch (const InputError& e) {
+    throw InputError("episode " + ep.episode_id + " (" + ep.scene_id + "): start_position: " + e.what());
+  }
+  sim::RgbdCameraConfig camera_config = settings.camera;
+  camera_config.num_threads = 1;
+  sim::RgbdCamera camera(*scene.tracer, camera_config);
+
+  Explorer explorer(settings.explorer, &segmenter, &scorer);
+  explorer.reset(ep.object_category);
+
+  const sim::GoalDistanceField& field = scene.goal_field(ep.object_category);
+  const Vec3 start = agent.state().position;
+  double l_m = distance_to_goal(field, start).value_or(ep.geodesic_distance_m);
+  if (!std::isfinite(l_m)) l_m = ep.geodesic_distance_m;
+
+  // The explorer's world frame: the start pose composed with the odometry.
+  const Pose T_world_start = agent.T_world_base();
+
+  const bool want_video = settings.video;
+  PictureContext picture;
+  picture.goals = task.goals;
+  picture.start_world = start;
+  picture.floor_to_floor_m = settings.floor_to_floor_m;
+  picture.title = "episode " + ep.episode_id + "  " + ep.scene_id + "  target: " + ep.object_category;
+  picture.true_trajectory.push_back(start);
+  std::optional<VideoRecorder> video;
+  if (want_video) {
+    std::error_code ec;
+    fs::create_directories(settings.out_dir / "videos", ec);
+    video.emplace(settings.out_dir / "videos" / (ep.episode_id + ".mp4"), 1.0 / agent_config.control_period_s);
+  }
+
+  EpisodeOutcome outcome;
+  EpisodeTiming& timing = outcome.timing;
+  timing.step_ms.reserve(size_t(settings.metrics.max_steps));
+  sim::RgbdFrame frame;
+  sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
+  ExplorerStopReason stop_reason = ExplorerStopReason::None;
+  for (int step = 0; step < settings.metrics.max_steps; ++step) {
+    if (cancel && cancel->load(std::memory_order_relaxed)) {
+      outcome.cancelled = true;
+      return outcome;
+    }
+    const Pose T_world_camera_true = agent.T_world_camera();
+    const auto t_render = Clock::now();
+    camera.render(T_world_camera_true, frame);
+    timing.render_ms += ms_since(t_render);
+
+    const Pose T_world_base_odom = T_world_start * agent.T_start_base_odometry();
+    const Pose T_base_camera = agent.T_world_base().inverse() * T_world_camera_true;
+    ExplorerObservation obs;
+    obs.rgb = nullptr;  // the simulated backends read the instance ids
+    obs.depth = frame.depth_view();
+    obs.instance_ids = frame.instance_view();
+    obs.K = camera.intrinsics();
+    obs.T_world_base = T_world_base_odom;
+    obs.T_world_camera = T_world_base_odom * T_base_camera;
+    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
+    obs.time_s = step * agent_config.control_period_s;
+    obs.frame_id = uint64_t(step);
+    const ExplorerOutput& out = explorer.step(obs);
+    const ExplorerTimings& t = explorer.timings();
+    timing.step_ms.push_back(t.total_ms);
+    timing.explorer_ms += t.total_ms;
+    timing.perception_ms += t.perception_ms;
+
+    if (video) {
+      const cv::Mat panel = render_floor_panel(explorer, picture, agent.state().position.z());
+      const std::string status = "step " + std::to_string(step) + "  " + to_string(out.action) + "  " +
+                                 to_string(out.phase);
+      video->add(compose_video_frame(frame.rgb.data(), frame.width, frame.height, panel, status));
+    }
+
+    agent.step(to_sim_action(out.action));
+    picture.true_trajectory.push_back(agent.state().position);
+    if (out.action == ExplorerAction::Stop) {
+      stop_reason = out.stop_reason;
+      if (stop_reason == ExplorerStopReason::NoFrontier)
+        end = sim::EpisodeEnd::kNoFrontier;
+      else if (stop_reason == ExplorerStopReason::Stuck)
+        end = sim::EpisodeEnd::kStuck;
+      else
+        end = sim::EpisodeEnd::kStopCalled;
+      break;
+    }
+  }
+
+  const Vec3 end_position = agent.state().position;
+  const std::optional<double> d_end = distance_to_goal(field, end_position);
+  // Off the graph at the end counts as far away for the metrics (never a success).
+  const double d_metric = d_end.value_or(std::numeric_limits<double>::infinity());
+  const sim::EpisodeMetrics m =
+      sim::evaluate_episode(end, d_metric, l_m, agent.path_length_m(), agent.num_steps(), settings.metrics);
+
+  EpisodeRecord& r = outcome.record;
+  r.index = task.index;
+  r.episode_id = ep.episode_id;
+  r.scene_id = ep.scene_id;
+  r.object_category = ep.object_category;
+  r.method = settings.method_label;
+  r.perception = to_string(settings.perception);
+  r.seed = settings.seed;
+  r.success = m.success;
+  r.spl = m.spl;
+  r.soft_spl = std::isfinite(m.soft_spl) ? m.soft_spl : 0.0;
+  r.distance_to_goal_m = d_end;
+  r.geodesic_distance_m = l_m;
+  r.path_length_m = m.path_length_m;
+  r.steps = m.steps;
+  r.failure = failure_name(m.failure);
+  r.stop_reason = stop_reason_name(stop_reason);
+  r.cross_floor = ep.cross_floor();
+  r.direction = ep.goal_floor > ep.start_floor ? "up" : ep.goal_floor < ep.start_floor ? "down" : "none";
+  r.start_floor = ep.start_floor;
+  r.goal_floor = ep.goal_floor;
+  r.end_floor = floor_of(end_position.z(), settings.floor_to_floor_m);
+
+  if (video) video->close();
+  const bool want_picture = settings.pictures == PictureMode::All ||
+                            (settings.pictures == PictureMode::Failures && !r.success);
+  if (want_picture) {
+    picture.end_world = end_position;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%s  %s  %s  %s  steps %d  SPL %.3f  DTG %s m  path %.2f m  l %.2f m",
+                  r.method.c_str(), r.perception.c_str(), r.success ? "SUCCESS" : "FAILURE", r.failure.c_str(),
+                  r.steps, r.spl, d_end ? std::to_string(round_to(*d_end, 2)).substr(0, 5).c_str() : "inf",
+                  r.path_length_m, l_m);
+    picture.subtitle = buf;
+    std::error_code ec;
+    fs::create_directories(settings.out_dir / "pictures", ec);
+    write_png(settings.out_dir / "pictures" / (ep.episode_id + ".png"), render_episode_picture(explorer, picture));
+  }
+
+  timing.index = task.index;
+  timing.episode_id = ep.episode_id;
+  timing.steps = r.steps;
+  std::vector<double> sorted = timing.step_ms;
+  timing.step_p50_ms = percentile(sorted, 0.50);
+  timing.step_p95_ms = percentile(sorted, 0.95);
+  timing.wall_s = ms_since(t_episode) / 1000.0;
+  return outcome;
+}
+
+}  // namespace travexplorer::simapp

@@ -1,0 +1,589 @@
+#include "runner.hpp"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "common.hpp"
+#include "results.hpp"
+#include "summary.hpp"
+#include "travexplorer/core/error.hpp"
+#include "travexplorer/sim/benchmark_set.hpp"
+
+namespace fs = std::filesystem;
+using ojson = nlohmann::ordered_json;
+
+namespace travexplorer::simapp {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr const char* kResults = "results.jsonl";
+constexpr const char* kTimings = "timings.jsonl";
+constexpr const char* kJournal = "journal.jsonl";
+constexpr const char* kRunJson = "run.json";
+
+/// run.json keys that must agree for --resume and merge (merge ignores "shard").
+const std::vector<std::string>& identity_keys() {
+  static const std::vector<std::string> keys{"method",     "ablations", "perception",    "seed",       "max_steps",
+                                             "success_distance_m", "realtime", "shard", "episodes_hash", "config_hash"};
+  return keys;
+}
+
+std::atomic<int> g_interrupts{0};
+extern "C" void on_sigint(int) { g_interrupts.fetch_add(1); }
+
+PerceptionPreset parse_perception(const std::string& name) {
+  if (name == "perfect") return PerceptionPreset::Perfect;
+  if (name == "paper") return PerceptionPreset::Paper;
+  if (name == "harsh") return PerceptionPreset::Harsh;
+  throw InputError("--perception: unknown preset \"" + name + "\" (known: perfect, paper, harsh)");
+}
+
+std::string join(const std::vector<std::string>& items, const std::string& sep) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
+  return out;
+}
+
+template <typename Range>
+std::vector<std::string> to_strings(const Range& r) {
+  std::vector<std::string> out;
+  for (const auto& s : r) out.emplace_back(s);
+  return out;
+}
+
+/// One line appended and flushed; throws on a write error (disk full).
+void append_line(std::FILE* f, const std::string& line, const fs::path& path) {
+  std::string bytes = line;
+  bytes.push_back('\n');
+  if (std::fwrite(bytes.data(), 1, bytes.size(), f) != bytes.size() || std::fflush(f) != 0)
+    throw std::runtime_error(path.string() + ": write failed");
+}
+
+struct FileCloser {
+  void operator()(std::FILE* f) const {
+    if (f) std::fclose(f);
+  }
+};
+using File = std::unique_ptr<std::FILE, FileCloser>;
+
+File open_append(const fs::path& path) {
+  File f(std::fopen(path.string().c_str(), "ab"));
+  if (!f) throw InputError(path.string() + ": cannot open for appending");
+  return f;
+}
+
+/// Running totals and the progress display.
+class Progress {
+ public:
+  Progress(size_t total, bool quiet) : total_(total), quiet_(quiet), tty_(::isatty(::fileno(stdout)) != 0) {}
+  void add_prior(const EpisodeRecord& r) {
+    ++done_;
+    success_ += r.success;
+    spl_ += r.spl;
+  }
+  void add(const EpisodeRecord& r, double wall_s) {
+    add_prior(r);
+    ++finished_now_;
+    if (quiet_) return;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    const double eta = finished_now_ ? elapsed / double(finished_now_) * double(total_ - std::min(total_, done_)) : 0;
+    const double sr = done_ ? 100.0 * success_ / double(done_) : 0;
+    const double spl = done_ ? 100.0 * spl_ / double(done_) : 0;
+    if (tty_) {
+      const int width = 28;
+      const int filled = total_ ? int(double(width) * double(done_) / double(total_)) : width;
+      std::string bar(size_t(std::min(filled, width)), '=');
+      if (filled < width) bar += '>' + std::string(size_t(width - filled - 1), ' ');
+      std::printf("\r[%s] %zu/%zu  SR %5.1f%%  SPL %5.1f%%  ETA %-8s", bar.c_str(), done_, total_, sr, spl,
+                  format_duration(eta).c_str());
+      if (done_ >= total_) std::printf("\n");
+    } else {
+      std::printf("[%zu/%zu] episode %s %s %s: %s%s spl=%.3f steps=%d (%.1f s) | SR %.1f%% SPL %.1f%% ETA %s\n",
+                  done_, total_, r.episode_id.c_str(), r.scene_id.c_str(), r.object_category.c_str(),
+                  r.success ? "success" : "failure", r.success ? "" : (" (" + r.failure + ")").c_str(), r.spl,
+                  r.steps, wall_s, sr, spl, format_duration(eta).c_str());
+    }
+    std::fflush(stdout);
+  }
+  void finish_line() {
+    if (!quiet_ && tty_ && done_ < total_) std::printf("\n");
+  }
+
+ private:
+  size_t total_;
+  bool quiet_, tty_;
+  size_t done_ = 0, finished_now_ = 0;
+  double success_ = 0, spl_ = 0;
+  Clock::time_point start_ = Clock::now();
+};
+
+/// Writes results.jsonl in episode order: finished episodes wait in a buffer
+/// until every earlier pending episode is written, so the file is always a
+/// prefix of the final one. journal.jsonl and timings.jsonl get every
+/// episode as soon as it finishes.
+class ResultSink {
+ public:
+  ResultSink(const fs::path& dir, std::vector<int64_t> order, Progress& progress)
+      : dir_(dir),
+        results_(open_append(dir / kResults)),
+        timings_(open_append(dir / kTimings)),
+        journal_(open_append(dir / kJournal)),
+        order_(std::move(order)),
+        progress_(progress) {}
+
+  /// An episode finished earlier whose line is reused (journal).
+  void preload(int64_t index, const std::string& line, const EpisodeRecord& record) {
+    std::lock_guard lock(mutex_);
+    buffered_[index] = line;
+    progress_.add_prior(record);
+    drain();
+  }
+
+  void finished(const EpisodeOutcome& o) {
+    std::lock_guard lock(mutex_);
+    const std::string line = to_json_line(o.record);
+    append_line(timings_.get(), to_json_line(o.timing), dir_ / kTimings);
+    append_line(journal_.get(), line, dir_ / kJournal);
+    buffered_[o.record.index] = line;
+    drain();
+    progress_.add(o.record, o.timing.wall_s);
+  }
+
+  [[nodiscard]] size_t written() const { return next_; }
+
+ private:
+  void drain() {
+    while (next_ < order_.size()) {
+      const auto it = buffered_.find(order_[next_]);
+      if (it == buffered_.end()) break;
+      append_line(results_.get(), it->second, dir_ / kResults);
+      buffered_.erase(it);
+      ++next_;
+    }
+  }
+
+  fs::path dir_;
+  File results_, timings_, journal_;
+  std::vector<int64_t> order_;
+  size_t next_ = 0;
+  std::map<int64_t, std::string> buffered_;
+  Progress& progress_;
+  std::mutex mutex_;
+};
+
+fs::path default_out_dir(const std::string& label, const std::string& perception) {
+  const fs::path base = fs::path("results") / (label + "-" + perception);
+  std::error_code ec;
+  for (int i = 1;; ++i) {
+    const fs::path p = i == 1 ? base : fs::path(base.string() + "-" + std::to_string(i));
+    if (!fs::exists(p / kResults, ec) && !fs::exists(p / kRunJson, ec)) return p;
+  }
+}
+
+nlohmann::json read_json_file(const fs::path& path) {
+  const std::string text = read_file(path);
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path.string() + ": malformed JSON (" + std::string(e.what()) + ")");
+  }
+}
+
+RunDescription description_from_run_json(const nlohmann::json& run, size_t expected) {
+  RunDescription d;
+  d.method_label = run.value("method_label", "");
+  d.method = run.value("method", "");
+  d.ablations = run.value("ablations", std::vector<std::string>{});
+  d.perception = run.value("perception", "");
+  d.seed = run.value("seed", uint64_t(0));
+  d.max_steps = run.value("max_steps", 500);
+  d.success_distance_m = run.value("success_distance_m", 0.2);
+  d.episodes_hash = run.value("episodes_hash", "");
+  d.config_hash = run.value("config_hash", "");
+  d.episodes_expected = expected;
+  return d;
+}
+
+void write_summary_files(const fs::path& dir, const ojson& summary) {
+  write_file_atomic(dir / "summary.json", summary.dump(2) + "\n");
+  write_file_atomic(dir / "summary.md", summary_markdown(summary));
+}
+
+}  // namespace
+
+void parse_shard(const std::string& text, int& index, int& count) {
+  const size_t slash = text.find('/');
+  bool ok = slash != std::string::npos && slash > 0 && slash + 1 < text.size();
+  long k = 0, n = 0;
+  if (ok) {
+    try {
+      size_t a = 0, b = 0;
+      k = std::stol(text.substr(0, slash), &a);
+      n = std::stol(text.substr(slash + 1), &b);
+      ok = a == slash && b == text.size() - slash - 1;
+    } catch (...) {
+      ok = false;
+    }
+  }
+  if (!ok || n < 1 || k < 0 || k >= n)
+    throw InputError("--shard: expected K/N with 0 <= K < N (got \"" + text + "\")");
+  index = int(k);
+  count = int(n);
+}
+
+RunReport run_benchmark(const RunOptions& opt) {
+  // ---- Inputs (all checked before anything is written). ----
+  fs::path episodes_path = opt.episodes_path;
+  if (episodes_path.empty()) {
+    const fs::path data = find_data_dir();
+    if (data.empty()) {
+      std::string tried;
+      for (const fs::path& p : data_dir_candidates()) tried += "\n  " + p.string();
+      throw InputError("the bundled benchmark (benchmark/default/episodes.json.gz) was not found; tried:" + tried +
+                       "\nset TRAVEXPLORER_DATA_DIR or pass --episodes FILE");
+    }
+    episodes_path = data / "benchmark" / "default" / "episodes.json.gz";
+  }
+  std::error_code ec;
+  if (!fs::is_regular_file(episodes_path, ec)) throw InputError(episodes_path.string() + ": episode file not found");
+  fs::path scenes_dir = opt.scenes_dir;
+  if (scenes_dir.empty()) {
+    const fs::path beside = episodes_path.parent_path() / "scenes";
+    scenes_dir = fs::is_directory(beside, ec) ? beside : episodes_path.parent_path();
+    if (scenes_dir.empty()) scenes_dir = ".";
+  } else if (!fs::is_directory(scenes_dir, ec)) {
+    throw InputError(scenes_dir.string() + ": --scenes-dir: not a directory");
+  }
+
+  if (opt.jobs < 0) throw InputError("--jobs: must be >= 1 (got " + std::to_string(opt.jobs) + ")");
+  if (opt.max_steps < 1) throw InputError("--max-steps: must be >= 1 (got " + std::to_string(opt.max_steps) + ")");
+  const PerceptionPreset perception = parse_perception(opt.perception);
+  const auto methods = to_strings(explorer_methods());
+  if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
+    throw InputError("--method: unknown method \"" + opt.method + "\" (known: " + join(methods, ", ") + ")");
+  const auto known_ablations = to_strings(explorer_ablations());
+  std::vector<std::string> ablations;  // canonical order, no duplicates
+  for (const std::string& a : opt.ablations)
+    if (std::find(known_ablations.begin(), known_ablations.end(), a) == known_ablations.end())
+      throw InputError("--" + a + ": unknown ablation (known: " + join(known_ablations, ", ") + ")");
+  for (const std::string& a : known_ablations)
+    if (std::find(opt.ablations.begin(), opt.ablations.end(), a) != opt.ablations.end()) ablations.push_back(a);
+
+  ExplorerConfig config = opt.config_path.empty() ? ExplorerConfig{} : load_explorer_config(opt.config_path);
+  apply_method(config, opt.method);
+  for (const std::string& a : ablations) apply_ablation(config, a);
+  if (!opt.realtime) config.tour.atsp.time_limit_s = 1.0e6;  // trials bound the solver, not the clock
+  if (Validation issue = config.validate())
+    throw InputError((opt.config_path.empty() ? std::string("explorer config") : opt.config_path) + ": " +
+                     issue->what());
+  std::string label = opt.method;
+  for (const std::string& a : ablations) label += "+" + a;
+  const std::string config_yaml = to_yaml(config);
+
+  const std::string episodes_bytes = read_file(episodes_path);
+  const sim::ObjectNavDataset dataset = sim::read_objectnav_dataset(episodes_path.string());
+  if (dataset.episodes.empty()) throw InputError(episodes_path.string() + ": episodes: no episodes");
+  {
+    std::set<std::string> ids, scenes_checked;
+    for (size_t i = 0; i < dataset.episodes.size(); ++i) {
+      const sim::ObjectNavEpisode& ep = dataset.episodes[i];
+      const std::string where = episodes_path.string() + ": episodes[" + std::to_string(i) + "]";
+      if (ep.episode_id.empty()) throw InputError(where + ".episode_id: empty");
+      if (!ids.insert(ep.episode_id).second)
+        throw InputError(where + ".episode_id: duplicate id \"" + ep.episode_id + "\"");
+      if (ep.object_category.empty()) throw InputError(where + ".object_category: empty");
+      try {
+        const auto& goals = sim::episode_goals(dataset, ep);
+        if (goals.empty())
+          throw InputError("no goals for category \"" + ep.object_category + "\" in " + ep.scene_id);
+      } catch (const InputError& e) {
+        throw InputError(where + ".object_category: " + e.what());
+      }
+      if (scenes_checked.insert(ep.scene_id).second) {
+        const fs::path scene = sim::resolve_scene_path(ep.scene_id, scenes_dir.string());
+        if (!fs::is_regular_file(scene, ec))
+          throw InputError(where + ".scene_id: scene file " + scene.string() + " not found (scenes dir " +
+                           scenes_dir.string() + ")");
+      }
+    }
+  }
+
+  // Episode selection: shard, then limit.
+  std::vector<int64_t> selected;
+  for (size_t i = 0; i < dataset.episodes.size(); ++i)
+    if (int(i % size_t(opt.shard_count)) == opt.shard_index) selected.push_back(int64_t(i));
+  if (opt.limit >= 0 && size_t(opt.limit) < selected.size()) selected.resize(size_t(opt.limit));
+
+  // ---- Output directory. ----
+  const fs::path out = opt.out_dir.empty() ? default_out_dir(label, opt.perception) : fs::path(opt.out_dir);
+  fs::create_directories(out, ec);
+  if (!fs::is_directory(out, ec)) throw InputError(out.string() + ": --out: cannot create the output directory");
+  if (::access(out.c_str(), W_OK) != 0) throw InputError(out.string() + ": --out: directory is not writable");
+
+  ojson run;
+  run["tool"] = "travexplorer-sim";
+  run["episodes_file"] = fs::absolute(episodes_path).lexically_normal().string();
+  run["episodes_hash"] = hex64(fnv1a64(episodes_bytes));
+  run["scenes_dir"] = fs::absolute(scenes_dir).lexically_normal().string();
+  run["config_file"] = opt.config_path.empty() ? "" : fs::absolute(opt.config_path).lexically_normal().string();
+  run["config_hash"] = hex64(fnv1a64(config_yaml));
+  run["method"] = opt.method;
+  run["ablations"] = ablations;
+  run["method_label"] = label;
+  run["perception"] = opt.perception;
+  run["seed"] = opt.seed;
+  run["max_steps"] = opt.max_steps;
+  run["success_distance_m"] = sim::MetricsConfig{}.success_distance_m;
+  run["realtime"] = opt.realtime;
+  run["shard"] = std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count);
+  run["episodes_total"] = dataset.episodes.size();
+  run["episodes_selected"] = selected.size();
+  run["limit"] = opt.limit;
+
+  const bool has_results = fs::exists(out / kResults, ec) || fs::exists(out / kJournal, ec);
+  if (has_results && !opt.resume && !opt.force)
+    throw InputError((out / kResults).string() +
+                     ": the output directory already holds results; pass --resume to continue that run, "
+                     "--force to start over, or another --out");
+  if (opt.resume && fs::exists(out / kRunJson, ec)) {
+    const nlohmann::json before = read_json_file(out / kRunJson);
+    for (const std::string& key : identity_keys()) {
+      const nlohmann::json was = before.contains(key) ? before[key] : nlohmann::json();
+      const nlohmann::json now = nlohmann::json::parse(run[key].dump());
+      if (was != now)
+        throw InputError((out / kRunJson).string() + ": " + key + ": the run in this directory used " + was.dump() +
+                         ", this one " + now.dump() + "; --resume needs the same parameters (or use another --out)");
+    }
+  } else if (opt.resume && has_results) {
+    throw InputError((out / kRunJson).string() + ": missing; cannot check that --resume continues the same run");
+  }
+  if (opt.force && !opt.resume) {
+    for (const char* name : {kResults, kTimings, kJournal, "summary.json", "summary.md"}) fs::remove(out / name, ec);
+  }
+  write_file_atomic(out / kRunJson, run.dump(2) + "\n");
+  write_file_atomic(out / "config.yaml", config_yaml);
+
+  // ---- Resume: what is already finished. ----
+  std::map<std::string, int64_t> index_of_id;
+  for (size_t i = 0; i < dataset.episodes.size(); ++i) index_of_id[dataset.episodes[i].episode_id] = int64_t(i);
+  std::set<int64_t> done;
+  std::vector<EpisodeRecord> prior;
+  if (opt.resume) {
+    prior = read_results(out / kResults, /*truncate_partial=*/true);
+    for (const EpisodeRecord& r : prior) {
+      const auto it = index_of_id.find(r.episode_id);
+      if (it == index_of_id.end() || it->second != r.index)
+        throw InputError((out / kResults).string() + ": episode " + r.episode_id +
+                         " is not episode " + std::to_string(r.index) + " of " + episodes_path.string());
+      done.insert(r.index);
+    }
+  }
+  std::vector<int64_t> pending;
+  for (int64_t i : selected)
+    if (!done.count(i)) pending.push_back(i);
+
+  Progress progress(selected.size(), opt.quiet);
+  for (const EpisodeRecord& r : prior)
+    if (std::binary_search(selected.begin(), selected.end(), r.index)) progress.add_prior(r);
+  ResultSink sink(out, pending, progress);
+
+  RunReport report;
+  report.out_dir = out;
+  report.episodes_selected = selected.size();
+  report.episodes_reused = selected.size() - pending.size();
+
+  std::vector<EpisodeTask> tasks;
+  {
+    const std::map<std::string, std::string> journal =
+        opt.resume ? read_journal(out / kJournal) : std::map<std::string, std::string>{};
+    for (int64_t i : pending) {
+      const sim::ObjectNavEpisode& ep = dataset.episodes[size_t(i)];
+      const auto it = journal.find(ep.episode_id);
+      if (it != journal.end()) {
+        const EpisodeRecord r = parse_record(it->second, (out / kJournal).string());
+        if (r.index == i) {
+          sink.preload(i, it->second, r);
+          ++report.episodes_reused;
+          continue;
+        }
+      }
+      tasks.push_back({i, &ep, &sim::episode_goals(dataset, ep)});
+    }
+  }
+
+  // ---- Episodes on worker threads. ----
+  EpisodeSettings settings;
+  settings.explorer = config;
+  settings.method_label = label;
+  settings.perception = perception;
+  settings.seed = opt.seed;
+  settings.metrics.max_steps = opt.max_steps;
+  settings.pictures = opt.pictures;
+  settings.video = opt.video;
+  settings.out_dir = out;
+  sim::SceneCacheConfig cache_config;
+  cache_config.scenes_dir = scenes_dir.string();
+  cache_config.agent = settings.agent;
+  settings.floor_to_floor_m = cache_config.import.floor_to_floor_m;
+  sim::SceneCache cache(&dataset, cache_config);
+
+  const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = std::max(1, std::min(opt.jobs > 0 ? opt.jobs : hw, int(std::max<size_t>(1, tasks.size()))));
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop_picking{false}, cancel{false};
+  std::atomic<size_t> ran{0};
+  std::mutex error_mutex;
+  std::exception_ptr first_error;
+  g_interrupts.store(0);
+  auto* previous_handler = std::signal(SIGINT, on_sigint);
+
+  auto worker = [&] {
+    while (!stop_picking.load()) {
+      const size_t t = next.fetch_add(1);
+      if (t >= tasks.size()) break;
+      try {
+        const sim::LoadedScene& scene = cache.get(tasks[t].episode->scene_id);
+        const EpisodeOutcome o = run_episode(settings, scene, tasks[t], &cancel);
+        if (o.cancelled) break;
+        sink.finished(o);
+        ran.fetch_add(1);
+      } catch (...) {
+        std::lock_guard lock(error_mutex);
+        if (!first_error) first_error = std::current_exception();
+        stop_picking.store(true);
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int i = 0; i < jobs; ++i) threads.emplace_back(worker);
+  // Ctrl-C once: finish the running episodes; twice: abandon them.
+  std::atomic<bool> all_done{false};
+  std::thread watcher([&] {
+    while (!all_done.load()) {
+      const int n = g_interrupts.load();
+      if (n >= 1) stop_picking.store(true);
+      if (n >= 2) cancel.store(true);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  });
+  for (std::thread& th : threads) th.join();
+  all_done.store(true);
+  watcher.join();
+  std::signal(SIGINT, previous_handler);
+  progress.finish_line();
+  report.episodes_run = ran.load();
+  report.interrupted = g_interrupts.load() > 0;
+
+  // ---- Summary from the files (the same whether resumed, merged or not). ----
+  const std::vector<EpisodeRecord> records = read_results(out / kResults);
+  const auto timings = read_timings(out / kTimings);
+  report.summary = make_summary(records, timings, description_from_run_json(run, selected.size()));
+  write_summary_files(out, report.summary);
+  if (first_error) std::rethrow_exception(first_error);
+  if (report.summary.value("complete", false) && sink.written() == pending.size()) fs::remove(out / kJournal, ec);
+  return report;
+}
+
+ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) {
+  if (dirs.empty()) throw InputError("merge: no result directories given");
+  nlohmann::json first_run;
+  std::map<int64_t, std::pair<std::string, EpisodeRecord>> by_index;  // line, record
+  std::map<std::string, EpisodeTiming> timings;
+  size_t expected = 0;
+  std::set<std::string> shards;
+  for (const fs::path& dir : dirs) {
+    const nlohmann::json run = read_json_file(dir / kRunJson);
+    if (first_run.is_null()) {
+      first_run = run;
+    } else {
+      for (const std::string& key : identity_keys()) {
+        if (key == "shard") continue;
+        if (run.value(key, nlohmann::json()) != first_run.value(key, nlohmann::json()))
+          throw InputError((dir / kRunJson).string() + ": " + key + ": differs from " +
+                           (dirs.front() / kRunJson).string() + " (" + run.value(key, nlohmann::json()).dump() +
+                           " vs " + first_run.value(key, nlohmann::json()).dump() + "); only shards of one run merge");
+      }
+    }
+    const std::string shard = run.value("shard", "0/1");
+    if (!shards.insert(shard).second)
+      throw InputError((dir / kRunJson).string() + ": shard: " + shard + " given twice");
+    expected += run.value("episodes_selected", size_t(0));
+    for (const EpisodeRecord& r : read_results(dir / kResults)) {
+      const std::string line = to_json_line(r);
+      const auto [it, inserted] = by_index.emplace(r.index, std::make_pair(line, r));
+      if (!inserted && it->second.first != line)
+        throw InputError((dir / kResults).string() + ": episode " + r.episode_id + " disagrees with another directory");
+    }
+    for (auto& [id, t] : read_timings(dir / kTimings)) timings[id] = t;
+  }
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir.string() + ": --out: cannot create the output directory");
+  std::string results, timing_lines;
+  std::vector<EpisodeRecord> records;
+  for (const auto& [index, entry] : by_index) {
+    results += entry.first + "\n";
+    records.push_back(entry.second);
+    if (const auto it = timings.find(entry.second.episode_id); it != timings.end())
+      timing_lines += to_json_line(it->second) + "\n";
+  }
+  ojson run = first_run;
+  run["shard"] = "0/1";
+  run["merged_from"] = nlohmann::json::array();
+  for (const fs::path& d : dirs) run["merged_from"].push_back(fs::absolute(d).lexically_normal().string());
+  run["episodes_selected"] = expected;
+  write_file_atomic(out_dir / kRunJson, run.dump(2) + "\n");
+  write_file_atomic(out_dir / kResults, results);
+  write_file_atomic(out_dir / kTimings, timing_lines);
+  const ojson summary = make_summary(records, timings, description_from_run_json(first_run, expected));
+  write_summary_files(out_dir, summary);
+  return summary;
+}
+
+std::string compare_results(const std::vector<fs::path>& dirs) {
+  if (dirs.empty()) throw InputError("compare: no result directories given");
+  std::vector<CompareRow> rows;
+  for (const fs::path& dir : dirs) {
+    CompareRow row;
+    row.name = fs::path(dir).lexically_normal().filename().string();
+    if (row.name.empty() || row.name == ".") row.name = fs::path(dir).lexically_normal().parent_path().filename().string();
+    row.summary = read_json_file(dir / "summary.json");
+    if (!row.summary.is_object() || !row.summary.contains("success_rate"))
+      throw InputError((dir / "summary.json").string() + ": success_rate: missing field");
+    rows.push_back(std::move(row));
+  }
+  return compare_markdown(rows);
+}
+
+size_t generate_set(const GenerateOptions& o) {
+  if (o.out_dir.empty()) throw InputError("generate: --out: required");
+  if (o.buildings < 1) throw InputError("--buildings: must be >= 1 (got " + std::to_string(o.buildings) + ")");
+  const fs::path out = o.out_dir;
+  std::error_code ec;
+  if (fs::exists(out / "episodes.json.gz", ec) && !o.force)
+    throw InputError((out / "episodes.json.gz").string() + ": exists; pass --force to regenerate");
+  sim::BenchmarkSetConfig config;
+  for (int i = 0; i < o.buildings; ++i) config.building_seeds.push_back(o.first_building_seed + uint64_t(i));
+  config.episodes_per_building = o.episodes_per_building;
+  config.cross_floor_fraction = o.cross_floor_fraction;
+  config.building.num_floors = o.floors;
+  config.scene_prefix = o.prefix;
+  if (Validation issue = config.validate()) throw ConfigError(*issue);
+  fs::create_directories(out / "scenes", ec);
+  if (!fs::is_directory(out / "scenes", ec)) throw InputError(out.string() + ": --out: cannot create the directory");
+  const sim::ObjectNavDataset dataset = sim::generate_benchmark_set(config, (out / "scenes").string(), o.seed);
+  sim::write_objectnav_dataset((out / "episodes.json.gz").string(), dataset);
+  return dataset.episodes.size();
+}
+
+}  // namespace travexplorer::simapp

@@ -1,0 +1,227 @@
+#include "summary.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "common.hpp"
+
+using ojson = nlohmann::ordered_json;
+
+namespace travexplorer::simapp {
+namespace {
+
+constexpr int kDigits = 6;
+
+ojson number_or_null(double sum, size_t n) {
+  if (n == 0) return nullptr;
+  return round_to(sum / double(n), kDigits);
+}
+
+/// Metrics of one split (records in index order).
+ojson split_stats(const std::vector<const EpisodeRecord*>& rs) {
+  double success = 0, spl = 0, soft = 0, dtg = 0, steps = 0;
+  size_t n_dtg = 0;
+  double fp = 0, so = 0, nf = 0, st = 0;
+  for (const EpisodeRecord* r : rs) {
+    success += r->success ? 1 : 0;
+    spl += r->spl;
+    soft += r->soft_spl;
+    if (r->distance_to_goal_m) {
+      dtg += *r->distance_to_goal_m;
+      ++n_dtg;
+    }
+    steps += r->steps;
+    fp += r->failure == "false_positive";
+    so += r->failure == "step_out";
+    nf += r->failure == "no_frontier";
+    st += r->failure == "stuck";
+  }
+  const size_t n = rs.size();
+  ojson j;
+  j["episodes"] = n;
+  j["success_rate"] = number_or_null(success, n);
+  j["spl"] = number_or_null(spl, n);
+  j["soft_spl"] = number_or_null(soft, n);
+  j["distance_to_goal"] = number_or_null(dtg, n_dtg);
+  j["mean_steps"] = number_or_null(steps, n);
+  ojson f;
+  f["false_positive"] = number_or_null(fp, n);
+  f["step_out"] = number_or_null(so, n);
+  f["no_frontier"] = number_or_null(nf, n);
+  f["stuck"] = number_or_null(st, n);
+  j["failures"] = std::move(f);
+  return j;
+}
+
+std::string pct(const nlohmann::json& v) {
+  if (!v.is_number()) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", 100.0 * v.get<double>());
+  return buf;
+}
+
+std::string fixed(const nlohmann::json& v, int digits) {
+  if (!v.is_number()) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v.get<double>());
+  return buf;
+}
+
+const nlohmann::json& at_path(const nlohmann::json& j, std::initializer_list<const char*> keys) {
+  static const nlohmann::json null_value;
+  const nlohmann::json* cur = &j;
+  for (const char* k : keys) {
+    if (!cur->is_object()) return null_value;
+    const auto it = cur->find(k);
+    if (it == cur->end()) return null_value;
+    cur = &*it;
+  }
+  return *cur;
+}
+
+std::string text_or(const nlohmann::json& v, const std::string& fallback) {
+  return v.is_string() ? v.get<std::string>() : fallback;
+}
+
+}  // namespace
+
+ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::string, EpisodeTiming>& timings,
+                   const RunDescription& run) {
+  std::sort(records.begin(), records.end(), [](const EpisodeRecord& a, const EpisodeRecord& b) {
+    return a.index != b.index ? a.index < b.index : a.episode_id < b.episode_id;
+  });
+  std::vector<const EpisodeRecord*> all, single, cross, up, down;
+  for (const EpisodeRecord& r : records) {
+    all.push_back(&r);
+    (r.cross_floor ? cross : single).push_back(&r);
+    if (r.direction == "up") up.push_back(&r);
+    if (r.direction == "down") down.push_back(&r);
+  }
+  ojson s = split_stats(all);
+  const ojson failures = s["failures"];
+  s.erase("failures");
+  ojson by_floor;
+  by_floor["single"] = split_stats(single);
+  by_floor["cross"] = split_stats(cross);
+  by_floor["cross_up"] = split_stats(up);
+  by_floor["cross_down"] = split_stats(down);
+  s["by_floor"] = std::move(by_floor);
+  s["failures"] = failures;
+
+  std::vector<double> steps_ms;
+  double wall_sum = 0, wall_max = 0, render = 0, perception = 0, explorer = 0;
+  size_t timed = 0, timed_steps = 0;
+  for (const EpisodeRecord* r : all) {
+    const auto it = timings.find(r->episode_id);
+    if (it == timings.end()) continue;
+    const EpisodeTiming& t = it->second;
+    steps_ms.insert(steps_ms.end(), t.step_ms.begin(), t.step_ms.end());
+    wall_sum += t.wall_s;
+    wall_max = std::max(wall_max, t.wall_s);
+    render += t.render_ms;
+    perception += t.perception_ms;
+    explorer += t.explorer_ms;
+    timed_steps += t.step_ms.size();
+    ++timed;
+  }
+  double mean_ms = 0, max_ms = 0;
+  for (double v : steps_ms) {
+    mean_ms += v;
+    max_ms = std::max(max_ms, v);
+  }
+  ojson step_ms;
+  step_ms["p50"] = round_to(percentile(steps_ms, 0.50), 3);
+  step_ms["p95"] = round_to(percentile(steps_ms, 0.95), 3);
+  step_ms["p99"] = round_to(percentile(steps_ms, 0.99), 3);
+  step_ms["mean"] = steps_ms.empty() ? 0.0 : round_to(mean_ms / double(steps_ms.size()), 3);
+  step_ms["max"] = round_to(max_ms, 3);
+  step_ms["steps"] = steps_ms.size();
+  s["step_ms"] = std::move(step_ms);
+
+  s["episodes_expected"] = run.episodes_expected;
+  s["complete"] = records.size() >= run.episodes_expected;
+  ojson r;
+  r["method"] = run.method_label;
+  r["base_method"] = run.method;
+  r["ablations"] = run.ablations;
+  r["perception"] = run.perception;
+  r["seed"] = run.seed;
+  r["max_steps"] = run.max_steps;
+  r["success_distance_m"] = run.success_distance_m;
+  r["episodes_hash"] = run.episodes_hash;
+  r["config_hash"] = run.config_hash;
+  s["run"] = std::move(r);
+
+  ojson timing;
+  timing["episodes_timed"] = timed;
+  timing["episode_wall_s_mean"] = timed ? round_to(wall_sum / double(timed), 3) : 0.0;
+  timing["episode_wall_s_max"] = round_to(wall_max, 3);
+  timing["render_ms_per_step"] = timed_steps ? round_to(render / double(timed_steps), 3) : 0.0;
+  timing["perception_ms_per_step"] = timed_steps ? round_to(perception / double(timed_steps), 3) : 0.0;
+  timing["explorer_ms_per_step"] = timed_steps ? round_to(explorer / double(timed_steps), 3) : 0.0;
+  s["timing"] = std::move(timing);
+  return s;
+}
+
+std::string summary_markdown(const ojson& s) {
+  std::string md;
+  const std::string method = text_or(at_path(s, {"run", "method"}), "?");
+  const std::string perception = text_or(at_path(s, {"run", "perception"}), "?");
+  md += "# travexplorer-sim: " + method + ", " + perception + " perception\n\n";
+  md += "| Split | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | Mean steps |\n";
+  md += "|---|---:|---:|---:|---:|---:|---:|\n";
+  auto row = [&](const std::string& name, const nlohmann::json& j) {
+    md += "| " + name + " | " + std::to_string(j.value("episodes", 0)) + " | " + pct(at_path(j, {"success_rate"})) +
+          " | " + pct(at_path(j, {"spl"})) + " | " + pct(at_path(j, {"soft_spl"})) + " | " +
+          fixed(at_path(j, {"distance_to_goal"}), 2) + " | " + fixed(at_path(j, {"mean_steps"}), 1) + " |\n";
+  };
+  row("all", s);
+  row("single-floor", at_path(s, {"by_floor", "single"}));
+  row("cross-floor", at_path(s, {"by_floor", "cross"}));
+  row("cross-floor up", at_path(s, {"by_floor", "cross_up"}));
+  row("cross-floor down", at_path(s, {"by_floor", "cross_down"}));
+  md += "\nFailures (% of all episodes): false positive " + pct(at_path(s, {"failures", "false_positive"})) +
+        ", step out " + pct(at_path(s, {"failures", "step_out"})) + ", no frontier " +
+        pct(at_path(s, {"failures", "no_frontier"})) + ", stuck " + pct(at_path(s, {"failures", "stuck"})) + ".\n";
+  md += "\nExplorer step latency (everything but rendering and perception): p50 " +
+        fixed(at_path(s, {"step_ms", "p50"}), 2) + " ms, p95 " + fixed(at_path(s, {"step_ms", "p95"}), 2) +
+        " ms, max " + fixed(at_path(s, {"step_ms", "max"}), 1) + " ms over " +
+        std::to_string(at_path(s, {"step_ms", "steps"}).is_number() ? at_path(s, {"step_ms", "steps"}).get<size_t>() : 0) +
+        " steps. Episode wall time mean " + fixed(at_path(s, {"timing", "episode_wall_s_mean"}), 1) + " s.\n";
+  if (!at_path(s, {"complete"}).is_boolean() || !at_path(s, {"complete"}).get<bool>())
+    md += "\n**Incomplete**: " + std::to_string(s.value("episodes", 0)) + " of " +
+          std::to_string(s.value("episodes_expected", 0)) + " episodes.\n";
+  return md;
+}
+
+std::string compare_markdown(const std::vector<CompareRow>& rows) {
+  std::string md;
+  md += "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
+        "SR cross (%) | Mean steps | Step p50 / p95 (ms) |\n";
+  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  for (const CompareRow& r : rows) {
+    const nlohmann::json& s = r.summary;
+    md += "| " + r.name + " | " + text_or(at_path(s, {"run", "method"}), "?") + " | " +
+          text_or(at_path(s, {"run", "perception"}), "?") + " | " + std::to_string(s.value("episodes", 0)) +
+          (s.value("complete", true) ? "" : "*") + " | " + pct(at_path(s, {"success_rate"})) + " | " +
+          pct(at_path(s, {"spl"})) + " | " + pct(at_path(s, {"soft_spl"})) + " | " +
+          fixed(at_path(s, {"distance_to_goal"}), 2) + " | " + pct(at_path(s, {"by_floor", "single", "success_rate"})) +
+          " | " + pct(at_path(s, {"by_floor", "cross", "success_rate"})) + " | " +
+          fixed(at_path(s, {"mean_steps"}), 1) + " | " + fixed(at_path(s, {"step_ms", "p50"}), 1) + " / " +
+          fixed(at_path(s, {"step_ms", "p95"}), 1) + " |\n";
+  }
+  bool any_incomplete = false;
+  for (const CompareRow& r : rows) any_incomplete |= !r.summary.value("complete", true);
+  if (any_incomplete) md += "\n\\* incomplete run (fewer episodes than selected).\n";
+  return md;
+}
+
+ojson deterministic_part(const ojson& summary) {
+  ojson out = summary;
+  out.erase("step_ms");
+  out.erase("timing");
+  return out;
+}
+
+}  // namespace travexplorer::simapp

@@ -1,0 +1,56 @@
+#pragma once
+/// summary.json / summary.md of a result directory, and the markdown
+/// comparison table of several directories (travexplorer-sim compare).
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "results.hpp"
+
+namespace travexplorer::simapp {
+
+/// What summary.json records about the run (not the episodes).
+struct RunDescription {
+  std::string method_label;            ///< method + "+ablation"...
+  std::string method;
+  std::vector<std::string> ablations;
+  std::string perception;
+  uint64_t seed = 0;
+  int max_steps = 500;
+  double success_distance_m = 0.2;
+  std::string episodes_hash;           ///< FNV-1a of the episode file's bytes
+  std::string config_hash;             ///< FNV-1a of the effective config (to_yaml)
+  size_t episodes_expected = 0;        ///< episodes the run selected (shard, limit)
+};
+
+/// The summary of `records` (any order; sorted by index inside, so the result
+/// does not depend on scheduling or merging). Keys: episodes, success_rate,
+/// spl, soft_spl, distance_to_goal, mean_steps, by_floor {single, cross,
+/// cross_up, cross_down}, failures {false_positive, step_out, no_frontier,
+/// stuck} (fractions of all episodes), step_ms {p50, p95, p99, mean, max,
+/// steps}, episodes_expected, complete, run {...}, timing {...}. Metrics of an
+/// empty split are null. Latency keys come from `timings` (by episode id).
+[[nodiscard]] nlohmann::ordered_json make_summary(std::vector<EpisodeRecord> records,
+                                                  const std::map<std::string, EpisodeTiming>& timings,
+                                                  const RunDescription& run);
+
+/// summary.md: the split table, failures and latency.
+[[nodiscard]] std::string summary_markdown(const nlohmann::ordered_json& summary);
+
+/// One row of `compare`: a directory name and its summary.json.
+struct CompareRow {
+  std::string name;
+  nlohmann::json summary;
+};
+/// Markdown table: run, method, perception, episodes, SR, SPL, SoftSPL, DTG,
+/// single-floor SR, cross-floor SR, mean steps, step latency p50/p95.
+[[nodiscard]] std::string compare_markdown(const std::vector<CompareRow>& rows);
+
+/// A summary.json's fields that do not depend on the machine (everything but
+/// step_ms and timing): what --resume, merge and --jobs must keep identical.
+[[nodiscard]] nlohmann::ordered_json deterministic_part(const nlohmann::ordered_json& summary);
+
+}  // namespace travexplorer::simapp

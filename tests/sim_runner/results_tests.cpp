@@ -1,0 +1,216 @@
+// Result records, summaries and shards of travexplorer-sim against hand-computed answers.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "common.hpp"
+#include "results.hpp"
+#include "runner.hpp"
+#include "summary.hpp"
+#include "travexplorer/core/error.hpp"
+
+namespace fs = std::filesystem;
+using namespace travexplorer;
+using namespace travexplorer::simapp;
+
+namespace {
+
+EpisodeRecord record(int64_t index, bool success, double spl, double soft, double dtg, int steps,
+                     const std::string& failure, int start_floor, int goal_floor) {
+  EpisodeRecord r;
+  r.index = index;
+  r.episode_id = std::to_string(index);
+  r.scene_id = "gen-0001/gen-0001.glb";
+  r.object_category = "chair";
+  r.method = "travexplorer";
+  r.perception = "perfect";
+  r.seed = 3;
+  r.success = success;
+  r.spl = spl;
+  r.soft_spl = soft;
+  r.distance_to_goal_m = dtg;
+  r.geodesic_distance_m = 5.0;
+  r.path_length_m = 6.0;
+  r.steps = steps;
+  r.failure = failure;
+  r.cross_floor = start_floor != goal_floor;
+  r.direction = goal_floor > start_floor ? "up" : goal_floor < start_floor ? "down" : "none";
+  r.start_floor = start_floor;
+  r.goal_floor = goal_floor;
+  r.end_floor = start_floor;
+  return r;
+}
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("travexplorer_results_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+TEST(SimRunnerResults, RecordLineRoundTripsWithFixedKeyOrder) {
+  EpisodeRecord r = record(7, true, 0.8123456789, 0.9, 0.05, 120, "none", 0, 1);
+  r.stop_reason = "target_reached";
+  const std::string line = to_json_line(r);
+  EXPECT_EQ(line.find("{\"index\":7,\"episode_id\":\"7\",\"scene_id\""), 0u) << line;
+  EXPECT_NE(line.find("\"spl\":0.812346"), std::string::npos) << line;  // 6 decimals
+  const EpisodeRecord back = parse_record(line, "x");
+  EXPECT_EQ(to_json_line(back), line);
+  EXPECT_EQ(back.direction, "up");
+  EXPECT_TRUE(back.cross_floor);
+
+  r.distance_to_goal_m.reset();  // off the graph
+  const std::string null_line = to_json_line(r);
+  EXPECT_NE(null_line.find("\"distance_to_goal\":null"), std::string::npos);
+  EXPECT_FALSE(parse_record(null_line, "x").distance_to_goal_m.has_value());
+}
+
+TEST(SimRunnerResults, MalformedLinesNameFileLineAndField) {
+  const fs::path dir = temp_dir("malformed");
+  const EpisodeRecord r = record(0, true, 1, 1, 0, 10, "none", 0, 0);
+  std::string good = to_json_line(r);
+  std::string bad = good;
+  bad.replace(bad.find("\"steps\""), 7, "\"stepz\"");
+  {
+    std::ofstream(dir / "results.jsonl") << good << "\n" << bad << "\n";
+  }
+  try {
+    (void)read_results(dir / "results.jsonl");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("results.jsonl:2: steps: missing field"), std::string::npos) << e.what();
+  }
+  std::string unknown = good;
+  unknown.replace(unknown.find("\"failure\":\"none\""), 16, "\"failure\":\"oops\"");
+  EXPECT_THROW((void)parse_record(unknown, "f"), InputError);
+  fs::remove_all(dir);
+}
+
+TEST(SimRunnerResults, PartialLastLineIsIgnoredAndCutOff) {
+  const fs::path dir = temp_dir("partial");
+  const std::string a = to_json_line(record(0, true, 1, 1, 0, 10, "none", 0, 0));
+  const std::string b = to_json_line(record(1, false, 0, 0.2, 3, 500, "step_out", 0, 1));
+  {
+    std::ofstream(dir / "results.jsonl", std::ios::binary) << a << "\n" << b.substr(0, b.size() / 2);
+  }
+  EXPECT_EQ(read_results(dir / "results.jsonl", false).size(), 1u);
+  EXPECT_EQ(fs::file_size(dir / "results.jsonl"), a.size() + 1 + b.size() / 2);  // untouched without truncation
+  const auto rs = read_results(dir / "results.jsonl", true);
+  ASSERT_EQ(rs.size(), 1u);
+  EXPECT_EQ(rs[0].episode_id, "0");
+  EXPECT_EQ(fs::file_size(dir / "results.jsonl"), a.size() + 1);
+  fs::remove_all(dir);
+}
+
+TEST(SimRunnerResults, SummaryMatchesHandComputedSplits) {
+  // 4 episodes: single success, single false positive, cross-up success, cross-down step out.
+  std::vector<EpisodeRecord> rs{
+      record(3, false, 0.0, 0.0, 8.0, 500, "step_out", 1, 0),  // given out of order on purpose
+      record(0, true, 0.9, 0.95, 0.1, 100, "none", 0, 0),
+      record(1, false, 0.0, 0.4, 2.0, 200, "false_positive", 0, 0),
+      record(2, true, 0.5, 0.6, 0.15, 300, "none", 0, 1),
+  };
+  std::map<std::string, EpisodeTiming> timings;
+  for (int i = 0; i < 4; ++i) {
+    EpisodeTiming t;
+    t.index = i;
+    t.episode_id = std::to_string(i);
+    t.step_ms = {double(i + 1), double(10 * (i + 1))};  // 1 10 2 20 3 30 4 40
+    timings[t.episode_id] = t;
+  }
+  RunDescription run;
+  run.method_label = "travexplorer";
+  run.episodes_expected = 4;
+  const auto s = make_summary(rs, timings, run);
+  EXPECT_EQ(s["episodes"], 4);
+  EXPECT_DOUBLE_EQ(s["success_rate"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(s["spl"].get<double>(), 0.35);
+  EXPECT_DOUBLE_EQ(s["soft_spl"].get<double>(), round_to((0.95 + 0.4 + 0.6) / 4, 6));
+  EXPECT_DOUBLE_EQ(s["distance_to_goal"].get<double>(), round_to((8.0 + 0.1 + 2.0 + 0.15) / 4, 6));
+  EXPECT_DOUBLE_EQ(s["mean_steps"].get<double>(), 275.0);
+  EXPECT_EQ(s["by_floor"]["single"]["episodes"], 2);
+  EXPECT_DOUBLE_EQ(s["by_floor"]["single"]["success_rate"].get<double>(), 0.5);
+  EXPECT_EQ(s["by_floor"]["cross"]["episodes"], 2);
+  EXPECT_DOUBLE_EQ(s["by_floor"]["cross"]["spl"].get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(s["by_floor"]["cross_up"]["success_rate"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(s["by_floor"]["cross_down"]["success_rate"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(s["failures"]["false_positive"].get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(s["failures"]["step_out"].get<double>(), 0.25);
+  EXPECT_DOUBLE_EQ(s["failures"]["no_frontier"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(s["failures"]["stuck"].get<double>(), 0.0);
+  // Nearest-rank percentiles of {1,2,3,4,10,20,30,40}: p50 = 4th = 4, p95 = 8th = 40.
+  EXPECT_DOUBLE_EQ(s["step_ms"]["p50"].get<double>(), 4.0);
+  EXPECT_DOUBLE_EQ(s["step_ms"]["p95"].get<double>(), 40.0);
+  EXPECT_TRUE(s["complete"].get<bool>());
+
+  // Record order does not matter (merge and resume rely on it).
+  std::vector<EpisodeRecord> reversed(rs.rbegin(), rs.rend());
+  EXPECT_EQ(deterministic_part(make_summary(reversed, {}, run)).dump(), deterministic_part(s).dump());
+  // An empty split has null metrics, not zeros.
+  const auto only_single = make_summary({rs[1], rs[2]}, {}, run);
+  EXPECT_TRUE(only_single["by_floor"]["cross"]["success_rate"].is_null());
+  EXPECT_FALSE(only_single["complete"].get<bool>());
+
+  const std::string md = summary_markdown(s);
+  EXPECT_NE(md.find("| all | 4 | 50.0 | 35.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| cross-floor up | 1 | 100.0 |"), std::string::npos) << md;
+}
+
+TEST(SimRunnerResults, CompareTableHasOneRowPerDirectory) {
+  RunDescription run;
+  run.method_label = "travexplorer";
+  run.perception = "paper";
+  run.episodes_expected = 2;
+  std::vector<CompareRow> rows;
+  rows.push_back({"full", make_summary({record(0, true, 0.8, 0.8, 0.1, 50, "none", 0, 0),
+                                        record(1, false, 0, 0.1, 4, 500, "step_out", 0, 1)},
+                                       {}, run)});
+  run.method_label = "frontier2d-value";
+  rows.push_back({"vlfm", make_summary({record(0, false, 0, 0, 4, 500, "step_out", 0, 0)}, {}, run)});
+  const std::string md = compare_markdown(rows);
+  EXPECT_NE(md.find("| full | travexplorer | paper | 2 | 50.0 | 40.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 100.0 | 0.0 |"), std::string::npos) << md;  // SR single, SR cross of "full"
+  EXPECT_NE(md.find("| vlfm | frontier2d-value | paper | 1* | 0.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("incomplete"), std::string::npos);
+}
+
+TEST(SimRunnerResults, ShardParsing) {
+  int k = -1, n = -1;
+  parse_shard("1/3", k, n);
+  EXPECT_EQ(k, 1);
+  EXPECT_EQ(n, 3);
+  for (const char* bad : {"3/3", "-1/2", "1", "a/b", "1/0", "1/2x", "/2"}) {
+    try {
+      parse_shard(bad, k, n);
+      ADD_FAILURE() << bad;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("--shard"), std::string::npos);
+    }
+  }
+}
+
+TEST(SimRunnerResults, PercentileIsNearestRank) {
+  std::vector<double> v{5, 1, 4, 2, 3};
+  EXPECT_DOUBLE_EQ(percentile(v, 0.5), 3);
+  EXPECT_DOUBLE_EQ(percentile(v, 0.95), 5);
+  EXPECT_DOUBLE_EQ(percentile(v, 0.0), 1);
+  std::vector<double> empty;
+  EXPECT_DOUBLE_EQ(percentile(empty, 0.5), 0);
+}
+
+TEST(SimRunnerResults, AtomicWriteReplacesWholeFile) {
+  const fs::path dir = temp_dir("atomic");
+  write_file_atomic(dir / "a.json", "first version, long text");
+  write_file_atomic(dir / "a.json", "second");
+  EXPECT_EQ(read_file(dir / "a.json"), "second");
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1u);  // no temporary left behind
+  EXPECT_THROW(write_file_atomic(dir / "missing" / "a.json", "x"), InputError);
+  fs::remove_all(dir);
+}

@@ -1,0 +1,358 @@
+// travexplorer-sim end to end on a tiny generated two-floor building with
+// perfect perception and a short step budget: bad input exits 2 naming the
+// file or field, results.jsonl is byte-identical for --jobs 1 and 2, --resume
+// after a kill and a merge of two shards reproduce the uninterrupted run, and
+// summary.json holds every key issue 7 lists. Success rates are not asserted
+// (the explorer is tuned elsewhere).
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common.hpp"
+#include "summary.hpp"
+#include "travexplorer/sim/benchmark_set.hpp"
+
+namespace fs = std::filesystem;
+using namespace travexplorer;
+
+namespace {
+
+constexpr int kEpisodes = 4;
+const char* const kMaxSteps = "24";
+
+const fs::path& work_dir() {
+  static const fs::path dir = TRAVEXPLORER_SIM_WORK_DIR;
+  return dir;
+}
+
+/// The tiny benchmark, generated once per build tree (atomic rename, so
+/// concurrent test processes agree on one copy).
+const fs::path& dataset_dir() {
+  static const fs::path dir = [] {
+    const fs::path final_dir = work_dir() / "dataset";
+    if (fs::exists(final_dir / "episodes.json.gz")) return final_dir;
+    fs::create_directories(work_dir());
+    const fs::path tmp = work_dir() / ("dataset.tmp" + std::to_string(::getpid()));
+    fs::remove_all(tmp);
+    sim::BenchmarkSetConfig config;
+    config.building_seeds = {11};
+    config.building.num_floors = 2;
+    config.episodes_per_building = kEpisodes;
+    config.cross_floor_fraction = 0.5;
+    config.max_geodesic_m = 12.0;
+    const sim::ObjectNavDataset set = sim::generate_benchmark_set(config, (tmp / "scenes").string(), 5);
+    sim::write_objectnav_dataset((tmp / "episodes.json.gz").string(), set);
+    std::error_code ec;
+    fs::rename(tmp, final_dir, ec);
+    if (ec) fs::remove_all(tmp);  // another process won the race
+    return final_dir;
+  }();
+  return dir;
+}
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+pid_t spawn(const std::vector<std::string>& args, const fs::path& out_file, const fs::path& err_file) {
+  std::vector<char*> argv;
+  std::string exe = TRAVEXPLORER_SIM_EXE;
+  argv.push_back(exe.data());
+  std::vector<std::string> copy = args;
+  for (std::string& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int o = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(o, 1);
+    ::dup2(e, 2);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+Result run_sim(const std::vector<std::string>& args) {
+  static int counter = 0;
+  const fs::path base = work_dir() / ("proc_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  fs::create_directories(work_dir());
+  const pid_t pid = spawn(args, base.string() + ".out", base.string() + ".err");
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  Result r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(base.string() + ".out");
+  r.err = slurp(base.string() + ".err");
+  fs::remove(base.string() + ".out");
+  fs::remove(base.string() + ".err");
+  return r;
+}
+
+/// A fresh output directory for one test.
+fs::path fresh(const std::string& name) {
+  const fs::path d = work_dir() / "out" / name;
+  fs::remove_all(d);
+  return d;
+}
+
+/// Arguments of a benchmark run on the tiny set.
+std::vector<std::string> run_args(const fs::path& out, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> a{"run",         "--episodes",   (dataset_dir() / "episodes.json.gz").string(),
+                             "--perception", "perfect",     "--max-steps",
+                             kMaxSteps,     "--seed",       "7",
+                             "--out",       out.string(),   "--quiet"};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+size_t count_lines(const fs::path& p) {
+  const std::string s = slurp(p);
+  return size_t(std::count(s.begin(), s.end(), '\n'));
+}
+
+nlohmann::ordered_json summary_of(const fs::path& dir) {
+  return nlohmann::ordered_json::parse(slurp(dir / "summary.json"));
+}
+
+void expect_bad_input(const std::vector<std::string>& args, const std::string& needle) {
+  const Result r = run_sim(args);
+  EXPECT_EQ(r.code, 2) << "stderr: " << r.err;
+  EXPECT_NE(r.err.find(needle), std::string::npos) << "expected \"" << needle << "\" in: " << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one message: " << r.err;
+}
+
+void write_text(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary) << text;
+}
+
+/// summary.json holds every key issue 7 lists and agrees with results.jsonl.
+void check_summary(const fs::path& out) {
+  const auto s = summary_of(out);
+  const std::vector<std::string> metric_keys{"episodes", "success_rate", "spl", "soft_spl", "distance_to_goal",
+                                             "mean_steps"};
+  for (const std::string& k : metric_keys) EXPECT_TRUE(s.contains(k)) << k;
+  for (const char* split : {"single", "cross", "cross_up", "cross_down"})
+    for (const std::string& k : metric_keys) EXPECT_TRUE(s["by_floor"][split].contains(k)) << split << "." << k;
+  for (const char* k : {"false_positive", "step_out", "no_frontier", "stuck"}) EXPECT_TRUE(s["failures"].contains(k)) << k;
+  EXPECT_TRUE(s["step_ms"]["p50"].is_number());
+  EXPECT_TRUE(s["step_ms"]["p95"].is_number());
+  EXPECT_LE(s["step_ms"]["p50"].get<double>(), s["step_ms"]["p95"].get<double>());
+
+  // Consistency with the lines: counts, splits, and success + failures = 1.
+  std::vector<nlohmann::json> lines;
+  std::ifstream in(out / "results.jsonl");
+  for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(lines.size(), size_t(kEpisodes));
+  EXPECT_EQ(s["episodes"].get<size_t>(), lines.size());
+  size_t cross = 0, success = 0, steps = 0;
+  for (const auto& j : lines) {
+    for (const char* k : {"episode_id", "scene_id", "object_category", "method", "perception", "seed", "success",
+                          "spl", "soft_spl", "distance_to_goal", "geodesic_distance", "path_length", "steps", "failure",
+                          "cross_floor", "direction", "start_floor", "end_floor"})
+      EXPECT_TRUE(j.contains(k)) << k;
+    cross += j["cross_floor"].get<bool>();
+    success += j["success"].get<bool>();
+    steps += j["steps"].get<size_t>();
+    EXPECT_LE(j["steps"].get<int>(), std::stoi(kMaxSteps));
+    EXPECT_EQ(j["perception"], "perfect");
+    EXPECT_EQ(j["direction"] == "none", !j["cross_floor"].get<bool>());
+  }
+  EXPECT_EQ(s["by_floor"]["cross"]["episodes"].get<size_t>(), cross);
+  EXPECT_EQ(s["by_floor"]["single"]["episodes"].get<size_t>(), lines.size() - cross);
+  EXPECT_GE(cross, 1u);  // the set has cross-floor episodes
+  EXPECT_DOUBLE_EQ(s["success_rate"].get<double>(), double(success) / double(lines.size()));
+  EXPECT_DOUBLE_EQ(s["mean_steps"].get<double>(), double(steps) / double(lines.size()));
+  double total = s["success_rate"].get<double>();
+  for (const char* k : {"false_positive", "step_out", "no_frontier", "stuck"}) total += s["failures"][k].get<double>();
+  EXPECT_NEAR(total, 1.0, 1e-5);
+  // summary.md is the same table.
+  EXPECT_NE(slurp(out / "summary.md").find("| all | " + std::to_string(kEpisodes) + " |"), std::string::npos);
+}
+
+}  // namespace
+
+TEST(SimRunnerCli, BadInputExitsTwoNamingTheFileOrField) {
+  const fs::path dir = work_dir() / "bad";
+  fs::create_directories(dir);
+  const fs::path episodes = dataset_dir() / "episodes.json.gz";
+
+  // Malformed or incomplete episode files.
+  write_text(dir / "broken.json", "{\"episodes\": [ {");
+  expect_bad_input({"run", "--episodes", (dir / "broken.json").string(), "--out", fresh("bad1").string()},
+                   "broken.json");
+  write_text(dir / "nofield.json", R"({"episodes": [{"episode_id": "0"}]})");
+  expect_bad_input({"run", "--episodes", (dir / "nofield.json").string(), "--out", fresh("bad2").string()},
+                   "nofield.json: episodes[0]");
+  expect_bad_input({"run", "--episodes", (dir / "missing.json").string(), "--out", fresh("bad3").string()},
+                   "missing.json");
+  // An episode whose category has no goals in the file.
+  {
+    const sim::ObjectNavDataset set = sim::read_objectnav_dataset(episodes.string());
+    sim::ObjectNavDataset bad = set;
+    bad.episodes.resize(1);
+    bad.episodes[0].object_category = "unicorn";
+    bad.category_to_task_category_id["unicorn"] = 99;
+    sim::write_objectnav_dataset((dir / "unicorn.json").string(), bad);
+    expect_bad_input({"run", "--episodes", (dir / "unicorn.json").string(), "--scenes-dir",
+                      (dataset_dir() / "scenes").string(), "--out", fresh("bad4").string()},
+                     "object_category");
+  }
+  // Configs: malformed YAML, a bad value (named), a missing file.
+  write_text(dir / "broken.yaml", "map: [1, 2\n");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--config", (dir / "broken.yaml").string(), "--out",
+                    fresh("bad5").string()},
+                   "broken.yaml");
+  write_text(dir / "value.yaml", "map:\n  resolution_m: -0.05\n");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--config", (dir / "value.yaml").string(), "--out",
+                    fresh("bad6").string()},
+                   "resolution_m");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--config", (dir / "none.yaml").string(), "--out",
+                    fresh("bad7").string()},
+                   "none.yaml");
+  // Options.
+  expect_bad_input({"run", "--episodes", episodes.string(), "--method", "teleport", "--out", fresh("bad8").string()},
+                   "--method");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--perception", "psychic", "--out", fresh("bad9").string()},
+                   "--perception");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--shard", "2/2", "--out", fresh("bad10").string()},
+                   "--shard");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--pictures", "some", "--out", fresh("bad11").string()},
+                   "--pictures");
+  EXPECT_EQ(run_sim({"run", "--no-such-option"}).code, 2);
+  // An output directory that cannot be created (below a regular file).
+  write_text(dir / "plainfile", "x");
+  expect_bad_input({"run", "--episodes", episodes.string(), "--out", (dir / "plainfile" / "out").string()}, "--out");
+  // Nothing was written for any of them.
+  for (int i = 1; i <= 11; ++i) EXPECT_FALSE(fs::exists(work_dir() / "out" / ("bad" + std::to_string(i)) / "results.jsonl"));
+}
+
+TEST(SimRunnerCli, ExistingResultsAreKeptWithoutResumeAndResumeChecksTheParameters) {
+  const fs::path out = fresh("keep");
+  ASSERT_EQ(run_sim(run_args(out, {"--limit", "1", "--jobs", "1"})).code, 0);
+  const std::string before = slurp(out / "results.jsonl");
+  ASSERT_EQ(count_lines(out / "results.jsonl"), 1u);
+  // Same directory without --resume: refused, file untouched.
+  expect_bad_input(run_args(out, {"--limit", "1"}), "--resume");
+  // --resume with another seed or method: refused, naming the parameter.
+  std::vector<std::string> other_seed = run_args(out, {"--resume"});
+  *std::find(other_seed.begin(), other_seed.end(), "7") = "8";
+  expect_bad_input(other_seed, "run.json: seed");
+  expect_bad_input(run_args(out, {"--resume", "--method", "nearest-frontier"}), "run.json: method");
+  EXPECT_EQ(slurp(out / "results.jsonl"), before);
+}
+
+TEST(SimRunnerCli, ResultsAreByteIdenticalForOneAndTwoJobsAndTheSummaryIsComplete) {
+  const fs::path one = fresh("jobs1"), two = fresh("jobs2");
+  const Result r1 = run_sim(run_args(one, {"--jobs", "1"}));
+  ASSERT_EQ(r1.code, 0) << r1.err;
+  const Result r2 = run_sim(run_args(two, {"--jobs", "2"}));
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  const std::string a = slurp(one / "results.jsonl"), b = slurp(two / "results.jsonl");
+  EXPECT_EQ(count_lines(one / "results.jsonl"), size_t(kEpisodes));
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(simapp::deterministic_part(summary_of(one)).dump(), simapp::deterministic_part(summary_of(two)).dump());
+  EXPECT_EQ(count_lines(one / "timings.jsonl"), size_t(kEpisodes));
+  EXPECT_FALSE(fs::exists(one / "journal.jsonl"));  // removed once the run is complete
+  check_summary(two);
+}
+
+TEST(SimRunnerCli, ResumeAfterAKillGivesTheSameResults) {
+  const fs::path ref = fresh("resume_ref"), out = fresh("resume");
+  ASSERT_EQ(run_sim(run_args(ref, {"--jobs", "2"})).code, 0);
+
+  // Kill the runner (SIGKILL, no clean-up) once the first result line is on disk.
+  fs::create_directories(work_dir());
+  const pid_t pid = spawn(run_args(out, {"--jobs", "2"}), work_dir() / "kill.out", work_dir() / "kill.err");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (std::chrono::steady_clock::now() < deadline &&
+         (!fs::exists(out / "results.jsonl") || count_lines(out / "results.jsonl") < 1))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  const size_t lines_at_kill = count_lines(out / "results.jsonl");
+  ASSERT_GE(lines_at_kill, 1u);
+  EXPECT_LT(lines_at_kill, size_t(kEpisodes)) << "the kill came after the run finished; the test proves little";
+  EXPECT_FALSE(fs::exists(out / "summary.json"));
+
+  const Result resumed = run_sim(run_args(out, {"--jobs", "2", "--resume"}));
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  EXPECT_EQ(slurp(out / "results.jsonl"), slurp(ref / "results.jsonl"));
+  EXPECT_EQ(simapp::deterministic_part(summary_of(out)).dump(), simapp::deterministic_part(summary_of(ref)).dump());
+
+  // --limit then --resume (a planned stop) ends the same way too.
+  const fs::path staged = fresh("resume_limit");
+  ASSERT_EQ(run_sim(run_args(staged, {"--jobs", "2", "--limit", "2"})).code, 0);
+  EXPECT_EQ(count_lines(staged / "results.jsonl"), 2u);
+  ASSERT_EQ(run_sim(run_args(staged, {"--jobs", "1", "--resume"})).code, 0);
+  EXPECT_EQ(slurp(staged / "results.jsonl"), slurp(ref / "results.jsonl"));
+  EXPECT_EQ(simapp::deterministic_part(summary_of(staged)).dump(), simapp::deterministic_part(summary_of(ref)).dump());
+}
+
+TEST(SimRunnerCli, MergeOfTwoShardsEqualsTheUnshardedRun) {
+  const fs::path all = fresh("shard_all"), s0 = fresh("shard_0"), s1 = fresh("shard_1"), merged = fresh("merged");
+  ASSERT_EQ(run_sim(run_args(all, {"--jobs", "2"})).code, 0);
+  ASSERT_EQ(run_sim(run_args(s0, {"--jobs", "1", "--shard", "0/2"})).code, 0);
+  ASSERT_EQ(run_sim(run_args(s1, {"--jobs", "1", "--shard", "1/2"})).code, 0);
+  EXPECT_EQ(count_lines(s0 / "results.jsonl") + count_lines(s1 / "results.jsonl"), size_t(kEpisodes));
+  const Result m = run_sim({"merge", s1.string(), s0.string(), "--out", merged.string()});
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(slurp(merged / "results.jsonl"), slurp(all / "results.jsonl"));
+  EXPECT_EQ(simapp::deterministic_part(summary_of(merged)).dump(), simapp::deterministic_part(summary_of(all)).dump());
+  EXPECT_EQ(summary_of(merged)["step_ms"]["steps"], summary_of(all)["step_ms"]["steps"]);
+
+  // Runs that are not shards of one run do not merge.
+  const fs::path other = fresh("shard_other");
+  ASSERT_EQ(run_sim(run_args(other, {"--jobs", "1", "--shard", "1/2", "--no-value-map"})).code, 0);
+  expect_bad_input({"merge", s0.string(), other.string(), "--out", fresh("merged_bad").string()}, "ablations");
+
+  // compare: one row per directory.
+  const Result c = run_sim({"compare", all.string(), other.string()});
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(c.out.find("| shard_all | travexplorer | perfect | 4 |"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("| shard_other | travexplorer+no-value-map | perfect | 2 |"), std::string::npos) << c.out;
+}
+
+TEST(SimRunnerCli, PicturesAndVideoAreWritten) {
+  const fs::path out = fresh("pictures");
+  const Result r = run_sim(run_args(out, {"--jobs", "1", "--limit", "1", "--pictures", "all", "--video"}));
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::ifstream in(out / "results.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  const std::string id = nlohmann::json::parse(line)["episode_id"];
+  const cv::Mat png = cv::imread((out / "pictures" / (id + ".png")).string());
+  ASSERT_FALSE(png.empty());
+  EXPECT_GT(png.cols, 300);
+  EXPECT_GT(png.rows, 300);
+  // Not a blank page: many distinct colours (map layers, trajectory, text).
+  cv::Mat small;
+  int non_white = 0;
+  for (int v = 0; v < png.rows; ++v)
+    for (int u = 0; u < png.cols; ++u) non_white += png.at<cv::Vec3b>(v, u) != cv::Vec3b(255, 255, 255);
+  EXPECT_GT(non_white, png.rows * png.cols / 50);
+  const bool mp4 = fs::exists(out / "videos" / (id + ".mp4")) && fs::file_size(out / "videos" / (id + ".mp4")) > 1000;
+  const bool frames = fs::exists(out / "videos" / id / "frame_00000.png");
+  EXPECT_TRUE(mp4 || frames);
+}
