@@ -54,7 +54,7 @@ struct AtspWorkspace {
   int k = 5;   // candidates per node
   int64_t forbidden = 0;
   std::vector<int64_t> c;   // shifted costs, row-major n x n
-  std::vector<int64_t> ct;  // transposed
+  std::vector<double> dc, dct;  // c as doubles, and transposed (1-tree scans)
   std::vector<int64_t> sym; // dense 2n x 2n edge costs (small instances only)
 
   // Ascent / 1-tree.
@@ -280,11 +280,11 @@ struct AtspWorkspace {
     rem_city.clear();
     key_city.clear();
     par_city.clear();  // 2 * A + dir: dir 0 = arc A -> B, dir 1 = arc B -> A
-    const int64_t* row0 = c.data();
+    const double* row0 = dc.data();
     double best = std::numeric_limits<double>::infinity();
     int best_r = -1;
     for (int b = 1; b < n; ++b) {  // the root's edges are the arcs 0 -> b
-      const double wv = double(row0[b]) + pout[0] + pin[b];
+      const double wv = row0[b] + pout[0] + pin[b];
       rem_city.push_back(b);
       key_city.push_back(wv);
       par_city.push_back(0);
@@ -323,8 +323,8 @@ struct AtspWorkspace {
       ++degree[b + n];
       total += wb + pin[b] + pout[b];
       // Relax from pair b and find the next minimum in the same scan.
-      const int64_t* row = c.data() + size_t(b) * n;   // arcs b -> x
-      const int64_t* col = ct.data() + size_t(b) * n;  // arcs x -> b
+      const double* row = dc.data() + size_t(b) * n;   // arcs b -> x
+      const double* col = dct.data() + size_t(b) * n;  // arcs x -> b
       const double pob = pout[b], pib = pin[b];
       best = std::numeric_limits<double>::infinity();
       best_r = -1;
@@ -334,8 +334,8 @@ struct AtspWorkspace {
       int* par = par_city.data();
       for (int r = 0; r < m; ++r) {
         const int x = rem[r];
-        const double w1 = double(row[x]) + pob + pin[x];
-        const double w2 = double(col[x]) + pout[x] + pib;
+        const double w1 = row[x] + pob + pin[x];
+        const double w2 = col[x] + pout[x] + pib;
         const double wv = w2 < w1 ? w2 : w1;
         if (wv < key[r]) key[r] = wv, par[r] = 2 * b + (w2 < w1 ? 1 : 0);
         if (key[r] < best) best = key[r], best_r = r;
@@ -348,7 +348,7 @@ struct AtspWorkspace {
     best = std::numeric_limits<double>::infinity();
     special_second = -1;
     for (int i = 1; i < n; ++i) {
-      const double wv = double(c[size_t(i) * n]) + pout[i] + pin[0];
+      const double wv = dc[size_t(i) * n] + pout[i] + pin[0];
       if (wv < best) best = wv, special_second = i + n;
     }
     total += best;
@@ -614,12 +614,15 @@ void lin_kernighan(AtspWorkspace& ws, int max_depth) {
 /// the backward arc costs along the order (O(1) per move, O(n) per applied
 /// move):
 ///  - 2-opt: a->b..c->d becomes a->c..b->d (b..c reversed);
-///  - Or-opt: a path of 1..3 cities moves between x and y, in either
-///    orientation.
+///  - reversed Or-opt: a path of 2..kOrOptMaxLen cities moves, reversed,
+///    between x and y (the unreversed move is a 3-opt segment swap, which LK
+///    makes).
 /// Both are examined from the alpha-nearest candidate arcs of the cities in
 /// the city queue (don't-look bits); applied moves queue their end cities
 /// again and activate their nodes for the next LK pass. Returns true when the
 /// order improved (`length` updated).
+constexpr int kOrOptMaxLen = 3;
+
 class OrderSearch {
  public:
   OrderSearch(AtspWorkspace& ws, std::vector<int>& ord) : ws_(ws), ord_(ord), n_(ws.n) {}
@@ -721,12 +724,12 @@ class OrderSearch {
     return true;
   }
 
-  /// Or-opt moves of the paths that start or end at u.
+  /// Reversed Or-opt moves of the paths of 2..kOrOptMaxLen cities that start
+  /// or end at u.
   bool or_opt(int u) {
-    const auto& pos = ws_.order_pos;
-    const int pu = pos[size_t(u)];
-    for (int len = 1; len <= 3 && len + 3 <= n_; ++len) {
-      for (int end = 0; end < (len == 1 ? 1 : 2); ++end) {
+    const int pu = ws_.order_pos[size_t(u)];
+    for (int len = 2; len <= kOrOptMaxLen && len + 3 <= n_; ++len) {
+      for (int end = 0; end < 2; ++end) {
         int ps = end ? pu - len + 1 : pu;
         if (ps < 0) ps += n_;
         if (try_segment(ps, len)) return true;
@@ -735,6 +738,8 @@ class OrderSearch {
     return false;
   }
 
+  /// Moves the path at positions ps..ps+len-1, reversed, between x and y =
+  /// succ(x) where x -> e or s -> y is a candidate arc.
   bool try_segment(int ps, int len) {
     const auto& pos = ws_.order_pos;
     const int k = ws_.k;
@@ -749,30 +754,24 @@ class OrderSearch {
       return d < len;
     };
     int best_x = -1;
-    bool best_rev = false;
     int64_t best_add = remove_gain;
-    auto consider = [&](int x, bool rev) {
-      if (x == p || in_segment(x)) return;
+    auto consider = [&](int x) {
+      if (x == p || in_segment(x)) return;  // x == p: an in-place reversal (2-opt)
       const int y = at(pos[size_t(x)] + 1);
-      const int64_t add = rev ? cost(x, e) + cost(s, y) - cost(x, y) + flip
-                              : cost(x, s) + cost(e, y) - cost(x, y);
-      if (add < best_add) best_add = add, best_x = x, best_rev = rev;
+      const int64_t add = cost(x, e) + cost(s, y) - cost(x, y) + flip;
+      if (add < best_add) best_add = add, best_x = x;
     };
-    auto pred_of = [&](int y) { return at(pos[size_t(y)] == 0 ? n_ - 1 : pos[size_t(y)] - 1); };
-    const int* in_s = ws_.cand.data() + size_t(s) * k;       // x -> s
-    const int* out_e = ws_.cand.data() + size_t(e + n_) * k;  // e -> y
-    const int* in_e = ws_.cand.data() + size_t(e) * k;       // x -> e (reversed)
-    const int* out_s = ws_.cand.data() + size_t(s + n_) * k;  // s -> y (reversed)
+    const int* in_e = ws_.cand.data() + size_t(e) * k;       // twins x+n: arcs x -> e
+    const int* out_s = ws_.cand.data() + size_t(s + n_) * k;  // cities y: arcs s -> y
     for (int r = 0; r < k; ++r) {
-      if (in_s[r] >= 0) consider(in_s[r] - n_, false);
-      if (out_e[r] >= 0 && !in_segment(out_e[r])) consider(pred_of(out_e[r]), false);
-      if (len > 1) {
-        if (in_e[r] >= 0) consider(in_e[r] - n_, true);
-        if (out_s[r] >= 0 && !in_segment(out_s[r])) consider(pred_of(out_s[r]), true);
+      if (in_e[r] >= 0) consider(in_e[r] - n_);
+      if (out_s[r] >= 0 && !in_segment(out_s[r])) {
+        const int py = pos[size_t(out_s[r])];
+        consider(at(py == 0 ? n_ - 1 : py - 1));
       }
     }
     if (best_x < 0) return false;
-    // New cyclic order: q .. x, the path (reversed or not), y .. p.
+    // New cyclic order: q .. x, the path reversed, y .. p.
     auto& tmp = ws_.tmp_order;
     int w = 0;
     for (int pv = pe + 1;; ++pv) {
@@ -780,7 +779,7 @@ class OrderSearch {
       tmp[size_t(w++)] = v;
       if (v == best_x) break;
     }
-    for (int l = 0; l < len; ++l) tmp[size_t(w++)] = at(best_rev ? pe - l : ps + l);
+    for (int l = 0; l < len; ++l) tmp[size_t(w++)] = at(pe - l);
     const int y = at(pos[size_t(best_x)] + 1);
     for (int pv = pos[size_t(y)]; w < n_; ++pv) tmp[size_t(w++)] = at(pv >= n_ ? pv - n_ : pv);
     std::copy(tmp.begin(), tmp.begin() + n_, ord_.begin());
@@ -843,9 +842,9 @@ void double_bridge(AtspWorkspace& ws, std::vector<int>& ord) {
                         at(start + l1 + l2), at(start + l1 + l2 + l3 - 1),
                         at(start + l1 + l2 + l3), at(start + n - 1)};
   std::copy(tmp.begin(), tmp.begin() + n, ord.begin());
-  for (int m : marks) {
-    ws.activate(m);
-    ws.activate(m + n);
+  for (int r = 0; r < 8; ++r) {  // heads of new arcs: in-nodes; tails: out-nodes
+    const int m = marks[r];
+    ws.activate(r % 2 == 0 ? m : m + n);
     ws.push_city(m);
   }
 }
@@ -914,14 +913,16 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   // Shift all arcs by the smallest one: every tour has n arcs, so the optimum
   // is unchanged and all costs are >= 0 for the gain arithmetic.
   ws.c.resize(size_t(n) * n);
-  ws.ct.resize(size_t(n) * n);
+  ws.dc.resize(size_t(n) * n);
+  ws.dct.resize(size_t(n) * n);
   int64_t row_max_sum = 0;
   for (int i = 0; i < n; ++i) {
     int64_t row_max = 0;
     for (int j = 0; j < n; ++j) {
       const int64_t v = i == j ? 0 : costs(i, j) - min_cost;
       ws.c[size_t(i) * n + j] = v;
-      ws.ct[size_t(j) * n + i] = v;
+      ws.dc[size_t(i) * n + j] = double(v);
+      ws.dct[size_t(j) * n + i] = double(v);
       row_max = std::max(row_max, v);
     }
     row_max_sum += row_max;
