@@ -187,7 +187,7 @@ void BM_InflateIncrementalMapSize(benchmark::State& state) {
   state.counters["inflator_B_per_voxel"] =
       double(s.inflator.memory_bytes()) / double(s.inflator.num_allocated_voxels());
   // Occupancy + candidates (stand-in for the traversability byte) + inflator,
-  // per allocated occupancy voxel (the ESDF adds ~2.1: BM_EsdfUpdate).
+  // per allocated occupancy voxel (the ESDF adds ~2.1: BM_EsdfUpdateBox).
   state.counters["stack_B_per_map_voxel"] =
       double(s.map.memory_bytes() + s.candidates.memory_bytes() + s.inflator.memory_bytes()) / voxels;
 }
@@ -201,32 +201,39 @@ void BM_InflateFullMapSize(benchmark::State& state) {
 }
 BENCHMARK(BM_InflateFullMapSize)->Arg(20)->Arg(40)->Arg(80)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// ESDF after a typical frame change: the n = 1024 partition appearing or
-// disappearing (timed: Esdf::update only).
-void BM_EsdfUpdate(benchmark::State& state) {
+// ESDF after a frame change: the partition of n voxels appearing or
+// disappearing (timed: the ESDF update only), incremental (Esdf::update) and
+// the former box recompute (Esdf::update_box_recompute) on the same changes.
+template <bool kIncremental>
+void run_esdf(benchmark::State& state) {
   Scene& s = scene(40);
-  const std::vector<VoxelIndex> patch = partition(s, 1024);
+  const std::vector<VoxelIndex> patch = partition(s, int(state.range(0)));
   IndexBox domain;
   for (const VoxelIndex& v : patch) domain.extend(v);
   Esdf esdf(EsdfConfig{}, GridGeometry(kRes));
   esdf.compute_full(s.inflator, domain.expanded(60, 60, 60));
   bool present = false;
-  size_t changed = 0, volume = 0, iterations = 0;
+  size_t changed = 0, volume = 0, recomputed = 0, iterations = 0;
   for (auto _ : state) {
     state.PauseTiming();
     const InflationUpdate& inf = toggle(s, patch, present);
     state.ResumeTiming();
-    const EsdfUpdate& up = esdf.update(s.inflator, inf);
+    const EsdfUpdate& up = kIncremental ? esdf.update(s.inflator, inf) : esdf.update_box_recompute(s.inflator, inf);
     changed += up.changed.size();
-    volume += size_t(up.recomputed.volume());
+    volume += kIncremental ? esdf.last_stats().examined_voxels : size_t(up.recomputed.volume());
+    recomputed += kIncremental ? esdf.last_stats().recomputed_voxels : size_t(up.recomputed.volume());
     ++iterations;
   }
   restore(s, patch, present);
   state.counters["changed_voxels"] = double(changed) / double(iterations);
-  state.counters["recomputed_voxels"] = double(volume) / double(iterations);
+  state.counters["examined_voxels"] = double(volume) / double(iterations);
+  state.counters["recomputed_voxels"] = double(recomputed) / double(iterations);
   state.counters["esdf_B_per_voxel"] = double(esdf.memory_bytes()) / double(esdf.num_allocated_voxels());
 }
-BENCHMARK(BM_EsdfUpdate)->Unit(benchmark::kMillisecond);
+void BM_EsdfUpdateIncremental(benchmark::State& state) { run_esdf<true>(state); }
+BENCHMARK(BM_EsdfUpdateIncremental)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
+void BM_EsdfUpdateBox(benchmark::State& state) { run_esdf<false>(state); }
+BENCHMARK(BM_EsdfUpdateBox)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 // Baseline: the ESDF of one whole level of the 40 x 40 m building from scratch.
 void BM_EsdfFull(benchmark::State& state) {

@@ -253,54 +253,48 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
   if (tile_added_.empty() && tile_removed_.empty()) return;
 
   const int32_t ix = tile.max.x - tile.min.x + 1, iy = tile.max.y - tile.min.y + 1, iz = tile.max.z - tile.min.z + 1;
-  const size_t volume = size_t(ix) * iy * iz;
+  const size_t volume = size_t(ix) * iy * iz, columns = size_t(ix) * iy;
   ++stats_.tiles;
-  stats_.examined_voxels += volume;
-  update_.recomputed.extend(tile);
-
-  // d_old of the tile (D where no block is stored).
-  old_.resize(volume);
-  for (int32_t yi = 0; yi < iy; ++yi)
-    for (int32_t xi = 0; xi < ix; ++xi) {
-      const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
-      const int xy = (x & 7) | ((y & 7) << 3);
-      uint16_t* col = &old_[(size_t(yi) * ix + xi) * iz];
-      for (int32_t z0 = tile.min.z; z0 <= tile.max.z;) {
-        const int32_t z1 = std::min(tile.max.z, z0 | 7);
-        const uint16_t* block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), false);
-        uint16_t* dst = col + (z0 - tile.min.z);
-        if (block == nullptr) {
-          std::fill(dst, dst + (z1 - z0 + 1), D);
-        } else {
-          for (int32_t z = z0; z <= z1; ++z) dst[z - z0] = block[xy | ((z & 7) << 6)];
-        }
-        z0 = z1 + 1;
-      }
-    }
   const bool any_added = !tile_added_.empty(), any_removed = !tile_removed_.empty();
   if (any_added) {
     dist_added_.resize(volume);
-    sparse_edt(tile_added_, tile, dist_added_.data());
+    range_added_.resize(2 * columns);
+    sparse_edt(tile_added_, tile, dist_added_.data(), range_added_.data());
   }
-  // Voxels whose nearest obstacle may have been removed.
+  auto stored = [&](const uint16_t* block, int xy, int32_t z) -> uint16_t {
+    return block == nullptr ? D : block[xy | ((z & 7) << 6)];
+  };
+  // Voxels whose nearest obstacle may have been removed: d_old == d_R < D.
   IndexBox raise;
   if (any_removed) {
     dist_removed_.resize(volume);
-    sparse_edt(tile_removed_, tile, dist_removed_.data());
+    range_removed_.resize(2 * columns);
+    sparse_edt(tile_removed_, tile, dist_removed_.data(), range_removed_.data());
     for (int32_t yi = 0; yi < iy; ++yi)
       for (int32_t xi = 0; xi < ix; ++xi) {
-        const size_t k0 = (size_t(yi) * ix + xi) * iz;
-        const uint16_t* o = &old_[k0];
-        const uint16_t* r = &dist_removed_[k0];
-        int32_t lo = -1, hi = -1;
-        for (int32_t zi = 0; zi < iz; ++zi)
-          if (o[zi] < D && o[zi] == r[zi]) {
-            if (lo < 0) lo = zi;
-            hi = zi;
-          }
-        if (lo >= 0) {
-          raise.extend(VoxelIndex{tile.min.x + xi, tile.min.y + yi, tile.min.z + lo});
-          raise.extend(VoxelIndex{tile.min.x + xi, tile.min.y + yi, tile.min.z + hi});
+        const size_t c = size_t(yi) * ix + xi;
+        const int32_t lo = range_removed_[2 * c], hi = range_removed_[2 * c + 1];
+        if (lo > hi) continue;
+        const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
+        const int xy = (x & 7) | ((y & 7) << 3);
+        const uint16_t* r = &dist_removed_[c * iz];
+        int32_t first = 0, last = -1;  // tile-relative
+        for (int32_t z0 = tile.min.z + lo, z_end = tile.min.z + hi; z0 <= z_end;) {
+          const int32_t z1 = std::min(z_end, z0 | 7);
+          const uint16_t* block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), false);
+          if (block != nullptr)
+            for (int32_t z = z0; z <= z1; ++z) {
+              const uint16_t o = block[xy | ((z & 7) << 6)];
+              if (o < D && o == r[z - tile.min.z]) {
+                if (last < 0) first = z - tile.min.z;
+                last = z - tile.min.z;
+              }
+            }
+          z0 = z1 + 1;
+        }
+        if (last >= 0) {
+          raise.extend(VoxelIndex{x, y, tile.min.z + first});
+          raise.extend(VoxelIndex{x, y, tile.min.z + last});
         }
       }
   }
@@ -313,50 +307,54 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
     stats_.recomputed_voxels += size_t(raise.volume());
   }
 
-  // New values: write and record what changed.
-  uint16_t values[8];
+  // New values where they can differ: d_A's range and the raise box. Write
+  // and record what changed.
   for (int32_t yi = 0; yi < iy; ++yi)
     for (int32_t xi = 0; xi < ix; ++xi) {
+      const size_t c = size_t(yi) * ix + xi;
       const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
-      const int xy = (x & 7) | ((y & 7) << 3);
-      const size_t k0 = (size_t(yi) * ix + xi) * iz;
-      const uint16_t* o = &old_[k0];
-      const uint16_t* a = any_added ? &dist_added_[k0] : nullptr;
       const bool raise_column = !raise.empty() && x >= raise.min.x && x <= raise.max.x && y >= raise.min.y &&
                                 y <= raise.max.y;
+      int32_t lo = iz, hi = -1;  // tile-relative z range to visit
+      if (any_added) {
+        lo = range_added_[2 * c];
+        hi = range_added_[2 * c + 1];
+      }
+      if (raise_column) {
+        lo = std::min(lo, raise.min.z - tile.min.z);
+        hi = std::max(hi, raise.max.z - tile.min.z);
+      }
+      if (lo > hi) continue;
+      stats_.examined_voxels += size_t(hi - lo + 1);
+      const int xy = (x & 7) | ((y & 7) << 3);
+      const uint16_t* a = any_added ? &dist_added_[c * iz] : nullptr;
+      const int32_t a_lo = any_added ? range_added_[2 * c] : iz, a_hi = any_added ? range_added_[2 * c + 1] : -1;
       const uint16_t* exact =
           raise_column ? &box_out_[(size_t(y - raise.min.y) * rx + (x - raise.min.x)) * rz] : nullptr;
-      for (int32_t z0 = tile.min.z; z0 <= tile.max.z;) {
-        const int32_t z1 = std::min(tile.max.z, z0 | 7);
-        bool any_change = false, below_cap = false;
+      for (int32_t z0 = tile.min.z + lo, z_end = tile.min.z + hi; z0 <= z_end;) {
+        const int32_t z1 = std::min(z_end, z0 | 7);
+        uint16_t* block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), false);
         for (int32_t z = z0; z <= z1; ++z) {
           const int32_t zi = z - tile.min.z;
-          uint16_t v = o[zi];
+          const uint16_t o = stored(block, xy, z);
+          uint16_t v = o;
           if (exact != nullptr && z >= raise.min.z && z <= raise.max.z) {
             v = exact[z - raise.min.z];
-          } else if (a != nullptr) {
+          } else if (zi >= a_lo && zi <= a_hi) {
             v = std::min(v, a[zi]);
           }
-          values[z - z0] = v;
-          any_change |= v != o[zi];
-          below_cap |= v < D;
-        }
-        if (any_change) {
-          uint16_t* block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), below_cap);
-          if (block != nullptr) {
-            for (int32_t z = z0; z <= z1; ++z) {
-              const uint16_t v = values[z - z0];
-              if (v == o[z - tile.min.z]) continue;
-              block[xy | ((z & 7) << 6)] = v;
-              const VoxelIndex c{x, y, z};
-              update_.changed.push_back(c);
-              update_.updated.extend(c);
-            }
-          }
+          if (v == o) continue;
+          if (block == nullptr)  // o == D, so v < D
+            block = field_cache_.get(field_, floor_div8(x), floor_div8(y), floor_div8(z0), true);
+          block[xy | ((z & 7) << 6)] = v;
+          const VoxelIndex cell{x, y, z};
+          update_.changed.push_back(cell);
+          update_.updated.extend(cell);
         }
         z0 = z1 + 1;
       }
     }
+  update_.recomputed.extend(tile);
 }
 
 // Capped squared EDT of a sparse voxel set on `tile` (separable, exact):
@@ -364,7 +362,7 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
 // layers holding such rows, pass 3 along z over those layers for every
 // column of the tile. Sources are packed (z << 20 | y << 10 | x) relative to
 // the tile's reach (tile padded by the cap).
-void Esdf::sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out) {
+void Esdf::sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out, int32_t* ranges) {
   const int32_t R = cap_vox_;
   const int32_t D = cap_sq_;
   const int32_t ix = tile.max.x - tile.min.x + 1, iy = tile.max.y - tile.min.y + 1, iz = tile.max.z - tile.min.z + 1;
@@ -439,8 +437,20 @@ void Esdf::sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint
         env_f_[size_t(m)] = f;
         ++m;
       }
-      sparse_lower_envelope(env_p_.data(), env_f_.data(), m, R, iz, D, env_v_.data(), env_z_.data(),
-                            out + (size_t(yi) * ix + xi) * iz, 1);
+      const size_t c = size_t(yi) * ix + xi;
+      // Values below the cap lie within R - 1 layers of a finite layer:
+      // tile z index in [first - 2R, last] (the reach starts R below the tile).
+      const int32_t lo = m == 0 ? iz : std::max(0, env_p_[0] - 2 * R);
+      const int32_t hi = m == 0 ? -1 : std::min(iz - 1, env_p_[size_t(m) - 1]);
+      ranges[2 * c] = lo;
+      ranges[2 * c + 1] = hi;
+      if (lo > hi) {
+        ranges[2 * c] = iz;
+        ranges[2 * c + 1] = -1;
+        continue;
+      }
+      sparse_lower_envelope(env_p_.data(), env_f_.data(), m, R + lo, hi - lo + 1, D, env_v_.data(), env_z_.data(),
+                            out + c * iz + lo, 1);
     }
 }
 

@@ -132,8 +132,10 @@ class Esdf {
   /// Writes values laid out as compute_box's over `inner` into the field.
   void write_box(const IndexBox& inner, const uint16_t* values, bool record);
   /// Capped squared EDT of the voxels `sources` (all within the cap of
-  /// `tile`) on `tile`, same layout; sorts `sources`.
-  void sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out);
+  /// `tile`) on `tile`, same layout; sorts `sources`. Per tile column,
+  /// ranges[2c], ranges[2c + 1] receive the z range (tile-relative) outside
+  /// which every value is the cap (and out is not written); lo > hi if none.
+  void sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out, int32_t* ranges);
   void cluster_changes();
   void update_tile(const IncrementalInflator& inflator, const IndexBox& tile);
 
@@ -162,7 +164,8 @@ class Esdf {
   std::vector<uint64_t> cell_keys_;             ///< clustering: coarse cells holding changes
   std::vector<Region> regions_;
   std::vector<uint64_t> tile_added_, tile_removed_;  ///< packed tile-relative sources
-  std::vector<uint16_t> old_, dist_added_, dist_removed_;  ///< per tile voxel
+  std::vector<uint16_t> dist_added_, dist_removed_;  ///< per tile voxel
+  std::vector<int32_t> range_added_, range_removed_;  ///< per tile column: z range below the cap
   std::vector<uint16_t> rows_;                  ///< sparse pass 1: one x row per source row
   std::vector<int32_t> row_y_;
   std::vector<uint16_t> layers_;                ///< sparse pass 2: per (y, x) column, one value per layer
