@@ -140,7 +140,9 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
     const std::string scene_id = name + "/" + name + ".glb";
 
     // Ground truth on the scene as a runner loads it.
-    const Scene loaded = load_episode_scene(scene_id, scenes_dir);
+    MeshImportConfig import_cfg;
+    import_cfg.floor_to_floor_m = config.building.floor_to_floor_m;
+    const Scene loaded = load_episode_scene(scene_id, scenes_dir, import_cfg);
     check_same_labels(building.scene, loaded, resolve_scene_path(scene_id, scenes_dir));
     const RayTracer tracer(loaded);
     const Agent agent(tracer, config.agent);
@@ -347,6 +349,34 @@ Validation SceneCacheConfig::validate() const {
   if (const auto v = agent.validate()) return v;
   if (const auto v = nav_graph.validate()) return v;
   return std::nullopt;
+}
+
+SceneCacheConfig scene_cache_config(const ObjectNavDataset& dataset, const std::string& scenes_dir) {
+  SceneCacheConfig cfg;
+  cfg.scenes_dir = scenes_dir;
+  if (dataset.generator_json.empty()) return cfg;
+  const std::string where = "travexplorer_generator";
+  try {
+    const json gen = json::parse(dataset.generator_json);
+    if (gen.contains("nav_graph")) {
+      const json& ng = gen.at("nav_graph");
+      cfg.nav_graph.resolution_m = ng.value("resolution_m", cfg.nav_graph.resolution_m);
+      cfg.nav_graph.max_levels = ng.value("max_levels", cfg.nav_graph.max_levels);
+      cfg.nav_graph.slope_window_m = ng.value("slope_window_m", cfg.nav_graph.slope_window_m);
+    }
+    if (gen.contains("agent")) {
+      const json& ag = gen.at("agent");
+      cfg.agent.radius_m = ag.value("radius_m", cfg.agent.radius_m);
+      cfg.agent.height_m = ag.value("height_m", cfg.agent.height_m);
+      cfg.agent.max_climb_m = ag.value("max_climb_m", cfg.agent.max_climb_m);
+      cfg.agent.max_slope_deg = ag.value("max_slope_deg", cfg.agent.max_slope_deg);
+    }
+    if (gen.contains("building")) cfg.import.floor_to_floor_m = gen.at("building").value("floor_to_floor_m", 3.0);
+  } catch (const json::exception& ex) {
+    throw InputError("", 0, where, std::string("malformed generator record: ") + ex.what());
+  }
+  if (const auto issue = cfg.validate()) throw InputError("", 0, where + " (" + issue->field + ")", issue->message);
+  return cfg;
 }
 
 const GoalDistanceField& LoadedScene::goal_field(const std::string& category) const {

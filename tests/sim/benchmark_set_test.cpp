@@ -121,6 +121,9 @@ TEST(BenchmarkSet, GenerationIsDeterministicAndMeetsTheClassQuotas) {
   EXPECT_EQ(gen["seed"].get<uint64_t>(), 42u);
   EXPECT_EQ(gen["building_seeds"], nlohmann::json::array({6}));
   EXPECT_EQ(gen["nav_graph"]["resolution_m"].get<double>(), 0.2);
+  EXPECT_EQ(scene_cache_config(da, "s").nav_graph.resolution_m, 0.2);
+  EXPECT_EQ(scene_cache_config(da, "s").scenes_dir, "s");
+  EXPECT_EQ(scene_cache_config(ObjectNavDataset(), "s").nav_graph.resolution_m, NavGraphConfig().resolution_m);
   ASSERT_EQ(gen["buildings"].size(), 1u);
   char hash_hex[24];
   std::snprintf(hash_hex, sizeof(hash_hex), "%016llx", static_cast<unsigned long long>(building.scene.hash()));
@@ -194,8 +197,8 @@ TEST(BenchmarkSet, BundledSetsHaveTheAdvertisedCountsAndClasses) {
 // start is on the graph and its stored geodesic and closest goal come back.
 TEST(BenchmarkSet, BundledDefaultScenesReproduceTheStoredGroundTruth) {
   const ObjectNavDataset ds = read_objectnav_dataset(kDefaultSet + "/episodes.json.gz");
-  SceneCacheConfig cc;
-  cc.scenes_dir = kDefaultSet + "/scenes";
+  const SceneCacheConfig cc = scene_cache_config(ds, kDefaultSet + "/scenes");
+  EXPECT_EQ(cc.nav_graph.resolution_m, 0.1);  // recorded by the generator
   SceneCache cache(&ds, cc);
   std::vector<std::string> scene_ids;
   for (const ObjectNavEpisode& e : ds.episodes)
@@ -203,11 +206,11 @@ TEST(BenchmarkSet, BundledDefaultScenesReproduceTheStoredGroundTruth) {
   ASSERT_GE(scene_ids.size(), 2u);
   std::vector<const LoadedScene*> first(scene_ids.size()), second(scene_ids.size());
   {
-    std::thread t([&] {
-      for (size_t i = 0; i < scene_ids.size(); ++i) first[i] = &cache.get(scene_ids[i]);
-    });
+    // One thread per scene loads it while another asks for all of them.
+    std::vector<std::thread> loaders;
+    for (size_t i = 0; i < scene_ids.size(); ++i) loaders.emplace_back([&, i] { first[i] = &cache.get(scene_ids[i]); });
     for (size_t i = scene_ids.size(); i-- > 0;) second[i] = &cache.get(scene_ids[i]);
-    t.join();
+    for (std::thread& t : loaders) t.join();
   }
   EXPECT_EQ(first, second);  // one object per scene
   EXPECT_EQ(cache.size(), scene_ids.size());

@@ -87,6 +87,12 @@ struct SceneCacheConfig {
   [[nodiscard]] Validation validate() const;
 };
 
+/// Cache settings matching how `dataset` was generated: the agent body and
+/// NavGraph settings recorded in its "travexplorer_generator" key (defaults
+/// when the file has none, e.g. a Habitat file). Throws InputError naming the
+/// field when the record is malformed.
+[[nodiscard]] SceneCacheConfig scene_cache_config(const ObjectNavDataset& dataset, const std::string& scenes_dir);
+
 /// One loaded scene with its ground truth, built once and immutable afterwards.
 /// Non-copyable, non-movable (the tracer points into `scene`).
 struct LoadedScene {
