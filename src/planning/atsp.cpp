@@ -90,6 +90,57 @@ struct AtspWorkspace {
 
   Rng rng;
 
+  /// Sizes every buffer for `costs` (reusing capacity) and stores the arc
+  /// costs shifted by -min_cost (all >= 0 for the gain arithmetic).
+  void setup(const CostMatrix& costs, int64_t min_cost, int candidates, int max_depth) {
+    n = costs.size();
+    nn = 2 * n;
+    k = candidates;
+    const size_t N = size_t(nn);
+    c.resize(size_t(n) * n);
+    dc.resize(size_t(n) * n);
+    dct.resize(size_t(n) * n);
+    int64_t row_max_sum = 0;
+    for (int i = 0; i < n; ++i) {
+      int64_t row_max = 0;
+      for (int j = 0; j < n; ++j) {
+        const int64_t v = i == j ? 0 : costs(i, j) - min_cost;
+        c[size_t(i) * n + j] = v;
+        dc[size_t(i) * n + j] = double(v);
+        dct[size_t(j) * n + i] = double(v);
+        row_max = std::max(row_max, v);
+      }
+      row_max_sum += row_max;
+    }
+    forbidden = 2 * (row_max_sum + 1);
+    sym.clear();
+    if (nn <= kDenseSymmetricMax) {  // a flat lookup for the LK hot loop
+      sym.resize(N * N);
+      for (int u = 0; u < nn; ++u)
+        for (int v = 0; v < nn; ++v) sym[size_t(u) * N + v] = C_direct(u, v);
+    }
+    for (auto* v : {&pi, &best_pi, &last_v, &beta, &parent_w}) v->assign(N, 0.0);
+    for (auto* v : {&parent, &degree, &mark, &tour, &pos, &queue}) v->assign(N, 0);
+    in_queue.assign(N, 0);
+    q_head = q_size = 0;
+    c_in_queue.assign(size_t(n), 0);
+    cqueue.assign(size_t(n), 0);
+    cq_head = cq_size = 0;
+    fw.assign(N, 0);
+    bw.assign(N, 0);
+    chain_stamp.assign(N, 0u);
+    chain_id = 0;
+    for (auto* v : {&order, &cur_order, &best_order, &run_best_order, &tmp_order, &order_pos})
+      v->assign(size_t(n), 0);
+    visited.assign(size_t(n), 0);
+    for (auto* v : {&rem_city, &par_city}) v->reserve(size_t(n));
+    key_city.reserve(size_t(n));
+    prim_order.reserve(N);
+    moves.reserve(size_t(4) * max_depth + 8);
+    added.reserve(size_t(2) * max_depth + 4);
+    removed.reserve(size_t(2) * max_depth + 4);
+  }
+
   // ---- costs ----
   /// Cost of the symmetric edge (u, v): fixed twin edges 0, forbidden
   /// in-in/out-out edges `forbidden`, else the ATSP arc.
@@ -745,8 +796,8 @@ class OrderSearch {
     const int k = ws_.k;
     const int pe = ps + len - 1;
     const int s = at(ps), e = at(pe), p = at(ps == 0 ? n_ - 1 : ps - 1), q = at(pe + 1);
+    // No pruning on remove_gain: the reversed path may be cheaper inside.
     const int64_t remove_gain = cost(p, s) + cost(e, q) - cost(p, q);
-    if (remove_gain <= 0) return false;
     const int64_t flip = bwd(ps, pe) - fwd(ps, pe);  // extra cost of walking it reversed
     auto in_segment = [&](int v) {
       int d = pos[size_t(v)] - ps;
@@ -851,6 +902,41 @@ void double_bridge(AtspWorkspace& ws, std::vector<int>& ord) {
 
 }  // namespace
 
+namespace internal {
+
+int64_t atsp_order_search(const CostMatrix& costs, std::vector<int>& order) {
+  const int n = costs.size();
+  TRAVEXPLORER_ASSERT(n >= 2 && int(order.size()) == n, "atsp_order_search needs a tour of n >= 2");
+  AtspWorkspace ws;
+  ws.setup(costs, 0, n - 1, 1);
+  ws.cand.assign(size_t(ws.nn) * ws.k, -1);
+  for (int x = 0; x < n; ++x) {  // every arc is a candidate
+    int r_in = 0, r_out = 0;
+    for (int y = 0; y < n; ++y) {
+      if (y == x) continue;
+      ws.cand[size_t(x) * ws.k + r_in++] = y + n;        // arcs y -> x
+      ws.cand[size_t(x + n) * ws.k + r_out++] = y;       // arcs x -> y
+    }
+  }
+  std::copy(order.begin(), order.end(), ws.order.begin());
+  int64_t length = ws.order_length(ws.order);
+  for (int x = 0; x < n; ++x) ws.push_city(x);
+  order_search(ws, ws.order, length);
+  std::copy(ws.order.begin(), ws.order.end(), order.begin());
+  return length;
+}
+
+double atsp_one_tree_bound(const CostMatrix& costs, std::span<const double> pi) {
+  const int n = costs.size();
+  TRAVEXPLORER_ASSERT(n >= 3 && int(pi.size()) == 2 * n, "atsp_one_tree_bound needs n >= 3, 2n penalties");
+  AtspWorkspace ws;
+  ws.setup(costs, 0, 2, 1);
+  std::copy(pi.begin(), pi.end(), ws.pi.begin());
+  return ws.one_tree();
+}
+
+}  // namespace internal
+
 AtspSolver::AtspSolver(Config config)
     : config_(config), ws_(std::make_unique<internal::AtspWorkspace>()) {
   ensure_valid(config_);
@@ -906,55 +992,7 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   }
 
   auto& ws = *ws_;
-  ws.n = n;
-  ws.nn = 2 * n;
-  ws.k = std::min(config_.candidates, n - 1);
-  const size_t nn = size_t(ws.nn);
-  // Shift all arcs by the smallest one: every tour has n arcs, so the optimum
-  // is unchanged and all costs are >= 0 for the gain arithmetic.
-  ws.c.resize(size_t(n) * n);
-  ws.dc.resize(size_t(n) * n);
-  ws.dct.resize(size_t(n) * n);
-  int64_t row_max_sum = 0;
-  for (int i = 0; i < n; ++i) {
-    int64_t row_max = 0;
-    for (int j = 0; j < n; ++j) {
-      const int64_t v = i == j ? 0 : costs(i, j) - min_cost;
-      ws.c[size_t(i) * n + j] = v;
-      ws.dc[size_t(i) * n + j] = double(v);
-      ws.dct[size_t(j) * n + i] = double(v);
-      row_max = std::max(row_max, v);
-    }
-    row_max_sum += row_max;
-  }
-  ws.forbidden = 2 * (row_max_sum + 1);
-  ws.sym.clear();
-  if (ws.nn <= internal::kDenseSymmetricMax) {  // a flat lookup for the LK hot loop
-    ws.sym.resize(nn * nn);
-    for (int u = 0; u < ws.nn; ++u)
-      for (int v = 0; v < ws.nn; ++v) ws.sym[size_t(u) * nn + v] = ws.C_direct(u, v);
-  }
-  for (auto* v : {&ws.pi, &ws.best_pi, &ws.last_v, &ws.beta, &ws.parent_w}) v->assign(nn, 0.0);
-  for (auto* v : {&ws.parent, &ws.degree, &ws.mark, &ws.tour, &ws.pos, &ws.queue}) v->assign(nn, 0);
-  ws.in_queue.assign(nn, 0);
-  ws.c_in_queue.assign(size_t(n), 0);
-  ws.cqueue.assign(size_t(n), 0);
-  ws.cq_head = ws.cq_size = 0;
-  ws.fw.assign(nn, 0);
-  ws.bw.assign(nn, 0);
-  ws.chain_stamp.assign(nn, 0u);
-  ws.chain_id = 0;
-  for (auto* v : {&ws.order, &ws.cur_order, &ws.best_order, &ws.run_best_order, &ws.tmp_order,
-                  &ws.order_pos})
-    v->assign(size_t(n), 0);
-  ws.visited.assign(size_t(n), 0);
-  for (auto* v : {&ws.rem_city, &ws.par_city}) v->reserve(size_t(n));
-  ws.key_city.reserve(size_t(n));
-  ws.prim_order.reserve(nn);
-  ws.moves.reserve(size_t(4) * config_.max_depth + 8);
-  ws.added.reserve(size_t(2) * config_.max_depth + 4);
-  ws.removed.reserve(size_t(2) * config_.max_depth + 4);
-
+  ws.setup(costs, min_cost, std::min(config_.candidates, n - 1), config_.max_depth);
   // Held-Karp ascent: at most 40% of the budget (better candidates and an
   // earlier proof of optimality pay for it on 50-node instances).
   const auto t_ascent = Clock::now();

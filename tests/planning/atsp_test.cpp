@@ -249,6 +249,114 @@ TEST(CostMatrix, FromRealRoundsAndSaturates) {
   EXPECT_EQ(m(1, 1), 3000);
 }
 
+/// Closed tour with the cyclic positions i..i+len-1 reversed.
+std::vector<int> with_reversal(const std::vector<int>& t, int i, int len) {
+  std::vector<int> out = t;
+  const int n = int(t.size());
+  for (int a = 0, b = len - 1; a < b; ++a, --b) std::swap(out[size_t((i + a) % n)], out[size_t((i + b) % n)]);
+  return out;
+}
+
+TEST(AtspOrderSearch, ReachesALocalOptimumOfTheReversalMoves) {
+  // With every arc a candidate, the result must admit no improving 2-opt
+  // (path reversal) and no improving reversed Or-opt move, checked by
+  // rebuilding every neighbour and measuring it: wrong asymmetric deltas
+  // would stop the search early or accept a worse tour.
+  for (int trial = 0; trial < 60; ++trial) {
+    const int n = 5 + trial % 26;
+    const Kind kind = Kind(trial % 3);
+    const CostMatrix m = random_instance(n, kind, 7000 + trial);
+    std::vector<int> order(static_cast<size_t>(n));
+    std::iota(order.begin(), order.end(), 0);
+    std::shuffle(order.begin(), order.end(), std::mt19937_64(trial));
+    const int64_t before = tour_length(m, order);
+    const int64_t after = internal::atsp_order_search(m, order);
+    ASSERT_TRUE(is_permutation_of_n(order, n));
+    ASSERT_EQ(after, tour_length(m, order)) << "trial " << trial;
+    EXPECT_LE(after, before);
+    for (int i = 0; i < n; ++i)
+      for (int len = 2; len < n; ++len)
+        ASSERT_GE(tour_length(m, with_reversal(order, i, len)), after)
+            << "improving reversal at " << i << " len " << len << ", trial " << trial;
+    for (int ps = 0; ps < n; ++ps)
+      for (int len = 2; len <= 3 && len + 3 <= n; ++len) {
+        std::vector<int> seg, rest;
+        for (int l = 0; l < len; ++l) seg.push_back(order[size_t((ps + l) % n)]);
+        for (int l = len; l < n; ++l) rest.push_back(order[size_t((ps + l) % n)]);
+        std::reverse(seg.begin(), seg.end());
+        for (size_t j = 0; j + 1 < rest.size(); ++j) {  // after rest[j]; rest.back() is in place
+          std::vector<int> t(rest.begin(), rest.begin() + std::ptrdiff_t(j) + 1);
+          t.insert(t.end(), seg.begin(), seg.end());
+          t.insert(t.end(), rest.begin() + std::ptrdiff_t(j) + 1, rest.end());
+          ASSERT_GE(tour_length(m, t), after) << "improving reversed Or-opt, trial " << trial;
+        }
+      }
+  }
+}
+
+TEST(AtspOrderSearch, RepairsAReversedPathOfASymmetricInstance) {
+  // Points on a circle visited in order except for one reversed arc of 8
+  // points: one 2-opt move restores the optimal tour (the LK on the 2n-node
+  // transformation cannot express a reversal).
+  const int n = 24;
+  CostMatrix m(n, 0);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double a = 2.0 * M_PI * i / n, b = 2.0 * M_PI * j / n;
+      m(i, j) = std::llround(1000.0 * std::hypot(std::cos(a) - std::cos(b), std::sin(a) - std::sin(b)));
+    }
+  std::vector<int> order(static_cast<size_t>(n));
+  std::iota(order.begin(), order.end(), 0);
+  const int64_t optimum = tour_length(m, order);
+  order = with_reversal(order, 5, 8);
+  ASSERT_GT(tour_length(m, order), optimum);
+  EXPECT_EQ(internal::atsp_order_search(m, order), optimum);
+}
+
+TEST(AtspOneTree, ContractedPrimEqualsPrimOnTheSymmetricGraph) {
+  // Reference: plain Prim over the 2n nodes 1..2n-1 (fixed twin edges forced,
+  // in-in and out-out edges absent), plus node 0's fixed edge and its
+  // cheapest other edge.
+  std::mt19937_64 gen(99);
+  std::uniform_real_distribution<double> pen(-50.0, 50.0);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int n = 3 + trial % 18;
+    const CostMatrix m = random_instance(n, Kind(trial % 3), 8000 + trial);
+    const int nn = 2 * n;
+    std::vector<double> pi(static_cast<size_t>(nn));
+    for (double& p : pi) p = trial < 5 ? 0.0 : pen(gen);
+    const double inf = std::numeric_limits<double>::infinity();
+    auto weight = [&](int u, int v) {  // transformed weight; -inf for the fixed edges
+      if (std::abs(u - v) == n) return -inf;
+      if ((u < n) == (v < n)) return inf;
+      const int from = u >= n ? u - n : v - n, to = u >= n ? v : u;
+      return double(m(from, to)) + pi[size_t(u)] + pi[size_t(v)];
+    };
+    std::vector<double> key(static_cast<size_t>(nn), inf);
+    std::vector<int> par(static_cast<size_t>(nn), -1);
+    std::vector<char> in_tree(static_cast<size_t>(nn), 0);
+    in_tree[0] = 1;
+    key[size_t(n)] = 0.0;
+    double total = 0.0;
+    for (int step = 1; step < nn; ++step) {
+      int u = -1;
+      for (int v = 1; v < nn; ++v)
+        if (!in_tree[size_t(v)] && (u < 0 || key[size_t(v)] < key[size_t(u)])) u = v;
+      in_tree[size_t(u)] = 1;
+      if (par[size_t(u)] >= 0)
+        total += std::abs(u - par[size_t(u)]) == n ? pi[size_t(u)] + pi[size_t(par[size_t(u)])] : key[size_t(u)];
+      for (int v = 1; v < nn; ++v)
+        if (!in_tree[size_t(v)] && weight(u, v) < key[size_t(v)]) key[size_t(v)] = weight(u, v), par[size_t(v)] = u;
+    }
+    double second = inf;
+    for (int j = 1; j < n; ++j) second = std::min(second, weight(j + n, 0));
+    total += pi[0] + pi[size_t(n)] + second;
+    for (double p : pi) total -= 2.0 * p;
+    EXPECT_NEAR(internal::atsp_one_tree_bound(m, pi), total, 1e-6 * (1.0 + std::abs(total)))
+        << "n=" << n << " trial " << trial;
+  }
+}
+
 struct TsplibCase {
   const char* name;
   int64_t optimum;

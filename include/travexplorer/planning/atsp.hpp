@@ -109,7 +109,17 @@ struct AtspResult {
 
 namespace internal {
 struct AtspWorkspace;
-}
+
+/// Test hook: only the order search of AtspSolver (asymmetric 2-opt with path
+/// reversal, reversed Or-opt), with every arc a candidate, run from the closed
+/// tour `order` to a local optimum of those moves; returns the tracked length.
+int64_t atsp_order_search(const CostMatrix& costs, std::vector<int>& order);
+
+/// Test hook: the minimum 1-tree bound L(pi) = w(T) - 2 sum(pi) of the 2n-node
+/// transformation that AtspSolver's ascent computes (node penalties pi, 2n
+/// entries: in-nodes 0..n-1, out-nodes n..2n-1; special node 0).
+double atsp_one_tree_bound(const CostMatrix& costs, std::span<const double> pi);
+}  // namespace internal
 
 /// LKH-style ATSP heuristic. Not thread-safe; keep one per thread. Buffers are
 /// reused across solve() calls, so repeated solves of similar size do not
