@@ -21,6 +21,7 @@ bool xyz_less(const VoxelIndex& a, const VoxelIndex& b) {
 
 constexpr uint32_t kChunkBase = 8;  // smallest edge chunk
 constexpr uint32_t kNoChunk = UINT32_MAX;
+constexpr uint32_t kNoEntry = UINT32_MAX;
 
 uint64_t column_key(int32_t x, int32_t y) { return (uint64_t(uint32_t(x)) << 32) | uint64_t(uint32_t(y)); }
 
@@ -102,8 +103,9 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
   const uint32_t max_edge = max_len + uint32_t(std::lround(1000.0 * config_.lambda_esdf_m));
   uint32_t buckets = 1;
   while (buckets <= max_edge) buckets <<= 1;
-  buckets_.resize(buckets);
+  bucket_head_.assign(buckets, kNoEntry);
   bucket_mask_ = buckets - 1;
+  queue_.resize(4096);
   free_chunks_.resize(size_t(size_class_of(offsets_.size() * size_t(span))) + 1);
   window_heads_.resize(offsets_.size());
   scratch_edges_.reserve(offsets_.size() * size_t(span));
@@ -571,13 +573,30 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
     state_[size_t(source)].dist = 0;
     state_[size_t(source)].parent = uint32_t(source);
     state_[size_t(source)].stamp = reached;
-    buckets_[0].push_back(uint32_t(source));
+    // Buckets are LIFO lists threaded through one entry pool with a free
+    // list, so a search allocates only when the pool outgrows every earlier search.
+    uint32_t free_entry = kNoEntry, used = 0;
+    auto push = [&](uint32_t bucket, uint32_t node) {
+      uint32_t idx = free_entry;
+      if (idx != kNoEntry) {
+        free_entry = queue_[idx].next;
+      } else {
+        if (used == queue_.size()) queue_.resize(2 * queue_.size());
+        idx = used++;
+      }
+      queue_[idx] = {node, bucket_head_[bucket]};
+      bucket_head_[bucket] = idx;
+    };
+    push(0, uint32_t(source));
     size_t queued = 1;
     for (uint32_t d = 0; queued > 0; ++d) {
-      std::vector<uint32_t>& bucket = buckets_[d & bucket_mask_];
-      while (!bucket.empty()) {
-        const uint32_t u = bucket.back();
-        bucket.pop_back();
+      uint32_t& head = bucket_head_[d & bucket_mask_];
+      while (head != kNoEntry) {
+        const uint32_t idx = head;
+        const uint32_t u = queue_[idx].node;
+        head = queue_[idx].next;
+        queue_[idx].next = free_entry;
+        free_entry = idx;
         --queued;
         if (state_[u].stamp == settled) continue;
         state_[u].stamp = settled;
@@ -597,7 +616,7 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
             state_[v].stamp = reached;
             state_[v].dist = nd;
             state_[v].parent = u;
-            buckets_[nd & bucket_mask_].push_back(v);
+            push(nd & bucket_mask_, v);
             ++queued;
             ++stats_.relaxed;
           }
@@ -605,7 +624,7 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
       }
       if (d >= kInfiniteCostMm) break;
     }
-    for (auto& b : buckets_) b.clear();
+    std::fill(bucket_head_.begin(), bucket_head_.end(), kNoEntry);
   }
   for (size_t i = 0; i < targets.size(); ++i) costs_mm[i] = settled_cost(targets[i]);
   return stats_;

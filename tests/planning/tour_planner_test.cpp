@@ -1,12 +1,35 @@
 // TourPlanner (Sec. V-A): the lexicographic activation of Eq. A, the frontier
 // preference 0 <= lambda_g < lambda_s, and cached J_geo rows that always equal
-// a fresh search after random candidate and map changes.
+// a fresh search after random candidate and map changes; a replan with an
+// unchanged pool searches no rows and allocates nothing.
 #include "travexplorer/planning/tour_planner.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
+#include <iterator>
+#include <cstdlib>
+#include <new>
 #include <random>
 #include <vector>
+
+// Counts heap allocations of this test binary (the steady-state test below).
+namespace {
+std::atomic<size_t> g_allocations{0};
+}  // namespace
+#if !defined(__SANITIZE_ADDRESS__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+#pragma GCC diagnostic pop
+#endif
 
 namespace travexplorer {
 namespace {
@@ -128,10 +151,27 @@ TEST(TourPlanner, CachedRowsEqualFreshSearchesAfterRandomChanges) {
   PathSearch search(PathSearchConfig{}, GridGeometry(0.05));
   PathSearch fresh(PathSearchConfig{}, GridGeometry(0.05));
   std::vector<IndexBox> holes;
+  // Safety penalties by a fixed rule of the voxel, so J_geo is asymmetric
+  // (the column-by-symmetry fill must add pen(j) - pen(i)).
+  auto phi = [](const VoxelIndex& v) { return (v.x * 7 + v.y * 3) % 5 == 0 ? 0.6 : ((v.x + v.y) % 7 == 0 ? 1.0 : 0.0); };
+  std::vector<VoxelIndex> current;
+  // `search` is patched incrementally (as in the explorer), `fresh` rebuilt.
   auto rebuild = [&] {
-    const auto vox = floor_patch(80, 80, holes);
-    search.rebuild(vox);
+    auto vox = floor_patch(80, 80, holes);
+    std::sort(vox.begin(), vox.end());
+    std::vector<VoxelIndex> added, removed;
+    std::set_difference(vox.begin(), vox.end(), current.begin(), current.end(), std::back_inserter(added));
+    std::set_difference(current.begin(), current.end(), vox.begin(), vox.end(), std::back_inserter(removed));
+    if (current.empty()) {
+      search.rebuild(vox);
+      added = vox;
+    } else {
+      search.update(added, removed);
+    }
+    for (const VoxelIndex& v : added) search.set_safety_penalty(search.node_of(v), phi(v));
     fresh.rebuild(vox);
+    for (const VoxelIndex& v : vox) fresh.set_safety_penalty(fresh.node_of(v), phi(v));
+    current = vox;
   };
   rebuild();
   TourPlanner planner, reference;
@@ -176,6 +216,94 @@ TEST(TourPlanner, CachedRowsEqualFreshSearchesAfterRandomChanges) {
     EXPECT_EQ(plan.tour_cost_mm, ref.tour_cost_mm) << "step " << step;
   }
   EXPECT_GT(reused, 50u) << "unchanged rows are served from the cache";
+}
+
+TEST(TourPlanner, UnchangedPoolComputesNoRows) {
+  PathSearch search(PathSearchConfig{}, GridGeometry(0.05));
+  search.rebuild(floor_patch(120, 60));
+  TourPlanner planner;
+  using K = CandidateKind;
+  std::vector<Candidate> pool;
+  for (uint64_t k = 0; k < 7; ++k) pool.push_back(cand(100 + k, K::GeometricFrontier, {int(5 + 7 * k), int(5 + 6 * k), 0}));
+  pool.push_back(cand(200, K::StairLandmark, {50, 50, 0}));  // inactive: no row
+  const TourPlan first = planner.plan(search, {0, 0, 0}, pool);
+  // Six searches: the last row is complete from the six columns (symmetry).
+  EXPECT_EQ(first.rows_computed, 6u);
+  EXPECT_EQ(first.rows_reused, 1u);
+  // Same pool, same graph, the robot moved: only the robot row is searched.
+  const TourPlan again = planner.plan(search, {3, 2, 0}, pool);
+  EXPECT_EQ(again.rows_computed, 0u);
+  EXPECT_EQ(again.rows_reused, 7u);
+  // The pool in another order: the rows follow the ids, not the positions.
+  std::vector<Candidate> shuffled(pool.rbegin(), pool.rend());
+  const TourPlan reordered = planner.plan(search, {3, 2, 0}, shuffled);
+  EXPECT_EQ(reordered.rows_computed, 0u);
+  EXPECT_EQ(reordered.tour_cost_mm, again.tour_cost_mm);
+  // One candidate moves, one is added, one leaves: one search per changed
+  // candidate (its row; its column follows by symmetry), none for the rest.
+  pool[2].goal = {60, 30, 0};
+  EXPECT_EQ(planner.plan(search, {3, 2, 0}, pool).rows_computed, 1u);
+  pool.push_back(cand(300, K::SemanticFrontier, {90, 10, 0}));
+  const TourPlan added = planner.plan(search, {3, 2, 0}, pool);
+  EXPECT_EQ(added.rows_computed, 1u);
+  EXPECT_EQ(added.rows_reused, 7u);
+  pool.erase(pool.begin() + 4);
+  EXPECT_EQ(planner.plan(search, {3, 2, 0}, pool).rows_computed, 0u);
+  const TourPlan settled = planner.plan(search, {3, 2, 0}, pool);
+  EXPECT_EQ(settled.rows_computed, 0u);
+  EXPECT_EQ(settled.rows_reused, 7u);
+  // A map change far from every candidate pair (a new patch 2 m beyond the
+  // floor, unconnected) keeps every row; one between them recomputes some.
+  std::vector<VoxelIndex> far;
+  for (int x = 0; x < 5; ++x) far.push_back({x, 110, 0});
+  ASSERT_TRUE(search.update(far, {}));
+  const TourPlan after_far = planner.plan(search, {3, 2, 0}, pool);
+  EXPECT_EQ(after_far.rows_computed, 0u);
+  EXPECT_EQ(after_far.tour_cost_mm, settled.tour_cost_mm);
+  std::vector<VoxelIndex> wall;
+  for (int y = 0; y < 60; ++y)
+    if (y < 20 || y > 22) wall.push_back({30, y, 0});
+  ASSERT_TRUE(search.update({}, wall));
+  const TourPlan after_wall = planner.plan(search, {3, 2, 0}, pool);
+  EXPECT_GT(after_wall.rows_computed, 0u) << "rows whose pairs cross the cut are searched again";
+  // And every cached pair equals a fresh search on the patched graph.
+  for (const Candidate& a : pool)
+    for (const Candidate& b : pool) {
+      if (a.id == b.id || a.kind == K::StairLandmark || b.kind == K::StairLandmark) continue;
+      const auto cached = planner.cached_cost(a.id, b.id);
+      ASSERT_TRUE(cached.has_value());
+      const auto p = search.find_path(search.snap(a.goal), search.snap(b.goal));
+      EXPECT_EQ(*cached, p ? p->cost_mm : kInfiniteCostMm) << a.id << "->" << b.id;
+    }
+}
+
+TEST(TourPlanner, SteadyStateReplanAllocatesNothing) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer owns operator new";
+#else
+  PathSearch search(PathSearchConfig{}, GridGeometry(0.05));
+  search.rebuild(floor_patch(80, 80));
+  TourPlanner planner;
+  using K = CandidateKind;
+  // One target object (A = O_tar, n = 1: no ATSP solve, whose work buffers
+  // are the solver's) and 40 inactive frontiers whose ids still take slots.
+  std::vector<Candidate> pool = {cand(1, K::TargetObject, {70, 70, 0})};
+  for (uint64_t k = 0; k < 40; ++k) pool.push_back(cand(10 + k, K::GeometricFrontier, {int(k), int(2 * k % 80), 0}));
+  planner.plan(search, {0, 0, 0}, pool);
+  planner.plan(search, {1, 0, 0}, pool);
+  const size_t before = g_allocations.load();
+  const TourPlan& p = planner.plan(search, {2, 1, 0}, pool);
+  const size_t allocations = g_allocations.load() - before;
+  EXPECT_EQ(allocations, 0u);
+  ASSERT_TRUE(p.path.has_value());
+  EXPECT_EQ(p.path->voxels.front(), VoxelIndex(2, 1, 0));
+  EXPECT_EQ(p.path->voxels.back(), VoxelIndex(70, 70, 0));
+  EXPECT_EQ(p.next, std::optional<size_t>(0));
+  // The counter works: a vector allocates.
+  const size_t c0 = g_allocations.load();
+  std::vector<int> v(10);
+  EXPECT_GT(g_allocations.load(), c0);
+#endif
 }
 
 }  // namespace

@@ -263,7 +263,12 @@ class PathSearch {
   };
   std::vector<NodeState> state_;
   std::vector<uint32_t> target_stamp_;
-  std::vector<std::vector<uint32_t>> buckets_;
+  struct QueueEntry {
+    uint32_t node;
+    uint32_t next;
+  };
+  std::vector<uint32_t> bucket_head_;    // circular bucket array: first entry of each LIFO list
+  std::vector<QueueEntry> queue_;        // entry pool of the bucket lists
   uint32_t bucket_mask_ = 0;
   std::vector<std::pair<uint32_t, uint32_t>> heap_;
   int32_t source_ = -1;

@@ -8,12 +8,15 @@
 ///
 /// Candidates are a plain struct so the explorer can fill the pool from the
 /// frontier manager and the instance map. Rows of J_geo are cached per
-/// candidate id (see docs/planning.md for the invalidation rule).
+/// candidate id (see docs/planning.md for the invalidation rule) in flat
+/// storage: each id owns a slot of an open-addressing table, row r of a
+/// slot-by-slot entry matrix holds J_geo(slot r -> every slot), and every
+/// buffer is reused, so a replan allocates nothing in TourPlanner once the
+/// pool size has been seen (the ATSP solver's own work buffers aside).
 
 #include <cstdint>
 #include <optional>
 #include <span>
-#include <unordered_map>
 #include <vector>
 
 #include "travexplorer/core/error.hpp"
@@ -91,29 +94,58 @@ class TourPlanner {
   /// J_geo(from, to) in mm from the cache as last validated, if present.
   [[nodiscard]] std::optional<uint32_t> cached_cost(uint64_t from_id, uint64_t to_id) const;
   /// Forgets every cached row.
-  void clear_cache() { rows_.clear(); }
+  void clear_cache();
+  /// Number of candidate ids holding a slot (pool members of recent replans).
+  [[nodiscard]] size_t cached_ids() const { return used_slots_; }
   [[nodiscard]] const Config& config() const { return config_; }
 
  private:
   struct Entry {
-    VoxelIndex target;  // snapped target voxel the cost belongs to
-    uint32_t cost_mm;
+    VoxelIndex target;        // snapped target voxel the cost belongs to
+    uint32_t cost_mm = 0;
+    bool valid = false;
   };
-  struct Row {
-    VoxelIndex source;      // snapped source voxel
-    bool source_ok = false; // source snapped to a node
-    uint64_t version = 0;   // PathSearch::version() the entries are valid for
-    std::unordered_map<uint64_t, Entry> to;
+  struct Slot {
+    uint64_t id = 0;
+    bool used = false;
+    bool has_row = false;     // the row below describes this source
+    bool source_ok = false;   // source snapped to a node
+    VoxelIndex source;        // snapped source voxel
+    uint64_t version = 0;     // PathSearch::version() the entries are valid for
+    uint32_t seen = 0;        // plan stamp of the last replan whose pool held the id
   };
-  void validate_row(const PathSearch& search, Row& row) const;
+  void validate_row(const PathSearch& search, uint32_t slot);
+  [[nodiscard]] int64_t find_slot(uint64_t id) const;
+  uint32_t insert_slot(uint64_t id);
+  void erase_slot(uint32_t slot);
+  void grow(size_t capacity);
+  Entry& entry(uint32_t from, uint32_t to) { return entries_[size_t(from) * capacity_ + to]; }
 
+  static constexpr int kMaxCachedMatrix = 64;
   Config config_;
   AtspSolver solver_;
-  std::unordered_map<uint64_t, Row> rows_;
+  // id -> slot: linear probing, backward-shift deletion; -1 is empty.
+  std::vector<uint64_t> table_keys_;
+  std::vector<int32_t> table_slots_;
+  std::vector<Slot> slots_;        // capacity_ slots
+  std::vector<Entry> entries_;     // capacity_ x capacity_, row = source slot
+  std::vector<uint32_t> free_slots_;
+  size_t capacity_ = 0;
+  size_t used_slots_ = 0;
+  uint32_t plan_stamp_ = 0;
   TourPlan plan_;
   std::vector<size_t> active_;
+  std::vector<uint32_t> pool_slots_;   // slot of every pool candidate
+  std::vector<uint32_t> active_slots_; // slot of every active candidate
   std::vector<int32_t> nodes_;
   std::vector<uint32_t> costs_;
+  std::vector<uint8_t> row_state_;
+  std::vector<VoxelIndex> targets_;    // snapped target voxel per active candidate
+  std::vector<int64_t> robot_row_;
+  std::vector<uint32_t> robot_geo_;
+  std::vector<int> order_;
+  std::vector<CostMatrix> g_by_size_;  // C_G of each size up to kMaxCachedMatrix
+  CostMatrix g_large_;                 // C_G above that size
 };
 
 }  // namespace travexplorer
