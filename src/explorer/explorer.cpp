@@ -82,6 +82,12 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (no_candidate_steps < 1) return bad("no_candidate_steps", "must be >= 1");
   if (max_stuck_steps < 5) return bad("max_stuck_steps", "must be >= 5");
   if (frontier_limit < 1) return bad("frontier_limit", "must be >= 1");
+  if (goal_refresh_steps < 1) return bad("goal_refresh_steps", "must be >= 1");
+  if (camera_cooldown_steps < 0) return bad("camera_cooldown_steps", "must be >= 0");
+  if (!(goal_switch_margin_m >= 0) || !std::isfinite(goal_switch_margin_m))
+    return bad("goal_switch_margin_m", "must be finite and >= 0");
+  if (!(footprint_m >= 0) || footprint_m > 1.0) return bad("footprint_m", "must be in [0, 1]");
+  if (!(start_footprint_m >= 0) || start_footprint_m > 2.0) return bad("start_footprint_m", "must be in [0, 2]");
   if (value_prompt.empty()) return bad("value_prompt", "must not be empty");
   return std::nullopt;
 }
@@ -238,6 +244,28 @@ struct Explorer::Impl {
 
   // Stop handling.
   int align_attempts = 0;
+  int camera_cooldown = 0;  // steps until active perception may move the camera again
+
+  // Goal voxels of reliable instances, refreshed every goal_refresh_steps
+  // (InstanceMap::goal_voxel scans the footprint's columns: too slow per step).
+  struct CachedGoal {
+    int cluster = 0;
+    int step = -1000;
+    std::optional<VoxelIndex> goal;
+  };
+  std::vector<CachedGoal> goal_cache;
+  std::optional<VoxelIndex> cached_goal(const SemanticCluster& c, int step, int refresh) {
+    for (CachedGoal& g : goal_cache)
+      if (g.cluster == c.id) {
+        if (step - g.step >= refresh || (g.goal && !trav.is_traversable(*g.goal))) {
+          g.goal = instances.goal_voxel(c, trav);
+          g.step = step;
+        }
+        return g.goal;
+      }
+    goal_cache.push_back({c.id, step, instances.goal_voxel(c, trav)});
+    return goal_cache.back().goal;
+  }
 
   // Progress watchdog.
   std::vector<Vec3> recent_positions;
@@ -444,18 +472,29 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       for (const SegmentMask& sm : q.masks) {
         if (sm.mask.width != m.width || sm.mask.height != m.height) continue;
         if (sm.confidence < c.instances.min_detection_confidence) continue;
-        const size_t n = m.data.size();
+        // Every second pixel in u and v: at 5 cm voxels and 640 px over 79 deg
+        // the kept pixels are still ~1 cm apart at 4 m, so no voxel is lost,
+        // and update_semantic back-projects a quarter of the pixels.
         int count = 0;
-        for (size_t i = 0; i < n; ++i)
-          if (sm.mask.data[i]) {
-            m.data[i] = 1;
-            ++count;
-          }
+        for (int v = 0; v < m.height; ++v) {
+          const uint8_t* src = sm.mask.data.data() + size_t(v) * m.width;
+          uint8_t* dst = m.data.data() + size_t(v) * m.width;
+          for (int u = 0; u < m.width; ++u)
+            if (src[u]) {
+              ++count;
+              if (((u | v) & 1) == 0) dst[u] = 1;
+            }
+        }
         if (q.query == stairs_label) stair_pixels += count;
         have_mask = true;
       }
     }
   }
+  // Proprioception: the robot stands on its footprint. At the start the disc
+  // is larger (episodes start on a floor), closing the camera's blind zone
+  // (0.49 m ahead at a 30 deg look-down) that M_s would otherwise leave
+  // between the robot and the first segmented floor.
+  s.trav.mark_footprint(x_r, steps_ == 1 ? b.start_footprint_m : b.footprint_m);
   if (!c.method.semantic_only) s.trav.update_geometric(s.map, s.map.last_points_world(), x_r);
   if (have_mask) s.trav.update_semantic(s.map, obs.depth, s.traversable_mask.view(), obs.K, obs.T_world_camera);
   if (c.method.semantic_traversability && !c.method.semantic_only) {
@@ -505,15 +544,26 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   const GridGeometry& grid = s.map.geometry();
   std::vector<Candidate>& pool = s.pool;
   pool.clear();
-  // O_tar: reliable target instances with a goal voxel.
+  // O_tar: reliable target instances with a goal voxel, best belief first.
   const SemanticCluster* best_target = nullptr;
-  for (const ObjectCandidate& o : s.instances.targets(s.trav)) {
-    if (!o.reliable || !o.goal) continue;
-    if (std::find(s.failed_targets.begin(), s.failed_targets.end(), o.cluster_id) != s.failed_targets.end()) continue;
-    if (c.method.single_floor && std::abs((o.goal->z + 1) * res - s.start_floor_z) > c.traversability.max_climb_m)
-      continue;
-    pool.push_back({kTargetIdBase + uint64_t(o.cluster_id), CandidateKind::TargetObject, *o.goal, 0.0});
-    if (best_target == nullptr) best_target = s.instances.find(o.cluster_id);
+  {
+    std::vector<const SemanticCluster*> targets;
+    for (const SemanticCluster& cl : s.instances.clusters()) {
+      if (s.instances.is_landmark(cl.query) || !s.instances.is_reliable(cl)) continue;
+      if (std::find(s.failed_targets.begin(), s.failed_targets.end(), cl.id) != s.failed_targets.end()) continue;
+      targets.push_back(&cl);
+    }
+    std::sort(targets.begin(), targets.end(), [](const SemanticCluster* a, const SemanticCluster* b2) {
+      return a->gamma * a->n > b2->gamma * b2->n;
+    });
+    for (const SemanticCluster* cl : targets) {
+      const std::optional<VoxelIndex> goal = s.cached_goal(*cl, steps_, b.goal_refresh_steps);
+      if (!goal) continue;
+      if (c.method.single_floor && std::abs((goal->z + 1) * res - s.start_floor_z) > c.traversability.max_climb_m)
+        continue;
+      pool.push_back({kTargetIdBase + uint64_t(cl->id), CandidateKind::TargetObject, *goal, 0.0});
+      if (best_target == nullptr) best_target = cl;
+    }
   }
   // F: active frontiers, nearest first, at most frontier_limit.
   {
@@ -566,17 +616,25 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
                       goal, u});
     }
   }
-  // O_stair: stair landmarks, least used first.
-  if (!c.method.single_floor && c.method.semantic_traversability) {
+  // O_stair: reliable stair landmarks, least used first (Sec. V-A: only when
+  // neither O_tar nor F is non-empty, so their goals are computed only then).
+  const bool need_stairs = std::none_of(pool.begin(), pool.end(), [](const Candidate& cd) {
+    return cd.kind != CandidateKind::StairLandmark;
+  });
+  if (need_stairs && !c.method.single_floor && (c.method.semantic_traversability || c.method.semantic_only)) {
     int min_uses = std::numeric_limits<int>::max();
-    const std::vector<ObjectCandidate> stairs = s.instances.stairs(s.trav);
-    for (const ObjectCandidate& o : stairs)
-      if (o.reliable && o.goal) min_uses = std::min(min_uses, s.stair_uses_of(o.cluster_id));
-    for (const ObjectCandidate& o : stairs) {
-      if (!o.reliable || !o.goal || s.stair_uses_of(o.cluster_id) > min_uses) continue;
-      if (s.transition && o.cluster_id == s.transition_stair) continue;
-      pool.push_back({kStairIdBase + uint64_t(o.cluster_id), CandidateKind::StairLandmark, *o.goal, 0.0});
+    std::vector<std::pair<const SemanticCluster*, VoxelIndex>> stairs;
+    for (const SemanticCluster& cl : s.instances.clusters()) {
+      if (!s.instances.is_landmark(cl.query) || !s.instances.is_reliable(cl)) continue;
+      if (s.transition && cl.id == s.transition_stair) continue;
+      const std::optional<VoxelIndex> goal = s.cached_goal(cl, steps_, b.goal_refresh_steps);
+      if (!goal) continue;
+      stairs.emplace_back(&cl, *goal);
+      min_uses = std::min(min_uses, s.stair_uses_of(cl.id));
     }
+    for (const auto& [cl, goal] : stairs)
+      if (s.stair_uses_of(cl->id) <= min_uses)
+        pool.push_back({kStairIdBase + uint64_t(cl->id), CandidateKind::StairLandmark, goal, 0.0});
   }
 
   const VoxelIndex robot_voxel = grid.index_of(Vec3(x_r - Vec3(0, 0, 1e-3)));
@@ -591,6 +649,24 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       if (plan.robot_cost_mm[j] >= kInfiniteCostMm) continue;
       const int64_t cost = int64_t(plan.robot_cost_mm[j]) + s.tour.front_cost_mm(pool[plan.order[j]]);
       if (cost < best) best = cost, next = plan.order[j];
+    }
+  }
+  // Commitment: keep the current goal while it stays in the pool, reachable
+  // and in the same activated set, unless the new choice is better by
+  // goal_switch_margin_m (re-solving every step would otherwise flip between
+  // near-equal goals and turn the robot back and forth).
+  if (next && s.goal_id && pool[*next].id != *s.goal_id) {
+    std::optional<size_t> cur_j, new_j;
+    for (size_t j = 0; j < plan.order.size(); ++j) {
+      if (pool[plan.order[j]].id == *s.goal_id) cur_j = j;
+      if (plan.order[j] == *next) new_j = j;
+    }
+    if (cur_j && new_j && plan.robot_cost_mm[*cur_j] < kInfiniteCostMm &&
+        pool[plan.order[*cur_j]].kind != CandidateKind::StairLandmark &&
+        (pool[*next].kind == CandidateKind::TargetObject) == (pool[plan.order[*cur_j]].kind == CandidateKind::TargetObject)) {
+      const int64_t cur_cost = int64_t(plan.robot_cost_mm[*cur_j]) + s.tour.front_cost_mm(pool[plan.order[*cur_j]]);
+      const int64_t new_cost = int64_t(plan.robot_cost_mm[*new_j]) + s.tour.front_cost_mm(pool[*next]);
+      if (new_cost > cur_cost - int64_t(1000.0 * b.goal_switch_margin_m)) next = plan.order[*cur_j];
     }
   }
   std::optional<VoxelPath> path;
@@ -659,11 +735,10 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // The stop test: a reliable target within stop distance on this storey, visible now.
   if (best_target != nullptr) {
     o.phase = ExplorerPhase::Approach;
-    for (const ObjectCandidate& oc : s.instances.targets(s.trav)) {
-      if (!oc.reliable) continue;
-      if (std::find(s.failed_targets.begin(), s.failed_targets.end(), oc.cluster_id) != s.failed_targets.end()) continue;
-      const SemanticCluster* cl = s.instances.find(oc.cluster_id);
-      if (cl == nullptr) continue;
+    for (const SemanticCluster& target_cluster : s.instances.clusters()) {
+      const SemanticCluster* cl = &target_cluster;
+      if (s.instances.is_landmark(cl->query) || !s.instances.is_reliable(*cl)) continue;
+      if (std::find(s.failed_targets.begin(), s.failed_targets.end(), cl->id) != s.failed_targets.end()) continue;
       const ClusterGeometry g = cluster_geometry(*cl, x_r);
       const bool same_storey = g.z_max > x_r.z() - b.stop_max_rise_m && g.z_min < x_r.z() + b.stop_max_drop_m;
       if (g.horizontal_m > b.stop_distance_m || !same_storey) continue;
@@ -675,7 +750,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       }
       // Within reach but not in view: face it (and level the camera).
       if (++s.align_attempts > 16) {
-        s.failed_targets.push_back(oc.cluster_id);
+        s.failed_targets.push_back(cl->id);
         break;
       }
       const Vec3 centre = cl->centroid_world;
@@ -744,9 +819,17 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   }
 
   // Camera decisions of active perception cost one step each in the discrete mode.
-  if (camera == CameraAction::LookDown && obs.camera_pitch_down_rad < c.frontier.perception.look_down_pitch_rad - 0.1)
+  // A cooldown keeps it from nodding every few steps.
+  if (s.camera_cooldown > 0) --s.camera_cooldown;
+  if (s.camera_cooldown == 0 && camera == CameraAction::LookDown &&
+      obs.camera_pitch_down_rad < c.frontier.perception.look_down_pitch_rad - 0.1) {
+    s.camera_cooldown = b.camera_cooldown_steps;
     return finish(ExplorerAction::LookDown);
-  if (camera == CameraAction::LookUp && obs.camera_pitch_down_rad > 0.1) return finish(ExplorerAction::LookUp);
+  }
+  if (s.camera_cooldown == 0 && camera == CameraAction::LookUp && obs.camera_pitch_down_rad > 0.1) {
+    s.camera_cooldown = b.camera_cooldown_steps;
+    return finish(ExplorerAction::LookUp);
+  }
 
   // Execute: follow the path to the goal.
   const DiscreteAction a = s.exec.next_action(pose, path_world_);

@@ -147,6 +147,11 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.no_candidate_steps", &b.no_candidate_steps);
   add("explorer.max_stuck_steps", &b.max_stuck_steps);
   add("explorer.frontier_limit", &b.frontier_limit);
+  add("explorer.goal_switch_margin_m", &b.goal_switch_margin_m);
+  add("explorer.goal_refresh_steps", &b.goal_refresh_steps);
+  add("explorer.camera_cooldown_steps", &b.camera_cooldown_steps);
+  add("explorer.footprint_m", &b.footprint_m);
+  add("explorer.start_footprint_m", &b.start_footprint_m);
   // method switches
   auto& m = c.method;
   add("method.name", &m.name);

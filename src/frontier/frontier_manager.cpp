@@ -58,6 +58,11 @@ class TravReader {
     const uint8_t* w = cache_.word(grid_, v);
     return w != nullptr && (*w & TraversabilityLayer::kTraversable);
   }
+  /// v in M_m (traversable, or a candidate removed by inflation): known ground.
+  bool known(const VoxelIndex& v) {
+    const uint8_t* w = cache_.word(grid_, v);
+    return w != nullptr && (*w & (TraversabilityLayer::kTraversable | TraversabilityLayer::kCandidate));
+  }
 
  private:
   const BlockGrid<uint8_t>& grid_;
@@ -68,11 +73,14 @@ bool candidate_rule(TravReader& trav, const VoxelIndex& v, int headroom, int col
   if (!trav(v)) return false;
   for (int d = 1; d <= headroom; ++d)
     if (trav({v.x, v.y, v.z + d})) return false;  // condition (1): headroom
-  for (const VoxelIndex& n : kN4) {               // condition (2): an open 4-neighbour column
-    bool traversable_column = false;
-    for (int dz = -column; dz <= column && !traversable_column; ++dz)
-      traversable_column = trav({v.x + n.x, v.y + n.y, v.z + dz});
-    if (!traversable_column) return true;
+  // Condition (2): an open 4-neighbour column, one holding no voxel of M_m.
+  // Inflated voxels are known ground (in M_m, removed from M_trav by Eq. 1),
+  // so the edge of the inflation band along a wall is not a frontier.
+  for (const VoxelIndex& n : kN4) {
+    bool known_column = false;
+    for (int dz = -column; dz <= column && !known_column; ++dz)
+      known_column = trav.known({v.x + n.x, v.y + n.y, v.z + dz});
+    if (!known_column) return true;
   }
   return false;
 }
@@ -185,7 +193,8 @@ void FrontierManager::reset_state() {
 void FrontierManager::update(const TraversabilityLayer& trav, const TraversableUpdate& changes) {
   TRAVEXPLORER_ASSERT(config_.mode == FrontierMode::Traversable, "update() needs FrontierMode::Traversable");
   stats_ = {};
-  if (changes.became_traversable.empty() && changes.became_untraversable.empty()) return;
+  if (changes.became_traversable.empty() && changes.became_untraversable.empty() && changes.candidate_changed.empty())
+    return;
   const int kh = config_.headroom_layers, col = column_layers_;
   TravReader reader(trav);
   cache_->reset();
@@ -213,6 +222,7 @@ void FrontierManager::update(const TraversabilityLayer& trav, const TraversableU
   };
   for (const VoxelIndex& u : changes.became_traversable) mark_around(u);
   for (const VoxelIndex& u : changes.became_untraversable) mark_around(u);
+  for (const VoxelIndex& u : changes.candidate_changed) mark_around(u);
 
   removed_.clear();
   if (config_.aabb_removal) {
@@ -220,6 +230,7 @@ void FrontierManager::update(const TraversabilityLayer& trav, const TraversableU
     IndexBox reach = changes.updated;
     for (const VoxelIndex& u : changes.became_traversable) reach.extend(u);
     for (const VoxelIndex& u : changes.became_untraversable) reach.extend(u);
+    for (const VoxelIndex& u : changes.candidate_changed) reach.extend(u);
     reach = reach.expanded(1, 1, std::max(kh, col));
     for (size_t i = clusters_.size(); i-- > 0;) {
       if (!clusters_[i].box.intersects(reach)) continue;

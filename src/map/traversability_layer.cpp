@@ -131,6 +131,26 @@ void TraversabilityLayer::add_to_source(const VoxelIndex& v, uint8_t& flags, uin
   if (bit == mode_bit()) set_candidate(v, flags, true);
 }
 
+const TraversabilityUpdate& TraversabilityLayer::mark_footprint(const Vec3& robot_support_world, double radius_m) {
+  if (!robot_support_world.allFinite() || !(radius_m >= 0) || !std::isfinite(radius_m))
+    throw InputError("TraversabilityLayer::mark_footprint: robot position and radius must be finite");
+  const VoxelIndex c = geometry_.index_of(Vec3(robot_support_world - Vec3(0, 0, 1e-3)));
+  const double r = geometry_.resolution_m();
+  const int32_t n = int32_t(std::floor(radius_m / r));
+  const double cx = robot_support_world.x(), cy = robot_support_world.y();
+  for (int32_t dy = -n - 1; dy <= n + 1; ++dy)
+    for (int32_t dx = -n - 1; dx <= n + 1; ++dx) {
+      const VoxelIndex v{c.x + dx, c.y + dy, c.z};
+      const Vec3 p = geometry_.center_of(v);
+      if ((p.x() - cx) * (p.x() - cx) + (p.y() - cy) * (p.y() - cy) > radius_m * radius_m && (dx != 0 || dy != 0))
+        continue;
+      uint8_t& f = flags_.at(v);
+      add_to_source(v, f, kGeometric);
+      add_to_source(v, f, kSemantic);
+    }
+  return candidate_update_;
+}
+
 void TraversabilityLayer::switch_mode(TraversabilityMode mode) {
   if (mode == mode_) return;
   mode_ = mode;
@@ -541,6 +561,20 @@ const TraversableUpdate& TraversabilityLayer::apply_inflation(const IncrementalI
   }
   visit_all(inflation.became_inflated);
   visit_all(inflation.became_uninflated);
+  // M_m changes, for consumers whose rule reads M_m (the frontier test of a
+  // neighbour column): "maybe changed", duplicates possible.
+  auto copy = [&](const std::vector<VoxelIndex>& list) {
+    for (const VoxelIndex& v : list) {
+      traversable_update_.candidate_changed.push_back(v);
+      traversable_update_.updated.extend(v);
+    }
+  };
+  copy(candidates.became_candidate);
+  copy(candidates.lost_candidate);
+  if (&candidates != &candidate_update_) {
+    copy(candidate_update_.became_candidate);
+    copy(candidate_update_.lost_candidate);
+  }
   candidate_update_.clear();
   return traversable_update_;
 }

@@ -145,6 +145,12 @@ TEST(FrontierManager, StaticWorldsFrontiersOnlyOnSupportSurfaces) {
     StaticScene s(w);
     FrontierManager f(FrontierConfig{}, s.map.geometry());
     f.extract_full(s.trav);
+    if (w.name == "room_with_table") {
+      // A closed room whose floor is fully known has no frontier: the band
+      // inflated along its walls is known ground, not a boundary to unknown.
+      EXPECT_EQ(f.clusters().size(), 0u);
+      continue;
+    }
     ASSERT_GT(f.clusters().size(), 0u);
     expect_on_support(f, w, s.trav, s.map.geometry().resolution_m(), true);
     // Candidates agree with the rule evaluated independently.

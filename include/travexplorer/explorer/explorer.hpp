@@ -153,8 +153,14 @@ struct ExplorerBehaviourConfig {
   int max_renewed_look_arounds = 1;   ///< look-arounds granted when candidates run out
   int no_candidate_steps = 3;         ///< steps without a reachable candidate before a renewed look-around
   int max_stuck_steps = 40;           ///< steps without 0.25 m of progress before Stuck
-  int frontier_limit = 32;            ///< most frontiers handed to the tour (nearest first)
-  double replan_goal_switch_m = 0.0;  ///< reserved
+  /// Most frontiers handed to the tour (nearest first). 10 frontiers plus the
+  /// robot stay within Held-Karp's exact range and bound the J_geo rows per step.
+  int frontier_limit = 10;
+  int goal_refresh_steps = 10;        ///< instance goal voxels are recomputed this often
+  int camera_cooldown_steps = 6;      ///< steps between two active-perception camera moves
+  double goal_switch_margin_m = 1.0;  ///< a new goal must be this much cheaper to replace the current one
+  double footprint_m = 0.15;          ///< disc under the feet added to M_g and M_s every step
+  double start_footprint_m = 0.5;     ///< the same at the first step
   [[nodiscard]] Validation validate() const;
 };
 
@@ -169,7 +175,13 @@ struct ExplorerConfig {
   InstanceMapConfig instances;
   ValueMapConfig value_map;
   PathSearchConfig path;
-  TourPlannerConfig tour;
+  /// The tour is re-solved every step, so the ATSP gets 5 ms (the per-step
+  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway.
+  TourPlannerConfig tour = [] {
+    TourPlannerConfig t;
+    t.atsp.time_limit_s = 0.005;
+    return t;
+  }();
   ExecuteReviewConfig execute;
   ExplorerBehaviourConfig behaviour;
   ExplorerMethodConfig method;

@@ -97,7 +97,9 @@ struct FrontierStats {
 /// Traversable frontier extraction and incremental update (Sec. III-C).
 /// A voxel v is a candidate when (1) v in M_trav, (2) no traversable voxel in
 /// v + (0,0,1..K_h) and (3) some 4-neighbour column (x +- 1 or y +- 1, layers
-/// z +- ceil(column_half_height / r)) holds no traversable voxel. Candidates
+/// z +- ceil(column_half_height / r)) holds no voxel of M_m (traversable or
+/// removed by inflation: an inflated voxel is known ground, so the inflation
+/// band along a wall is not a frontier). Candidates
 /// form components under 26-connectivity; components below min_cluster_size
 /// are dropped, larger ones split along the principal axis until every part
 /// has at most max_cluster_size cells and no cell farther than

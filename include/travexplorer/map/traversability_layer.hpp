@@ -54,10 +54,14 @@ struct TraversabilityUpdate {
 struct TraversableUpdate {
   std::vector<VoxelIndex> became_traversable;
   std::vector<VoxelIndex> became_untraversable;
+  /// Voxels whose M_m membership may have changed (an inflated voxel joins
+  /// M_m without joining M_trav); the frontier rule reads M_m in neighbour columns.
+  std::vector<VoxelIndex> candidate_changed;
   IndexBox updated;  ///< B_m^t of Sec. III-C
   void clear() {
     became_traversable.clear();
     became_untraversable.clear();
+    candidate_changed.clear();
     updated = IndexBox{};
   }
 };
@@ -124,6 +128,13 @@ class TraversabilityLayer {
   const TraversabilityUpdate& update_semantic(const VoxelMap& map, DepthImageView depth,
                                               ImageView<uint8_t> traversable_mask,
                                               const CameraIntrinsics& K, const Pose& T_world_camera);
+  /// Proprioceptive evidence: the support voxels of the disc of `radius_m`
+  /// around the robot's feet (at the layer of its support voxel, the voxel
+  /// containing robot_support_world - (0, 0, 1e-3)) join M_g and M_s, since
+  /// the robot stands there. The camera never sees the floor right under the
+  /// robot, so without this M_s would not contain the robot's own voxel.
+  /// Returns the accumulated candidate changes.
+  const TraversabilityUpdate& mark_footprint(const Vec3& robot_support_world, double radius_m);
   /// Mode hysteresis of Sec. III-A. Call once per frame. Switches to m = s
   /// after n_enter consecutive frames with `stairs_detected`, or at once when
   /// `planner_requests_stairs`; back to g after n_exit consecutive frames with

@@ -1,0 +1,124 @@
+#pragma once
+// A minimal episode loop for the explorer tests: the simulator renders, the
+// explorer acts, the agent moves. (The full runner is apps/sim.)
+
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include "travexplorer/explorer/explorer.hpp"
+#include "travexplorer/semantics/simulated_perception.hpp"
+#include "travexplorer/sim/agent.hpp"
+#include "travexplorer/sim/objectnav.hpp"
+#include "travexplorer/sim/rgbd_camera.hpp"
+
+namespace travexplorer::testing {
+
+struct LoopResult {
+  ExplorerStopReason reason = ExplorerStopReason::None;
+  bool stop_called = false;
+  int steps = 0;
+  double distance_to_goal_m = 0;
+  double max_step_ms = 0;
+  std::vector<double> step_ms;
+  sim::EpisodeMetrics metrics;
+};
+
+inline std::vector<SimInstance> sim_instances(const sim::Scene& scene) {
+  std::vector<SimInstance> out;
+  for (const sim::Instance& i : scene.instances()) {
+    SimInstance s;
+    s.id = i.id;
+    s.category = i.category;
+    if (i.room_id >= 0) s.room_type = scene.room(i.room_id).type;
+    out.push_back(s);
+  }
+  return out;
+}
+
+inline sim::Action to_sim(ExplorerAction a) {
+  switch (a) {
+    case ExplorerAction::Stop: return sim::Action::kStop;
+    case ExplorerAction::MoveForward: return sim::Action::kMoveForward;
+    case ExplorerAction::TurnLeft: return sim::Action::kTurnLeft;
+    case ExplorerAction::TurnRight: return sim::Action::kTurnRight;
+    case ExplorerAction::LookUp: return sim::Action::kLookUp;
+    case ExplorerAction::LookDown: return sim::Action::kLookDown;
+  }
+  return sim::Action::kStop;
+}
+
+/// Runs one episode; TRAVEXPLORER_TRACE=1 prints a line per step.
+inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tracer,
+                              const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep,
+                              const ExplorerConfig& config, const SimulatedSegmenterConfig& seg_config,
+                              int max_steps) {
+  const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
+  const std::vector<SimInstance> instances = sim_instances(scene);
+  SimulatedSegmenter segmenter(seg_config, instances);
+  SimulatedScorerConfig sc;
+  sc.seed = seg_config.seed;
+  SimulatedImageTextScorer scorer(sc, instances);
+  sim::Agent agent(tracer);
+  agent.reset(ep.start_position, ep.start_yaw_rad);
+  sim::RgbdCameraConfig cc;
+  cc.num_threads = 1;
+  sim::RgbdCamera camera(tracer, cc);
+  sim::RgbdFrame frame;
+  Explorer explorer(config, &segmenter, &scorer);
+  explorer.reset(ep.object_category);
+  const Pose T_world_start = agent.T_world_base();
+  const double l = ep.geodesic_distance_m > 0 ? ep.geodesic_distance_m : field.distance(ep.start_position);
+  LoopResult r;
+  sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
+  if (trace) {
+    std::printf("episode %s target %s start (%.2f %.2f %.2f) floor %d -> %d geodesic %.2f\n", ep.episode_id.c_str(),
+                ep.object_category.c_str(), ep.start_position.x(), ep.start_position.y(), ep.start_position.z(),
+                ep.start_floor, ep.goal_floor, ep.geodesic_distance_m);
+    for (const sim::Instance& i : scene.instances())
+      if (normalize_label(i.category) == normalize_label(ep.object_category))
+        std::printf("  instance %d at (%.2f %.2f %.2f)\n", i.id, i.bounds.center().x(), i.bounds.center().y(),
+                    i.bounds.center().z());
+  }
+  for (int step = 0; step < max_steps; ++step) {
+    camera.render(agent.T_world_camera(), frame);
+    ExplorerObservation obs;
+    obs.depth = frame.depth_view();
+    obs.instance_ids = frame.instance_view();
+    obs.K = camera.intrinsics();
+    obs.T_world_base = T_world_start * agent.T_start_base_odometry();
+    obs.T_world_camera = obs.T_world_base * (agent.T_world_base().inverse() * agent.T_world_camera());
+    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
+    obs.frame_id = uint64_t(step);
+    const ExplorerOutput& out = explorer.step(obs);
+    r.step_ms.push_back(explorer.timings().total_ms);
+    r.max_step_ms = std::max(r.max_step_ms, explorer.timings().total_ms);
+    if (trace) {
+      const auto& tm = explorer.timings();
+      const Vec3 p = agent.state().position;
+      std::printf("%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
+                  "inst=%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f plan=%.1f perc=%.1f\n",
+                  step, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
+                  explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
+                  int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused, explorer.instances().clusters().size(), tm.total_ms, tm.mapping_ms, tm.traversability_ms,
+                  tm.inflation_ms, tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms,
+                  tm.perception_ms);
+    }
+    if (out.action == ExplorerAction::Stop) {
+      r.reason = out.stop_reason;
+      r.stop_called = out.stop_reason == ExplorerStopReason::TargetReached;
+      end = out.stop_reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
+            : out.stop_reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
+                                                                  : sim::EpisodeEnd::kStuck;
+      agent.step(sim::Action::kStop);
+      break;
+    }
+    agent.step(to_sim(out.action));
+  }
+  r.steps = agent.num_steps();
+  r.distance_to_goal_m = field.distance(agent.state().position);
+  r.metrics = sim::evaluate_episode(end, r.distance_to_goal_m, l, agent.path_length_m(), r.steps);
+  return r;
+}
+
+}  // namespace travexplorer::testing
