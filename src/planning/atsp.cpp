@@ -456,14 +456,15 @@ struct AtspWorkspace {
     pi = best_pi;
     one_tree();
     cand.assign(size_t(nn) * k, -1);
-    std::vector<double> alpha_buf(static_cast<size_t>(k));
-    std::vector<double> w_buf(static_cast<size_t>(k));
+    std::array<double, 64> alpha_buf{}, w_buf{};  // k <= 64 (validated)
     std::fill(mark.begin(), mark.end(), -1);
     const double special_w = w(special_second, 0);
+    int cnt = 0;  // entries in the current node's list
     auto insert = [&](int a, int b, double alpha, double wv) {
+      if (cnt == k && (alpha > alpha_buf[size_t(k - 1)] ||
+                       (alpha == alpha_buf[size_t(k - 1)] && wv >= w_buf[size_t(k - 1)])))
+        return;  // the common case: not among the k best
       int* list = cand.data() + size_t(a) * k;
-      int cnt = 0;
-      while (cnt < k && list[cnt] >= 0) ++cnt;
       int at = cnt;
       while (at > 0 && (alpha_buf[at - 1] > alpha ||
                         (alpha_buf[at - 1] == alpha && w_buf[at - 1] > wv)))
@@ -478,10 +479,10 @@ struct AtspWorkspace {
       list[at] = b;
       alpha_buf[at] = alpha;
       w_buf[at] = wv;
+      if (cnt < k) ++cnt;
     };
     for (int a = 0; a < nn; ++a) {
-      int* list = cand.data() + size_t(a) * k;
-      std::fill(list, list + k, -1);
+      cnt = 0;
       if (a == 0) {
         for (int i = 1; i < n; ++i) {
           const double wv = w(i + n, 0);

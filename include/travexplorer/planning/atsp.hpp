@@ -77,7 +77,7 @@ class CostMatrix {
 /// Settings of AtspSolver; defaults follow LKH where the paper is silent.
 struct AtspConfig {
   int exact_max_n = 12;          ///< n <= this: exact Held-Karp DP (0 disables)
-  int candidates = 5;            ///< alpha-nearest candidate edges per node (LKH: 5)
+  int candidates = 6;            ///< alpha-nearest candidate edges per node (LKH: 5)
   int max_trials = 0;            ///< kicks per run; 0 = auto (max(100, 10 n))
   int runs = 1;                  ///< independent restarts from new initial tours
   /// Wall-time budget of the whole solve, checked between kicks; the ascent
