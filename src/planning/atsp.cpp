@@ -1053,8 +1053,14 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
     // too few distinct kicks to leave a deep local optimum otherwise).
     const int stall = std::max(10, 2 * n);
     int since_improvement = 0;
+    // A kick starts only if one of the mean duration so far still fits, so
+    // the budget is kept rather than overrun by the last kick.
+    const auto kicks_start = Clock::now();
+    const auto stop_at_time = std::min(run_deadline, deadline);
     for (int trial = 0; trial < max_trials; ++trial) {
-      if (Clock::now() > run_deadline || Clock::now() > deadline) break;
+      const auto now = Clock::now();
+      if (trial > 0 && now + (now - kicks_start) / trial > stop_at_time) break;
+      if (now > stop_at_time) break;
       ++result.trials;
       const bool restart = since_improvement >= stall;
       if (restart) {
