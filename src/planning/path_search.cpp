@@ -23,7 +23,7 @@ constexpr uint32_t kChunkBase = 8;  // smallest edge chunk
 constexpr uint32_t kNoChunk = UINT32_MAX;
 constexpr uint32_t kNoEntry = UINT32_MAX;
 
-uint64_t column_key(int32_t x, int32_t y) { return (uint64_t(uint32_t(x)) << 32) | uint64_t(uint32_t(y)); }
+uint64_t tile_key(int32_t tx, int32_t ty) { return (uint64_t(uint32_t(tx)) << 32) | uint64_t(uint32_t(ty)); }
 
 uint8_t size_class_of(size_t count) {
   uint8_t c = 0;
@@ -109,9 +109,9 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
   free_chunks_.resize(size_t(size_class_of(offsets_.size() * size_t(span))) + 1);
   window_heads_.resize(offsets_.size());
   scratch_edges_.reserve(offsets_.size() * size_t(span));
-  column_keys_.assign(16, 0);
-  column_heads_.assign(16, -1);
-  column_mask_ = 15;
+  tile_keys_.assign(16, 0);
+  tile_ids_.assign(16, -1);
+  tile_mask_ = 15;
 }
 
 void PathSearch::rebuild(const TraversabilityLayer& trav, const Esdf* esdf) {
@@ -200,7 +200,8 @@ void PathSearch::mark_dependents(const VoxelIndex& v) {
     }
   };
   mark_column(column_head(v.x, v.y));
-  for (const Offset& o : offsets_) mark_column(column_head(v.x + o.dx, v.y + o.dy));
+  gather_window(v.x, v.y);
+  for (int32_t head : window_heads_) mark_column(head);
 }
 
 int32_t PathSearch::add_node(const VoxelIndex& v, uint32_t penalty_mm) {
@@ -231,12 +232,12 @@ int32_t PathSearch::add_node(const VoxelIndex& v, uint32_t penalty_mm) {
   adj_[i].begin = kNoChunk;  // compute_edges() allocates (the node is marked dirty)
   ++live_nodes_;
   // Link into the z-sorted column list.
-  const int64_t slot = column_slot(v.x, v.y);
-  if (slot < 0) {
+  int32_t* head_ref = column_head_ref(v.x, v.y);
+  if (head_ref == nullptr || *head_ref < 0) {
     next_in_column_[i] = -1;
     column_insert(v.x, v.y, id);
   } else {
-    int32_t& head = column_heads_[size_t(slot)];
+    int32_t& head = *head_ref;
     if (voxels_[size_t(head)].z > v.z) {
       next_in_column_[i] = head;
       head = id;
@@ -256,12 +257,12 @@ void PathSearch::remove_node(int32_t node) {
   TRAVEXPLORER_ASSERT(is_node(node), "remove_node of a free id");
   const size_t i = size_t(node);
   const VoxelIndex v = voxels_[i];
-  const int64_t slot = column_slot(v.x, v.y);
-  TRAVEXPLORER_ASSERT(slot >= 0, "a live node has a column");
-  int32_t& head = column_heads_[size_t(slot)];
+  int32_t* head_ref = column_head_ref(v.x, v.y);
+  TRAVEXPLORER_ASSERT(head_ref != nullptr && *head_ref >= 0, "a live node has a column");
+  int32_t& head = *head_ref;
   if (head == node) {
     if (next_in_column_[i] < 0) {
-      column_erase(size_t(slot));
+      column_erase(v.x, v.y);
     } else {
       head = next_in_column_[i];
     }
@@ -303,7 +304,7 @@ void PathSearch::compute_edges(int32_t node) {
   const VoxelIndex v = voxels_[size_t(node)];
   const int32_t climb = climb_voxels_;
   const size_t span = size_t(2 * climb + 1);
-  for (size_t o = 0; o < offsets_.size(); ++o) window_heads_[o] = column_head(v.x + offsets_[o].dx, v.y + offsets_[o].dy);
+  gather_window(v.x, v.y);
   scratch_edges_.clear();
   for (size_t o = 0; o < offsets_.size(); ++o) {
     for (int32_t j = window_heads_[o]; j >= 0; j = next_in_column_[size_t(j)]) {
@@ -420,12 +421,11 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
   size_t columns = 0;
   for (size_t i = 0; i < n; ++i)
     if (i == 0 || voxels_[i].x != voxels_[i - 1].x || voxels_[i].y != voxels_[i - 1].y) ++columns;
-  size_t capacity = 16;
-  while (capacity < 2 * columns) capacity <<= 1;
-  column_keys_.assign(capacity, 0);
-  column_heads_.assign(capacity, -1);
-  column_mask_ = capacity - 1;
-  num_columns_ = 0;
+  (void)columns;
+  tiles_.clear();
+  free_tiles_.clear();
+  std::fill(tile_ids_.begin(), tile_ids_.end(), -1);
+  num_tiles_ = 0;
   for (size_t i = 0; i < n; ++i) {
     adj_[i].live = true;
     if (i == 0 || voxels_[i].x != voxels_[i - 1].x || voxels_[i].y != voxels_[i - 1].y) {
@@ -456,58 +456,100 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
   if (!changed.empty() || version_ == 0) record_change(changed);
 }
 
-void PathSearch::column_reserve(size_t columns) {
-  size_t capacity = 16;
-  while (capacity < 2 * columns) capacity <<= 1;
-  if (capacity <= column_heads_.size()) return;
-  std::vector<uint64_t> keys(capacity, 0);
-  std::vector<int32_t> heads(capacity, -1);
-  keys.swap(column_keys_);
-  heads.swap(column_heads_);
-  column_mask_ = capacity - 1;
-  for (size_t s = 0; s < heads.size(); ++s) {
-    if (heads[s] < 0) continue;
-    uint64_t t = mix(keys[s]) & column_mask_;
-    while (column_heads_[t] >= 0) t = (t + 1) & column_mask_;
-    column_keys_[t] = keys[s];
-    column_heads_[t] = heads[s];
+int32_t PathSearch::tile_of(int32_t tx, int32_t ty) const {
+  const uint64_t key = tile_key(tx, ty);
+  for (uint64_t s = mix(key) & tile_mask_;; s = (s + 1) & tile_mask_) {
+    const int32_t t = tile_ids_[s];
+    if (t < 0 || tile_keys_[s] == key) return t;
+  }
+}
+
+int32_t* PathSearch::column_head_ref(int32_t x, int32_t y) {
+  const int32_t t = tile_of(x >> kTileBits, y >> kTileBits);
+  return t < 0 ? nullptr : &tiles_[size_t(t)].heads[size_t(((y & kTileMask) << kTileBits) | (x & kTileMask))];
+}
+
+void PathSearch::gather_window(int32_t x, int32_t y) {
+  // The (at most a few) tiles under the window, looked up once each.
+  const int32_t R = reach_voxels_;
+  const int32_t tx0 = (x - R) >> kTileBits, ty0 = (y - R) >> kTileBits;
+  const int32_t nx = ((x + R) >> kTileBits) - tx0 + 1, ny = ((y + R) >> kTileBits) - ty0 + 1;
+  window_tiles_.resize(size_t(nx * ny));
+  for (int32_t ty = 0; ty < ny; ++ty)
+    for (int32_t tx = 0; tx < nx; ++tx) window_tiles_[size_t(ty * nx + tx)] = tile_of(tx0 + tx, ty0 + ty);
+  for (size_t o = 0; o < offsets_.size(); ++o) {
+    const int32_t cx = x + offsets_[o].dx, cy = y + offsets_[o].dy;
+    const int32_t t = window_tiles_[size_t(((cy >> kTileBits) - ty0) * nx + ((cx >> kTileBits) - tx0))];
+    window_heads_[o] =
+        t < 0 ? -1 : tiles_[size_t(t)].heads[size_t(((cy & kTileMask) << kTileBits) | (cx & kTileMask))];
   }
 }
 
 void PathSearch::column_insert(int32_t x, int32_t y, int32_t head) {
-  if (2 * (num_columns_ + 1) > column_heads_.size()) column_reserve(column_heads_.size());  // doubles
-  const uint64_t key = column_key(x, y);
-  uint64_t s = mix(key) & column_mask_;
-  while (column_heads_[s] >= 0) s = (s + 1) & column_mask_;
-  column_keys_[s] = key;
-  column_heads_[s] = head;
-  ++num_columns_;
+  const int32_t tx = x >> kTileBits, ty = y >> kTileBits;
+  int32_t t = tile_of(tx, ty);
+  if (t < 0) {
+    if (2 * (num_tiles_ + 1) > tile_ids_.size()) {
+      // Grow the tile table (doubling) and re-insert.
+      std::vector<uint64_t> keys(2 * tile_ids_.size(), 0);
+      std::vector<int32_t> ids(2 * tile_ids_.size(), -1);
+      keys.swap(tile_keys_);
+      ids.swap(tile_ids_);
+      tile_mask_ = tile_ids_.size() - 1;
+      for (size_t s = 0; s < ids.size(); ++s) {
+        if (ids[s] < 0) continue;
+        uint64_t u = mix(keys[s]) & tile_mask_;
+        while (tile_ids_[u] >= 0) u = (u + 1) & tile_mask_;
+        tile_keys_[u] = keys[s];
+        tile_ids_[u] = ids[s];
+      }
+    }
+    if (!free_tiles_.empty()) {
+      t = free_tiles_.back();
+      free_tiles_.pop_back();
+    } else {
+      t = int32_t(tiles_.size());
+      tiles_.emplace_back();
+    }
+    Tile& tile = tiles_[size_t(t)];
+    std::fill(std::begin(tile.heads), std::end(tile.heads), -1);
+    tile.columns = 0;
+    const uint64_t key = tile_key(tx, ty);
+    uint64_t s = mix(key) & tile_mask_;
+    while (tile_ids_[s] >= 0) s = (s + 1) & tile_mask_;
+    tile_keys_[s] = key;
+    tile_ids_[s] = t;
+    ++num_tiles_;
+  }
+  Tile& tile = tiles_[size_t(t)];
+  int32_t& h = tile.heads[size_t(((y & kTileMask) << kTileBits) | (x & kTileMask))];
+  TRAVEXPLORER_ASSERT(h < 0, "column_insert of an existing column");
+  h = head;
+  ++tile.columns;
 }
 
-void PathSearch::column_erase(size_t slot) {
+void PathSearch::column_erase(int32_t x, int32_t y) {
+  const uint64_t key = tile_key(x >> kTileBits, y >> kTileBits);
+  uint64_t slot = mix(key) & tile_mask_;
+  while (tile_keys_[slot] != key || tile_ids_[slot] < 0) slot = (slot + 1) & tile_mask_;
+  const int32_t t = tile_ids_[slot];
+  Tile& tile = tiles_[size_t(t)];
+  tile.heads[size_t(((y & kTileMask) << kTileBits) | (x & kTileMask))] = -1;
+  if (--tile.columns > 0) return;
+  free_tiles_.push_back(t);
+  --num_tiles_;
   // Backward-shift deletion keeps every probe chain unbroken.
   size_t hole = slot;
-  for (size_t j = (hole + 1) & column_mask_; column_heads_[j] >= 0; j = (j + 1) & column_mask_) {
-    const size_t home = mix(column_keys_[j]) & column_mask_;
+  for (size_t j = (hole + 1) & tile_mask_; tile_ids_[j] >= 0; j = (j + 1) & tile_mask_) {
+    const size_t home = mix(tile_keys_[j]) & tile_mask_;
     // The entry at j may move to the hole when its home is not in (hole, j].
     const bool stays = hole < j ? (home > hole && home <= j) : (home > hole || home <= j);
     if (stays) continue;
-    column_keys_[hole] = column_keys_[j];
-    column_heads_[hole] = column_heads_[j];
+    tile_keys_[hole] = tile_keys_[j];
+    tile_ids_[hole] = tile_ids_[j];
     hole = j;
   }
-  column_heads_[hole] = -1;
-  --num_columns_;
-}
-
-int64_t PathSearch::column_slot(int32_t x, int32_t y) const {
-  const uint64_t key = column_key(x, y);
-  uint64_t s = mix(key) & column_mask_;
-  while (true) {
-    if (column_heads_[s] < 0) return -1;
-    if (column_keys_[s] == key) return int64_t(s);
-    s = (s + 1) & column_mask_;
-  }
+  tile_ids_[hole] = -1;
 }
 
 int32_t PathSearch::node_of(const VoxelIndex& v) const {

@@ -201,16 +201,26 @@ class PathSearch {
   void mark_dependents(const VoxelIndex& v);
   [[nodiscard]] uint32_t penalty_of(const VoxelIndex& v, const Esdf* esdf) const;
   uint32_t alloc_chunk(uint8_t size_class);
-  // Column table: packed (x, y) -> first node of the column (z ascending
-  // list through next_in_column_); linear probing, backward-shift deletion.
-  [[nodiscard]] int64_t column_slot(int32_t x, int32_t y) const;
+  // Columns: 8 x 8 tiles of column heads (the first node of a column; its
+  // z-ascending list continues through next_in_column_), found through an
+  // open-addressing table of tile keys (linear probing, backward-shift
+  // deletion). A node's whole step window lies in at most four tiles.
+  static constexpr int32_t kTileBits = 3;
+  static constexpr int32_t kTileMask = (1 << kTileBits) - 1;
+  struct Tile {
+    int32_t heads[1 << (2 * kTileBits)];
+    uint32_t columns;
+  };
+  [[nodiscard]] int32_t tile_of(int32_t tx, int32_t ty) const;
   [[nodiscard]] int32_t column_head(int32_t x, int32_t y) const {
-    const int64_t s = column_slot(x, y);
-    return s < 0 ? -1 : column_heads_[size_t(s)];
+    const int32_t t = tile_of(x >> kTileBits, y >> kTileBits);
+    return t < 0 ? -1 : tiles_[size_t(t)].heads[size_t(((y & kTileMask) << kTileBits) | (x & kTileMask))];
   }
+  int32_t* column_head_ref(int32_t x, int32_t y);
   void column_insert(int32_t x, int32_t y, int32_t head);
-  void column_erase(size_t slot);
-  void column_reserve(size_t columns);
+  void column_erase(int32_t x, int32_t y);
+  /// window_heads_[o] = column_head(x + offsets_[o].dx, y + offsets_[o].dy).
+  void gather_window(int32_t x, int32_t y);
   void record_change(const IndexBox& box);
   /// Starts a search generation from `source`; stamps the targets and returns how many distinct valid ones there are.
   uint32_t begin_search(int32_t source, std::span<const int32_t> targets);
@@ -236,11 +246,14 @@ class PathSearch {
   std::vector<std::vector<uint32_t>> free_chunks_;
   std::vector<Edge> scratch_edges_;
   std::vector<int32_t> window_heads_;        // per offset: column head around the node being computed
-  // Column table.
-  std::vector<uint64_t> column_keys_;
-  std::vector<int32_t> column_heads_;        // -1: empty slot
-  uint64_t column_mask_ = 0;
-  size_t num_columns_ = 0;
+  // Column tiles.
+  std::vector<Tile> tiles_;
+  std::vector<int32_t> free_tiles_;
+  std::vector<uint64_t> tile_keys_;
+  std::vector<int32_t> tile_ids_;            // -1: empty slot
+  uint64_t tile_mask_ = 0;
+  size_t num_tiles_ = 0;
+  std::vector<int32_t> window_tiles_;
   // update() scratch.
   std::vector<uint32_t> dirty_stamp_;
   uint32_t dirty_generation_ = 0;
