@@ -5,13 +5,15 @@
 /// Method: the ATSP on n cities is solved as a symmetric TSP on 2n nodes
 /// (Jonker-Volgenant: city i has an in-node i and an out-node i+n joined by a
 /// fixed edge; the arc i->j becomes the edge (i+n, j)). A Held-Karp subgradient
-/// ascent over minimum 1-trees of that graph gives a lower bound and node
-/// penalties pi; alpha-nearness under pi picks the candidate edges.
-/// Iterated Lin-Kernighan (sequential 3-opt basic moves chained to variable
-/// depth, don't-look bits, double-bridge kicks, random restarts after 2n kicks
-/// without improvement) improves the tour; an Or-opt pass polishes each run's
-/// first local optimum and the final tour. Instances with n <= exact_max_n are
-/// solved exactly by Held-Karp DP.
+/// ascent over minimum 1-trees of that graph (Prim on the n contracted city
+/// pairs) gives a lower bound and node penalties pi; alpha-nearness under pi
+/// picks the candidate edges. Iterated Lin-Kernighan (sequential 3-opt basic
+/// moves chained to variable depth, don't-look bits) alternates with an order
+/// search for the moves the 2n-node LK cannot express, path reversals
+/// (asymmetric 2-opt and reversed Or-opt, priced in O(1) from prefix sums of
+/// the forward and backward arc costs), until neither improves; double-bridge
+/// kicks with restarts after 2n kicks without improvement drive the search.
+/// Instances with n <= exact_max_n are solved exactly by Held-Karp DP.
 ///
 /// Costs are int64 (path lengths from the planner are scaled to integers, see
 /// CostMatrix::from_real). The diagonal is ignored everywhere.
@@ -80,7 +82,8 @@ struct AtspConfig {
   int candidates = 6;            ///< alpha-nearest candidate edges per node (LKH: 5)
   int max_trials = 0;            ///< kicks per run; 0 = auto (max(100, 10 n))
   int runs = 1;                  ///< independent restarts from new initial tours
-  /// Wall-time budget of the whole solve, checked between kicks; the ascent
+  /// Wall-time budget of the whole solve, checked between kicks (a kick
+  /// starts only while one of the mean kick duration still fits); the ascent
   /// gets at most 40% of it. Time-limited runs are not reproducible.
   double time_limit_s = 1.0;
   uint64_t seed = 1;             ///< RNG seed (xoshiro256**); same seed, same tour
