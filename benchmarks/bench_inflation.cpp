@@ -19,6 +19,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <ctime>
 #include <map>
 #include <memory>
 #include <vector>
@@ -214,11 +216,23 @@ void run_esdf(benchmark::State& state) {
   esdf.compute_full(s.inflator, domain.expanded(60, 60, 60));
   bool present = false;
   size_t changed = 0, volume = 0, recomputed = 0, iterations = 0;
+  std::vector<double> add_ms, remove_ms;  // thread CPU time per direction
+  add_ms.reserve(1 << 16);
+  remove_ms.reserve(1 << 16);
+  auto cpu_ms = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return double(t.tv_sec) * 1e3 + double(t.tv_nsec) * 1e-6;
+  };
   for (auto _ : state) {
     state.PauseTiming();
     const InflationUpdate& inf = toggle(s, patch, present);
     state.ResumeTiming();
+    const double t0 = cpu_ms();
     const EsdfUpdate& up = kIncremental ? esdf.update(s.inflator, inf) : esdf.update_box_recompute(s.inflator, inf);
+    const double t1 = cpu_ms();
+    std::vector<double>& times = present ? add_ms : remove_ms;
+    if (times.size() < times.capacity()) times.push_back(t1 - t0);
     changed += up.changed.size();
     volume += kIncremental ? esdf.last_stats().examined_voxels : size_t(up.recomputed.volume());
     recomputed += kIncremental ? esdf.last_stats().recomputed_voxels : size_t(up.recomputed.volume());
@@ -229,6 +243,9 @@ void run_esdf(benchmark::State& state) {
   state.counters["examined_voxels"] = double(volume) / double(iterations);
   state.counters["recomputed_voxels"] = double(recomputed) / double(iterations);
   state.counters["esdf_B_per_voxel"] = double(esdf.memory_bytes()) / double(esdf.num_allocated_voxels());
+  for (auto* times : {&add_ms, &remove_ms}) std::sort(times->begin(), times->end());
+  if (!add_ms.empty()) state.counters["add_median_cpu_ms"] = add_ms[add_ms.size() / 2];
+  if (!remove_ms.empty()) state.counters["remove_median_cpu_ms"] = remove_ms[remove_ms.size() / 2];
 }
 void BM_EsdfUpdateIncremental(benchmark::State& state) { run_esdf<true>(state); }
 BENCHMARK(BM_EsdfUpdateIncremental)->Arg(64)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond);
