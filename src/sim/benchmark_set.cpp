@@ -130,6 +130,8 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
 
   ObjectNavDataset out;
   json buildings = json::array();
+  bool any_multi_floor = false;
+  int total_up = 0, total_down = 0;
   for (const uint64_t building_seed : config.building_seeds) {
     const Building building = generate_building(config.building, building_seed);
     const std::string name = benchmark_scene_name(config.scene_prefix, building_seed);
@@ -191,7 +193,7 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
       for (const auto& v : candidates[size_t(k)]) total += v.size();
       return total;
     };
-    if (n_cross > 0 && (class_size(kUp) == 0 || class_size(kDown) == 0))
+    if (n_cross > 0 && config.both_directions_per_building && (class_size(kUp) == 0 || class_size(kDown) == 0))
       throw InputError(dir.string(), 0, "",
                        "building seed " + std::to_string(building_seed) + " has " + std::to_string(class_size(kUp)) +
                            " up and " + std::to_string(class_size(kDown)) +
@@ -262,6 +264,9 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
       ++count;
       out.episodes.push_back(std::move(e));
     }
+    any_multi_floor |= multi_floor;
+    total_up += cross_up;
+    total_down += cross_down;
     if (count < n)
       throw InputError(dir.string(), 0, "", "building seed " + std::to_string(building_seed) + " gave only " +
                                                 std::to_string(count) + " distinct start poses");
@@ -287,6 +292,14 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
                          {"mean_geodesic_m", count ? sum_geodesic / count : 0.0}});
   }
 
+  if (any_multi_floor && config.cross_floor_fraction > 0 && (total_up == 0 || total_down == 0)) {
+    std::string seeds;
+    for (const uint64_t b : config.building_seeds) seeds += (seeds.empty() ? "" : ",") + std::to_string(b);
+    throw InputError(scenes_dir, 0, "BenchmarkSetConfig.building_seeds",
+                     "buildings " + seeds + " give " + std::to_string(total_up) + " up and " +
+                         std::to_string(total_down) +
+                         " down cross-floor episodes; both directions are needed (other seeds or a longer max_geodesic_m)");
+  }
   const json generator = {
       {"tool", "travexplorer::sim::generate_benchmark_set"},
       {"seed", seed},
@@ -294,6 +307,7 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
       {"building", building_config_json(config.building)},
       {"episodes_per_building", config.episodes_per_building},
       {"cross_floor_fraction", config.cross_floor_fraction},
+      {"both_directions_per_building", config.both_directions_per_building},
       {"min_geodesic_m", config.min_geodesic_m},
       {"max_geodesic_m", config.max_geodesic_m},
       {"categories", config.categories},

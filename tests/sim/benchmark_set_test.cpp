@@ -158,6 +158,23 @@ TEST(BenchmarkSet, GenerationIsDeterministicAndMeetsTheClassQuotas) {
   fs::remove_all(b);
 }
 
+// Building 1 (two floors) has every category upstairs, so no episode can go
+// down: the set is refused, naming the seeds (or the building, when each
+// building must have both directions).
+TEST(BenchmarkSet, ASetWithoutBothDirectionsIsRefused) {
+  BenchmarkSetConfig cfg = small_config();
+  cfg.building_seeds = {1};
+  cfg.building.num_floors = 0;  // seed 1 draws two floors
+  const fs::path dir = temp_dir("dirs");
+  const std::string set_level = error_of([&] { (void)generate_benchmark_set(cfg, dir.string(), 1); });
+  EXPECT_NE(set_level.find("buildings 1 give"), std::string::npos) << set_level;
+  EXPECT_NE(set_level.find(" 0 down"), std::string::npos) << set_level;
+  cfg.both_directions_per_building = true;
+  const std::string per_building = error_of([&] { (void)generate_benchmark_set(cfg, dir.string(), 1); });
+  EXPECT_NE(per_building.find("building seed 1 has"), std::string::npos) << per_building;
+  fs::remove_all(dir);
+}
+
 TEST(BenchmarkSet, BundledSetsHaveTheAdvertisedCountsAndClasses) {
   const ObjectNavDataset def = read_objectnav_dataset(kDefaultSet + "/episodes.json.gz");
   EXPECT_GE(def.episodes.size(), 20u);

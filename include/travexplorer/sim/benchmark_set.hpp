@@ -36,6 +36,10 @@ struct BenchmarkSetConfig {
   /// evenly into up (start floor below the goal's) and down, at least one each
   /// when the fraction is > 0.
   double cross_floor_fraction = 0.5;
+  /// When true every multi-floor building must give both an up and a down
+  /// episode; when false (default) a building short of one direction gives
+  /// its share to the other and only the whole set must have both.
+  bool both_directions_per_building = false;
   double min_geodesic_m = 1.0;
   double max_geodesic_m = 40.0;
   std::vector<std::string> categories = hm3d_categories();
@@ -54,7 +58,8 @@ struct BenchmarkSetConfig {
 /// reloads it with load_episode_scene (so the ground truth is computed on
 /// exactly the scene a runner loads), builds its NavGraph and draws its
 /// episodes. Scene ids are "<name>/<name>.glb" (relative to scenes_dir),
-/// episode ids 0..N-1 over the whole set. The generator settings, seeds and
+/// episode ids 0..N-1 over the whole set. With cross_floor_fraction > 0 and
+/// a multi-floor building, the set has at least one up and one down episode. The generator settings, seeds and
 /// per-building summaries are stored in ObjectNavDataset::generator_json (key
 /// "travexplorer_generator" of the episode file). Deterministic for
 /// (config, seed). Throws ConfigError on a bad config, InputError when a file
