@@ -118,6 +118,11 @@ std::span<const std::string_view> explorer_methods() { return kMethods; }
 std::span<const std::string_view> explorer_ablations() { return kAblations; }
 
 void apply_method(ExplorerConfig& config, std::string_view method) {
+  if (std::find(std::begin(kMethods), std::end(kMethods), method) == std::end(kMethods)) {
+    std::string known;
+    for (auto k : kMethods) known += (known.empty() ? "" : ", ") + std::string(k);
+    throw ConfigError(ConfigIssue{"method", "unknown method '" + std::string(method) + "' (known: " + known + ")"});
+  }
   ExplorerMethodConfig& m = config.method;
   m = ExplorerMethodConfig{};
   m.name = std::string(method);

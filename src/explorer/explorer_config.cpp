@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <functional>
@@ -201,6 +202,8 @@ void read_field(const std::string& source, const std::string& path, const YAML::
             else fail(source, node, path, "expected true or false (got '" + text + "')");
           } else if constexpr (std::is_same_v<T, double>) {
             double v = 0;
+            for (const char* special : {".nan", ".NaN", ".NAN", ".inf", ".Inf", ".INF", "-.inf", "-.Inf", "-.INF", "+.inf"})
+              if (text == special) fail(source, node, path, "expected a finite number (got '" + text + "')");
             try {
               size_t used = 0;
               v = std::stod(text, &used);
@@ -324,6 +327,10 @@ std::string to_yaml(const ExplorerConfig& config_in) {
             out << mode_name(*p);
           } else if constexpr (std::is_same_v<T, bool>) {
             out << (*p ? "true" : "false");
+          } else if constexpr (std::is_same_v<T, double>) {
+            char buf[64];
+            const auto r = std::to_chars(buf, buf + sizeof buf, *p);  // shortest round-trip form
+            out << std::string_view(buf, size_t(r.ptr - buf));
           } else {
             out << *p;
           }
