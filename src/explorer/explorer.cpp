@@ -259,6 +259,28 @@ struct Explorer::Impl {
     std::optional<VoxelIndex> goal;
   };
   std::vector<CachedGoal> goal_cache;
+  // Semantic utility per frontier id, refreshed every few steps (ValueMap::utility is O(radius^3)).
+  struct CachedUtility {
+    uint32_t frontier = 0;
+    int step = -1000;
+    VoxelIndex goal;
+    double u = 0.0;
+  };
+  std::vector<CachedUtility> utility_cache;
+  double utility_of(uint32_t frontier, const VoxelIndex& goal, int step, int refresh) {
+    for (CachedUtility& e : utility_cache)
+      if (e.frontier == frontier) {
+        if (step - e.step >= refresh || !(e.goal == goal)) {
+          e.u = std::clamp(value.utility(goal, trav), 0.0, 1.0);
+          e.step = step;
+          e.goal = goal;
+        }
+        return e.u;
+      }
+    if (utility_cache.size() > 256) utility_cache.erase(utility_cache.begin(), utility_cache.begin() + 128);
+    utility_cache.push_back({frontier, step, goal, std::clamp(value.utility(goal, trav), 0.0, 1.0)});
+    return utility_cache.back().u;
+  }
   std::optional<VoxelIndex> cached_goal(const SemanticCluster& c, int step, int refresh) {
     for (CachedGoal& g : goal_cache)
       if (g.cluster == c.id) {
@@ -614,7 +636,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       VoxelIndex goal = n.f->representative;
       if (s.search.node_of(goal) < 0) goal = s.search.voxel_of(s.search.snap(goal));
       double u = 0.0;
-      if (c.method.value_map && c.method.semantics) u = std::clamp(s.value.utility(goal, s.trav), 0.0, 1.0);
+      if (c.method.value_map && c.method.semantics) u = s.utility_of(n.f->id, goal, steps_, b.goal_refresh_steps / 2 + 1);
       pool.push_back({n.f->id,
                       n.f->source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier
                                                               : CandidateKind::GeometricFrontier,
