@@ -12,7 +12,9 @@
 /// storage: each id owns a slot of an open-addressing table, row r of a
 /// slot-by-slot entry matrix holds J_geo(slot r -> every slot), and every
 /// buffer is reused, so a replan allocates nothing in TourPlanner once the
-/// pool size has been seen (the ATSP solver's own work buffers aside).
+/// pool size has been seen (the ATSP solver's own work buffers aside). A
+/// searched row also fills its column (J_geo(j, i) = J_geo(i, j) + pen(j) -
+/// pen(i)), so a replan searches one row per new or moved candidate.
 
 #include <cstdint>
 #include <optional>
@@ -68,8 +70,8 @@ struct TourPlan {
   std::optional<VoxelPath> path;       ///< 3-D path from the robot to the next goal
   std::vector<uint32_t> robot_cost_mm; ///< J_geo(x_r, v) per entry of `order`
   int64_t tour_cost_mm = 0;            ///< cost of the open tour (C_G units, mm)
-  size_t rows_computed = 0;            ///< candidate rows searched this replan
-  size_t rows_reused = 0;              ///< candidate rows served from the cache
+  size_t rows_computed = 0;            ///< candidate rows searched this replan (robot row not counted)
+  size_t rows_reused = 0;              ///< candidate rows served from the cache (or M_inf: unsnapped source)
 };
 
 /// Chain-of-exploration planner. Not thread-safe. Keeps the ATSP solver and
