@@ -551,17 +551,27 @@ void Esdf::compute_box(const IncrementalInflator& inflator, const IndexBox& inne
   for (int32_t zo = 0; zo < oz; ++zo)
     for (int32_t xi = 0; xi < ix; ++xi) {
       const uint16_t* col = &pass_x_[(size_t(zo) * ix + xi) * oy];
-      for (int32_t yo = 0; yo < oy; ++yo) env_f_[size_t(yo)] = col[yo];
-      lower_envelope(env_f_.data(), oy, R, iy, D, env_v_.data(), env_z_.data(),
-                     &pass_y_[size_t(xi) * oz + zo], ptrdiff_t(ix) * oz);  // element (yi, xi, zo)
+      uint16_t* dst = &pass_y_[size_t(xi) * oz + zo];  // element (yi, xi, zo)
+      int32_t lowest = D;
+      for (int32_t yo = 0; yo < oy; ++yo) lowest = std::min(lowest, env_f_[size_t(yo)] = col[yo]);
+      if (lowest >= D) {  // no obstacle within the cap of this line
+        for (int32_t yi = 0; yi < iy; ++yi) dst[size_t(yi) * ix * oz] = uint16_t(D);
+        continue;
+      }
+      lower_envelope(env_f_.data(), oy, R, iy, D, env_v_.data(), env_z_.data(), dst, ptrdiff_t(ix) * oz);
     }
   // Pass z into the result.
   for (int32_t yi = 0; yi < iy; ++yi)
     for (int32_t xi = 0; xi < ix; ++xi) {
       const uint16_t* col = &pass_y_[(size_t(yi) * ix + xi) * oz];
-      for (int32_t zo = 0; zo < oz; ++zo) env_f_[size_t(zo)] = col[zo];
-      lower_envelope(env_f_.data(), oz, R, iz, D, env_v_.data(), env_z_.data(),
-                     result + (size_t(yi) * ix + xi) * iz, 1);
+      uint16_t* dst = result + (size_t(yi) * ix + xi) * iz;
+      int32_t lowest = D;
+      for (int32_t zo = 0; zo < oz; ++zo) lowest = std::min(lowest, env_f_[size_t(zo)] = col[zo]);
+      if (lowest >= D) {
+        std::fill(dst, dst + iz, uint16_t(D));
+        continue;
+      }
+      lower_envelope(env_f_.data(), oz, R, iz, D, env_v_.data(), env_z_.data(), dst, 1);
     }
 }
 
