@@ -418,10 +418,6 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
   live_nodes_ = n;
   live_edges_ = 0;
   // Columns: nodes of a column are consecutive, z ascending.
-  size_t columns = 0;
-  for (size_t i = 0; i < n; ++i)
-    if (i == 0 || voxels_[i].x != voxels_[i - 1].x || voxels_[i].y != voxels_[i - 1].y) ++columns;
-  (void)columns;
   tiles_.clear();
   free_tiles_.clear();
   std::fill(tile_ids_.begin(), tile_ids_.end(), -1);
@@ -593,12 +589,13 @@ uint32_t PathSearch::begin_search(int32_t source, std::span<const int32_t> targe
     generation_ = 0;
   }
   ++generation_;
+  TRAVEXPLORER_ASSERT(source < 0 || is_node(source), "search source must be -1 or a live node id");
   stats_ = {};
   source_ = source;
   parents_valid_ = source >= 0;
-  uint32_t remaining = 0;  // distinct valid targets
+  uint32_t remaining = 0;  // distinct valid targets (free ids count as no node)
   for (int32_t t : targets)
-    if (t >= 0 && target_stamp_[size_t(t)] != generation_) {
+    if (is_node(t) && target_stamp_[size_t(t)] != generation_) {
       target_stamp_[size_t(t)] = generation_;
       ++remaining;
     }

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <iterator>
+#include <memory>
 #include <cstdlib>
 #include <new>
 #include <random>
@@ -281,6 +282,11 @@ TEST(TourPlanner, SteadyStateReplanAllocatesNothing) {
 #if defined(__SANITIZE_ADDRESS__)
   GTEST_SKIP() << "AddressSanitizer owns operator new";
 #else
+  {
+    const size_t c0 = g_allocations.load();
+    auto probe = std::make_unique<int>(1);
+    if (g_allocations.load() == c0) GTEST_SKIP() << "operator new is not this binary's (valgrind?)";
+  }
   PathSearch search(PathSearchConfig{}, GridGeometry(0.05));
   search.rebuild(floor_patch(80, 80));
   TourPlanner planner;
@@ -299,10 +305,6 @@ TEST(TourPlanner, SteadyStateReplanAllocatesNothing) {
   EXPECT_EQ(p.path->voxels.front(), VoxelIndex(2, 1, 0));
   EXPECT_EQ(p.path->voxels.back(), VoxelIndex(70, 70, 0));
   EXPECT_EQ(p.next, std::optional<size_t>(0));
-  // The counter works: a vector allocates.
-  const size_t c0 = g_allocations.load();
-  std::vector<int> v(10);
-  EXPECT_GT(g_allocations.load(), c0);
 #endif
 }
 

@@ -154,7 +154,7 @@ class PathSearch {
 
   /// Multi-target Dijkstra from `source` (bucket queue): costs_mm[i] =
   /// J_geo(source, targets[i]) in mm, kInfiniteCostMm when unreachable or
-  /// targets[i] < 0. Stops when every target is settled or the queue is
+  /// targets[i] is not a node (-1 or a freed id). `source`: -1 or a live node. Stops when every target is settled or the queue is
   /// empty; with no targets it settles every reachable node. The parents stay
   /// valid for path() until the next search or map change.
   const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
