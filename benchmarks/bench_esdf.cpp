@@ -135,7 +135,7 @@ void run_frames(benchmark::State& state) {
   auto replay = std::make_unique<Replay>();
   auto esdf = std::make_unique<Esdf>(EsdfConfig{}, GridGeometry(0.05));
   size_t next = 0;
-  size_t changed = 0, examined = 0, recomputed = 0, inflation = 0, iterations = 0, in_band = 0;
+  size_t changed = 0, examined = 0, recomputed = 0, inflation = 0, iterations = 0, in_band = 0, raised = 0;
   std::vector<double> cpu_ms;
   cpu_ms.reserve(1 << 16);
   for (auto _ : state) {
@@ -157,6 +157,7 @@ void run_frames(benchmark::State& state) {
     for (const VoxelIndex& v : up.changed) in_band += v.z >= -1 && v.z <= 18;
     examined += kIncremental ? esdf->last_stats().examined_voxels : size_t(up.recomputed.volume());
     recomputed += kIncremental ? esdf->last_stats().recomputed_voxels : size_t(up.recomputed.volume());
+    raised += kIncremental ? esdf->last_stats().raised_voxels : 0;
     inflation += inf.became_inflated.size() + inf.became_uninflated.size();
     ++iterations;
   }
@@ -165,6 +166,7 @@ void run_frames(benchmark::State& state) {
   state.counters["examined_voxels"] = double(examined) / n;
   state.counters["recomputed_voxels"] = double(recomputed) / n;
   state.counters["inflation_changes"] = double(inflation) / n;
+  if (kIncremental) state.counters["raised_voxels"] = double(raised) / n;
   // Changed voxels from the support layer (k = -1) to 0.9 m above it.
   state.counters["changed_in_body_band"] = double(in_band) / n;
   std::sort(cpu_ms.begin(), cpu_ms.end());

@@ -286,6 +286,7 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
             for (int32_t z = z0; z <= z1; ++z) {
               const uint16_t o = block[xy | ((z & 7) << 6)];
               if (o < D && o == r[z - tile.min.z]) {
+                ++stats_.raised_voxels;
                 if (last < 0) first = z - tile.min.z;
                 last = z - tile.min.z;
               }

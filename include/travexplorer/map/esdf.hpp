@@ -42,7 +42,8 @@ struct EsdfUpdateStats {
   size_t regions = 0;            ///< clusters of changes processed
   size_t tiles = 0;              ///< tiles of those regions
   size_t examined_voxels = 0;    ///< voxels within the cap of a change whose distance was re-derived
-  size_t recomputed_voxels = 0;  ///< of those, voxels recomputed from all obstacles (nearest obstacle removed)
+  size_t raised_voxels = 0;      ///< voxels whose nearest obstacle may have been removed (d_old == d_removed < cap)
+  size_t recomputed_voxels = 0;  ///< voxels recomputed from all obstacles: the AABBs of the raised voxels per tile
   bool box_fallback = false;     ///< the change was too large: update_box_recompute was used
 };
 
