@@ -83,6 +83,7 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (max_stuck_steps < 5) return bad("max_stuck_steps", "must be >= 5");
   if (frontier_limit < 1) return bad("frontier_limit", "must be >= 1");
   if (goal_refresh_steps < 1) return bad("goal_refresh_steps", "must be >= 1");
+  if (replan_period_steps < 1) return bad("replan_period_steps", "must be >= 1");
   if (camera_cooldown_steps < 0) return bad("camera_cooldown_steps", "must be >= 0");
   if (!(goal_switch_margin_m >= 0) || !std::isfinite(goal_switch_margin_m))
     return bad("goal_switch_margin_m", "must be finite and >= 0");
@@ -249,6 +250,7 @@ struct Explorer::Impl {
 
   // Stop handling.
   int align_attempts = 0;
+  int last_plan_step = -1000;
   int camera_cooldown = 0;  // steps until active perception may move the camera again
 
   // Goal voxels of reliable instances, refreshed every goal_refresh_steps
@@ -665,10 +667,26 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   }
 
   const VoxelIndex robot_voxel = grid.index_of(Vec3(x_r - Vec3(0, 0, 1e-3)));
-  const TourPlan& plan = s.tour.plan(s.search, robot_voxel, pool);
-  s.plan = &plan;
-  std::optional<size_t> next = plan.next;
-  if (!c.method.tour && !plan.order.empty()) {
+  // The tour is re-solved every replan_period_steps; in between the robot
+  // holds its goal (if it is still in the pool and no target appeared) and
+  // only the path to it is searched again.
+  std::optional<size_t> held;
+  if (b.replan_period_steps > 1 && s.goal_id && steps_ - s.last_plan_step < b.replan_period_steps) {
+    const bool target_appeared = s.goal_kind != CandidateKind::TargetObject &&
+                                 std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) {
+                                   return cd.kind == CandidateKind::TargetObject;
+                                 });
+    if (!target_appeared)
+      for (size_t j = 0; j < pool.size(); ++j)
+        if (pool[j].id == *s.goal_id) held = j;
+  }
+  if (!held) {
+    s.plan = &s.tour.plan(s.search, robot_voxel, pool);
+    s.last_plan_step = steps_;
+  }
+  const TourPlan& plan = *s.plan;
+  std::optional<size_t> next = held ? held : plan.next;
+  if (!held && !c.method.tour && !plan.order.empty()) {
     // Greedy: the reachable candidate with the least J_geo(x_r, v) + J_front(v).
     int64_t best = std::numeric_limits<int64_t>::max();
     next.reset();
@@ -682,7 +700,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // and in the same activated set, unless the new choice is better by
   // goal_switch_margin_m (re-solving every step would otherwise flip between
   // near-equal goals and turn the robot back and forth).
-  if (next && s.goal_id && pool[*next].id != *s.goal_id) {
+  if (!held && next && s.goal_id && pool[*next].id != *s.goal_id) {
     std::optional<size_t> cur_j, new_j;
     for (size_t j = 0; j < plan.order.size(); ++j) {
       if (pool[plan.order[j]].id == *s.goal_id) cur_j = j;
@@ -698,7 +716,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   }
   std::optional<VoxelPath> path;
   if (next) {
-    if (next == plan.next && plan.path) {
+    if (!held && next == plan.next && plan.path) {
       path = plan.path;
     } else {
       const int32_t src = s.search.snap(robot_voxel);
@@ -789,9 +807,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     }
   }
 
-  // Scripted look-around (abandoned as soon as a reliable target exists).
+  // Scripted look-around (abandoned as soon as a reliable target is the goal).
   if (!s.script.empty()) {
-    if (best_target != nullptr) {
+    if (best_target != nullptr && next && pool[*next].kind == CandidateKind::TargetObject) {
       s.script.clear();
       if (obs.camera_pitch_down_rad > 0.1) return finish(ExplorerAction::LookUp);
     } else {

@@ -150,6 +150,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.frontier_limit", &b.frontier_limit);
   add("explorer.goal_switch_margin_m", &b.goal_switch_margin_m);
   add("explorer.goal_refresh_steps", &b.goal_refresh_steps);
+  add("explorer.replan_period_steps", &b.replan_period_steps);
   add("explorer.camera_cooldown_steps", &b.camera_cooldown_steps);
   add("explorer.footprint_m", &b.footprint_m);
   add("explorer.start_footprint_m", &b.start_footprint_m);

@@ -156,6 +156,7 @@ struct ExplorerBehaviourConfig {
   /// Most frontiers handed to the tour (nearest first). 10 frontiers plus the
   /// robot stay within Held-Karp's exact range and bound the J_geo rows per step.
   int frontier_limit = 10;
+  int replan_period_steps = 3;        ///< the tour is re-solved this often (the path every step)
   int goal_refresh_steps = 10;        ///< instance goal voxels are recomputed this often
   int camera_cooldown_steps = 6;      ///< steps between two active-perception camera moves
   double goal_switch_margin_m = 1.0;  ///< a new goal must be this much cheaper to replace the current one
