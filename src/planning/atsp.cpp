@@ -116,8 +116,17 @@ struct AtspWorkspace {
     sym.clear();
     if (nn <= kDenseSymmetricMax) {  // a flat lookup for the LK hot loop
       sym.resize(N * N);
-      for (int u = 0; u < nn; ++u)
-        for (int v = 0; v < nn; ++v) sym[size_t(u) * N + v] = C_direct(u, v);
+      for (int i = 0; i < n; ++i) {  // row of in-node i: arcs j -> i; of out-node i+n: arcs i -> j
+        int64_t* in_row = sym.data() + size_t(i) * N;
+        int64_t* out_row = sym.data() + size_t(i + n) * N;
+        std::fill(in_row, in_row + n, forbidden);
+        std::fill(out_row + n, out_row + N, forbidden);
+        for (int j = 0; j < n; ++j) {
+          in_row[n + j] = c[size_t(j) * n + i];
+          out_row[j] = c[size_t(i) * n + j];
+        }
+        in_row[n + i] = out_row[i] = 0;  // the fixed twin edge
+      }
     }
     for (auto* v : {&pi, &best_pi, &last_v, &beta, &parent_w}) v->assign(N, 0.0);
     for (auto* v : {&parent, &degree, &mark, &tour, &pos, &queue}) v->assign(N, 0);
