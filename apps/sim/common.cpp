@@ -17,7 +17,10 @@ namespace travexplorer::simapp {
 
 void write_file_atomic(const fs::path& path, const std::string& bytes) {
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  const fs::path tmp = dir / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
+  std::string name = path.filename().string();
+  name.insert(0, 1, '.');
+  name += ".tmp" + std::to_string(::getpid());
+  const fs::path tmp = dir / name;
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out || !out.write(bytes.data(), std::streamsize(bytes.size())) || !out.flush()) {

@@ -95,6 +95,8 @@ int main(int argc, char** argv) {
   gen_cmd->add_option("--episodes-per-building", gen.episodes_per_building, "Episodes per building")->capture_default_str();
   gen_cmd->add_option("--cross-floor-fraction", gen.cross_floor_fraction, "Share of cross-floor episodes")->capture_default_str();
   gen_cmd->add_option("--floors", gen.floors, "Floors per building (0: drawn, 1-3)")->capture_default_str();
+  gen_cmd->add_option("--min-geodesic", gen.min_geodesic_m, "Shortest episode geodesic (m)")->capture_default_str();
+  gen_cmd->add_option("--max-geodesic", gen.max_geodesic_m, "Longest episode geodesic (m)")->capture_default_str();
   gen_cmd->add_option("--seed", gen.seed, "Episode sampling seed")->capture_default_str();
   gen_cmd->add_option("--prefix", gen.prefix, "Scene name prefix")->capture_default_str();
   gen_cmd->add_flag("--force", gen.force, "Overwrite an existing set");

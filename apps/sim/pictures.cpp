@@ -70,13 +70,18 @@ struct Frame2D {
   double x1 = 1, y1 = 1, z1 = 1;  // max corner
   double res = 0.05;              // metres per cell
   int scale = 2;                  // pixels per cell
-  [[nodiscard]] int width() const { return int(std::ceil((x1 - x0) / res)) * scale; }
-  [[nodiscard]] int depth() const { return int(std::ceil((y1 - y0) / res)) * scale; }
-  [[nodiscard]] int height() const { return int(std::ceil((z1 - z0) / res)) * scale; }
+  VoxelIndex lo, hi;              // index box of the picture (cells are drawn from indices: no gaps)
+  [[nodiscard]] int width() const { return (hi.x - lo.x + 1) * scale; }
+  [[nodiscard]] int depth() const { return (hi.y - lo.y + 1) * scale; }
+  [[nodiscard]] int height() const { return (hi.z - lo.z + 1) * scale; }
   /// Top-down pixel of (x, y): north (+y) up.
   [[nodiscard]] cv::Point top(double x, double y) const {
     return {int(std::floor((x - x0) / res * scale)), int(std::floor((y1 - y) / res * scale))};
   }
+  /// Top-left pixel of voxel v's top-down cell.
+  [[nodiscard]] cv::Point top_cell(const VoxelIndex& v) const { return {(v.x - lo.x) * scale, (hi.y - v.y) * scale}; }
+  /// Top-left pixel of voxel v's side-elevation cell.
+  [[nodiscard]] cv::Point side_cell(const VoxelIndex& v) const { return {(v.x - lo.x) * scale, (hi.z - v.z) * scale}; }
   /// Side-elevation pixel of (x, z): up is up.
   [[nodiscard]] cv::Point side(double x, double z) const {
     return {int(std::floor((x - x0) / res * scale)), int(std::floor((z1 - z) / res * scale))};
@@ -146,6 +151,8 @@ Scene2D gather(const Explorer& ex, const PictureContext& ctx) {
   for (const Vec3& p : pts) box.extend(g.index_of(p));
   if (box.empty()) box.extend(VoxelIndex{0, 0, 0});
   box = box.expanded(6, 6, 4);
+  s.f.lo = box.min;
+  s.f.hi = box.max;
   s.f.x0 = box.min.x * s.f.res;
   s.f.y0 = box.min.y * s.f.res;
   s.f.z0 = box.min.z * s.f.res;
@@ -229,13 +236,13 @@ cv::Mat floor_map(const Explorer& ex, const PictureContext& ctx, const Scene2D& 
   for (const VoxelIndex& v : s.occupied) {
     const Vec3 c = g.center_of(v);
     if (c.z() < zf + 0.15 || c.z() > zf + 2.0) continue;
-    fill_cell(img, s.f.top(c.x() - 0.5 * s.f.res, c.y() + 0.5 * s.f.res), s.f.scale, kObstacle);
+    fill_cell(img, s.f.top_cell(v), s.f.scale, kObstacle);
   }
   // Support voxels of this storey: inflated candidates, then traversable by height.
   for (const auto& [v, b] : s.flagged) {
     const Vec3 c = g.center_of(v);
     if (floor_of(c.z(), s.f2f) != floor) continue;
-    const cv::Point p = s.f.top(c.x() - 0.5 * s.f.res, c.y() + 0.5 * s.f.res);
+    const cv::Point p = s.f.top_cell(v);
     if (b & TraversabilityLayer::kTraversable)
       fill_cell(img, p, s.f.scale, height_colour(c.z(), zlo, zhi));
     else
@@ -244,11 +251,8 @@ cv::Mat floor_map(const Explorer& ex, const PictureContext& ctx, const Scene2D& 
   // Frontiers.
   for (const FrontierCluster& fc : ex.frontiers().clusters()) {
     if (floor_of(fc.representative_world.z(), s.f2f) != floor) continue;
-    for (const VoxelIndex& v : fc.cells) {
-      const Vec3 c = g.center_of(v);
-      fill_cell(img, s.f.top(c.x() - 0.5 * s.f.res, c.y() + 0.5 * s.f.res), s.f.scale,
-                fc.dormant ? kFrontierDormant : kFrontierActive);
-    }
+    for (const VoxelIndex& v : fc.cells)
+      fill_cell(img, s.f.top_cell(v), s.f.scale, fc.dormant ? kFrontierDormant : kFrontierActive);
   }
   // Instances: target clusters red (filled when reliable), stairs blue, others orange.
   const InstanceMap& im = ex.instances();
@@ -280,13 +284,13 @@ cv::Mat floor_value(const Explorer& ex, const PictureContext& ctx, const Scene2D
   for (const VoxelIndex& v : s.occupied) {
     const Vec3 c = ex.map().geometry().center_of(v);
     if (c.z() < zf + 0.15 || c.z() > zf + 2.0) continue;
-    fill_cell(img, s.f.top(c.x() - 0.5 * s.f.res, c.y() + 0.5 * s.f.res), s.f.scale, cv::Scalar(170, 170, 170));
+    fill_cell(img, s.f.top_cell(v), s.f.scale, cv::Scalar(170, 170, 170));
   }
   ex.value_map().cells().for_each([&](const VoxelIndex& v, const ValueCell& cell) {
     if (cell.r <= 0.0f) return;
     const Vec3 c = g.center_of(v);
     if (floor_of(c.z(), s.f2f) != floor) return;
-    fill_cell(img, s.f.top(c.x() - 0.5 * g.resolution_m(), c.y() + 0.5 * g.resolution_m()), s.f.scale,
+    fill_cell(img, s.f.top_cell(ex.map().geometry().index_of(c)), s.f.scale,
               value_colour(cell.s, cell.r));
   });
   draw_trajectory_top(img, ex, ctx, s, floor);
@@ -300,22 +304,16 @@ cv::Mat floor_value(const Explorer& ex, const PictureContext& ctx, const Scene2D
 cv::Mat side_view(const Explorer& ex, const PictureContext& ctx, const Scene2D& s) {
   const GridGeometry& g = ex.map().geometry();
   cv::Mat img(s.f.height(), s.f.width(), CV_8UC3, kBackground);
-  for (const VoxelIndex& v : s.occupied) {
-    const Vec3 c = g.center_of(v);
-    fill_cell(img, s.f.side(c.x() - 0.5 * s.f.res, c.z() + 0.5 * s.f.res), s.f.scale, cv::Scalar(185, 185, 185));
-  }
+  for (const VoxelIndex& v : s.occupied) fill_cell(img, s.f.side_cell(v), s.f.scale, cv::Scalar(185, 185, 185));
   const double zlo = trav_z_min(s, g), zhi = trav_z_max(s, g);
   for (const auto& [v, b] : s.flagged) {
     const Vec3 c = g.center_of(v);
-    fill_cell(img, s.f.side(c.x() - 0.5 * s.f.res, c.z() + 0.5 * s.f.res), s.f.scale,
+    fill_cell(img, s.f.side_cell(v), s.f.scale,
               (b & TraversabilityLayer::kTraversable) ? height_colour(c.z(), zlo, zhi) : kInflated);
   }
   for (const FrontierCluster& fc : ex.frontiers().clusters())
-    for (const VoxelIndex& v : fc.cells) {
-      const Vec3 c = g.center_of(v);
-      fill_cell(img, s.f.side(c.x() - 0.5 * s.f.res, c.z() + 0.5 * s.f.res), s.f.scale,
-                fc.dormant ? kFrontierDormant : kFrontierActive);
-    }
+    for (const VoxelIndex& v : fc.cells)
+      fill_cell(img, s.f.side_cell(v), s.f.scale, fc.dormant ? kFrontierDormant : kFrontierActive);
   const auto traj = ex.trajectory();
   for (size_t i = 1; i < traj.size(); ++i)
     cv::line(img, s.f.side(traj[i - 1].position.x(), traj[i - 1].position.z() + 0.05),
@@ -425,12 +423,19 @@ VideoRecorder::~VideoRecorder() {
   }
 }
 
+fs::path VideoRecorder::temp_path() const {
+  std::string name = path_.filename().string();
+  name.insert(0, 1, '.');
+  name += ".tmp.mp4";
+  return path_.parent_path() / name;
+}
+
 void VideoRecorder::add(const cv::Mat& frame_bgr) {
   cv::Mat frame = frame_bgr;
   if (!open_) {
     size_ = cv::Size(frame.cols & ~1, frame.rows & ~1);  // even sizes for the codecs
     open_ = true;
-    const fs::path tmp = path_.parent_path() / ("." + path_.filename().string() + ".tmp.mp4");
+    const fs::path tmp = temp_path();
     use_png_ = !writer_.open(tmp.string(), cv::VideoWriter::fourcc('m', 'p', '4', 'v'), fps_, size_, true) ||
                !writer_.isOpened();
     if (use_png_) {
@@ -455,7 +460,7 @@ fs::path VideoRecorder::close() {
   open_ = false;
   if (use_png_) return frames_dir_;
   writer_.release();
-  const fs::path tmp = path_.parent_path() / ("." + path_.filename().string() + ".tmp.mp4");
+  const fs::path tmp = temp_path();
   std::error_code ec;
   fs::rename(tmp, path_, ec);
   if (ec) throw InputError(path_.string() + ": cannot write the video (" + ec.message() + ")");

@@ -53,6 +53,7 @@ class VideoRecorder {
   std::filesystem::path close();
 
  private:
+  [[nodiscard]] std::filesystem::path temp_path() const;
   std::filesystem::path path_;
   std::filesystem::path frames_dir_;
   double fps_;

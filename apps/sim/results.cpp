@@ -179,6 +179,15 @@ std::vector<EpisodeRecord> read_results(const fs::path& path, bool truncate_part
   return out;
 }
 
+void cut_partial_line(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return;
+  const Lines lines = split_lines(read_file(path));
+  if (!lines.partial) return;
+  fs::resize_file(path, lines.complete_bytes, ec);
+  if (ec) throw InputError(path.string() + ": cannot cut off the incomplete last line (" + ec.message() + ")");
+}
+
 std::map<std::string, EpisodeTiming> read_timings(const fs::path& path) {
   std::map<std::string, EpisodeTiming> out;
   std::error_code ec;

@@ -70,6 +70,10 @@ struct EpisodeTiming {
 /// Journal lines by episode id (malformed or partial lines skipped).
 [[nodiscard]] std::map<std::string, std::string> read_journal(const std::filesystem::path& path);
 
+/// Cuts a last line without its newline (a crash while appending) off the file, so
+/// appended lines start on a line of their own. No-op for a missing file.
+void cut_partial_line(const std::filesystem::path& path);
+
 /// Name of a failure category as results.jsonl spells it.
 [[nodiscard]] bool is_known_failure(const std::string& failure);
 

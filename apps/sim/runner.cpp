@@ -279,7 +279,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   for (const std::string& a : known_ablations)
     if (std::find(opt.ablations.begin(), opt.ablations.end(), a) != opt.ablations.end()) ablations.push_back(a);
 
-  ExplorerConfig config = opt.config_path.empty() ? ExplorerConfig{} : load_explorer_config(opt.config_path);
+  ExplorerConfig config;
+  if (!opt.config_path.empty()) config = load_explorer_config(opt.config_path);
   apply_method(config, opt.method);
   for (const std::string& a : ablations) apply_ablation(config, a);
   if (!opt.realtime) config.tour.atsp.time_limit_s = 1.0e6;  // trials bound the solver, not the clock
@@ -317,6 +318,9 @@ RunReport run_benchmark(const RunOptions& opt) {
       }
     }
   }
+
+  // Ground-truth settings recorded by the generator (NavGraph resolution, agent body).
+  const sim::SceneCacheConfig cache_config = sim::scene_cache_config(dataset, scenes_dir.string());
 
   // Episode selection: shard, then limit.
   std::vector<int64_t> selected;
@@ -380,6 +384,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   std::vector<EpisodeRecord> prior;
   if (opt.resume) {
     prior = read_results(out / kResults, /*truncate_partial=*/true);
+    cut_partial_line(out / kTimings);
+    cut_partial_line(out / kJournal);
     for (const EpisodeRecord& r : prior) {
       const auto it = index_of_id.find(r.episode_id);
       if (it == index_of_id.end() || it->second != r.index)
@@ -431,9 +437,7 @@ RunReport run_benchmark(const RunOptions& opt) {
   settings.pictures = opt.pictures;
   settings.video = opt.video;
   settings.out_dir = out;
-  sim::SceneCacheConfig cache_config;
-  cache_config.scenes_dir = scenes_dir.string();
-  cache_config.agent = settings.agent;
+  settings.agent = cache_config.agent;  // the body the episodes were generated for
   settings.floor_to_floor_m = cache_config.import.floor_to_floor_m;
   sim::SceneCache cache(&dataset, cache_config);
 
@@ -464,6 +468,13 @@ RunReport run_benchmark(const RunOptions& opt) {
       }
     }
   };
+  if (!opt.quiet) {
+    std::printf("travexplorer-sim: %s, %s perception: %zu episodes selected, %zu to run, %zu finished earlier; "
+                "%d jobs; results in %s\n",
+                label.c_str(), opt.perception.c_str(), selected.size(), tasks.size(), report.episodes_reused, jobs,
+                out.string().c_str());
+    std::fflush(stdout);
+  }
   std::vector<std::thread> threads;
   for (int i = 0; i < jobs; ++i) threads.emplace_back(worker);
   // Ctrl-C once: finish the running episodes; twice: abandon them.
@@ -578,6 +589,8 @@ size_t generate_set(const GenerateOptions& o) {
   config.cross_floor_fraction = o.cross_floor_fraction;
   config.building.num_floors = o.floors;
   config.scene_prefix = o.prefix;
+  config.min_geodesic_m = o.min_geodesic_m;
+  config.max_geodesic_m = o.max_geodesic_m;
   if (Validation issue = config.validate()) throw ConfigError(*issue);
   fs::create_directories(out / "scenes", ec);
   if (!fs::is_directory(out / "scenes", ec)) throw InputError(out.string() + ": --out: cannot create the directory");

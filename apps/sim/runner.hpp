@@ -76,6 +76,8 @@ struct GenerateOptions {
   int episodes_per_building = 10;
   double cross_floor_fraction = 0.5;
   int floors = 0;                    ///< 0: drawn per building (1-3)
+  double min_geodesic_m = 1.0;       ///< episodes' geodesic range
+  double max_geodesic_m = 40.0;
   uint64_t seed = 1;                 ///< episode sampling seed
   std::string prefix = "gen-";
   bool force = false;

@@ -52,7 +52,6 @@ const fs::path& dataset_dir() {
     config.building.num_floors = 2;
     config.episodes_per_building = kEpisodes;
     config.cross_floor_fraction = 0.5;
-    config.max_geodesic_m = 12.0;
     const sim::ObjectNavDataset set = sim::generate_benchmark_set(config, (tmp / "scenes").string(), 5);
     sim::write_objectnav_dataset((tmp / "episodes.json.gz").string(), set);
     std::error_code ec;
