@@ -100,6 +100,7 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
       offset_len_mm_[o * size_t(span) + size_t(dz + climb_voxels_)] = mm;
       max_len = std::max(max_len, mm);
     }
+  TRAVEXPLORER_ASSERT(max_len <= UINT16_MAX, "a step length fits 16 bits (<= 16 x 32 voxels)");
   const uint32_t max_edge = max_len + uint32_t(std::lround(1000.0 * config_.lambda_esdf_m));
   uint32_t buckets = 1;
   while (buckets <= max_edge) buckets <<= 1;
@@ -319,7 +320,7 @@ void PathSearch::compute_edges(int32_t node) {
           covered = std::abs(z - v.z) <= climb && std::abs(zt - z) <= climb;
         }
       if (covered) continue;
-      scratch_edges_.push_back({uint32_t(j), offset_len_mm_[o * span + size_t(dz + climb)]});
+      scratch_edges_.push_back({uint32_t(j), uint16_t(offset_len_mm_[o * span + size_t(dz + climb)])});
     }
   }
   Adjacency& a = adj_[size_t(node)];

@@ -180,9 +180,9 @@ class PathSearch {
   struct Offset {
     int32_t dx, dy;
   };
-  struct Edge {
+  struct [[gnu::packed]] Edge {  // 6 bytes: more edges per cache line in the search
     uint32_t to;
-    uint32_t len_mm;
+    uint16_t len_mm;
   };
   struct Adjacency {
     uint32_t begin = 0;   // first slot of the node's chunk in edges_
