@@ -79,7 +79,7 @@ tour:
     time_limit_s: 0.005
     seed: 1
     runs: 1
-    candidates: 5
+    candidates: 6
     max_trials: 0
     exact_max_n: 12
 execute:
@@ -102,14 +102,17 @@ explorer:
   stop_max_rise_m: 0.3
   stop_max_drop_m: 1.6
   stairs_detected_pixels: 2000
+  stairs_near_m: 100
+  floor_first_band_m: 0.6
   look_around_turns: 12
   look_around_down: true
   max_renewed_look_arounds: 1
   no_candidate_steps: 3
-  max_stuck_steps: 40
+  max_stuck_steps: 80
   frontier_limit: 10
   goal_switch_margin_m: 1
   goal_refresh_steps: 10
+  replan_period_steps: 3
   camera_cooldown_steps: 6
   footprint_m: 0.15
   start_footprint_m: 0.5

@@ -77,6 +77,9 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (!(stop_max_rise_m >= 0) || !std::isfinite(stop_max_rise_m)) return bad("stop_max_rise_m", "must be finite and >= 0");
   if (!(stop_max_drop_m >= 0) || !std::isfinite(stop_max_drop_m)) return bad("stop_max_drop_m", "must be finite and >= 0");
   if (stairs_detected_pixels < 1) return bad("stairs_detected_pixels", "must be >= 1");
+  if (!(floor_first_band_m >= 0) || !std::isfinite(floor_first_band_m))
+    return bad("floor_first_band_m", "must be finite and >= 0");
+  if (!(stairs_near_m > 0) || !std::isfinite(stairs_near_m)) return bad("stairs_near_m", "must be finite and > 0");
   if (look_around_turns < 0 || look_around_turns > 100) return bad("look_around_turns", "must be in [0, 100]");
   if (max_renewed_look_arounds < 0) return bad("max_renewed_look_arounds", "must be >= 0");
   if (no_candidate_steps < 1) return bad("no_candidate_steps", "must be >= 1");
@@ -251,6 +254,8 @@ struct Explorer::Impl {
   // Stop handling.
   int align_attempts = 0;
   int last_plan_step = -1000;
+  std::vector<int32_t> frontier_nodes;   // scratch: frontier goal nodes
+  std::vector<uint32_t> frontier_costs;  // scratch: J_geo(x_r, .) of those
   int camera_cooldown = 0;  // steps until active perception may move the camera again
 
   // Goal voxels of reliable instances, refreshed every goal_refresh_steps
@@ -536,7 +541,11 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     // crosses floors (Sec. V-A: O_stair starts the transition).
     const bool request = s.transition || (s.goal_id && s.goal_kind == CandidateKind::StairLandmark && goal_world_ &&
                                           (*goal_world_ - x_r).norm() < 2.5);
-    s.trav.update_mode(stair_pixels >= b.stairs_detected_pixels, d_stairs, request);
+    // Stairs count as detected only when a stair cluster is also near: a
+    // staircase seen across a room must not flip the mode back and forth
+    // while the robot turns (each switch rewrites M_trav and the goals).
+    const bool stairs_near = stair_pixels >= b.stairs_detected_pixels && d_stairs <= b.stairs_near_m;
+    s.trav.update_mode(stairs_near, d_stairs, request);
   }
   timings_.traversability_ms = ms_since(t);
 
@@ -573,6 +582,27 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   const GridGeometry& grid = s.map.geometry();
   std::vector<Candidate>& pool = s.pool;
   pool.clear();
+  // Candidates whose goal J_geo(x_r, .) is M_inf are dropped from the pool
+  // (one multi-target search): the lexicographic activation of Eq. A would
+  // otherwise activate an unreachable target set and leave the robot idle
+  // while reachable frontiers exist.
+  const int32_t robot_node_now = s.search.snap_point(x_r);
+  auto drop_unreachable = [&](size_t from) {
+    if (from >= pool.size()) return;
+    s.frontier_nodes.clear();
+    for (size_t i = from; i < pool.size(); ++i) {
+      int32_t n = s.search.node_of(pool[i].goal);
+      if (n < 0) n = s.search.snap(pool[i].goal);
+      s.frontier_nodes.push_back(n);
+    }
+    s.frontier_costs.assign(s.frontier_nodes.size(), kInfiniteCostMm);
+    if (robot_node_now >= 0) s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs);
+    size_t kept = from;
+    for (size_t i = from; i < pool.size(); ++i)
+      if (s.frontier_costs[i - from] < kInfiniteCostMm) pool[kept++] = pool[i];
+    pool.resize(kept);
+    s.frontier_nodes.clear();
+  };
   // O_tar: reliable target instances with a goal voxel, best belief first.
   const SemanticCluster* best_target = nullptr;
   {
@@ -593,8 +623,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       pool.push_back({kTargetIdBase + uint64_t(cl->id), CandidateKind::TargetObject, *goal, 0.0});
       if (best_target == nullptr) best_target = cl;
     }
+    drop_unreachable(0);
   }
-  // F: active frontiers, nearest first, at most frontier_limit.
+  // F: active reachable frontiers, nearest (J_geo) first, at most frontier_limit.
   {
     struct Near {
       double d2;
@@ -615,6 +646,30 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       if (c.method.single_floor && std::abs((goal.z + 1) * res - s.start_floor_z) > c.traversability.max_climb_m)
         continue;
       near.push_back({(rep - x_r).squaredNorm(), &f});
+      s.frontier_nodes.push_back(node);
+    }
+    // Rank by J_geo from the robot (one multi-target search), so frontiers
+    // that are near but unreachable (the floor below a stairwell, the other
+    // side of a wall) do not crowd out reachable ones; unreachable ones drop out.
+    const int32_t robot_node = s.search.snap_point(x_r);
+    if (robot_node >= 0 && !near.empty()) {
+      s.frontier_costs.assign(s.frontier_nodes.size(), kInfiniteCostMm);
+      s.search.search(robot_node, s.frontier_nodes, s.frontier_costs);
+      size_t kept = 0;
+      for (size_t i = 0; i < near.size(); ++i)
+        if (s.frontier_costs[i] < kInfiniteCostMm) near[kept++] = {double(s.frontier_costs[i]), near[i].f};
+      near.resize(kept);
+    }
+    s.frontier_nodes.clear();
+    if (!s.transition && b.floor_first_band_m > 0) {
+      // Chain of exploration (Sec. V-A): the current storey is explored
+      // before another one. While frontiers within floor_first_band_m of the
+      // robot's support height are reachable, the ones beyond (up or down a
+      // staircase) wait; when none are left they lead to the next floor.
+      const double z = x_r.z();
+      auto off_floor = [&](const Near& n) { return std::abs(n.f->representative_world.z() - z) > b.floor_first_band_m; };
+      if (!std::all_of(near.begin(), near.end(), off_floor))
+        near.erase(std::remove_if(near.begin(), near.end(), off_floor), near.end());
     }
     if (s.transition) {
       // During a cross-floor transition only frontiers off the floor the
@@ -661,9 +716,11 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       stairs.emplace_back(&cl, *goal);
       min_uses = std::min(min_uses, s.stair_uses_of(cl.id));
     }
+    const size_t first_stair = pool.size();
     for (const auto& [cl, goal] : stairs)
       if (s.stair_uses_of(cl->id) <= min_uses)
         pool.push_back({kStairIdBase + uint64_t(cl->id), CandidateKind::StairLandmark, goal, 0.0});
+    drop_unreachable(first_stair);
   }
 
   const VoxelIndex robot_voxel = grid.index_of(Vec3(x_r - Vec3(0, 0, 1e-3)));
@@ -772,8 +829,8 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     return wrap_angle(want - yaw) > 0 ? ExplorerAction::TurnLeft : ExplorerAction::TurnRight;
   };
 
-  // Progress watchdog.
-  s.recent_positions.push_back(x_r);
+  // Progress watchdog (look-around steps do not count).
+  if (s.script.empty()) s.recent_positions.push_back(x_r);
   const size_t window = size_t(b.max_stuck_steps);
   if (s.recent_positions.size() > window) s.recent_positions.erase(s.recent_positions.begin());
 

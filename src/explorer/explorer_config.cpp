@@ -142,6 +142,8 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.stop_max_rise_m", &b.stop_max_rise_m);
   add("explorer.stop_max_drop_m", &b.stop_max_drop_m);
   add("explorer.stairs_detected_pixels", &b.stairs_detected_pixels);
+  add("explorer.stairs_near_m", &b.stairs_near_m);
+  add("explorer.floor_first_band_m", &b.floor_first_band_m);
   add("explorer.look_around_turns", &b.look_around_turns);
   add("explorer.look_around_down", &b.look_around_down);
   add("explorer.max_renewed_look_arounds", &b.max_renewed_look_arounds);

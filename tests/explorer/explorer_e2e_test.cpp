@@ -76,3 +76,30 @@ TEST_F(ExplorerEndToEnd, FindsTargetOnOtherFloor) {
 
 }  // namespace
 }  // namespace travexplorer::testing
+
+// Debugging aid: TRAVEXPLORER_EPISODE=<id> TRAVEXPLORER_TRACE=1 runs one
+// episode of the bundled default benchmark with a per-step trace. Skipped
+// unless the variable is set.
+#include "travexplorer/sim/benchmark_set.hpp"
+namespace travexplorer::testing {
+namespace {
+TEST(ExplorerBundled, TraceOneEpisode) {
+  const char* id = std::getenv("TRAVEXPLORER_EPISODE");
+  if (id == nullptr) GTEST_SKIP() << "set TRAVEXPLORER_EPISODE to run";
+  const std::string dir = std::string(TRAVEXPLORER_SOURCE_DIR) + "/data/benchmark/default";
+  const sim::ObjectNavDataset ds = sim::read_objectnav_dataset(dir + "/episodes.json.gz");
+  sim::SceneCache cache(&ds, sim::scene_cache_config(ds, dir + "/scenes"));
+  for (const auto& ep : ds.episodes) {
+    if (ep.episode_id != id) continue;
+    const sim::LoadedScene& sc = cache.get(ep.scene_id);
+    const LoopResult r = run_episode(sc.scene, *sc.tracer, sc.goal_field(ep.object_category), ep, ExplorerConfig{},
+                                     SimulatedSegmenterConfig::perfect(1), 500);
+    std::printf("result: %s steps %d dtg %.2f success %d\n", to_string(r.reason), r.steps, r.distance_to_goal_m,
+                int(r.metrics.success));
+    SUCCEED();
+    return;
+  }
+  FAIL() << "no episode " << id;
+}
+}  // namespace
+}  // namespace travexplorer::testing

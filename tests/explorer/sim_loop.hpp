@@ -97,10 +97,10 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
       const auto& tm = explorer.timings();
       const Vec3 p = agent.state().position;
       std::printf("%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
-                  "inst=%zu rn=%d ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f plan=%.1f perc=%.1f\n",
+                  "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f plan=%.1f perc=%.1f\n",
                   step, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
                   explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
-                  int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused, explorer.instances().clusters().size(), explorer.path_search().snap_point(explorer.trajectory().back().position), tm.total_ms, tm.mapping_ms, tm.traversability_ms,
+                  int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused, explorer.instances().clusters().size(), explorer.path_search().snap_point(explorer.trajectory().back().position), explorer.frontiers().num_active(), explorer.frontiers().num_dormant(), tm.total_ms, tm.mapping_ms, tm.traversability_ms,
                   tm.inflation_ms, tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms,
                   tm.perception_ms);
     }

@@ -147,12 +147,18 @@ struct ExplorerBehaviourConfig {
   double stop_distance_m = 0.85;      ///< horizontal distance from the target's points to stop at
   double stop_max_rise_m = 0.3;       ///< target bottom may be this far below the feet ...
   double stop_max_drop_m = 1.6;       ///< ... and its top this far above: same storey
-  int stairs_detected_pixels = 2000;  ///< stair-mask pixels that count as "stairs detected"
+  int stairs_detected_pixels = 2000;  ///< stair-mask pixels that count as "stairs detected" ...
+  /// ... when a stair cluster is also this close. 100 m (off): with 2 m the
+  /// bundled default lost its best single-floor runs (measured), so the
+  /// paper's plain hysteresis is the default.
+  double stairs_near_m = 100.0;
+  /// Frontiers within this height of the feet go first (0 = off): finish the storey, then change floors.
+  double floor_first_band_m = 0.6;
   int look_around_turns = 12;         ///< turns of the look-around (12 x 30 deg = 360 deg)
   bool look_around_down = true;       ///< look down before the turn, up after it
   int max_renewed_look_arounds = 1;   ///< look-arounds granted when candidates run out
   int no_candidate_steps = 3;         ///< steps without a reachable candidate before a renewed look-around
-  int max_stuck_steps = 40;           ///< steps without 0.25 m of progress before Stuck
+  int max_stuck_steps = 80;           ///< steps without 0.25 m of progress before Stuck
   /// Most frontiers handed to the tour (nearest first). 10 frontiers plus the
   /// robot stay within Held-Karp's exact range and bound the J_geo rows per step.
   int frontier_limit = 10;
