@@ -20,18 +20,6 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-sim::Action to_sim_action(ExplorerAction action) {
-  switch (action) {
-    case ExplorerAction::Stop: return sim::Action::kStop;
-    case ExplorerAction::MoveForward: return sim::Action::kMoveForward;
-    case ExplorerAction::TurnLeft: return sim::Action::kTurnLeft;
-    case ExplorerAction::TurnRight: return sim::Action::kTurnRight;
-    case ExplorerAction::LookUp: return sim::Action::kLookUp;
-    case ExplorerAction::LookDown: return sim::Action::kLookDown;
-  }
-  return sim::Action::kStop;
-}
-
 const char* failure_name(sim::FailureCategory f) {
   return f == sim::FailureCategory::kNone ? "none" : sim::to_string(f);
 }
@@ -101,19 +89,6 @@ uint64_t episode_seed(uint64_t run_seed, const std::string& episode_id) {
   return mix_seed(run_seed, fnv1a64(episode_id));
 }
 
-std::vector<SimInstance> sim_instances(const sim::Scene& scene) {
-  std::vector<SimInstance> out;
-  out.reserve(scene.instances().size());
-  for (const sim::Instance& inst : scene.instances()) {
-    SimInstance s;
-    s.id = inst.id;
-    s.category = inst.category;
-    if (inst.room_id >= 0 && size_t(inst.room_id) < scene.rooms().size()) s.room_type = scene.room(inst.room_id).type;
-    out.push_back(std::move(s));
-  }
-  return out;
-}
-
 EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedScene& scene, const EpisodeTask& task,
                            const std::atomic<bool>* cancel) {
   const auto t_episode = Clock::now();
@@ -121,7 +96,7 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   const uint64_t seed = episode_seed(settings.seed, ep.episode_id);
 
   // Perception backends on this scene's instances, seeded per episode.
-  const std::vector<SimInstance> instances = sim_instances(scene.scene);
+  const std::vector<SimInstance> instances = sim::sim_instances(scene.scene);
   const SimulatedSegmenter segmenter(segmenter_config(settings.perception, mix_seed(seed, 1)), instances);
   const SimulatedImageTextScorer scorer(scorer_config(settings.perception, mix_seed(seed, 2)), instances);
 
@@ -203,7 +178,7 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
       video->add(compose_video_frame(frame.rgb.data(), frame.width, frame.height, panel, status));
     }
 
-    agent.step(to_sim_action(out.action));
+    agent.step(sim::to_sim_action(out.action));
     picture.true_trajectory.push_back(agent.state().position);
     if (out.action == ExplorerAction::Stop) {
       stop_reason = out.stop_reason;

@@ -13,6 +13,7 @@
 #include "travexplorer/semantics/simulated_perception.hpp"
 #include "travexplorer/sim/agent.hpp"
 #include "travexplorer/sim/benchmark_set.hpp"
+#include "travexplorer/sim/explorer_bridge.hpp"
 #include "travexplorer/sim/objectnav.hpp"
 #include "travexplorer/sim/rgbd_camera.hpp"
 
@@ -58,9 +59,6 @@ struct EpisodeOutcome {
 /// Seed of an episode's simulated perception and odometry noise: a hash of
 /// the run seed and the episode id, so results do not depend on scheduling.
 [[nodiscard]] uint64_t episode_seed(uint64_t run_seed, const std::string& episode_id);
-
-/// The simulated instances of a scene (id, category, room type) for the perception backends.
-[[nodiscard]] std::vector<SimInstance> sim_instances(const sim::Scene& scene);
 
 /// Runs one episode to its end (stop, step limit) on a scene shared read-only
 /// between workers. Writes the picture / video when the settings ask for it.

@@ -9,6 +9,7 @@
 #include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
 #include "travexplorer/sim/agent.hpp"
+#include "travexplorer/sim/explorer_bridge.hpp"
 #include "travexplorer/sim/objectnav.hpp"
 #include "travexplorer/sim/rgbd_camera.hpp"
 
@@ -24,37 +25,13 @@ struct LoopResult {
   sim::EpisodeMetrics metrics;
 };
 
-inline std::vector<SimInstance> sim_instances(const sim::Scene& scene) {
-  std::vector<SimInstance> out;
-  for (const sim::Instance& i : scene.instances()) {
-    SimInstance s;
-    s.id = i.id;
-    s.category = i.category;
-    if (i.room_id >= 0) s.room_type = scene.room(i.room_id).type;
-    out.push_back(s);
-  }
-  return out;
-}
-
-inline sim::Action to_sim(ExplorerAction a) {
-  switch (a) {
-    case ExplorerAction::Stop: return sim::Action::kStop;
-    case ExplorerAction::MoveForward: return sim::Action::kMoveForward;
-    case ExplorerAction::TurnLeft: return sim::Action::kTurnLeft;
-    case ExplorerAction::TurnRight: return sim::Action::kTurnRight;
-    case ExplorerAction::LookUp: return sim::Action::kLookUp;
-    case ExplorerAction::LookDown: return sim::Action::kLookDown;
-  }
-  return sim::Action::kStop;
-}
-
 /// Runs one episode; TRAVEXPLORER_TRACE=1 prints a line per step.
 inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tracer,
                               const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep,
                               const ExplorerConfig& config, const SimulatedSegmenterConfig& seg_config,
                               int max_steps) {
   const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
-  const std::vector<SimInstance> instances = sim_instances(scene);
+  const std::vector<SimInstance> instances = sim::sim_instances(scene);
   SimulatedSegmenter segmenter(seg_config, instances);
   SimulatedScorerConfig sc;
   sc.seed = seg_config.seed;
@@ -113,7 +90,7 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
       agent.step(sim::Action::kStop);
       break;
     }
-    agent.step(to_sim(out.action));
+    agent.step(sim::to_sim_action(out.action));
   }
   r.steps = agent.num_steps();
   r.distance_to_goal_m = field.distance(agent.state().position);
