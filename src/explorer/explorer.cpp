@@ -312,6 +312,12 @@ struct Explorer::Impl {
       if (id == cluster) return n;
     return 0;
   }
+  /// A stair that failed (dormant goal, transition without candidates) ranks
+  /// behind one that was used successfully: it counts as two uses.
+  void fail_stair(int cluster) {
+    add_stair_use(cluster);
+    add_stair_use(cluster);
+  }
   void add_stair_use(int cluster) {
     for (auto& [id, n] : stair_uses)
       if (id == cluster) {
@@ -477,7 +483,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       else if (s.goal_kind == CandidateKind::TargetObject)
         s.failed_targets.push_back(int(*s.goal_id - kTargetIdBase));
       else if (s.goal_kind == CandidateKind::StairLandmark)
-        s.add_stair_use(int(*s.goal_id - kStairIdBase)), s.add_stair_use(int(*s.goal_id - kStairIdBase));
+        s.fail_stair(int(*s.goal_id - kStairIdBase));
       s.goal_id.reset();
     }
   }
@@ -651,10 +657,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     // Rank by J_geo from the robot (one multi-target search), so frontiers
     // that are near but unreachable (the floor below a stairwell, the other
     // side of a wall) do not crowd out reachable ones; unreachable ones drop out.
-    const int32_t robot_node = s.search.snap_point(x_r);
-    if (robot_node >= 0 && !near.empty()) {
+    if (robot_node_now >= 0 && !near.empty()) {
       s.frontier_costs.assign(s.frontier_nodes.size(), kInfiniteCostMm);
-      s.search.search(robot_node, s.frontier_nodes, s.frontier_costs);
+      s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs);
       size_t kept = 0;
       for (size_t i = 0; i < near.size(); ++i)
         if (s.frontier_costs[i] < kInfiniteCostMm) near[kept++] = {double(s.frontier_costs[i]), near[i].f};
@@ -815,10 +820,6 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   auto finish = [&](ExplorerAction a) {
     o.action = a;
     s.last_action = a;
-    if (a == ExplorerAction::MoveForward || a == ExplorerAction::TurnLeft || a == ExplorerAction::TurnRight) {
-      // x_hat of the action model is recorded by ExecuteReview::next_action for
-      // its own choices; scripted turns need no review.
-    }
     output_ = o;
     timings_.control_ms += ms_since(t);
     timings_.total_ms = ms_since(t_start);
@@ -903,8 +904,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     if (++s.no_candidate_steps >= b.no_candidate_steps) {
       if (s.transition) {
         s.transition = false;
-        s.add_stair_use(s.transition_stair);
-        s.add_stair_use(s.transition_stair);
+        s.fail_stair(s.transition_stair);
         s.no_candidate_steps = 0;
       } else if (s.renewed_look_arounds < b.max_renewed_look_arounds) {
         ++s.renewed_look_arounds;
