@@ -56,8 +56,9 @@ target_link_libraries(travexplorer
   PUBLIC Eigen3::Eigen Threads::Threads
   PRIVATE travexplorer_warnings ${OCTOMAP_LIBRARIES}
           cpp-httplib jpeg  # model-server clients (Debian's compiled cpp-httplib, libjpeg)
-          yaml-cpp)         # explorer config files
-target_include_directories(travexplorer SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
+          yaml-cpp          # explorer config files
+          nlopt fcl ccd cholmod)  # BSplineOptimizer: L-BFGS, body collision, banded fit
+target_include_directories(travexplorer SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} /usr/include/suitesparse)
 target_compile_features(travexplorer PUBLIC cxx_std_20)
 set_target_properties(travexplorer PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
 
