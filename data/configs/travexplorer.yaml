@@ -60,6 +60,7 @@ instances:
   goal_max_drop_m: 1.5
   goal_max_rise_m: 0.3
   stairs_goal_max_rise_m: 3.2
+  goal_eye_height_m: 0.6
   stairs_label: "stairs"
 value_map:
   max_range_m: 5
@@ -75,6 +76,7 @@ tour:
   lambda_g_m: 0
   lambda_s_m: 2
   lambda_value_m: 1
+  front_cost_on_robot_row_only: true
   atsp:
     time_limit_s: 0.005
     seed: 1
@@ -104,6 +106,9 @@ explorer:
   stairs_detected_pixels: 2000
   stairs_near_m: 100
   floor_first_band_m: 0.6
+  floor_first_strict: false
+  off_floor_penalty_m: 6
+  failed_target_retry_steps: 100
   look_around_turns: 12
   look_around_down: true
   max_renewed_look_arounds: 1

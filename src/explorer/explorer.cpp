@@ -79,6 +79,9 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (stairs_detected_pixels < 1) return bad("stairs_detected_pixels", "must be >= 1");
   if (!(floor_first_band_m >= 0) || !std::isfinite(floor_first_band_m))
     return bad("floor_first_band_m", "must be finite and >= 0");
+  if (!(off_floor_penalty_m >= 0) || off_floor_penalty_m > 100.0)
+    return bad("off_floor_penalty_m", "must be in [0, 100] m (got " + std::to_string(off_floor_penalty_m) + ")");
+  if (failed_target_retry_steps < 1) return bad("failed_target_retry_steps", "must be >= 1");
   if (!(stairs_near_m > 0) || !std::isfinite(stairs_near_m)) return bad("stairs_near_m", "must be finite and > 0");
   if (look_around_turns < 0 || look_around_turns > 100) return bad("look_around_turns", "must be in [0, 100]");
   if (max_renewed_look_arounds < 0) return bad("max_renewed_look_arounds", "must be >= 0");
@@ -249,7 +252,24 @@ struct Explorer::Impl {
   int transition_steps = 0;
   int transition_stair = -1;
   std::vector<std::pair<int, int>> stair_uses;  // (cluster id, uses)
-  std::vector<int> failed_targets;              // target cluster ids given up
+  std::vector<std::pair<int, int>> failed_targets;  // (target cluster id, step given up)
+  bool target_failed(int cluster, int step, int retry) {
+    for (size_t i = 0; i < failed_targets.size(); ++i)
+      if (failed_targets[i].first == cluster) {
+        if (step - failed_targets[i].second < retry) return true;
+        failed_targets.erase(failed_targets.begin() + long(i));
+        for (CachedGoal& g : goal_cache)
+          if (g.cluster == cluster) g.step = std::numeric_limits<int>::min() / 2;  // fresh goal voxel
+        return false;
+      }
+    return false;
+  }
+  bool target_ever_failed(int cluster) const {
+    return std::any_of(failed_targets.begin(), failed_targets.end(), [&](const auto& f) { return f.first == cluster; });
+  }
+  void fail_target(int cluster, int step) {
+    if (!target_ever_failed(cluster)) failed_targets.emplace_back(cluster, step);
+  }
 
   // Stop handling.
   int align_attempts = 0;
@@ -292,12 +312,12 @@ struct Explorer::Impl {
     for (CachedGoal& g : goal_cache)
       if (g.cluster == c.id) {
         if (step - g.step >= refresh || (g.goal && !trav.is_traversable(*g.goal))) {
-          g.goal = instances.goal_voxel(c, trav);
+          g.goal = instances.goal_voxel(c, trav, &map);
           g.step = step;
         }
         return g.goal;
       }
-    goal_cache.push_back({c.id, step, instances.goal_voxel(c, trav)});
+    goal_cache.push_back({c.id, step, instances.goal_voxel(c, trav, &map)});
     return goal_cache.back().goal;
   }
 
@@ -481,7 +501,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       if (s.goal_kind == CandidateKind::GeometricFrontier || s.goal_kind == CandidateKind::SemanticFrontier)
         s.frontiers.set_dormant(uint32_t(*s.goal_id));
       else if (s.goal_kind == CandidateKind::TargetObject)
-        s.failed_targets.push_back(int(*s.goal_id - kTargetIdBase));
+        s.fail_target(int(*s.goal_id - kTargetIdBase), steps_);
       else if (s.goal_kind == CandidateKind::StairLandmark)
         s.fail_stair(int(*s.goal_id - kStairIdBase));
       s.goal_id.reset();
@@ -615,7 +635,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     std::vector<const SemanticCluster*> targets;
     for (const SemanticCluster& cl : s.instances.clusters()) {
       if (s.instances.is_landmark(cl.query) || !s.instances.is_reliable(cl)) continue;
-      if (std::find(s.failed_targets.begin(), s.failed_targets.end(), cl.id) != s.failed_targets.end()) continue;
+      if (s.target_failed(cl.id, steps_, b.failed_target_retry_steps)) continue;
       targets.push_back(&cl);
     }
     std::sort(targets.begin(), targets.end(), [](const SemanticCluster* a, const SemanticCluster* b2) {
@@ -666,7 +686,16 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       near.resize(kept);
     }
     s.frontier_nodes.clear();
-    if (!s.transition && b.floor_first_band_m > 0) {
+    // Soft storey rule: a frontier off the robot's storey carries
+    // off_floor_penalty_m in J_front (and in the ranking for frontier_limit).
+    const bool soft_storey = !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict;
+    auto off_storey = [&](const FrontierCluster& f) {
+      return std::abs(f.representative_world.z() - x_r.z()) > b.floor_first_band_m;
+    };
+    if (soft_storey)
+      for (Near& n : near)
+        if (off_storey(*n.f)) n.d2 += 1000.0 * b.off_floor_penalty_m;
+    if (!s.transition && b.floor_first_band_m > 0 && b.floor_first_strict) {
       // Chain of exploration (Sec. V-A): the current storey is explored
       // before another one. While frontiers within floor_first_band_m of the
       // robot's support height are reachable, the ones beyond (up or down a
@@ -702,7 +731,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       pool.push_back({n.f->id,
                       n.f->source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier
                                                               : CandidateKind::GeometricFrontier,
-                      goal, u});
+                      goal, u, soft_storey && off_storey(*n.f) ? b.off_floor_penalty_m : 0.0});
     }
   }
   // O_stair: reliable stair landmarks, least used first (Sec. V-A: only when
@@ -841,7 +870,6 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     for (const SemanticCluster& target_cluster : s.instances.clusters()) {
       const SemanticCluster* cl = &target_cluster;
       if (s.instances.is_landmark(cl->query) || !s.instances.is_reliable(*cl)) continue;
-      if (std::find(s.failed_targets.begin(), s.failed_targets.end(), cl->id) != s.failed_targets.end()) continue;
       const ClusterGeometry g = cluster_geometry(*cl, x_r);
       const bool same_storey = g.z_max > x_r.z() - b.stop_max_rise_m && g.z_min < x_r.z() + b.stop_max_drop_m;
       if (g.horizontal_m > b.stop_distance_m || !same_storey) continue;
@@ -851,9 +879,12 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
         o.stop_reason = ExplorerStopReason::TargetReached;
         return finish(ExplorerAction::Stop);
       }
+      // A target given up as a goal still stops the robot when it comes into
+      // view within reach, but is not aligned to again.
+      if (s.target_ever_failed(cl->id)) continue;
       // Within reach but not in view: face it (and level the camera).
       if (++s.align_attempts > 16) {
-        s.failed_targets.push_back(cl->id);
+        s.fail_target(cl->id, steps_);
         break;
       }
       const Vec3 centre = cl->centroid_world;
@@ -953,7 +984,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
           s.add_stair_use(int(g.id - kStairIdBase));
         }
         break;
-      case CandidateKind::TargetObject: s.failed_targets.push_back(int(g.id - kTargetIdBase)); break;
+      case CandidateKind::TargetObject: s.fail_target(int(g.id - kTargetIdBase), steps_); break;
     }
     s.goal_id.reset();
     return finish(goal_world_ ? turn_towards(*goal_world_) : ExplorerAction::TurnLeft);

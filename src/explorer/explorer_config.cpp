@@ -99,6 +99,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("instances.goal_max_drop_m", &im.goal_max_drop_m);
   add("instances.goal_max_rise_m", &im.goal_max_rise_m);
   add("instances.stairs_goal_max_rise_m", &im.stairs_goal_max_rise_m);
+  add("instances.goal_eye_height_m", &im.goal_eye_height_m);
   add("instances.stairs_label", &im.stairs_label);
   // value map
   add("value_map.max_range_m", &c.value_map.max_range_m);
@@ -114,6 +115,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("tour.lambda_g_m", &c.tour.lambda_g_m);
   add("tour.lambda_s_m", &c.tour.lambda_s_m);
   add("tour.lambda_value_m", &c.tour.lambda_value_m);
+  add("tour.front_cost_on_robot_row_only", &c.tour.front_cost_on_robot_row_only);
   add("tour.atsp.time_limit_s", &c.tour.atsp.time_limit_s);
   add("tour.atsp.seed", &c.tour.atsp.seed);
   add("tour.atsp.runs", &c.tour.atsp.runs);
@@ -144,6 +146,9 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.stairs_detected_pixels", &b.stairs_detected_pixels);
   add("explorer.stairs_near_m", &b.stairs_near_m);
   add("explorer.floor_first_band_m", &b.floor_first_band_m);
+  add("explorer.floor_first_strict", &b.floor_first_strict);
+  add("explorer.off_floor_penalty_m", &b.off_floor_penalty_m);
+  add("explorer.failed_target_retry_steps", &b.failed_target_retry_steps);
   add("explorer.look_around_turns", &b.look_around_turns);
   add("explorer.look_around_down", &b.look_around_down);
   add("explorer.max_renewed_look_arounds", &b.max_renewed_look_arounds);

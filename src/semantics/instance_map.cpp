@@ -47,6 +47,8 @@ Validation InstanceMapConfig::validate() const {
     return issue("goal_max_rise_m", "must be finite and >= 0" + got(goal_max_rise_m));
   if (!(stairs_goal_max_rise_m >= 0) || !std::isfinite(stairs_goal_max_rise_m))
     return issue("stairs_goal_max_rise_m", "must be finite and >= 0" + got(stairs_goal_max_rise_m));
+  if (!(goal_eye_height_m >= 0) || goal_eye_height_m > 3.0)
+    return issue("goal_eye_height_m", "must be in [0, 3] m" + got(goal_eye_height_m));
   if (stairs_label.empty()) return issue("stairs_label", "must not be empty");
   return std::nullopt;
 }
@@ -306,6 +308,11 @@ bool InstanceMap::is_reliable(const SemanticCluster& c) const {
 }
 
 std::optional<VoxelIndex> InstanceMap::goal_voxel(const SemanticCluster& c, const TraversabilityLayer& trav) const {
+  return goal_voxel(c, trav, nullptr);
+}
+
+std::optional<VoxelIndex> InstanceMap::goal_voxel(const SemanticCluster& c, const TraversabilityLayer& trav,
+                                                  const VoxelMap* occupancy) const {
   if (c.points_world.empty()) return std::nullopt;
   const GridGeometry& g = trav.geometry();
   const double res = g.resolution_m();
@@ -336,6 +343,8 @@ std::optional<VoxelIndex> InstanceMap::goal_voxel(const SemanticCluster& c, cons
   const int32_t k_hi = int32_t(std::floor((z_min + max_rise_m) / res));
   std::optional<VoxelIndex> best;
   double best_cost = std::numeric_limits<double>::infinity();
+  thread_local std::vector<std::pair<double, VoxelIndex>> ranked;
+  ranked.clear();
   for (int32_t y = box.min.y - r; y <= box.max.y + r; ++y)
     for (int32_t x = box.min.x - r; x <= box.max.x + r; ++x) {
       double col_d2 = -1.0;
@@ -352,12 +361,45 @@ std::optional<VoxelIndex> InstanceMap::goal_voxel(const SemanticCluster& c, cons
         if (col_d2 > r2) break;
         const double dz = std::abs((k + 1) * res - z_min);
         const double cost = std::sqrt(col_d2) * res + 1e-3 * dz;
+        if (occupancy != nullptr) ranked.emplace_back(cost, v);
         if (cost < best_cost) {
           best_cost = cost;
           best = v;
         }
       }
     }
+  if (occupancy == nullptr || ranked.empty()) return best;
+  // Line of sight: nearest first, to the nearest of up to 64 cluster points.
+  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
+    if (a.first != b.first) return a.first < b.first;
+    return a.second < b.second;
+  });
+  // The cluster's own voxels are occupied: they do not block its view.
+  thread_local std::vector<uint64_t> own;
+  own.clear();
+  for (const Vec3f& p : c.points_world) own.push_back(pack_index(g.index_of(p)));
+  std::sort(own.begin(), own.end());
+  const size_t stride = std::max<size_t>(1, c.points_world.size() / 64);
+  const size_t max_tests = 48;
+  for (size_t i = 0; i < ranked.size() && i < max_tests; ++i) {
+    const VoxelIndex& v = ranked[i].second;
+    const Vec3 eye = g.center_of(v) + Vec3(0, 0, 0.5 * res + config_.goal_eye_height_m);
+    Vec3 target = c.points_world.front().cast<double>();
+    double best_d2 = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < c.points_world.size(); k += stride) {
+      const Vec3 p = c.points_world[k].cast<double>();
+      const double d2 = (p - eye).squaredNorm();
+      if (d2 < best_d2) best_d2 = d2, target = p;
+    }
+    const Vec3 d = target - eye;
+    const double len = d.norm();
+    bool clear = true;
+    for (double t = 0.5 * res; t < len && clear; t += 0.5 * res) {
+      const VoxelIndex w = g.index_of(Vec3(eye + d * (t / len)));
+      clear = !occupancy->is_occupied(w) || std::binary_search(own.begin(), own.end(), pack_index(w));
+    }
+    if (clear) return v;
+  }
   return best;
 }
 

@@ -260,3 +260,41 @@ TEST(InstanceMap, SimulatedPaperNoiseEndToEnd) {
 
 }  // namespace
 }  // namespace travexplorer
+
+namespace travexplorer {
+namespace {
+
+// A tv on a thin wall above a cabinet: the nearest traversable voxel is
+// behind the wall; with the occupancy map the goal voxel is the nearest one
+// that sees the tv (beside the cabinet, on the tv's side).
+TEST(InstanceMap, GoalVoxelPrefersALineOfSight) {
+  BoxWorld w;
+  w.add({-2.0, -1.0, -0.1}, {2.0, 1.0, 0.0}, "floor");
+  w.add({0.0, -1.0, 0.0}, {0.1, 1.0, 2.5}, "wall");
+  w.add({0.1, -0.3, 0.0}, {0.6, 0.3, 0.5}, "cabinet");
+  VoxelMap map;
+  const OccupancyUpdate occ = map.mark_occupied(w.rasterize(map.geometry()));
+  TraversabilityLayer trav(TraversabilityConfig{}, map.geometry());
+  const std::vector<Vec3> seeds{{-1.0, 0.0, 0.0}, {1.5, 0.0, 0.0}};
+  const TraversabilityUpdate cand = trav.label_static(map, seeds);
+  IncrementalInflator inflator(InflatorConfig{}, map.geometry());
+  trav.apply_inflation(inflator, cand, inflator.update(map, trav, occ, cand));
+  SemanticCluster tv;
+  tv.query = 0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 6; ++j)
+      for (int k = 0; k < 4; ++k)
+        tv.points_world.push_back(Vec3(0.125 + 0.05 * i, -0.125 + 0.05 * j, 0.825 + 0.05 * k).cast<float>());
+  InstanceMap im(InstanceMapConfig{}, {"tv"}, {"stairs"});
+  const GridGeometry& g = map.geometry();
+  const std::optional<VoxelIndex> blind = im.goal_voxel(tv, trav);
+  ASSERT_TRUE(blind.has_value());
+  EXPECT_LT(g.center_of(*blind).x(), 0.0) << "the nearest voxel is behind the wall";
+  const std::optional<VoxelIndex> seeing = im.goal_voxel(tv, trav, &map);
+  ASSERT_TRUE(seeing.has_value());
+  EXPECT_GT(g.center_of(*seeing).x(), 0.1) << "the goal is on the tv's side of the wall";
+  EXPECT_TRUE(trav.is_traversable(*seeing));
+}
+
+}  // namespace
+}  // namespace travexplorer

@@ -152,8 +152,17 @@ struct ExplorerBehaviourConfig {
   /// bundled default lost its best single-floor runs (measured), so the
   /// paper's plain hysteresis is the default.
   double stairs_near_m = 100.0;
-  /// Frontiers within this height of the feet go first (0 = off): finish the storey, then change floors.
+  /// Frontiers within this height of the feet are on the robot's storey (0 = no storey rule).
   double floor_first_band_m = 0.6;
+  /// Storey rule. Strict: frontiers off the storey wait while one on it is
+  /// reachable (finish the storey, then change floors). Soft (default): they
+  /// carry off_floor_penalty_m in J_front, so a staircase next to the robot
+  /// wins over a far corner of the storey.
+  bool floor_first_strict = false;
+  double off_floor_penalty_m = 6.0;
+  /// A target given up as a goal (unreachable goal voxel, alignment failed)
+  /// is retried after this many steps, with a fresh goal voxel.
+  int failed_target_retry_steps = 100;
   int look_around_turns = 12;         ///< turns of the look-around (12 x 30 deg = 360 deg)
   bool look_around_down = true;       ///< look down before the turn, up after it
   int max_renewed_look_arounds = 1;   ///< look-arounds granted when candidates run out
@@ -183,10 +192,13 @@ struct ExplorerConfig {
   ValueMapConfig value_map;
   PathSearchConfig path;
   /// The tour is re-solved every step, so the ATSP gets 5 ms (the per-step
-  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway.
+  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway. J_front sits
+  /// on the robot row only, so the value map and the storey rule choose the
+  /// next goal (in the paper's matrix they cannot change the order).
   TourPlannerConfig tour = [] {
     TourPlannerConfig t;
     t.atsp.time_limit_s = 0.005;
+    t.front_cost_on_robot_row_only = true;
     return t;
   }();
   ExecuteReviewConfig execute;

@@ -38,6 +38,7 @@ struct InstanceMapConfig {
   /// descending flight seen from the floor above has its lowest visible tread
   /// far below the floor one walks to).
   double stairs_goal_max_rise_m = 3.2;
+  double goal_eye_height_m = 0.6;        ///< line-of-sight test height above a goal voxel's surface
   std::string stairs_label = "stairs";   ///< landmark label that feeds O_stair
   /// Names the first bad field, e.g. "InstanceMap.delta_asso_m: must be > 0 (got 0)".
   [[nodiscard]] Validation validate() const;
@@ -130,6 +131,12 @@ class InstanceMap {
   /// vertical gap; none when no such voxel exists.
   [[nodiscard]] std::optional<VoxelIndex> goal_voxel(const SemanticCluster& c,
                                                      const TraversabilityLayer& trav) const;
+  /// The same, preferring voxels that see the cluster: with `occupancy`, the
+  /// nearest voxel with a clear line of sight from goal_eye_height_m above
+  /// its surface to the cluster wins (a voxel behind a thin wall is closer
+  /// horizontally but useless); without one visible, the nearest.
+  [[nodiscard]] std::optional<VoxelIndex> goal_voxel(const SemanticCluster& c, const TraversabilityLayer& trav,
+                                                     const VoxelMap* occupancy) const;
 
   [[nodiscard]] const std::vector<SemanticCluster>& clusters() const { return clusters_; }
   [[nodiscard]] const SemanticCluster* find(int cluster_id) const;
