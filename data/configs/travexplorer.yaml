@@ -108,7 +108,10 @@ explorer:
   floor_first_band_m: 0.6
   floor_first_strict: false
   off_floor_penalty_m: 6
+  stairs_as_frontiers: true
   failed_target_retry_steps: 100
+  frontier_pursuit_base_steps: 40
+  frontier_pursuit_steps_per_m: 8
   look_around_turns: 12
   look_around_down: true
   max_renewed_look_arounds: 1

@@ -23,6 +23,12 @@ double ms_since(Clock::time_point t0) {
 constexpr uint64_t kTargetIdBase = uint64_t(1) << 40;
 constexpr uint64_t kStairIdBase = uint64_t(2) << 40;
 
+// A stair landmark offered among the frontiers (soft storey rule) keeps its
+// stair id: its role is a stair's, whatever kind the planner saw.
+CandidateKind role_of(const Candidate& c) {
+  return c.id >= kStairIdBase && c.id < kStairIdBase + (uint64_t(1) << 40) ? CandidateKind::StairLandmark : c.kind;
+}
+
 double yaw_of(const Pose& T) {
   const Eigen::Matrix3d R = T.linear();
   return std::atan2(R(1, 0), R(0, 0));
@@ -82,6 +88,9 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (!(off_floor_penalty_m >= 0) || off_floor_penalty_m > 100.0)
     return bad("off_floor_penalty_m", "must be in [0, 100] m (got " + std::to_string(off_floor_penalty_m) + ")");
   if (failed_target_retry_steps < 1) return bad("failed_target_retry_steps", "must be >= 1");
+  if (frontier_pursuit_base_steps < 0) return bad("frontier_pursuit_base_steps", "must be >= 0 (0: no budget)");
+  if (!(frontier_pursuit_steps_per_m >= 0) || frontier_pursuit_steps_per_m > 1000)
+    return bad("frontier_pursuit_steps_per_m", "must be in [0, 1000]");
   if (!(stairs_near_m > 0) || !std::isfinite(stairs_near_m)) return bad("stairs_near_m", "must be finite and > 0");
   if (look_around_turns < 0 || look_around_turns > 100) return bad("look_around_turns", "must be in [0, 100]");
   if (max_renewed_look_arounds < 0) return bad("max_renewed_look_arounds", "must be >= 0");
@@ -252,6 +261,20 @@ struct Explorer::Impl {
   int transition_steps = 0;
   int transition_stair = -1;
   std::vector<std::pair<int, int>> stair_uses;  // (cluster id, uses)
+  // Steps spent pursuing each frontier (accumulated across goal switches) and
+  // the budget set when it was first pursued; over budget it goes dormant.
+  struct Pursuit {
+    uint64_t id;
+    int steps;
+    int budget;
+  };
+  std::vector<Pursuit> pursuits;
+  Pursuit& pursuit_of(uint64_t id, int budget) {
+    for (Pursuit& p : pursuits)
+      if (p.id == id) return p;
+    pursuits.push_back({id, 0, budget});
+    return pursuits.back();
+  }
   std::vector<std::pair<int, int>> failed_targets;  // (target cluster id, step given up)
   bool target_failed(int cluster, int step, int retry) {
     for (size_t i = 0; i < failed_targets.size(); ++i)
@@ -734,6 +757,26 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
                       goal, u, soft_storey && off_storey(*n.f) ? b.off_floor_penalty_m : 0.0});
     }
   }
+  // Soft storey rule: a reliable staircase not yet taken that leads off the
+  // robot's storey joins F like an off-storey frontier (J_front carries
+  // off_floor_penalty_m). The frontiers a staircase opens exist only in
+  // M_s, so they vanish whenever the mode returns to g; the landmark stays.
+  const bool frontiers_in_pool = std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return is_frontier(cd.kind); });
+  const bool has_targets = std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return cd.kind == CandidateKind::TargetObject; });
+  if (frontiers_in_pool && !has_targets && !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict &&
+      b.stairs_as_frontiers && !c.method.single_floor && (c.method.semantic_traversability || c.method.semantic_only)) {
+    const size_t first_stair = pool.size();
+    for (const SemanticCluster& cl : s.instances.clusters()) {
+      if (!s.instances.is_landmark(cl.query) || !s.instances.is_reliable(cl)) continue;
+      if (s.stair_uses_of(cl.id) > 0) continue;
+      const ClusterGeometry geo = cluster_geometry(cl, x_r);
+      if (geo.z_max < x_r.z() + b.floor_first_band_m && geo.z_min > x_r.z() - b.floor_first_band_m) continue;
+      const std::optional<VoxelIndex> goal = s.cached_goal(cl, steps_, b.goal_refresh_steps);
+      if (!goal) continue;
+      pool.push_back({kStairIdBase + uint64_t(cl.id), CandidateKind::GeometricFrontier, *goal, 0.0, b.off_floor_penalty_m});
+    }
+    drop_unreachable(first_stair);
+  }
   // O_stair: reliable stair landmarks, least used first (Sec. V-A: only when
   // neither O_tar nor F is non-empty, so their goals are computed only then).
   const bool need_stairs = std::none_of(pool.begin(), pool.end(), [](const Candidate& cd) {
@@ -823,9 +866,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     if (!s.goal_id || *s.goal_id != g.id) s.align_attempts = 0;
     s.goal_id = g.id;
     s.goal_voxel = g.goal;
-    s.goal_kind = g.kind;
+    s.goal_kind = role_of(g);
     goal_world_ = grid.center_of(g.goal) + Vec3(0, 0, 0.5 * res);
-    switch (g.kind) {
+    switch (role_of(g)) {
       case CandidateKind::TargetObject: goal_kind_ = GoalKind::Target; break;
       case CandidateKind::StairLandmark: goal_kind_ = GoalKind::Stair; break;
       case CandidateKind::GeometricFrontier: goal_kind_ = GoalKind::Frontier; break;
@@ -964,6 +1007,19 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     return finish(ExplorerAction::LookUp);
   }
 
+  // Pursuit budget: a frontier pursued for longer than 40 steps plus 8 per
+  // metre of its first path is given up (dormant). It breaks limit cycles,
+  // e.g. a mode switch that swaps the best frontier each time the robot
+  // turns back towards the other one.
+  if (is_frontier(role_of(pool[*next])) && b.frontier_pursuit_base_steps > 0) {
+    double length_m = 0;
+    for (size_t i = 1; i < path_world_.size(); ++i) length_m += (path_world_[i] - path_world_[i - 1]).norm();
+    auto& p = s.pursuit_of(pool[*next].id, b.frontier_pursuit_base_steps + int(b.frontier_pursuit_steps_per_m * length_m));
+    if (++p.steps > p.budget) {
+      s.frontiers.set_dormant(uint32_t(pool[*next].id));
+      s.goal_id.reset();
+    }
+  }
   // Execute: follow the path to the goal.
   const DiscreteAction a = s.exec.next_action(pose, path_world_);
   if (a == DiscreteAction::Stop) {
@@ -971,7 +1027,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     // goal starts the cross-floor transition; a target goal that does not
     // satisfy the stop test is given up.
     const Candidate& g = pool[*next];
-    switch (g.kind) {
+    switch (role_of(g)) {
       case CandidateKind::GeometricFrontier:
       case CandidateKind::SemanticFrontier: s.frontiers.set_dormant(uint32_t(g.id)); break;
       case CandidateKind::StairLandmark:

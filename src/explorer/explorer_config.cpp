@@ -148,7 +148,10 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.floor_first_band_m", &b.floor_first_band_m);
   add("explorer.floor_first_strict", &b.floor_first_strict);
   add("explorer.off_floor_penalty_m", &b.off_floor_penalty_m);
+  add("explorer.stairs_as_frontiers", &b.stairs_as_frontiers);
   add("explorer.failed_target_retry_steps", &b.failed_target_retry_steps);
+  add("explorer.frontier_pursuit_base_steps", &b.frontier_pursuit_base_steps);
+  add("explorer.frontier_pursuit_steps_per_m", &b.frontier_pursuit_steps_per_m);
   add("explorer.look_around_turns", &b.look_around_turns);
   add("explorer.look_around_down", &b.look_around_down);
   add("explorer.max_renewed_look_arounds", &b.max_renewed_look_arounds);

@@ -23,10 +23,6 @@ uint64_t mix_id(uint64_t h) {
   return h ^ (h >> 31);
 }
 
-bool is_frontier(CandidateKind k) {
-  return k == CandidateKind::GeometricFrontier || k == CandidateKind::SemanticFrontier;
-}
-
 }  // namespace
 
 Validation TourPlannerConfig::validate() const {

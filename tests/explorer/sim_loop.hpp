@@ -73,6 +73,16 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
     if (trace) {
       const auto& tm = explorer.timings();
       const Vec3 p = agent.state().position;
+      int off_storey = 0;
+      double off_z = 0;
+      for (const FrontierCluster& f : explorer.frontiers().clusters())
+        if (std::abs(f.representative_world.z() - p.z()) > 0.6) {
+          if (!f.dormant) ++off_storey, off_z = f.representative_world.z();
+          std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(), int(f.dormant),
+                      f.representative_world.x(), f.representative_world.y(), f.representative_world.z());
+        }
+      const Vec3 gw = explorer.goal_world().value_or(Vec3::Zero());
+      std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey, off_z);
       std::printf("%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
                   "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f plan=%.1f perc=%.1f\n",
                   step, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),

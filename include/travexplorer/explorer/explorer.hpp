@@ -162,7 +162,14 @@ struct ExplorerBehaviourConfig {
   double off_floor_penalty_m = 6.0;
   /// A target given up as a goal (unreachable goal voxel, alignment failed)
   /// is retried after this many steps, with a fresh goal voxel.
+  /// Soft storey rule only: reliable staircases not yet taken that lead off
+  /// the storey are offered with the frontiers, at off_floor_penalty_m.
+  bool stairs_as_frontiers = true;
   int failed_target_retry_steps = 100;
+  /// A frontier pursued (over all the steps it was the goal) for more than
+  /// base + per_m x (length of its first path) steps goes dormant; 0 = off.
+  int frontier_pursuit_base_steps = 40;
+  double frontier_pursuit_steps_per_m = 8.0;
   int look_around_turns = 12;         ///< turns of the look-around (12 x 30 deg = 360 deg)
   bool look_around_down = true;       ///< look down before the turn, up after it
   int max_renewed_look_arounds = 1;   ///< look-arounds granted when candidates run out

@@ -36,6 +36,11 @@ enum class CandidateKind : uint8_t {
   SemanticFrontier = 3,   ///< F_s
 };
 
+/// True for F_g and F_s.
+[[nodiscard]] inline bool is_frontier(CandidateKind k) {
+  return k == CandidateKind::GeometricFrontier || k == CandidateKind::SemanticFrontier;
+}
+
 /// One navigation candidate of the pool.
 struct Candidate {
   uint64_t id = 0;         ///< stable across replans (frontier / instance id); unique in a pool
