@@ -1,6 +1,7 @@
 // travexplorer-atsp FILE [--time-limit S] [--seed N] [--runs R] [--trials T]
 //                        [--target L] [--tour-out FILE] [--json]
-// Solves a TSPLIB ATSP/TSP instance; bad input: one message on stderr, exit 2.
+// Solves a TSPLIB ATSP/TSP instance; bad input: one message on stderr, exit 2;
+// a runtime failure (e.g. out of memory): one message, exit 1.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
@@ -74,6 +75,9 @@ int main(int argc, char** argv) {
   } catch (const ConfigError& e) {
     std::cerr << "travexplorer-atsp: " << e.what() << "\n";
     return 2;
+  } catch (const std::exception& e) {  // e.g. std::bad_alloc: a runtime failure, not a crash
+    std::cerr << "travexplorer-atsp: runtime failure: " << e.what() << "\n";
+    return 1;
   }
   return 0;
 }

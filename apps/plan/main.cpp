@@ -3,7 +3,7 @@
 // cloud): static traversability labelling seeded at START and GOAL, inflation,
 // ESDF, foothold-graph search (Sec. V-B). Writes path.csv / path.json and
 // path.png (top-down and side view) atomically into DIR.
-// Exit codes: 0 path written, 1 no path, 2 bad input (file, point, option).
+// Exit codes: 0 path written, 1 no path or runtime failure, 2 bad input (file, point, option).
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -218,5 +218,8 @@ int main(int argc, char** argv) {
   } catch (const ConfigError& e) {
     std::cerr << "travexplorer-plan: " << e.what() << "\n";
     return 2;
+  } catch (const std::exception& e) {  // e.g. std::bad_alloc: a runtime failure, not a crash
+    std::cerr << "travexplorer-plan: runtime failure: " << e.what() << "\n";
+    return 1;
   }
 }
