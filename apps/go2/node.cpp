@@ -1,0 +1,752 @@
+#include "node.hpp"
+
+#include <geometry_msgs/Twist.h>
+#include <nav_msgs/Odometry.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/String.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <csignal>
+#include <deque>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <thread>
+
+#include "dds_sport.hpp"
+#include "discrete_executor.hpp"
+#include "image_input.hpp"
+#include "markers.hpp"
+#include "safety.hpp"
+#include "travexplorer/semantics/model_server_clients.hpp"
+#include "travexplorer/semantics/simulated_perception.hpp"
+
+namespace travexplorer::go2 {
+namespace {
+
+std::atomic<bool> g_shutdown{false};
+
+using Clock = std::chrono::steady_clock;
+double mono_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+
+Pose to_pose(const geometry_msgs::Transform& t) {
+  Pose T = Pose::Identity();
+  T.translation() = Vec3(t.translation.x, t.translation.y, t.translation.z);
+  T.linear() = Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized().toRotationMatrix();
+  return T;
+}
+
+RawImage raw(const sensor_msgs::Image& m) {
+  return {m.encoding, m.width, m.height, m.step, m.is_bigendian != 0, std::span<const uint8_t>(m.data)};
+}
+
+const char* stop_reason_name(ExplorerStopReason r) {
+  switch (r) {
+    case ExplorerStopReason::None: return "none";
+    case ExplorerStopReason::TargetReached: return "target_reached";
+    case ExplorerStopReason::NoFrontier: return "no_frontier";
+    case ExplorerStopReason::Stuck: return "stuck";
+  }
+  return "none";
+}
+
+const char* goal_kind_name(GoalKind k) {
+  switch (k) {
+    case GoalKind::None: return "none";
+    case GoalKind::Target: return "target";
+    case GoalKind::Stair: return "stair";
+    case GoalKind::Frontier: return "frontier";
+    case GoalKind::SemanticFrontier: return "semantic_frontier";
+  }
+  return "none";
+}
+
+/// One synchronised RGB-D frame (copied out of the callbacks).
+struct Frame {
+  ros::Time stamp;
+  int width = 0, height = 0;
+  std::vector<float> depth_m;
+  RgbImage rgb;                  ///< empty when no colour matched
+  std::vector<int32_t> instance; ///< SIMULATION: empty unless perception == sim
+};
+
+/// HTTP perception on its own thread: one request at a time; the planner
+/// waits a bounded time for the answer, control never waits.
+class PerceptionWorker {
+ public:
+  PerceptionWorker(const Segmenter* segmenter, const ImageTextScorer* scorer)
+      : segmenter_(segmenter), scorer_(scorer), thread_([this] { loop(); }) {}
+  ~PerceptionWorker() {
+    {
+      std::lock_guard lock(mutex_);
+      quit_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  /// Submits a frame unless one is in flight; returns its ticket (0: busy).
+  uint64_t submit(const RgbImage& rgb, std::vector<std::string> queries, std::string prompt) {
+    std::lock_guard lock(mutex_);
+    if (busy_) return 0;
+    rgb_ = rgb;
+    queries_ = std::move(queries);
+    prompt_ = std::move(prompt);
+    busy_ = true;
+    ++ticket_;
+    cv_.notify_all();
+    return ticket_;
+  }
+  /// Waits up to `timeout_s` for the answer to `ticket`.
+  bool wait(uint64_t ticket, double timeout_s, SegmentationResult& seg, ScoreResult& score) {
+    std::unique_lock lock(mutex_);
+    const bool ok = cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                                 [&] { return done_ticket_ >= ticket || quit_; });
+    if (!ok || done_ticket_ != ticket) return false;
+    seg = seg_;
+    score = score_;
+    return true;
+  }
+
+ private:
+  void loop() {
+    std::unique_lock lock(mutex_);
+    while (true) {
+      cv_.wait(lock, [&] { return quit_ || (busy_ && done_ticket_ < ticket_); });
+      if (quit_) return;
+      const uint64_t t = ticket_;
+      const RgbImage rgb = rgb_;
+      const std::vector<std::string> q = queries_;
+      const std::string prompt = prompt_;
+      lock.unlock();
+      PerceptionFrame f;
+      f.rgb = &rgb;
+      f.frame_id = t;
+      SegmentationResult seg = segmenter_->segment(f, q);
+      ScoreResult score = scorer_->score(f, prompt);
+      lock.lock();
+      seg_ = std::move(seg);
+      score_ = score;
+      done_ticket_ = t;
+      busy_ = false;
+      cv_.notify_all();
+    }
+  }
+  const Segmenter* segmenter_;
+  const ImageTextScorer* scorer_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool quit_ = false, busy_ = false;
+  uint64_t ticket_ = 0, done_ticket_ = 0;
+  RgbImage rgb_;
+  std::vector<std::string> queries_;
+  std::string prompt_;
+  SegmentationResult seg_;
+  ScoreResult score_;
+  std::thread thread_;
+};
+
+}  // namespace
+
+struct Go2Node::Impl {
+  Config cfg;
+  ros::NodeHandle nh;
+  tf2_ros::Buffer tf_buffer;
+  tf2_ros::TransformListener tf_listener{tf_buffer};
+  ros::Subscriber sub_color, sub_depth, sub_info, sub_odom, sub_joint, sub_estop, sub_ids, sub_instances;
+  ros::Publisher pub_cmd, pub_pan_tilt, pub_status, pub_markers;
+  std::unique_ptr<DdsSportClient> dds;
+  LogOnce log_once;
+
+  // Inputs (in_mutex).
+  std::mutex in_mutex;
+  SafetyMonitor safety;
+  std::deque<Frame> depth_frames;  // newest last, a few
+  std::deque<std::pair<ros::Time, RgbImage>> colors;
+  std::deque<std::pair<ros::Time, std::vector<int32_t>>> id_frames;
+  std::optional<CameraIntrinsics> K;
+  std::optional<Pose> T_odom_base;  // latest odometry
+  double odom_path_m = 0;
+  std::optional<double> joint_pitch_down;
+  std::optional<std::vector<SimInstance>> sim_instances;
+
+  // Control state (ctl_mutex).
+  std::mutex ctl_mutex;
+  DiscreteActionExecutor executor;
+  bool continuous = false;
+  VelocityCommand continuous_cmd;
+  double continuous_cmd_s = -1;
+  ros::Time action_done_stamp;
+  std::optional<double> pitch_target;
+  bool pitch_dirty = false;
+  std::string phase = "look_around", action = "none", stop_reason = "none", goal_kind = "none";
+  std::optional<Vec3> goal;
+  int steps = 0;
+  bool mission_done = false;
+  bool target_reached = false;
+
+  VelocityLimiter limiter;
+  std::atomic<bool> quit{false};
+
+  Impl(const Config& c, ros::NodeHandle& n)
+      : cfg(c), nh(n), safety(c.safety), executor(c.executor), limiter(c.limits) {}
+
+  // ---------- callbacks ----------
+  void drop(const std::string& what) {
+    if (log_once.first(what)) ROS_WARN("travexplorer-go2: dropped input: %s (logged once)", what.c_str());
+  }
+
+  void on_info(const sensor_msgs::CameraInfo& m) {
+    CameraIntrinsics k;
+    k.width = int(m.width);
+    k.height = int(m.height);
+    k.fx = m.K[0];
+    k.fy = m.K[4];
+    k.cx = m.K[2] + 0.5;  // ROS: pixel centres at integers; travexplorer: at +0.5
+    k.cy = m.K[5] + 0.5;
+    if (k.validate()) return drop("camera_info: invalid intrinsics");
+    std::lock_guard lock(in_mutex);
+    K = k;
+  }
+
+  void on_depth(const sensor_msgs::Image& m) {
+    Frame f;
+    f.stamp = m.header.stamp;
+    if (auto e = decode_depth(raw(m), cfg.depth_scale_m, f.depth_m)) return drop(*e);
+    f.width = int(m.width);
+    f.height = int(m.height);
+    std::lock_guard lock(in_mutex);
+    if (K && (K->width != f.width || K->height != f.height))
+      return drop("depth: size " + std::to_string(f.width) + "x" + std::to_string(f.height) +
+                  " != camera_info " + std::to_string(K->width) + "x" + std::to_string(K->height));
+    safety.depth_received(mono_s());
+    depth_frames.push_back(std::move(f));
+    while (depth_frames.size() > 3) depth_frames.pop_front();
+  }
+
+  void on_color(const sensor_msgs::Image& m) {
+    RgbImage rgb;
+    if (auto e = decode_rgb(raw(m), rgb)) return drop(*e);
+    std::lock_guard lock(in_mutex);
+    colors.emplace_back(m.header.stamp, std::move(rgb));
+    while (colors.size() > 4) colors.pop_front();
+  }
+
+  void on_ids(const sensor_msgs::Image& m) {
+    std::vector<int32_t> ids;
+    if (auto e = decode_instance_ids(raw(m), ids)) return drop(*e);
+    std::lock_guard lock(in_mutex);
+    id_frames.emplace_back(m.header.stamp, std::move(ids));
+    while (id_frames.size() > 4) id_frames.pop_front();
+  }
+
+  void on_instances(const std_msgs::String& m) {
+    try {
+      const auto j = nlohmann::json::parse(m.data);
+      std::vector<SimInstance> v;
+      for (const auto& e : j.at("instances")) {
+        SimInstance s;
+        s.id = e.at("id").get<int32_t>();
+        s.category = e.at("category").get<std::string>();
+        s.room_type = e.value("room_type", "");
+        v.push_back(std::move(s));
+      }
+      std::lock_guard lock(in_mutex);
+      sim_instances = std::move(v);
+    } catch (const std::exception& e) {
+      drop(std::string("sim instances: ") + e.what());
+    }
+  }
+
+  void on_odom(const nav_msgs::Odometry& m) {
+    const auto& p = m.pose.pose.position;
+    const auto& q = m.pose.pose.orientation;
+    const Eigen::Quaterniond rot(q.w, q.x, q.y, q.z);
+    if (auto e = check_pose(Vec3(p.x, p.y, p.z), rot)) return drop(*e);
+    Pose T = Pose::Identity();
+    T.linear() = rot.normalized().toRotationMatrix();
+    T.translation() = Vec3(p.x, p.y, p.z);
+    Pose T_body_base = Pose::Identity();
+    T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
+    std::lock_guard lock(in_mutex);
+    const Pose T_new = T * T_body_base;
+    if (T_odom_base) odom_path_m += (T_new.translation() - T_odom_base->translation()).norm();
+    T_odom_base = T_new;
+    safety.odometry_received(mono_s());
+  }
+
+  void on_joint(const sensor_msgs::JointState& m) {
+    for (size_t i = 0; i < m.name.size() && i < m.position.size(); ++i)
+      if (m.name[i] == cfg.frames.tilt_joint && std::isfinite(m.position[i])) {
+        std::lock_guard lock(in_mutex);
+        joint_pitch_down = m.position[i];
+      }
+  }
+
+  void on_estop(const std_msgs::Bool& m) {
+    if (!m.data) return;
+    std::lock_guard lock(in_mutex);
+    if (!safety.estopped()) ROS_ERROR("travexplorer-go2: E-STOP received: stopping (latched until restart)");
+    safety.trigger_estop();
+  }
+
+  // ---------- outputs ----------
+  void send_motion(const VelocityCommand& c) {
+    if (cfg.dry_run) return;
+    if (cfg.output == OutputMode::Dds) {
+      dds->move(c);
+    } else {
+      geometry_msgs::Twist t;
+      t.linear.x = c.v_x_mps;
+      t.linear.y = c.v_y_mps;
+      t.angular.z = c.omega_z_radps;
+      pub_cmd.publish(t);
+    }
+  }
+  void send_stop() {
+    limiter.reset();
+    if (cfg.dry_run) return;
+    if (cfg.output == OutputMode::Dds) {
+      dds->stop_move();
+    } else {
+      pub_cmd.publish(geometry_msgs::Twist());
+    }
+  }
+  void send_pan_tilt(double pitch_down_rad) {
+    if (cfg.dry_run) return;
+    sensor_msgs::JointState js;
+    js.header.stamp = ros::Time::now();
+    js.name = {cfg.frames.pan_joint, cfg.frames.tilt_joint};
+    js.position = {0.0, pitch_down_rad};
+    js.velocity = {0.0, cfg.pitch_rate_radps};
+    pub_pan_tilt.publish(js);
+  }
+
+  /// Camera tilt: the head's joint state, else from the TF camera pose.
+  double pitch_down(const Pose& T_odom_camera) {
+    {
+      std::lock_guard lock(in_mutex);
+      if (joint_pitch_down) return *joint_pitch_down;
+    }
+    const Vec3 z = T_odom_camera.linear().col(2);  // optical axis
+    return std::asin(std::clamp(-z.z(), -1.0, 1.0));
+  }
+
+  std::optional<Pose> lookup(const std::string& target, const std::string& source, const ros::Time& t,
+                             double timeout_s) {
+    try {
+      return to_pose(tf_buffer.lookupTransform(target, source, t, ros::Duration(timeout_s)).transform);
+    } catch (const tf2::TransformException& e) {
+      drop(std::string("tf ") + target + " -> " + source + ": " + e.what());
+      return std::nullopt;
+    }
+  }
+
+  /// The newest synchronised frame newer than `after` (removes it).
+  std::optional<Frame> take_frame(const ros::Time& after, bool need_rgb, bool need_ids) {
+    std::lock_guard lock(in_mutex);
+    for (auto it = depth_frames.rbegin(); it != depth_frames.rend(); ++it) {
+      if (it->stamp <= after) break;
+      Frame f = *it;
+      if (need_rgb) {
+        const auto c = std::min_element(colors.begin(), colors.end(), [&](const auto& a, const auto& b) {
+          return std::abs((a.first - f.stamp).toSec()) < std::abs((b.first - f.stamp).toSec());
+        });
+        if (c == colors.end() || std::abs((c->first - f.stamp).toSec()) > cfg.sync_tolerance_s) continue;
+        if (c->second.width != f.width || c->second.height != f.height) {
+          drop("color: size " + std::to_string(c->second.width) + "x" + std::to_string(c->second.height) +
+               " != depth " + std::to_string(f.width) + "x" + std::to_string(f.height));
+          continue;
+        }
+        f.rgb = c->second;
+      }
+      if (need_ids) {
+        const auto c = std::find_if(id_frames.begin(), id_frames.end(),
+                                    [&](const auto& a) { return std::abs((a.first - f.stamp).toSec()) < 1e-4; });
+        if (c == id_frames.end()) continue;
+        if (c->second.size() != f.depth_m.size()) {
+          drop("sim instance ids: size != depth size");
+          continue;
+        }
+        f.instance = c->second;
+      }
+      depth_frames.clear();
+      return f;
+    }
+    return std::nullopt;
+  }
+
+  // ---------- planner thread ----------
+  void planner_loop(Explorer& explorer, PerceptionWorker* worker) {
+    ros::Time last_frame_stamp(0);
+    double last_markers_s = -1e9;
+    visualization_msgs::MarkerArray markers;
+    const bool need_rgb = cfg.perception == PerceptionSource::Http;
+    const bool need_ids = cfg.perception == PerceptionSource::Sim;
+    uint64_t frame_id = 0;
+    while (!quit.load()) {
+      ros::Time after = last_frame_stamp;
+      bool idle;
+      {
+        std::lock_guard lock(ctl_mutex);
+        if (mission_done) return;
+        idle = continuous || executor.idle();
+        if (!continuous) after = std::max(after, action_done_stamp);
+      }
+      bool moving_allowed;
+      {
+        std::lock_guard lock(in_mutex);
+        moving_allowed = safety.evaluate(mono_s()) == StopCause::None;
+      }
+      if (!idle || (!moving_allowed && !cfg.dry_run)) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        continue;
+      }
+      std::optional<Frame> frame = take_frame(after, need_rgb, need_ids);
+      if (!frame) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        continue;
+      }
+      std::optional<CameraIntrinsics> K_now;
+      {
+        std::lock_guard lock(in_mutex);
+        K_now = K;
+      }
+      if (!K_now) {
+        drop("no camera_info yet");
+        continue;
+      }
+      const auto T_odom_camera = lookup(cfg.frames.odom, cfg.frames.camera, frame->stamp, 0.2);
+      const auto T_odom_body = lookup(cfg.frames.odom, cfg.frames.body, frame->stamp, 0.2);
+      if (!T_odom_camera || !T_odom_body) continue;
+      last_frame_stamp = frame->stamp;
+      Pose T_body_base = Pose::Identity();
+      T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
+
+      ExplorerObservation obs;
+      obs.rgb = frame->rgb.empty() ? nullptr : &frame->rgb;
+      obs.depth = DepthImageView{frame->depth_m.data(), frame->width, frame->height};
+      if (!frame->instance.empty()) obs.instance_ids = ImageView<int32_t>{frame->instance.data(), frame->width, frame->height};
+      obs.K = *K_now;
+      obs.T_world_camera = *T_odom_camera;
+      obs.T_world_base = *T_odom_body * T_body_base;
+      obs.camera_pitch_down_rad = pitch_down(*T_odom_camera);
+      obs.time_s = frame->stamp.toSec();
+      obs.frame_id = frame_id++;
+      const ExplorerOutput* out = nullptr;
+      try {
+        if (worker && obs.rgb) {
+          SegmentationResult seg;
+          ScoreResult score;
+          ExplorerPerception perception;
+          const uint64_t ticket = worker->submit(frame->rgb, explorer.perception_queries(), explorer.value_prompt());
+          if (ticket != 0 && worker->wait(ticket, 3.0, seg, score)) {
+            perception.segmentation = &seg;
+            perception.score = &score;
+          } else {
+            drop("perception: model servers too slow or busy; stepping without semantics");
+          }
+          out = &explorer.step(obs, perception);
+        } else if (worker) {
+          out = &explorer.step(obs, ExplorerPerception{});
+        } else {
+          out = &explorer.step(obs);
+        }
+      } catch (const InputError& e) {
+        drop(std::string("explorer rejected the observation: ") + e.what());
+        continue;
+      }
+      {
+        std::lock_guard lock(ctl_mutex);
+        steps = explorer.steps();
+        phase = to_string(out->phase);
+        action = to_string(out->action);
+        goal = explorer.goal_world();
+        goal_kind = goal_kind_name(explorer.goal_kind());
+        if (out->pitch_command_rad) {
+          pitch_target = *out->pitch_command_rad;
+          pitch_dirty = true;
+        }
+        if (out->action == ExplorerAction::Stop || out->phase == ExplorerPhase::Done) {
+          stop_reason = stop_reason_name(out->stop_reason);
+          target_reached = out->stop_reason == ExplorerStopReason::TargetReached;
+          mission_done = true;
+        } else if (out->velocity) {
+          continuous = true;
+          continuous_cmd = *out->velocity;
+          continuous_cmd_s = mono_s();
+        } else {
+          // FALLBACK: the discrete action, executed as velocity commands.
+          continuous = false;
+          std::optional<Pose> T;
+          {
+            std::lock_guard in_lock(in_mutex);
+            T = T_odom_base;
+          }
+          executor.start(out->action, planar_state(T.value_or(obs.T_world_base)), obs.camera_pitch_down_rad, mono_s());
+          if (executor.pitch_target_rad()) {
+            pitch_target = *executor.pitch_target_rad();
+            pitch_dirty = true;
+          }
+          if (cfg.dry_run) {
+            executor.abort();
+            action_done_stamp = ros::Time::now();
+          }
+        }
+      }
+      const double now = mono_s();
+      if (now - last_markers_s >= cfg.marker_period_s || out->phase == ExplorerPhase::Done) {
+        last_markers_s = now;
+        build_markers(explorer, cfg.frames.odom, frame->stamp.toSec(), markers);
+        pub_markers.publish(markers);
+      }
+    }
+  }
+
+  std::string status_json(StopCause cause, double mission_s) {
+    nlohmann::json j;
+    j["phase"] = phase;
+    j["action"] = action;
+    j["stop_cause"] = to_string(cause);
+    j["stop_reason"] = stop_reason;
+    j["goal_kind"] = goal_kind;
+    j["goal"] = goal ? nlohmann::json::array({goal->x(), goal->y(), goal->z()}) : nlohmann::json();
+    j["steps"] = steps;
+    j["mission_time_s"] = mission_s;
+    j["target"] = cfg.target;
+    j["output"] = to_string(cfg.output);
+    j["perception"] = to_string(cfg.perception);
+    j["dry_run"] = cfg.dry_run;
+    j["control"] = continuous ? "continuous" : "discrete_fallback";
+    j["done"] = mission_done;
+    if (dds) {
+      if (auto s = dds->poll_state())
+        j["sport_state"] = {{"mode", s->mode}, {"error_code", s->error_code},
+                            {"position", s->position}, {"velocity", s->velocity}, {"samples", s->samples}};
+    }
+    return j.dump();
+  }
+};
+
+Go2Node::Go2Node(const Config& config, ros::NodeHandle& nh) {
+  ensure_valid(config);
+  impl_ = std::make_unique<Impl>(config, nh);
+  Impl& m = *impl_;
+  const Config& c = m.cfg;
+  m.sub_color = nh.subscribe(c.topics.color, 2, &Impl::on_color, &m);
+  m.sub_depth = nh.subscribe(c.topics.depth, 2, &Impl::on_depth, &m);
+  m.sub_info = nh.subscribe(c.topics.camera_info, 2, &Impl::on_info, &m);
+  m.sub_odom = nh.subscribe(c.topics.odometry, 20, &Impl::on_odom, &m);
+  m.sub_joint = nh.subscribe(c.topics.pan_tilt_state, 10, &Impl::on_joint, &m);
+  m.sub_estop = nh.subscribe(c.topics.estop, 10, &Impl::on_estop, &m);
+  if (c.perception == PerceptionSource::Sim) {
+    m.sub_ids = nh.subscribe(c.topics.sim_instance_ids, 2, &Impl::on_ids, &m);
+    m.sub_instances = nh.subscribe(c.topics.sim_instances, 1, &Impl::on_instances, &m);
+  }
+  if (c.output == OutputMode::CmdVel) m.pub_cmd = nh.advertise<geometry_msgs::Twist>(c.topics.cmd_vel, 10);
+  if (c.output == OutputMode::Dds) m.dds = std::make_unique<DdsSportClient>(c.dds_domain, c.dds_interface);
+  m.pub_pan_tilt = nh.advertise<sensor_msgs::JointState>(c.topics.pan_tilt_command, 10, true);
+  m.pub_status = nh.advertise<std_msgs::String>(c.topics.status, 10, true);
+  m.pub_markers = nh.advertise<visualization_msgs::MarkerArray>(c.topics.markers, 1, true);
+}
+
+Go2Node::~Go2Node() = default;
+
+void Go2Node::request_shutdown() { g_shutdown.store(true); }
+
+MissionResult Go2Node::run() {
+  Impl& m = *impl_;
+  const Config& c = m.cfg;
+  ExplorerConfig ecfg = c.explorer_config.empty() ? ExplorerConfig() : load_explorer_config(c.explorer_config);
+
+  // Perception backends.
+  std::unique_ptr<Segmenter> segmenter;
+  std::unique_ptr<ImageTextScorer> scorer;
+  std::unique_ptr<PerceptionWorker> worker;
+  std::shared_ptr<const ModelServerClient> client;
+  if (c.perception == PerceptionSource::Sim) {
+    ROS_WARN("travexplorer-go2: SIMULATION perception (ground-truth instance ids from %s)",
+             c.topics.sim_instance_ids.c_str());
+    const double t0 = mono_s();
+    while (!g_shutdown.load() && ros::ok()) {
+      {
+        std::lock_guard lock(m.in_mutex);
+        if (m.sim_instances) break;
+      }
+      if (mono_s() - t0 > 30) throw InputError("perception sim: no instance table on " + c.topics.sim_instances);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::vector<SimInstance> inst;
+    {
+      std::lock_guard lock(m.in_mutex);
+      inst = m.sim_instances.value_or(std::vector<SimInstance>{});
+    }
+    segmenter = std::make_unique<SimulatedSegmenter>(SimulatedSegmenterConfig::perfect(1), inst);
+    scorer = std::make_unique<SimulatedImageTextScorer>(SimulatedScorerConfig{}, inst);
+  } else if (c.perception == PerceptionSource::Http) {
+    client = std::make_shared<ModelServerClient>(c.model_servers, make_libjpeg_codec());
+    segmenter = std::make_unique<ModelServerSegmenter>(client);
+    scorer = std::make_unique<ModelServerScorer>(client);
+    worker = std::make_unique<PerceptionWorker>(segmenter.get(), scorer.get());
+  }
+  const bool backends_in_step = c.perception == PerceptionSource::Sim;
+  Explorer explorer(ecfg, backends_in_step ? segmenter.get() : nullptr, backends_in_step ? scorer.get() : nullptr);
+  explorer.reset(c.target);
+  ROS_INFO("travexplorer-go2: target '%s', output %s%s, perception %s", c.target.c_str(), to_string(c.output),
+           c.dry_run ? " (DRY RUN: no motion commands)" : "", to_string(c.perception));
+
+  const double t_start = mono_s();
+  {
+    std::lock_guard lock(m.in_mutex);
+    m.safety.start_mission(t_start);
+  }
+  std::thread planner([&] {
+    try {
+      m.planner_loop(explorer, worker.get());
+    } catch (const std::exception& e) {
+      ROS_ERROR("travexplorer-go2: planner failed: %s", e.what());
+      std::lock_guard lock(m.ctl_mutex);
+      m.mission_done = true;
+      m.stop_reason = std::string("error: ") + e.what();
+    }
+  });
+
+  const double period = 1.0 / c.control_rate_hz;
+  StopCause last_cause = StopCause::NotStarted;
+  double stopped_since = t_start;
+  double last_status = -1e9, last_pan = -1e9, last_dds_stop = -1e9;
+  std::optional<double> last_pitch_sent;
+  MissionResult result;
+  auto next = Clock::now();
+  while (true) {
+    next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
+    const double now = mono_s();
+    // TF watchdog: the camera chain must be fresh.
+    try {
+      const auto tf = m.tf_buffer.lookupTransform(c.frames.odom, c.frames.camera, ros::Time(0));
+      if ((ros::Time::now() - tf.header.stamp).toSec() <= c.safety.tf_timeout_s) {
+        std::lock_guard lock(m.in_mutex);
+        m.safety.tf_received(now);
+      }
+    } catch (const tf2::TransformException&) {
+    }
+    if (g_shutdown.load() || !ros::ok()) {
+      std::lock_guard lock(m.in_mutex);
+      m.safety.trigger_shutdown();
+    }
+    StopCause cause;
+    std::optional<Pose> T;
+    std::optional<double> joint_pitch;
+    {
+      std::lock_guard lock(m.in_mutex);
+      cause = m.safety.evaluate(now);
+      T = m.T_odom_base;
+      joint_pitch = m.joint_pitch_down;
+    }
+    bool done;
+    {
+      std::lock_guard lock(m.ctl_mutex);
+      done = m.mission_done;
+    }
+    if (done || cause == StopCause::MissionTimeout || cause == StopCause::Shutdown) {
+      for (int i = 0; i < 3; ++i) m.send_stop();  // a stop before exit, repeated against loss
+      std::lock_guard lock(m.ctl_mutex);
+      if (!m.mission_done) m.stop_reason = to_string(cause);
+      m.mission_done = true;
+      m.pub_status.publish([&] {
+        std_msgs::String s;
+        s.data = m.status_json(cause, now - t_start);
+        return s;
+      }());
+      result.finished = true;
+      result.target_reached = m.target_reached;
+      result.stop_reason = m.stop_reason;
+      result.steps = m.steps;
+      break;
+    }
+    if (cause != StopCause::None) {
+      if (cause != last_cause) {
+        if (last_cause == StopCause::None) stopped_since = now;
+        ROS_WARN("travexplorer-go2: stop: %s", to_string(cause));
+        m.send_stop();
+        last_dds_stop = now;
+      } else if (c.output == OutputMode::CmdVel) {
+        m.send_stop();  // keep the bridge fed with zeros
+      } else if (now - last_dds_stop > 1.0) {
+        m.send_stop();
+        last_dds_stop = now;
+      }
+    } else {
+      VelocityCommand desired;
+      {
+        std::lock_guard lock(m.ctl_mutex);
+        if (last_cause != StopCause::None) {
+          if (last_cause != StopCause::NotStarted) ROS_INFO("travexplorer-go2: fresh data: resuming");
+          m.executor.pause_for(now - stopped_since);
+        }
+        if (m.continuous) {
+          if (now - m.continuous_cmd_s < 0.5) desired = m.continuous_cmd;  // a stale plan is not followed
+        } else if (!m.executor.idle() && T) {
+          const double pitch = joint_pitch.value_or(m.pitch_target.value_or(0.0));
+          desired = m.executor.update(planar_state(*T), pitch, now, period, c.limits);
+          if (m.executor.idle()) m.action_done_stamp = ros::Time::now();
+        }
+      }
+      m.send_motion(m.limiter.limit(desired, period));
+    }
+    last_cause = cause;
+    {
+      std::lock_guard lock(m.ctl_mutex);
+      if (m.pitch_target && (m.pitch_dirty || now - last_pan > 1.0)) {
+        m.send_pan_tilt(*m.pitch_target);
+        m.pitch_dirty = false;
+        last_pan = now;
+        last_pitch_sent = m.pitch_target;
+      }
+      if (now - last_status >= 0.5) {
+        std_msgs::String s;
+        s.data = m.status_json(cause, now - t_start);
+        m.pub_status.publish(s);
+        last_status = now;
+      }
+    }
+    std::this_thread::sleep_until(next);
+  }
+  m.quit.store(true);
+  planner.join();
+  result.time_s = mono_s() - t_start;
+  {
+    std::lock_guard lock(m.in_mutex);
+    result.path_length_m = m.odom_path_m;
+  }
+  // The final report: one line like the simulator's results.jsonl.
+  nlohmann::json r;
+  r["target"] = c.target;
+  r["success"] = result.target_reached;
+  r["stop_reason"] = result.stop_reason;
+  r["time_s"] = result.time_s;
+  r["path_length_m"] = result.path_length_m;
+  r["steps"] = result.steps;
+  r["mission_timeout_s"] = c.safety.mission_timeout_s;
+  r["output"] = to_string(c.output);
+  r["perception"] = to_string(c.perception);
+  r["dry_run"] = c.dry_run;
+  if (!c.report_path.empty()) {
+    std::ofstream out(c.report_path, std::ios::app);
+    if (out) out << r.dump() << "\n";
+    else ROS_ERROR("travexplorer-go2: cannot write the report to %s", c.report_path.c_str());
+  }
+  ROS_INFO("travexplorer-go2: mission ended: %s", r.dump().c_str());
+  return result;
+}
+
+}  // namespace travexplorer::go2

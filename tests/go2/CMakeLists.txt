@@ -1,0 +1,31 @@
+# travexplorer-go2 tests: plain C++ safety logic, the DDS loopback and (when
+# the ROS tools are there) the closed loop, watchdog and malformed-input tests
+# through a roscore of their own on loopback.
+if(NOT TARGET travexplorer_go2)
+  return()  # apps/go2 was skipped (no ROS 1 or Cyclone DDS)
+endif()
+find_package(nlohmann_json REQUIRED)
+
+foreach(name safety dds)
+  add_executable(test_go2_${name} ${name}_tests.cpp)
+  target_link_libraries(test_go2_${name} PRIVATE travexplorer_go2 travexplorer_warnings
+                        nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_go2_${name} PRIVATE TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set_target_properties(test_go2_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  gtest_discover_tests(test_go2_${name} DISCOVERY_MODE PRE_TEST
+                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 60)
+endforeach()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-simbridge)
+  add_executable(test_go2_ros ros_tests.cpp)
+  target_link_libraries(test_go2_ros PRIVATE travexplorer_go2_ros travexplorer_warnings
+                        nlohmann_json::nlohmann_json GTest::gtest)
+  target_compile_definitions(test_go2_ros PRIVATE
+    TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    GO2_NODE_EXE="$<TARGET_FILE:travexplorer-go2>"
+    GO2_BRIDGE_EXE="$<TARGET_FILE:travexplorer-go2-simbridge>")
+  add_dependencies(test_go2_ros travexplorer-go2 travexplorer-go2-simbridge)
+  set_target_properties(test_go2_ros PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  gtest_discover_tests(test_go2_ros DISCOVERY_MODE PRE_TEST
+                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
