@@ -53,6 +53,7 @@ struct BodyCollisionChecker::Impl {
   mutable bool dirty = true;
   size_t occupied = 0;
   float occupied_log_odds = 0;
+  float free_log_odds = 0;
 
   const fcl::CollisionObjectd& object() const {
     if (dirty || !tree_object) {
@@ -71,9 +72,11 @@ struct BodyCollisionChecker::Impl {
         tree->setNodeValue(k, occupied_log_odds, true);
         ++occupied;
       }
-    } else if (node != nullptr) {
-      if (was) --occupied;
-      tree->deleteNode(k);
+    } else if (was) {
+      // Marked free rather than deleted (OctoMap's deleteNode can leave
+      // pruned inner nodes inconsistent).
+      --occupied;
+      tree->setNodeValue(k, free_log_odds, true);
     }
     dirty = true;
   }
@@ -86,6 +89,7 @@ BodyCollisionChecker::BodyCollisionChecker(const Config& config, double resoluti
     throw ConfigError(ConfigIssue{"BodyCollision.resolution_m", "must be > 0 (got " + num(resolution_m) + ")"});
   impl_->tree = std::make_shared<octomap::OcTree>(resolution_m);
   impl_->occupied_log_odds = impl_->tree->getClampingThresMaxLog();
+  impl_->free_log_odds = impl_->tree->getClampingThresMinLog();
   impl_->box = std::make_shared<fcl::Boxd>(config_.length_m, config_.width_m,
                                            config_.height_m - config_.bottom_clearance_m);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -92,6 +93,15 @@ BodyVelocityCommand TrajectoryTracker::track(const BSplineTrajectory& trajectory
   Vec3 error = p_ref - pose.position;
   error.z() = 0;
   v_ref.z() = 0;
+  if (time_s - trajectory.start_time_s >= T) {
+    // Past the end: brake within the tolerance, otherwise approach the end
+    // point with a speed the acceleration limit can stop from.
+    const double e = error.norm();
+    if (e <= config_.goal_tolerance_m) return brake();
+    const double speed = std::min({config_.k_position * e, std::sqrt(2.0 * config_.a_max_mps2 * e), config_.v_max_mps});
+    const Vec3 v_end = error / e * speed;
+    return command(v_end, std::atan2(v_end.y(), v_end.x()), 0.0, pose);
+  }
   const Vec3 v_world = v_ref + config_.k_position * error;
   const double vh2 = v_ref.squaredNorm();
   double heading = pose.yaw_rad, omega_ff = 0.0;

@@ -36,7 +36,7 @@ struct TrajectoryTrackerConfig {
   double heading_gate_rad = 0.8;
   double path_speed_mps = 0.5;       ///< path following: cruise speed
   double path_lookahead_m = 0.5;     ///< path following: carrot distance (arc length)
-  double goal_tolerance_m = 0.15;    ///< path following: stop this close to the end (horizontal)
+  double goal_tolerance_m = 0.15;    ///< stop this close to the end of the path or (past its end) the trajectory
   [[nodiscard]] Validation validate() const;
 };
 
@@ -50,8 +50,8 @@ class TrajectoryTracker {
 
   /// Forgets the last command (the robot is at rest).
   void reset();
-  /// Command toward trajectory(time_s - trajectory.start_time_s). Beyond the
-  /// end it holds the end point. Throws InputError for a non-finite pose or time.
+  /// Command toward trajectory(time_s - trajectory.start_time_s). Past the
+  /// end it approaches the end point and brakes within goal_tolerance_m. Throws InputError for a non-finite pose or time.
   BodyVelocityCommand track(const BSplineTrajectory& trajectory, const PlanarPose& pose, double time_s);
   /// Fallback: pursue the point `path_lookahead_m` ahead on `path_world`
   /// at path_speed_mps, braking with a_max before its end. Zero at the end.
