@@ -89,9 +89,9 @@ case "$STAGE" in
     # shellcheck disable=SC2206  # word splitting of the flag lists is wanted
     args+=(${ABLATIONS:-} ${EXTRA_ARGS:-})
     echo "task $SHARD_INDEX/$SHARD_COUNT on $(hostname): $SIM ${args[*]}"
-    start_s=$(date +%s)
-    "$SIM" "${args[@]}"
-    echo "task $SHARD_INDEX/$SHARD_COUNT done in $(( $(date +%s) - start_s )) s"
+    # Wall and CPU time of the task (docs/scaling.md: episodes per core-hour).
+    TIMEFORMAT="task $SHARD_INDEX/$SHARD_COUNT done: wall %R s, cpu %U s user + %S s sys"
+    time "$SIM" "${args[@]}"
     ;;
   merge)
     SHARD_COUNT="${MERGE_SHARDS:-}"
