@@ -81,9 +81,11 @@ struct BSplineOptimizerConfig {
   double lookahead_m = 3.0;              ///< horizontal arc length from x_s to the local target x_g
   /// x_g is moved back along Gamma until every path point before it is within
   /// this height of the linear height interpolation (so Eq. z_i keeps Gamma's
-  /// profile). 0.1 m: a riser's half (0.085 m) plus quantisation, so a whole
-  /// flight of a real stair fits one segment while a floor-to-stair kink does not.
-  double height_tolerance_m = 0.1;
+  /// profile). 0.25 m, the inflator's min_height: on a real stair the linear
+  /// height departs from the treads by up to a riser plus quantisation
+  /// (0.17 + 0.05 m), which must not cut the segment at every tread, while a
+  /// floor-to-stair kink of a storey's height still ends the segment.
+  double height_tolerance_m = 0.25;
   double control_point_spacing_m = 0.2;  ///< nominal arc length per knot span at cruise speed
   double cruise_speed_mps = 0.5;         ///< initial time allocation
   int max_control_points = 40;           ///< the knot span grows to keep N + 1 at most this
