@@ -9,8 +9,9 @@
 /// Every window of steps (default 250) it records the resident set size, the
 /// high-water mark, and the explorer's per-step latency (wall clock and the
 /// thread's CPU time, p50 / p95 / max), then checks:
-///   - memory is bounded: after saturation (the end of the first full
-///     exploration, or half the run if it never ends) the high-water mark
+///   - memory is bounded: after saturation (the first task ends, or its map
+///     reaches 98% of its largest size; half the run when neither happens
+///     in the first 60%) the high-water mark
 ///     grows by at most --max-rss-growth (fraction) + --rss-slack-mb, and the
 ///     windows' mean RSS shows no upward trend beyond the same bound;
 ///   - latency does not drift upward: in the saturated part, the second
@@ -66,6 +67,7 @@ struct SoakOptions {
   double max_rss_growth = 0.05;       ///< fraction of the high-water mark at saturation
   double rss_slack_mb = 16.0;         ///< absolute allowance on top (allocator noise)
   double max_latency_growth = 0.25;   ///< fraction, second saturated half vs first
+  double saturation_growth = 0.02;    ///< the map is saturated within this fraction of its largest size
   std::string out_path;
 };
 
@@ -258,7 +260,12 @@ int run(const SoakOptions& opt) {
   wall_ms.reserve(size_t(opt.window_steps));
   cpu_ms.reserve(size_t(opt.window_steps));
   double loop_ms_sum = 0;
-  int saturation_step = -1;  // end of the first task (the full exploration)
+  // Saturation: the first task ends (it explored what it could), or its map
+  // reaches (1 - --saturation-growth) of its largest size (decided after the
+  // run: a storey can plateau before the robot finds the stairs).
+  int saturation_step = -1;
+  std::string saturation_reason;
+  size_t first_task_windows = 0;
   const auto t_run = Clock::now();
 
   std::printf("| steps | tasks | RSS MB | peak RSS MB | map MB | known voxels | p50 ms | p95 ms | max ms | CPU p50 ms | CPU p95 ms | loop ms |\n");
@@ -287,7 +294,7 @@ int run(const SoakOptions& opt) {
       task.end = stop_name(out.stop_reason);
       task.known_voxels = explorer.map().num_known();
       task.peak_rss_mb = read_memory().hwm_mb;
-      if (saturation_step < 0) saturation_step = step + 1;
+      if (saturation_step < 0) saturation_step = step + 1, saturation_reason = std::string("the first task ended (") + task.end + ")";
       start_task(step + 1);
     } else {
       agent.step(sim::to_sim_action(out.action));
@@ -313,6 +320,7 @@ int run(const SoakOptions& opt) {
       w.loop_ms_mean = loop_ms_sum / double(wall_ms.size());
       w.known_voxels = explorer.map().num_known();
       w.map_bytes = explorer.map().memory_bytes();
+      first_task_windows += tasks.size() == 1 ? 1 : 0;
       std::printf("| %d-%d | %d | %.1f | %.1f | %.1f | %zu | %.1f | %.1f | %.0f | %.1f | %.1f | %.1f |\n", w.first_step,
                   w.last_step, w.tasks_started, w.rss_mb, w.hwm_mb, double(w.map_bytes) / 1048576.0, w.known_voxels,
                   w.wall_p50_ms, w.wall_p95_ms, w.wall_max_ms, w.cpu_p50_ms, w.cpu_p95_ms, w.loop_ms_mean);
@@ -334,8 +342,24 @@ int run(const SoakOptions& opt) {
                 tasks[i].first_step, tasks[i].end.c_str(), tasks[i].known_voxels, tasks[i].peak_rss_mb);
 
   // ---- Checks on the saturated part. ----
-  const bool saturated_by_task = saturation_step >= 0 && saturation_step <= opt.steps / 2;
-  const int sat = saturated_by_task ? saturation_step : opt.steps / 2;
+  if (first_task_windows > 0) {
+    size_t max_known = 0;
+    for (size_t i = 0; i < first_task_windows; ++i) max_known = std::max(max_known, windows[i].known_voxels);
+    for (size_t i = 0; i < first_task_windows; ++i)
+      if (double(windows[i].known_voxels) >= (1.0 - opt.saturation_growth) * double(max_known)) {
+        if (saturation_step < 0 || windows[i].last_step < saturation_step) {
+          saturation_step = windows[i].last_step;
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "the map reached %.0f%% of its largest size, %zu known voxels",
+                        100.0 * (1.0 - opt.saturation_growth), max_known);
+          saturation_reason = buf;
+        }
+        break;
+      }
+  }
+  const bool saturated = saturation_step >= 0 && saturation_step <= opt.steps * 3 / 5;
+  const int sat = saturated ? saturation_step : opt.steps / 2;
+  if (!saturated) saturation_reason = "none in the first 60% of the run; half the run is used";
   size_t first_sat = 0;  // first window that starts at or after saturation
   while (first_sat < windows.size() && windows[first_sat].first_step < sat) ++first_sat;
   bool ok = true;
@@ -352,8 +376,8 @@ int run(const SoakOptions& opt) {
     const double hwm_end = windows.back().hwm_mb;
     const double allowed = hwm_sat * opt.max_rss_growth + opt.rss_slack_mb;
     char buf[400];
-    std::snprintf(buf, sizeof buf, "memory bounded: peak RSS %.1f MB at saturation (step %d%s), %.1f MB at the end "
-                  "(+%.1f MB, allowed +%.1f MB)", hwm_sat, sat, saturated_by_task ? ", end of the full exploration" : ", half the run",
+    std::snprintf(buf, sizeof buf, "memory bounded: peak RSS %.1f MB at saturation (step %d: %s), %.1f MB at the end "
+                  "(+%.1f MB, allowed +%.1f MB)", hwm_sat, sat, saturation_reason.c_str(),
                   hwm_end, hwm_end - hwm_sat, allowed);
     check(hwm_end - hwm_sat <= allowed, buf);
     std::vector<double> x, y;
@@ -382,7 +406,7 @@ int run(const SoakOptions& opt) {
                   p95_a * (1 + opt.max_latency_growth) + 1.0);
     check(p95_b <= p95_a * (1 + opt.max_latency_growth) + 1.0, buf);
     checks["saturation_step"] = sat;
-    checks["saturation_by_task"] = saturated_by_task;
+    checks["saturation_reason"] = saturation_reason;
     checks["hwm_at_saturation_mb"] = hwm_sat;
     checks["hwm_end_mb"] = hwm_end;
     checks["rss_allowed_growth_mb"] = allowed;
@@ -441,6 +465,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-rss-growth", opt.max_rss_growth, "allowed peak-RSS growth after saturation (fraction)")->capture_default_str();
   app.add_option("--rss-slack-mb", opt.rss_slack_mb, "absolute RSS allowance, MB")->capture_default_str();
   app.add_option("--max-latency-growth", opt.max_latency_growth, "allowed latency growth (fraction)")->capture_default_str();
+  app.add_option("--saturation-growth", opt.saturation_growth, "saturated: the map within this fraction of its largest size")->capture_default_str();
   app.add_option("--out", opt.out_path, "JSON file with every window and task");
   try {
     app.parse(argc, argv);
