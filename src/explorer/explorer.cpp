@@ -109,6 +109,7 @@ Validation ExplorerConfig::validate() const {
   if (auto v = tour.validate()) return v;
   if (auto v = execute.validate()) return v;
   if (auto v = behaviour.validate()) return v;
+  if (auto v = control.validate()) return v;
   return std::nullopt;
 }
 
@@ -192,7 +193,11 @@ struct Explorer::Impl {
         value(c.value_map, map.geometry()),
         search(c.path, map.geometry()),
         tour(c.tour),
-        exec(c.execute) {}
+        exec(c.execute) {
+    if (c.control.mode == ExplorerControlMode::Continuous)
+      control = std::make_unique<ContinuousController>(c.control.continuous, map.geometry().resolution_m());
+  }
+  std::unique_ptr<ContinuousController> control;  ///< continuous mode only
 
   static FrontierConfig frontier_config(const ExplorerConfig& c) {
     FrontierConfig f = c.frontier;
@@ -328,6 +333,19 @@ struct Explorer::Impl {
   }
 };
 
+namespace {
+/// Turn steps of a full look-around: look_around_turns discrete turns, or in
+/// the continuous mode as many control periods at the yaw-rate limit as
+/// cover the same angle.
+int look_around_turn_steps(const ExplorerConfig& c) {
+  const int turns = c.behaviour.look_around_turns;
+  if (c.control.mode != ExplorerControlMode::Continuous) return turns;
+  const auto& t = c.control.continuous.tracker;
+  const double angle_rad = turns * c.execute.turn_step_deg * M_PI / 180.0;
+  return int(std::ceil(angle_rad / (t.yaw_rate_max_radps * t.period_s) - 1e-9));
+}
+}  // namespace
+
 Explorer::Explorer(const Config& config, const Segmenter* segmenter, const ImageTextScorer* scorer)
     : config_(config), segmenter_(segmenter), scorer_(scorer) {
   ensure_valid(config_);
@@ -361,7 +379,7 @@ void Explorer::reset(const std::string& target_category) {
   // The look-around: look down, a full turn, look up.
   auto& script = impl_->script;
   if (config_.behaviour.look_around_down) script.push_back(ExplorerAction::LookDown);
-  for (int i = 0; i < config_.behaviour.look_around_turns; ++i) script.push_back(ExplorerAction::TurnLeft);
+  for (int i = 0; i < look_around_turn_steps(config_); ++i) script.push_back(ExplorerAction::TurnLeft);
   if (config_.behaviour.look_around_down) script.push_back(ExplorerAction::LookUp);
   std::reverse(script.begin(), script.end());  // popped from the back
 }
@@ -474,7 +492,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     }
     timings_.graph_ms += ms_since(t_graph);
   };
-  if (s.last_action == ExplorerAction::MoveForward && s.goal_id) {
+  if (s.last_action == ExplorerAction::MoveForward && s.goal_id && !s.control) {  // discrete action model only
     const ReviewResult& r = s.exec.review(pose, s.map, s.goal_voxel);
     if (r.stuck && r.occupancy != nullptr) propagate(*r.occupancy);
     if (r.dormant_goal) {
@@ -492,6 +510,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // --- 2. Occupancy.
   t = Clock::now();
   const OccupancyUpdate& occ = s.map.integrate_depth(obs.depth, obs.K, obs.T_world_camera);
+  if (s.control) s.control->update_obstacles(occ);
   timings_.mapping_ms = ms_since(t);
 
   // --- 3. Traversability sources and the mode (Sec. III-A).
@@ -817,9 +836,22 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   t = Clock::now();
   ExplorerOutput o;
   o.phase = ExplorerPhase::Explore;
+  bool follow_path = false;  // continuous mode: the action follows path_world_
   auto finish = [&](ExplorerAction a) {
     o.action = a;
     s.last_action = a;
+    if (s.control) {
+      const ControlIntent intent = follow_path                       ? ControlIntent::FollowPath
+                                   : a == ExplorerAction::TurnLeft  ? ControlIntent::TurnLeft
+                                   : a == ExplorerAction::TurnRight ? ControlIntent::TurnRight
+                                   : a == ExplorerAction::LookUp    ? ControlIntent::LookUp
+                                   : a == ExplorerAction::LookDown  ? ControlIntent::LookDown
+                                                                    : ControlIntent::Hold;
+      const ContinuousControlOutput& cc = s.control->step(intent, path_world_, EsdfDistanceField(s.esdf), pose,
+                                                          obs.camera_pitch_down_rad, obs.time_s);
+      o.velocity = VelocityCommand{cc.velocity.v_x_mps, cc.velocity.v_y_mps, cc.velocity.omega_z_radps};
+      o.pitch_command_rad = cc.pitch_command_rad;
+    }
     output_ = o;
     timings_.control_ms += ms_since(t);
     timings_.total_ms = ms_since(t_start);
@@ -909,7 +941,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       } else if (s.renewed_look_arounds < b.max_renewed_look_arounds) {
         ++s.renewed_look_arounds;
         s.no_candidate_steps = 0;
-        for (int i = 0; i < b.look_around_turns; ++i) s.script.push_back(ExplorerAction::TurnLeft);
+        for (int i = 0; i < look_around_turn_steps(c); ++i) s.script.push_back(ExplorerAction::TurnLeft);
       } else {
         o.phase = ExplorerPhase::Done;
         o.stop_reason = ExplorerStopReason::NoFrontier;
@@ -958,6 +990,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     s.goal_id.reset();
     return finish(goal_world_ ? turn_towards(*goal_world_) : ExplorerAction::TurnLeft);
   }
+  follow_path = true;
   switch (a) {
     case DiscreteAction::MoveForward: return finish(ExplorerAction::MoveForward);
     case DiscreteAction::TurnLeft: return finish(ExplorerAction::TurnLeft);

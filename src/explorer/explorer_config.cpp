@@ -27,7 +27,8 @@ const char* mode_name(FrontierMode m) {
   return "traversable";
 }
 
-using FieldRef = std::variant<double*, int*, bool*, std::string*, std::vector<std::string>*, uint64_t*, FrontierMode*>;
+using FieldRef = std::variant<double*, int*, bool*, std::string*, std::vector<std::string>*, uint64_t*, FrontierMode*,
+                              ExplorerControlMode*>;
 
 struct Field {
   std::string path;  // "section.key"
@@ -168,6 +169,17 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("method.instance_fusion", &m.instance_fusion);
   add("method.tour", &m.tour);
   add("method.semantics", &m.semantics);
+  // control (Sec. V-D): discrete actions or continuous velocity commands
+  auto& ctl = c.control;
+  add("control.mode", &ctl.mode);
+  add("control.v_max_mps", &ctl.continuous.optimizer.v_max_mps);
+  add("control.a_max_mps2", &ctl.continuous.optimizer.a_max_mps2);
+  add("control.yaw_rate_max_radps", &ctl.continuous.optimizer.yaw_rate_max_radps);
+  add("control.tracker_v_max_mps", &ctl.continuous.tracker.v_max_mps);
+  add("control.tracker_a_max_mps2", &ctl.continuous.tracker.a_max_mps2);
+  add("control.tracker_yaw_rate_max_radps", &ctl.continuous.tracker.yaw_rate_max_radps);
+  add("control.holonomic", &ctl.continuous.tracker.holonomic);
+  add("control.check_body", &ctl.continuous.check_body);
   return f;
 }
 
@@ -199,6 +211,10 @@ void read_field(const std::string& source, const std::string& path, const YAML::
             else if (text == "projected2d") *p = FrontierMode::Projected2D;
             else if (text == "unconstrained3d") *p = FrontierMode::Unconstrained3D;
             else fail(source, node, path, "expected traversable, projected2d or unconstrained3d (got '" + text + "')");
+          } else if constexpr (std::is_same_v<T, ExplorerControlMode>) {
+            if (text == "discrete") *p = ExplorerControlMode::Discrete;
+            else if (text == "continuous") *p = ExplorerControlMode::Continuous;
+            else fail(source, node, path, "expected discrete or continuous (got '" + text + "')");
           } else if constexpr (std::is_same_v<T, bool>) {
             if (text == "true" || text == "True" || text == "yes") *p = true;
             else if (text == "false" || text == "False" || text == "no") *p = false;
@@ -328,6 +344,8 @@ std::string to_yaml(const ExplorerConfig& config_in) {
             out << '"' << *p << '"';
           } else if constexpr (std::is_same_v<T, FrontierMode>) {
             out << mode_name(*p);
+          } else if constexpr (std::is_same_v<T, ExplorerControlMode>) {
+            out << to_string(*p);
           } else if constexpr (std::is_same_v<T, bool>) {
             out << (*p ? "true" : "false");
           } else if constexpr (std::is_same_v<T, double>) {

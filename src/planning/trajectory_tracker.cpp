@@ -106,6 +106,20 @@ BodyVelocityCommand TrajectoryTracker::track(const BSplineTrajectory& trajectory
   const double vh2 = v_ref.squaredNorm();
   double heading = pose.yaw_rad, omega_ff = 0.0;
   if (v_world.norm() > 0.05) heading = std::atan2(v_world.y(), v_world.x());
+  if (!config_.holonomic) {
+    // A body without lateral motion heads for a preview point: the first
+    // trajectory point path_lookahead_m away (pure pursuit on the trajectory),
+    // so a slow reference at the start does not leave the heading undefined.
+    const double step = std::max(0.05, 0.25 * trajectory.knot_span_s);
+    for (double tp = t; tp <= T + 1e-9; tp += step) {
+      Vec3 d = trajectory.position(std::min(tp, T)) - pose.position;
+      d.z() = 0;
+      if (d.norm() >= config_.path_lookahead_m || tp + step > T) {
+        if (d.norm() > 0.05) heading = std::atan2(d.y(), d.x());
+        break;
+      }
+    }
+  }
   if (vh2 > 0.05 * 0.05) omega_ff = (v_ref.x() * a_ref.y() - v_ref.y() * a_ref.x()) / vh2;
   return command(v_world, heading, omega_ff, pose);
 }

@@ -56,6 +56,7 @@ Validation AgentConfig::validate() const {
   if (!(camera_height_m > 0)) return bad("camera_height_m", "must be > 0", camera_height_m);
   if (!(max_slope_deg > 0 && max_slope_deg < 90)) return bad("max_slope_deg", "must be in (0, 90)", max_slope_deg);
   if (!(control_period_s > 0 && control_period_s <= 1)) return bad("control_period_s", "must be in (0, 1]", control_period_s);
+  if (!(pitch_rate_deg_s > 0 && std::isfinite(pitch_rate_deg_s))) return bad("pitch_rate_deg_s", "must be > 0", pitch_rate_deg_s);
   if (!(odometry_noise_xy_m >= 0)) return bad("odometry_noise_xy_m", "must be >= 0", odometry_noise_xy_m);
   if (!(odometry_noise_yaw_rad >= 0)) return bad("odometry_noise_yaw_rad", "must be >= 0", odometry_noise_yaw_rad);
   return std::nullopt;
@@ -141,6 +142,7 @@ void Agent::reset(const Vec3& position, double yaw_rad, double pitch_down_rad) {
   state_.yaw_rad = wrap_angle(yaw_rad);
   state_.pitch_down_rad = std::clamp(pitch_down_rad, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
   T_start_base_odom_ = Pose::Identity();
+  pitch_target_rad_.reset();
   path_length_m_ = 0;
   num_steps_ = 0;
   stop_called_ = false;
@@ -231,8 +233,21 @@ StepOutcome Agent::step_velocity(double v_x_mps, double omega_z_radps) {
     state_.yaw_rad = wrap_angle(state_.yaw_rad + dyaw);
     out.moved = true;
   }
+  if (pitch_target_rad_) {
+    const double max_step = config_.pitch_rate_deg_s * kDeg * dt;
+    const double d = std::clamp(*pitch_target_rad_ - state_.pitch_down_rad, -max_step, max_step);
+    if (d != 0.0) {
+      state_.pitch_down_rad += d;
+      out.moved = true;
+    }
+  }
   if (out.moved) apply_odometry(before);
   return out;
+}
+
+void Agent::command_pitch(double pitch_down_rad) {
+  TRAVEXPLORER_ASSERT(std::isfinite(pitch_down_rad), "pitch command must be finite");
+  pitch_target_rad_ = std::clamp(pitch_down_rad, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
 }
 
 }  // namespace travexplorer::sim

@@ -23,6 +23,7 @@
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/core/types.hpp"
+#include "travexplorer/explorer/continuous_control.hpp"
 #include "travexplorer/frontier/active_perception.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/esdf.hpp"
@@ -192,6 +193,9 @@ struct ExplorerConfig {
   ExecuteReviewConfig execute;
   ExplorerBehaviourConfig behaviour;
   ExplorerMethodConfig method;
+  /// Discrete actions or continuous velocity control (Sec. V-D); in the
+  /// continuous mode step() also fills ExplorerOutput::velocity.
+  ExplorerControlConfig control;
   /// Validates every component (field names are prefixed by the component).
   [[nodiscard]] Validation validate() const;
 };

@@ -31,6 +31,7 @@ struct AgentConfig {
   double max_climb_m = 0.2;
   double max_slope_deg = 45.0;
   double control_period_s = 0.1;      ///< continuous mode: 10 Hz
+  double pitch_rate_deg_s = 60.0;     ///< continuous mode: camera tilt rate toward command_pitch's target
   double odometry_noise_xy_m = 0.0;   ///< std dev per step of the odometry translation error
   double odometry_noise_yaw_rad = 0.0;  ///< std dev per step of the odometry heading error
   uint64_t noise_seed = 1;
@@ -65,6 +66,10 @@ class Agent {
   /// Continuous mode: integrates body velocity (forward v_x, yaw rate omega_z)
   /// over one control period with the same collision and support rules.
   StepOutcome step_velocity(double v_x_mps, double omega_z_radps);
+  /// Continuous mode: the pan-tilt head's target pitch (positive looks down,
+  /// clamped to the pitch limits); each step_velocity tilts toward it at
+  /// pitch_rate_deg_s. reset() clears it.
+  void command_pitch(double pitch_down_rad);
 
   [[nodiscard]] const AgentState& state() const { return state_; }
   [[nodiscard]] const Config& config() const { return config_; }
@@ -101,6 +106,7 @@ class Agent {
   double path_length_m_ = 0;
   int num_steps_ = 0;
   bool stop_called_ = false;
+  std::optional<double> pitch_target_rad_;
 };
 
 }  // namespace travexplorer::sim

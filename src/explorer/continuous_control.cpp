@@ -1,0 +1,144 @@
+#include "travexplorer/explorer/continuous_control.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+namespace travexplorer {
+
+namespace {
+constexpr double kDeg = std::numbers::pi / 180.0;
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+ConfigIssue prefixed(const ConfigIssue& issue) { return {"ContinuousControl." + issue.field, issue.message}; }
+}  // namespace
+
+const char* to_string(ExplorerControlMode mode) {
+  switch (mode) {
+    case ExplorerControlMode::Discrete: return "discrete";
+    case ExplorerControlMode::Continuous: return "continuous";
+  }
+  return "?";
+}
+
+Validation ContinuousControlConfig::validate() const {
+  if (auto e = optimizer.validate()) return prefixed(*e);
+  if (auto e = body.validate()) return prefixed(*e);
+  if (auto e = tracker.validate()) return prefixed(*e);
+  auto bad = [](const char* field, const std::string& msg) {
+    return ConfigIssue{std::string("ContinuousControl.") + field, msg};
+  };
+  if (!(replan_period_s > 0.0) || !std::isfinite(replan_period_s))
+    return bad("replan_period_s", "must be > 0 (got " + num(replan_period_s) + ")");
+  if (!(replan_deviation_m > 0.0) || !std::isfinite(replan_deviation_m))
+    return bad("replan_deviation_m", "must be > 0 (got " + num(replan_deviation_m) + ")");
+  if (!(tilt_step_deg > 0.0) || !(tilt_step_deg <= 90.0))
+    return bad("tilt_step_deg", "must be in (0, 90] (got " + num(tilt_step_deg) + ")");
+  if (!(min_pitch_down_deg < max_pitch_down_deg) || !std::isfinite(min_pitch_down_deg) ||
+      !std::isfinite(max_pitch_down_deg))
+    return bad("min_pitch_down_deg", "must be < max_pitch_down_deg (got " + num(min_pitch_down_deg) + " >= " +
+                                         num(max_pitch_down_deg) + ")");
+  return std::nullopt;
+}
+
+ContinuousController::ContinuousController(const Config& config, double resolution_m)
+    : config_(config),
+      optimizer_((ensure_valid(config), config.optimizer)),
+      body_(config.body, resolution_m),
+      tracker_(config.tracker) {}
+
+void ContinuousController::reset() {
+  tracker_.reset();
+  trajectory_ = BSplineTrajectory{};
+  output_ = ContinuousControlOutput{};
+  stats_ = ContinuousControlStats{};
+  last_plan_time_s_.reset();
+}
+
+void ContinuousController::replan(std::span<const Vec3> path_world, const DistanceField& field,
+                                  const PlanarPose& pose, double time_s) {
+  last_plan_time_s_ = time_s;
+  last_path_end_ = path_world.back();
+  MotionState start;
+  start.position = pose.position;
+  const BodyVelocityCommand& v = tracker_.last_command();
+  const double c = std::cos(pose.yaw_rad), s = std::sin(pose.yaw_rad);
+  start.velocity = Vec3(c * v.v_x_mps - s * v.v_y_mps, s * v.v_x_mps + c * v.v_y_mps, 0.0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const BSplineResult& r = optimizer_.optimize(path_world, start, field);
+  ++stats_.optimisations;
+  trajectory_ = BSplineTrajectory{};
+  if (r.status != BSplineStatus::Ok) {
+    if (r.status == BSplineStatus::Infeasible) ++stats_.rejected_infeasible;
+  } else if (config_.check_body && body_.first_collision_s(r.trajectory, pose.yaw_rad).has_value()) {
+    ++stats_.rejected_collision;
+  } else {
+    trajectory_ = r.trajectory;
+    trajectory_.start_time_s = time_s;
+    ++stats_.accepted;
+  }
+  stats_.last_optimize_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  stats_.max_optimize_ms = std::max(stats_.max_optimize_ms, stats_.last_optimize_ms);
+}
+
+const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, std::span<const Vec3> path_world,
+                                                          const DistanceField& field, const PlanarPose& pose,
+                                                          double pitch_down_rad, double time_s) {
+  if (!pose.position.allFinite() || !std::isfinite(pose.yaw_rad))
+    throw InputError("ContinuousController.step: pose: not finite");
+  if (!std::isfinite(time_s)) throw InputError("ContinuousController.step: time_s: not finite");
+  ContinuousControlOutput& o = output_;
+  o = ContinuousControlOutput{};
+  const double w_max = config_.tracker.yaw_rate_max_radps;
+  switch (intent) {
+    case ControlIntent::Hold:
+      trajectory_ = BSplineTrajectory{};
+      o.velocity = tracker_.brake();
+      return o;
+    case ControlIntent::TurnLeft:
+    case ControlIntent::TurnRight: {
+      // Turn in place at the yaw-rate limit for one period, braking first.
+      trajectory_ = BSplineTrajectory{};
+      o.velocity = tracker_.brake();
+      o.velocity.omega_z_radps = intent == ControlIntent::TurnLeft ? w_max : -w_max;
+      return o;
+    }
+    case ControlIntent::LookUp:
+    case ControlIntent::LookDown: {
+      const double step = (intent == ControlIntent::LookDown ? 1.0 : -1.0) * config_.tilt_step_deg * kDeg;
+      o.pitch_command_rad = std::clamp(pitch_down_rad + step, config_.min_pitch_down_deg * kDeg,
+                                       config_.max_pitch_down_deg * kDeg);
+      o.velocity = tracker_.brake();
+      return o;
+    }
+    case ControlIntent::FollowPath: break;
+  }
+  if (path_world.size() < 2) {
+    trajectory_ = BSplineTrajectory{};
+    o.velocity = path_world.empty() ? tracker_.brake() : tracker_.track_path(path_world, pose);
+    return o;
+  }
+  bool due = !last_plan_time_s_ || time_s - *last_plan_time_s_ >= config_.replan_period_s - 1e-9 ||
+             (path_world.back() - last_path_end_).norm() > 1e-6;
+  if (!due && !trajectory_.empty()) {
+    const double t = std::clamp(time_s - trajectory_.start_time_s, 0.0, trajectory_.duration_s());
+    Vec3 e = trajectory_.position(t) - pose.position;
+    e.z() = 0;
+    due = e.norm() > config_.replan_deviation_m;
+  }
+  if (due) replan(path_world, field, pose, time_s);
+  if (!trajectory_.empty()) {
+    o.velocity = tracker_.track(trajectory_, pose, time_s);
+    o.trajectory = true;
+  } else {
+    o.velocity = tracker_.track_path(path_world, pose);
+  }
+  return o;
+}
+
+}  // namespace travexplorer
