@@ -53,22 +53,28 @@ target_link_libraries(travexplorer_go2
   PUBLIC travexplorer::travexplorer travexplorer_go2_idl CycloneDDS::ddsc
   PRIVATE travexplorer_warnings yaml-cpp)
 
-# The ROS node logic, shared by the runner and the tests.
-add_library(travexplorer_go2_ros STATIC node.cpp markers.cpp)
-target_include_directories(travexplorer_go2_ros SYSTEM PUBLIC ${_go2_ros_includes})
-target_link_libraries(travexplorer_go2_ros
-  PUBLIC travexplorer_go2 ${_go2_ros_libraries}
+# Every ROS call, behind plain C++17 types (ros_port.hpp): ROS 1's message
+# headers do not compile as C++20, the travexplorer headers need C++20.
+add_library(travexplorer_go2_rosport STATIC ros_port.cpp)
+set_target_properties(travexplorer_go2_rosport PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
+target_include_directories(travexplorer_go2_rosport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(travexplorer_go2_rosport SYSTEM PUBLIC ${_go2_ros_includes})
+target_link_libraries(travexplorer_go2_rosport PUBLIC ${_go2_ros_libraries} PRIVATE travexplorer_warnings)
+
+# The runner's node logic (C++20, no ROS headers), shared by the runner and the tests.
+add_library(travexplorer_go2_node STATIC node.cpp markers.cpp)
+target_link_libraries(travexplorer_go2_node
+  PUBLIC travexplorer_go2 travexplorer_go2_rosport
   PRIVATE travexplorer_warnings nlohmann_json::nlohmann_json)
 
 add_executable(travexplorer-go2 main.cpp)
-target_link_libraries(travexplorer-go2 PRIVATE travexplorer_go2_ros travexplorer_warnings CLI11::CLI11)
+target_link_libraries(travexplorer-go2 PRIVATE travexplorer_go2_node travexplorer_warnings CLI11::CLI11)
 install(TARGETS travexplorer-go2 RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 if(TARGET travexplorer_sim)
   add_executable(travexplorer-go2-simbridge simbridge.cpp)
-  target_include_directories(travexplorer-go2-simbridge SYSTEM PRIVATE ${_go2_ros_includes})
   target_link_libraries(travexplorer-go2-simbridge PRIVATE
-    travexplorer_go2 travexplorer::sim ${_go2_ros_libraries} travexplorer_warnings CLI11::CLI11
+    travexplorer_go2 travexplorer_go2_rosport travexplorer::sim travexplorer_warnings CLI11::CLI11
     nlohmann_json::nlohmann_json)
   target_compile_definitions(travexplorer-go2-simbridge PRIVATE
     TRAVEXPLORER_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

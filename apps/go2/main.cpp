@@ -9,6 +9,7 @@
 
 #include "config.hpp"
 #include "node.hpp"
+#include "ros_port.hpp"
 
 namespace {
 void on_signal(int) { travexplorer::go2::Go2Node::request_shutdown(); }
@@ -18,7 +19,7 @@ int main(int argc, char** argv) {
   using namespace travexplorer;
   using namespace travexplorer::go2;
   // ROS strips its remapping arguments (name:=value) first.
-  ros::init(argc, argv, "travexplorer_go2", ros::init_options::NoSigintHandler);
+  ros_init(argc, argv, "travexplorer_go2");
 
   CLI::App app{"travexplorer-go2: the cross-floor object search on a Unitree Go2 (ROS 1 / DDS)"};
   std::string config_path, target, output, perception, report, explorer_config;
@@ -50,12 +51,8 @@ int main(int argc, char** argv) {
 
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
-    ros::NodeHandle nh;
-    ros::AsyncSpinner spinner(2);
-    Go2Node node(cfg, nh);
-    spinner.start();
+    Go2Node node(cfg);
     const MissionResult r = node.run();
-    spinner.stop();
     if (r.stop_reason == "shutdown") return 3;
     return r.target_reached ? 0 : 1;
   } catch (const std::exception& e) {

@@ -1,13 +1,14 @@
 #pragma once
 /// RViz markers of the explorer's state (visualization_msgs/MarkerArray in
-/// the odometry frame): occupancy, traversable voxels, inflated voxels,
+/// the odometry frame, published by RunnerPort::publish_markers): occupancy, traversable voxels, inflated voxels,
 /// frontiers (active / dormant), instances with confidence, value-map heat,
 /// the tour, the path and the executed trajectory.
 
 #include <string>
 
-#include <visualization_msgs/MarkerArray.h>
+#include <vector>
 
+#include "ros_port.hpp"
 #include "travexplorer/explorer/explorer.hpp"
 
 namespace travexplorer::go2 {
@@ -19,7 +20,6 @@ inline constexpr const char* kMarkerNamespaces[] = {"occupancy", "traversable", 
 
 /// Fills `out` from the explorer (call from the thread that steps it).
 /// At most `max_points` points per voxel layer (a uniform subsample beyond).
-void build_markers(const Explorer& explorer, const std::string& frame_id, double stamp_s,
-                   visualization_msgs::MarkerArray& out, size_t max_points = 150000);
+void build_markers(const Explorer& explorer, std::vector<PortMarker>& out, size_t max_points = 150000);
 
 }  // namespace travexplorer::go2

@@ -1,16 +1,5 @@
 #include "node.hpp"
 
-#include <geometry_msgs/Twist.h>
-#include <nav_msgs/Odometry.h>
-#include <sensor_msgs/CameraInfo.h>
-#include <sensor_msgs/Image.h>
-#include <sensor_msgs/JointState.h>
-#include <std_msgs/Bool.h>
-#include <std_msgs/String.h>
-#include <tf2_ros/buffer.h>
-#include <tf2_ros/transform_listener.h>
-#include <visualization_msgs/MarkerArray.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,6 +16,7 @@
 #include "discrete_executor.hpp"
 #include "image_input.hpp"
 #include "markers.hpp"
+#include "ros_port.hpp"
 #include "safety.hpp"
 #include "travexplorer/semantics/model_server_clients.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
@@ -39,15 +29,15 @@ std::atomic<bool> g_shutdown{false};
 using Clock = std::chrono::steady_clock;
 double mono_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
-Pose to_pose(const geometry_msgs::Transform& t) {
+Pose to_pose(const PortPose& t) {
   Pose T = Pose::Identity();
-  T.translation() = Vec3(t.translation.x, t.translation.y, t.translation.z);
-  T.linear() = Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized().toRotationMatrix();
+  T.translation() = Vec3(t.p[0], t.p[1], t.p[2]);
+  T.linear() = Eigen::Quaterniond(t.q_wxyz[0], t.q_wxyz[1], t.q_wxyz[2], t.q_wxyz[3]).normalized().toRotationMatrix();
   return T;
 }
 
-RawImage raw(const sensor_msgs::Image& m) {
-  return {m.encoding, m.width, m.height, m.step, m.is_bigendian != 0, std::span<const uint8_t>(m.data)};
+RawImage raw(const PortImage& m) {
+  return {m.encoding, m.width, m.height, m.step, m.big_endian, std::span<const uint8_t>(m.data, m.size)};
 }
 
 const char* stop_reason_name(ExplorerStopReason r) {
@@ -73,7 +63,7 @@ const char* goal_kind_name(GoalKind k) {
 
 /// One synchronised RGB-D frame (copied out of the callbacks).
 struct Frame {
-  ros::Time stamp;
+  double stamp = 0;
   int width = 0, height = 0;
   std::vector<float> depth_m;
   RgbImage rgb;                  ///< empty when no colour matched
@@ -159,11 +149,7 @@ class PerceptionWorker {
 
 struct Go2Node::Impl {
   Config cfg;
-  ros::NodeHandle nh;
-  tf2_ros::Buffer tf_buffer;
-  tf2_ros::TransformListener tf_listener{tf_buffer};
-  ros::Subscriber sub_color, sub_depth, sub_info, sub_odom, sub_joint, sub_estop, sub_ids, sub_instances;
-  ros::Publisher pub_cmd, pub_pan_tilt, pub_status, pub_markers;
+  std::unique_ptr<RunnerPort> port;
   std::unique_ptr<DdsSportClient> dds;
   LogOnce log_once;
 
@@ -171,8 +157,8 @@ struct Go2Node::Impl {
   std::mutex in_mutex;
   SafetyMonitor safety;
   std::deque<Frame> depth_frames;  // newest last, a few
-  std::deque<std::pair<ros::Time, RgbImage>> colors;
-  std::deque<std::pair<ros::Time, std::vector<int32_t>>> id_frames;
+  std::deque<std::pair<double, RgbImage>> colors;
+  std::deque<std::pair<double, std::vector<int32_t>>> id_frames;
   std::optional<CameraIntrinsics> K;
   std::optional<Pose> T_odom_base;  // latest odometry
   double odom_path_m = 0;
@@ -185,7 +171,7 @@ struct Go2Node::Impl {
   bool continuous = false;
   VelocityCommand continuous_cmd;
   double continuous_cmd_s = -1;
-  ros::Time action_done_stamp;
+  double action_done_stamp = 0;
   std::optional<double> pitch_target;
   bool pitch_dirty = false;
   std::string phase = "look_around", action = "none", stop_reason = "none", goal_kind = "none";
@@ -197,15 +183,14 @@ struct Go2Node::Impl {
   VelocityLimiter limiter;
   std::atomic<bool> quit{false};
 
-  Impl(const Config& c, ros::NodeHandle& n)
-      : cfg(c), nh(n), safety(c.safety), executor(c.executor), limiter(c.limits) {}
+  explicit Impl(const Config& c) : cfg(c), safety(c.safety), executor(c.executor), limiter(c.limits) {}
 
   // ---------- callbacks ----------
   void drop(const std::string& what) {
-    if (log_once.first(what)) ROS_WARN("travexplorer-go2: dropped input: %s (logged once)", what.c_str());
+    if (log_once.first(what)) ros_log_warn("travexplorer-go2: dropped input: " + what + " (logged once)");
   }
 
-  void on_info(const sensor_msgs::CameraInfo& m) {
+  void on_info(const PortCameraInfo& m) {
     CameraIntrinsics k;
     k.width = int(m.width);
     k.height = int(m.height);
@@ -218,9 +203,9 @@ struct Go2Node::Impl {
     K = k;
   }
 
-  void on_depth(const sensor_msgs::Image& m) {
+  void on_depth(const PortImage& m) {
     Frame f;
-    f.stamp = m.header.stamp;
+    f.stamp = m.stamp_s;
     if (auto e = decode_depth(raw(m), cfg.depth_scale_m, f.depth_m)) return drop(*e);
     f.width = int(m.width);
     f.height = int(m.height);
@@ -233,25 +218,25 @@ struct Go2Node::Impl {
     while (depth_frames.size() > 3) depth_frames.pop_front();
   }
 
-  void on_color(const sensor_msgs::Image& m) {
+  void on_color(const PortImage& m) {
     RgbImage rgb;
     if (auto e = decode_rgb(raw(m), rgb)) return drop(*e);
     std::lock_guard lock(in_mutex);
-    colors.emplace_back(m.header.stamp, std::move(rgb));
+    colors.emplace_back(m.stamp_s, std::move(rgb));
     while (colors.size() > 4) colors.pop_front();
   }
 
-  void on_ids(const sensor_msgs::Image& m) {
+  void on_ids(const PortImage& m) {
     std::vector<int32_t> ids;
     if (auto e = decode_instance_ids(raw(m), ids)) return drop(*e);
     std::lock_guard lock(in_mutex);
-    id_frames.emplace_back(m.header.stamp, std::move(ids));
+    id_frames.emplace_back(m.stamp_s, std::move(ids));
     while (id_frames.size() > 4) id_frames.pop_front();
   }
 
-  void on_instances(const std_msgs::String& m) {
+  void on_instances(const std::string& m) {
     try {
-      const auto j = nlohmann::json::parse(m.data);
+      const auto j = nlohmann::json::parse(m);
       std::vector<SimInstance> v;
       for (const auto& e : j.at("instances")) {
         SimInstance s;
@@ -267,14 +252,13 @@ struct Go2Node::Impl {
     }
   }
 
-  void on_odom(const nav_msgs::Odometry& m) {
-    const auto& p = m.pose.pose.position;
-    const auto& q = m.pose.pose.orientation;
-    const Eigen::Quaterniond rot(q.w, q.x, q.y, q.z);
-    if (auto e = check_pose(Vec3(p.x, p.y, p.z), rot)) return drop(*e);
+  void on_odom(const PortPose& m) {
+    const Eigen::Quaterniond rot(m.q_wxyz[0], m.q_wxyz[1], m.q_wxyz[2], m.q_wxyz[3]);
+    const Vec3 p(m.p[0], m.p[1], m.p[2]);
+    if (auto e = check_pose(p, rot)) return drop(*e);
     Pose T = Pose::Identity();
     T.linear() = rot.normalized().toRotationMatrix();
-    T.translation() = Vec3(p.x, p.y, p.z);
+    T.translation() = p;
     Pose T_body_base = Pose::Identity();
     T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
     std::lock_guard lock(in_mutex);
@@ -284,18 +268,18 @@ struct Go2Node::Impl {
     safety.odometry_received(mono_s());
   }
 
-  void on_joint(const sensor_msgs::JointState& m) {
-    for (size_t i = 0; i < m.name.size() && i < m.position.size(); ++i)
-      if (m.name[i] == cfg.frames.tilt_joint && std::isfinite(m.position[i])) {
+  void on_joint(const PortJointState& m) {
+    for (size_t i = 0; i < m.names.size() && i < m.positions.size(); ++i)
+      if (m.names[i] == cfg.frames.tilt_joint && std::isfinite(m.positions[i])) {
         std::lock_guard lock(in_mutex);
-        joint_pitch_down = m.position[i];
+        joint_pitch_down = m.positions[i];
       }
   }
 
-  void on_estop(const std_msgs::Bool& m) {
-    if (!m.data) return;
+  void on_estop(bool on) {
+    if (!on) return;
     std::lock_guard lock(in_mutex);
-    if (!safety.estopped()) ROS_ERROR("travexplorer-go2: E-STOP received: stopping (latched until restart)");
+    if (!safety.estopped()) ros_log_error("travexplorer-go2: E-STOP received: stopping (latched until restart)");
     safety.trigger_estop();
   }
 
@@ -305,11 +289,7 @@ struct Go2Node::Impl {
     if (cfg.output == OutputMode::Dds) {
       dds->move(c);
     } else {
-      geometry_msgs::Twist t;
-      t.linear.x = c.v_x_mps;
-      t.linear.y = c.v_y_mps;
-      t.angular.z = c.omega_z_radps;
-      pub_cmd.publish(t);
+      port->publish_cmd_vel(c.v_x_mps, c.v_y_mps, c.omega_z_radps);
     }
   }
   void send_stop() {
@@ -318,17 +298,12 @@ struct Go2Node::Impl {
     if (cfg.output == OutputMode::Dds) {
       dds->stop_move();
     } else {
-      pub_cmd.publish(geometry_msgs::Twist());
+      port->publish_cmd_vel(0, 0, 0);
     }
   }
   void send_pan_tilt(double pitch_down_rad) {
     if (cfg.dry_run) return;
-    sensor_msgs::JointState js;
-    js.header.stamp = ros::Time::now();
-    js.name = {cfg.frames.pan_joint, cfg.frames.tilt_joint};
-    js.position = {0.0, pitch_down_rad};
-    js.velocity = {0.0, cfg.pitch_rate_radps};
-    pub_pan_tilt.publish(js);
+    port->publish_pan_tilt(cfg.frames.pan_joint, cfg.frames.tilt_joint, 0.0, pitch_down_rad, cfg.pitch_rate_radps);
   }
 
   /// Camera tilt: the head's joint state, else from the TF camera pose.
@@ -341,27 +316,26 @@ struct Go2Node::Impl {
     return std::asin(std::clamp(-z.z(), -1.0, 1.0));
   }
 
-  std::optional<Pose> lookup(const std::string& target, const std::string& source, const ros::Time& t,
-                             double timeout_s) {
-    try {
-      return to_pose(tf_buffer.lookupTransform(target, source, t, ros::Duration(timeout_s)).transform);
-    } catch (const tf2::TransformException& e) {
-      drop(std::string("tf ") + target + " -> " + source + ": " + e.what());
+  std::optional<Pose> lookup(const std::string& target, const std::string& source, double t, double timeout_s) {
+    const PortTransform r = port->lookup(target, source, t, timeout_s);
+    if (!r.ok) {
+      drop("tf " + target + " <- " + source + " unavailable");
       return std::nullopt;
     }
+    return to_pose(r.pose);
   }
 
   /// The newest synchronised frame newer than `after` (removes it).
-  std::optional<Frame> take_frame(const ros::Time& after, bool need_rgb, bool need_ids) {
+  std::optional<Frame> take_frame(double after, bool need_rgb, bool need_ids) {
     std::lock_guard lock(in_mutex);
     for (auto it = depth_frames.rbegin(); it != depth_frames.rend(); ++it) {
       if (it->stamp <= after) break;
       Frame f = *it;
       if (need_rgb) {
         const auto c = std::min_element(colors.begin(), colors.end(), [&](const auto& a, const auto& b) {
-          return std::abs((a.first - f.stamp).toSec()) < std::abs((b.first - f.stamp).toSec());
+          return std::abs(a.first - f.stamp) < std::abs(b.first - f.stamp);
         });
-        if (c == colors.end() || std::abs((c->first - f.stamp).toSec()) > cfg.sync_tolerance_s) continue;
+        if (c == colors.end() || std::abs(c->first - f.stamp) > cfg.sync_tolerance_s) continue;
         if (c->second.width != f.width || c->second.height != f.height) {
           drop("color: size " + std::to_string(c->second.width) + "x" + std::to_string(c->second.height) +
                " != depth " + std::to_string(f.width) + "x" + std::to_string(f.height));
@@ -371,7 +345,7 @@ struct Go2Node::Impl {
       }
       if (need_ids) {
         const auto c = std::find_if(id_frames.begin(), id_frames.end(),
-                                    [&](const auto& a) { return std::abs((a.first - f.stamp).toSec()) < 1e-4; });
+                                    [&](const auto& a) { return std::abs(a.first - f.stamp) < 1e-4; });
         if (c == id_frames.end()) continue;
         if (c->second.size() != f.depth_m.size()) {
           drop("sim instance ids: size != depth size");
@@ -387,14 +361,14 @@ struct Go2Node::Impl {
 
   // ---------- planner thread ----------
   void planner_loop(Explorer& explorer, PerceptionWorker* worker) {
-    ros::Time last_frame_stamp(0);
+    double last_frame_stamp = 0;
     double last_markers_s = -1e9;
-    visualization_msgs::MarkerArray markers;
+    std::vector<PortMarker> markers;
     const bool need_rgb = cfg.perception == PerceptionSource::Http;
     const bool need_ids = cfg.perception == PerceptionSource::Sim;
     uint64_t frame_id = 0;
     while (!quit.load()) {
-      ros::Time after = last_frame_stamp;
+      double after = last_frame_stamp;
       bool idle;
       {
         std::lock_guard lock(ctl_mutex);
@@ -440,7 +414,7 @@ struct Go2Node::Impl {
       obs.T_world_camera = *T_odom_camera;
       obs.T_world_base = *T_odom_body * T_body_base;
       obs.camera_pitch_down_rad = pitch_down(*T_odom_camera);
-      obs.time_s = frame->stamp.toSec();
+      obs.time_s = frame->stamp;
       obs.frame_id = frame_id++;
       const ExplorerOutput* out = nullptr;
       try {
@@ -499,15 +473,15 @@ struct Go2Node::Impl {
           }
           if (cfg.dry_run) {
             executor.abort();
-            action_done_stamp = ros::Time::now();
+            action_done_stamp = ros_now_s();
           }
         }
       }
       const double now = mono_s();
       if (now - last_markers_s >= cfg.marker_period_s || out->phase == ExplorerPhase::Done) {
         last_markers_s = now;
-        build_markers(explorer, cfg.frames.odom, frame->stamp.toSec(), markers);
-        pub_markers.publish(markers);
+        build_markers(explorer, markers);
+        port->publish_markers(cfg.frames.odom, frame->stamp, markers);
       }
     }
   }
@@ -537,26 +511,37 @@ struct Go2Node::Impl {
   }
 };
 
-Go2Node::Go2Node(const Config& config, ros::NodeHandle& nh) {
+Go2Node::Go2Node(const Config& config) {
   ensure_valid(config);
-  impl_ = std::make_unique<Impl>(config, nh);
+  impl_ = std::make_unique<Impl>(config);
   Impl& m = *impl_;
   const Config& c = m.cfg;
-  m.sub_color = nh.subscribe(c.topics.color, 2, &Impl::on_color, &m);
-  m.sub_depth = nh.subscribe(c.topics.depth, 2, &Impl::on_depth, &m);
-  m.sub_info = nh.subscribe(c.topics.camera_info, 2, &Impl::on_info, &m);
-  m.sub_odom = nh.subscribe(c.topics.odometry, 20, &Impl::on_odom, &m);
-  m.sub_joint = nh.subscribe(c.topics.pan_tilt_state, 10, &Impl::on_joint, &m);
-  m.sub_estop = nh.subscribe(c.topics.estop, 10, &Impl::on_estop, &m);
-  if (c.perception == PerceptionSource::Sim) {
-    m.sub_ids = nh.subscribe(c.topics.sim_instance_ids, 2, &Impl::on_ids, &m);
-    m.sub_instances = nh.subscribe(c.topics.sim_instances, 1, &Impl::on_instances, &m);
-  }
-  if (c.output == OutputMode::CmdVel) m.pub_cmd = nh.advertise<geometry_msgs::Twist>(c.topics.cmd_vel, 10);
   if (c.output == OutputMode::Dds) m.dds = std::make_unique<DdsSportClient>(c.dds_domain, c.dds_interface);
-  m.pub_pan_tilt = nh.advertise<sensor_msgs::JointState>(c.topics.pan_tilt_command, 10, true);
-  m.pub_status = nh.advertise<std_msgs::String>(c.topics.status, 10, true);
-  m.pub_markers = nh.advertise<visualization_msgs::MarkerArray>(c.topics.markers, 1, true);
+  RunnerTopics t;
+  t.color = c.topics.color;
+  t.depth = c.topics.depth;
+  t.camera_info = c.topics.camera_info;
+  t.odometry = c.topics.odometry;
+  t.cmd_vel = c.topics.cmd_vel;
+  t.pan_tilt_command = c.topics.pan_tilt_command;
+  t.pan_tilt_state = c.topics.pan_tilt_state;
+  t.estop = c.topics.estop;
+  t.status = c.topics.status;
+  t.markers = c.topics.markers;
+  t.sim_instance_ids = c.topics.sim_instance_ids;
+  t.sim_instances = c.topics.sim_instances;
+  t.sim_inputs = c.perception == PerceptionSource::Sim;
+  t.cmd_vel_out = c.output == OutputMode::CmdVel;
+  RunnerCallbacks cb;
+  cb.color = [&m](const PortImage& x) { m.on_color(x); };
+  cb.depth = [&m](const PortImage& x) { m.on_depth(x); };
+  cb.instance_ids = [&m](const PortImage& x) { m.on_ids(x); };
+  cb.camera_info = [&m](const PortCameraInfo& x) { m.on_info(x); };
+  cb.odometry = [&m](const PortPose& x) { m.on_odom(x); };
+  cb.joints = [&m](const PortJointState& x) { m.on_joint(x); };
+  cb.estop = [&m](bool x) { m.on_estop(x); };
+  cb.sim_instances = [&m](const std::string& x) { m.on_instances(x); };
+  m.port = RunnerPort::create(t, std::move(cb));
 }
 
 Go2Node::~Go2Node() = default;
@@ -574,10 +559,10 @@ MissionResult Go2Node::run() {
   std::unique_ptr<PerceptionWorker> worker;
   std::shared_ptr<const ModelServerClient> client;
   if (c.perception == PerceptionSource::Sim) {
-    ROS_WARN("travexplorer-go2: SIMULATION perception (ground-truth instance ids from %s)",
-             c.topics.sim_instance_ids.c_str());
+    ros_log_warn("travexplorer-go2: SIMULATION perception (ground-truth instance ids from " +
+                 c.topics.sim_instance_ids + ")");
     const double t0 = mono_s();
-    while (!g_shutdown.load() && ros::ok()) {
+    while (!g_shutdown.load() && ros_ok()) {
       {
         std::lock_guard lock(m.in_mutex);
         if (m.sim_instances) break;
@@ -601,8 +586,8 @@ MissionResult Go2Node::run() {
   const bool backends_in_step = c.perception == PerceptionSource::Sim;
   Explorer explorer(ecfg, backends_in_step ? segmenter.get() : nullptr, backends_in_step ? scorer.get() : nullptr);
   explorer.reset(c.target);
-  ROS_INFO("travexplorer-go2: target '%s', output %s%s, perception %s", c.target.c_str(), to_string(c.output),
-           c.dry_run ? " (DRY RUN: no motion commands)" : "", to_string(c.perception));
+  ros_log_info("travexplorer-go2: target '" + c.target + "', output " + to_string(c.output) +
+               (c.dry_run ? " (DRY RUN: no motion commands)" : "") + ", perception " + to_string(c.perception));
 
   const double t_start = mono_s();
   {
@@ -613,7 +598,7 @@ MissionResult Go2Node::run() {
     try {
       m.planner_loop(explorer, worker.get());
     } catch (const std::exception& e) {
-      ROS_ERROR("travexplorer-go2: planner failed: %s", e.what());
+      ros_log_error(std::string("travexplorer-go2: planner failed: ") + e.what());
       std::lock_guard lock(m.ctl_mutex);
       m.mission_done = true;
       m.stop_reason = std::string("error: ") + e.what();
@@ -631,15 +616,12 @@ MissionResult Go2Node::run() {
     next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
     const double now = mono_s();
     // TF watchdog: the camera chain must be fresh.
-    try {
-      const auto tf = m.tf_buffer.lookupTransform(c.frames.odom, c.frames.camera, ros::Time(0));
-      if ((ros::Time::now() - tf.header.stamp).toSec() <= c.safety.tf_timeout_s) {
-        std::lock_guard lock(m.in_mutex);
-        m.safety.tf_received(now);
-      }
-    } catch (const tf2::TransformException&) {
+    if (const PortTransform tf = m.port->lookup(c.frames.odom, c.frames.camera, 0.0, 0.0);
+        tf.ok && ros_now_s() - tf.pose.stamp_s <= c.safety.tf_timeout_s) {
+      std::lock_guard lock(m.in_mutex);
+      m.safety.tf_received(now);
     }
-    if (g_shutdown.load() || !ros::ok()) {
+    if (g_shutdown.load() || !ros_ok()) {
       std::lock_guard lock(m.in_mutex);
       m.safety.trigger_shutdown();
     }
@@ -662,11 +644,7 @@ MissionResult Go2Node::run() {
       std::lock_guard lock(m.ctl_mutex);
       if (!m.mission_done) m.stop_reason = to_string(cause);
       m.mission_done = true;
-      m.pub_status.publish([&] {
-        std_msgs::String s;
-        s.data = m.status_json(cause, now - t_start);
-        return s;
-      }());
+      m.port->publish_status(m.status_json(cause, now - t_start));
       result.finished = true;
       result.target_reached = m.target_reached;
       result.stop_reason = m.stop_reason;
@@ -676,7 +654,7 @@ MissionResult Go2Node::run() {
     if (cause != StopCause::None) {
       if (cause != last_cause) {
         if (last_cause == StopCause::None) stopped_since = now;
-        ROS_WARN("travexplorer-go2: stop: %s", to_string(cause));
+        ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
         m.send_stop();
         last_dds_stop = now;
       } else if (c.output == OutputMode::CmdVel) {
@@ -690,7 +668,7 @@ MissionResult Go2Node::run() {
       {
         std::lock_guard lock(m.ctl_mutex);
         if (last_cause != StopCause::None) {
-          if (last_cause != StopCause::NotStarted) ROS_INFO("travexplorer-go2: fresh data: resuming");
+          if (last_cause != StopCause::NotStarted) ros_log_info("travexplorer-go2: fresh data: resuming");
           m.executor.pause_for(now - stopped_since);
         }
         if (m.continuous) {
@@ -698,7 +676,7 @@ MissionResult Go2Node::run() {
         } else if (!m.executor.idle() && T) {
           const double pitch = joint_pitch.value_or(m.pitch_target.value_or(0.0));
           desired = m.executor.update(planar_state(*T), pitch, now, period, c.limits);
-          if (m.executor.idle()) m.action_done_stamp = ros::Time::now();
+          if (m.executor.idle()) m.action_done_stamp = ros_now_s();
         }
       }
       m.send_motion(m.limiter.limit(desired, period));
@@ -713,9 +691,7 @@ MissionResult Go2Node::run() {
         last_pitch_sent = m.pitch_target;
       }
       if (now - last_status >= 0.5) {
-        std_msgs::String s;
-        s.data = m.status_json(cause, now - t_start);
-        m.pub_status.publish(s);
+        m.port->publish_status(m.status_json(cause, now - t_start));
         last_status = now;
       }
     }
@@ -743,9 +719,9 @@ MissionResult Go2Node::run() {
   if (!c.report_path.empty()) {
     std::ofstream out(c.report_path, std::ios::app);
     if (out) out << r.dump() << "\n";
-    else ROS_ERROR("travexplorer-go2: cannot write the report to %s", c.report_path.c_str());
+    else ros_log_error("travexplorer-go2: cannot write the report to " + c.report_path);
   }
-  ROS_INFO("travexplorer-go2: mission ended: %s", r.dump().c_str());
+  ros_log_info("travexplorer-go2: mission ended: " + r.dump());
   return result;
 }
 

@@ -12,8 +12,6 @@
 #include <memory>
 #include <string>
 
-#include <ros/ros.h>
-
 #include "config.hpp"
 
 namespace travexplorer::go2 {
@@ -33,8 +31,9 @@ struct MissionResult {
 class Go2Node {
  public:
   using Config = Go2Config;
-  /// Throws ConfigError / InputError for a bad config or explorer config.
-  Go2Node(const Config& config, ros::NodeHandle& nh);
+  /// Call after ros_init (ros_port.hpp). Throws ConfigError / InputError for
+  /// a bad config; the DDS client is created here with --output dds.
+  explicit Go2Node(const Config& config);
   ~Go2Node();
   Go2Node(const Go2Node&) = delete;
   Go2Node& operator=(const Go2Node&) = delete;

@@ -18,7 +18,9 @@ endforeach()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-simbridge)
   add_executable(test_go2_ros ros_tests.cpp)
-  target_link_libraries(test_go2_ros PRIVATE travexplorer_go2_ros travexplorer_warnings
+  # C++17 like ros_port.cpp: ROS 1 message headers do not compile as C++20.
+  set_target_properties(test_go2_ros PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
+  target_link_libraries(test_go2_ros PRIVATE travexplorer_go2_rosport travexplorer_warnings
                         nlohmann_json::nlohmann_json GTest::gtest)
   target_compile_definitions(test_go2_ros PRIVATE
     TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,0 +1,422 @@
+// travexplorer-go2 through ROS 1: each test process starts its own roscore
+// on a free loopback port (ROS_MASTER_URI set before ros::init), runs the
+// simulator bridge and the runner as child processes, observes the topics
+// and kills everything at the end.
+//  - ClosedLoop: a target on the other floor of a two-floor generated
+//    building is found and the robot stops near it (ground truth from the
+//    bridge), every /cmd_vel within the limits, bounded wall time.
+//  - Watchdog: odometry stops mid-run -> zero /cmd_vel within 0.3 s, no
+//    motion while it is missing, motion resumes after it returns.
+//  - MalformedInputs: wrong encodings, mismatched sizes, NaN odometry ->
+//    each logged once, dropped, no crash, no motion.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <geometry_msgs/Twist.h>
+#include <gtest/gtest.h>
+#include <nav_msgs/Odometry.h>
+#include <netinet/in.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+#include <signal.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/String.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
+
+// The closed-loop episode: bundled default set, a cross-floor episode
+// (chosen because the explorer solves it in few steps; see docs/go2.md).
+#ifndef GO2_TEST_EPISODE
+#define GO2_TEST_EPISODE "0"
+#endif
+
+int free_port() {
+  const int s = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(s, reinterpret_cast<sockaddr*>(&a), &len);
+  const int port = ntohs(a.sin_port);
+  close(s);
+  return port;
+}
+
+/// A child process in its own process group (so roscore's children die with it).
+class Child {
+ public:
+  Child(const std::vector<std::string>& argv, const std::string& log_path) {
+    pid_ = fork();
+    if (pid_ == 0) {
+      setpgid(0, 0);
+      const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd >= 0) {
+        dup2(fd, 1);
+        dup2(fd, 2);
+      }
+      std::vector<char*> args;
+      for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+      args.push_back(nullptr);
+      execvp(args[0], args.data());
+      _exit(127);
+    }
+    setpgid(pid_, pid_);
+  }
+  ~Child() { stop(); }
+  /// Exit status when it has exited (waits up to `timeout_s`).
+  std::optional<int> wait_exit(double timeout_s) {
+    if (exited_) return status_;
+    const double t0 = now_s();
+    while (now_s() - t0 < timeout_s) {
+      int st = 0;
+      if (waitpid(pid_, &st, WNOHANG) == pid_) {
+        exited_ = true;
+        status_ = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+        return status_;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return std::nullopt;
+  }
+  bool running() { return !wait_exit(0.0).has_value(); }
+  void stop() {
+    if (pid_ <= 0 || exited_) return;
+    kill(-pid_, SIGINT);
+    if (!wait_exit(5.0)) {
+      kill(-pid_, SIGKILL);
+      wait_exit(5.0);
+    }
+  }
+
+ private:
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  int status_ = -1;
+};
+
+fs::path g_dir;
+std::unique_ptr<Child> g_roscore;
+
+/// One roscore for this test process.
+class RosEnvironment : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    g_dir = fs::temp_directory_path() / ("travexplorer_go2_test_" + std::to_string(getpid()));
+    fs::create_directories(g_dir);
+    const int port = free_port();
+    const std::string uri = "http://127.0.0.1:" + std::to_string(port);
+    setenv("ROS_MASTER_URI", uri.c_str(), 1);
+    setenv("ROS_IP", "127.0.0.1", 1);
+    unsetenv("ROS_HOSTNAME");
+    setenv("ROS_HOME", g_dir.c_str(), 1);
+    setenv("ROS_LOG_DIR", (g_dir / "log").c_str(), 1);
+    setenv("ROSCONSOLE_STDOUT_LINE_BUFFERED", "1", 1);
+    g_roscore = std::make_unique<Child>(std::vector<std::string>{"roscore", "-p", std::to_string(port)},
+                                        (g_dir / "roscore.log").string());
+    int argc = 1;
+    char name[] = "travexplorer_go2_test";
+    char* argv[] = {name, nullptr};
+    ros::init(argc, argv, "travexplorer_go2_test", ros::init_options::NoSigintHandler);
+    const double t0 = now_s();
+    while (!ros::master::check()) {
+      ASSERT_LT(now_s() - t0, 30.0) << "roscore did not start";
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    // rosout must be up so the malformed-input test sees the node's log.
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  }
+  void TearDown() override {
+    ros::shutdown();
+    g_roscore.reset();
+    std::error_code ec;
+    if (!std::getenv("GO2_TEST_KEEP")) fs::remove_all(g_dir, ec);
+  }
+};
+
+std::string write_config(const std::string& name, const std::string& extra) {
+  const fs::path p = g_dir / name;
+  std::ofstream(p) << extra;
+  return p.string();
+}
+
+/// Everything a test observes.
+struct Observer {
+  struct Cmd {
+    double t, vx, vy, wz;
+  };
+  std::mutex mutex;
+  std::vector<Cmd> cmds;
+  std::optional<nlohmann::json> ground_truth, status;
+  double last_odom_s = -1;
+  std::map<std::string, int> node_log;  // warnings from travexplorer_go2 -> count
+  ros::NodeHandle nh;
+  ros::Subscriber s_cmd, s_gt, s_status, s_odom, s_log;
+  ros::AsyncSpinner spinner{2};
+  Observer() {
+    s_cmd = nh.subscribe<geometry_msgs::Twist>("/cmd_vel", 100, [this](const geometry_msgs::TwistConstPtr& m) {
+      std::lock_guard lock(mutex);
+      cmds.push_back({now_s(), m->linear.x, m->linear.y, m->angular.z});
+    });
+    s_gt = nh.subscribe<std_msgs::String>("/sim/ground_truth", 10, [this](const std_msgs::StringConstPtr& m) {
+      std::lock_guard lock(mutex);
+      ground_truth = nlohmann::json::parse(m->data);
+    });
+    s_status = nh.subscribe<std_msgs::String>("/travexplorer/status", 10, [this](const std_msgs::StringConstPtr& m) {
+      std::lock_guard lock(mutex);
+      status = nlohmann::json::parse(m->data);
+    });
+    s_odom = nh.subscribe<nav_msgs::Odometry>("/Odometry", 100, [this](const nav_msgs::OdometryConstPtr&) {
+      std::lock_guard lock(mutex);
+      last_odom_s = now_s();
+    });
+    s_log = nh.subscribe<rosgraph_msgs::Log>("/rosout", 1000, [this](const rosgraph_msgs::LogConstPtr& m) {
+      if (m->name.find("travexplorer_go2") == std::string::npos || m->name.find("test") != std::string::npos) return;
+      std::lock_guard lock(mutex);
+      ++node_log[m->msg];
+    });
+    spinner.start();
+  }
+  ~Observer() { spinner.stop(); }
+  std::optional<nlohmann::json> gt() {
+    std::lock_guard lock(mutex);
+    return ground_truth;
+  }
+};
+
+bool moving(const Observer::Cmd& c) { return std::abs(c.vx) > 1e-6 || std::abs(c.vy) > 1e-6 || std::abs(c.wz) > 1e-6; }
+
+std::vector<std::string> bridge_args(const std::string& episode) {
+  return {GO2_BRIDGE_EXE, "--episode", episode, "--width", "320", "--height", "240"};
+}
+
+// The tests' runner settings: the bridge's 320x240 camera, higher limits
+// than the robot's defaults so one episode fits CI's wall-time budget.
+constexpr const char* kFastLimits =
+    "limits: {v_max_mps: 1.0, a_max_mps2: 2.0, yaw_rate_max_radps: 2.0}\n"
+    "safety: {mission_timeout_s: 160.0}\n";
+
+std::string wait_category(Observer& obs, double timeout_s) {
+  const double t0 = now_s();
+  while (now_s() - t0 < timeout_s) {
+    if (auto g = obs.gt()) return g->at("category").get<std::string>();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return "";
+}
+
+TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
+  Observer obs;
+  Child bridge(bridge_args(GO2_TEST_EPISODE), (g_dir / "bridge.log").string());
+  const std::string category = wait_category(obs, 60.0);
+  ASSERT_FALSE(category.empty()) << "bridge did not start; see " << (g_dir / "bridge.log");
+  const auto gt0 = *obs.gt();
+  ASSERT_NE(gt0.at("start_floor").get<int>(), gt0.at("goal_floor").get<int>()) << "episode must be cross-floor";
+  const std::string report = (g_dir / "report.jsonl").string();
+  const std::string cfg = write_config("closed_loop.yaml", kFastLimits);
+  const double t0 = now_s();
+  Child node({GO2_NODE_EXE, "--config", cfg, "--perception", "sim", "--target", category, "--report", report},
+             (g_dir / "node.log").string());
+  const std::optional<int> code = node.wait_exit(170.0);
+  const double wall_s = now_s() - t0;
+  ASSERT_TRUE(code) << "runner did not finish in 170 s; see " << (g_dir / "node.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));  // the last ground truth
+  EXPECT_EQ(*code, 0) << "the explorer did not report the target reached; see " << (g_dir / "node.log");
+  const auto gt = *obs.gt();
+  EXPECT_EQ(gt.at("floor").get<int>(), gt.at("goal_floor").get<int>()) << gt.dump();
+  ASSERT_FALSE(gt.at("distance_to_goal_m").is_null()) << gt.dump();
+  EXPECT_LE(gt.at("distance_to_goal_m").get<double>(), 1.0) << gt.dump();  // stopped near the target
+  EXPECT_LT(wall_s, 180.0);
+  {
+    std::lock_guard lock(obs.mutex);
+    ASSERT_GT(obs.cmds.size(), 50u);
+    double prev_v = 0;
+    for (const auto& c : obs.cmds) {
+      EXPECT_LE(std::hypot(c.vx, c.vy), 1.0 + 1e-9);
+      EXPECT_LE(std::abs(c.wz), 2.0 + 1e-9);
+      EXPECT_LE(std::abs(c.vx) - std::abs(prev_v), 2.0 * 0.1 + 1e-6);  // a_max over one period
+      prev_v = c.vx;
+    }
+    EXPECT_FALSE(moving(obs.cmds.back())) << "the last command must be a stop";
+  }
+  std::ifstream in(report);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line)) << "no report written";
+  const auto r = nlohmann::json::parse(line);
+  EXPECT_TRUE(r.at("success").get<bool>());
+  EXPECT_EQ(r.at("stop_reason").get<std::string>(), "target_reached");
+  EXPECT_GT(r.at("path_length_m").get<double>(), 2.0);
+  RecordProperty("wall_s", std::to_string(wall_s));
+  std::printf("closed loop: %.1f s wall, %d steps, path %.2f m, DTG %.2f m\n", wall_s, r.at("steps").get<int>(),
+              r.at("path_length_m").get<double>(), gt.at("distance_to_goal_m").get<double>());
+}
+
+TEST(Go2Ros, WatchdogStopsOnMissingOdometryAndResumes) {
+  Observer obs;
+  ros::Publisher pause = obs.nh.advertise<std_msgs::Bool>("/sim/pause_odometry", 10, true);
+  Child bridge(bridge_args(GO2_TEST_EPISODE), (g_dir / "bridge.log").string());
+  const std::string category = wait_category(obs, 60.0);
+  ASSERT_FALSE(category.empty());
+  const std::string cfg = write_config("watchdog.yaml", kFastLimits);
+  Child node({GO2_NODE_EXE, "--config", cfg, "--perception", "sim", "--target", category, "--report", ""},
+             (g_dir / "node.log").string());
+  // Wait for real motion (after the look-around has started turning).
+  auto wait_motion = [&](double after_s, double timeout_s) {
+    const double t0 = now_s();
+    while (now_s() - t0 < timeout_s) {
+      {
+        std::lock_guard lock(obs.mutex);
+        for (auto it = obs.cmds.rbegin(); it != obs.cmds.rend() && it->t > after_s; ++it)
+          if (moving(*it)) return it->t;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return -1.0;
+  };
+  ASSERT_GT(wait_motion(0, 60.0), 0) << "no motion; see " << (g_dir / "node.log");
+  std_msgs::Bool b;
+  b.data = true;
+  pause.publish(b);
+  const double t_pause = now_s();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2000));
+  double last_odom;
+  {
+    std::lock_guard lock(obs.mutex);
+    last_odom = obs.last_odom_s;
+  }
+  ASSERT_GT(last_odom, 0);
+  ASSERT_LT(last_odom, t_pause + 0.5) << "odometry did not stop";
+  {
+    std::lock_guard lock(obs.mutex);
+    std::optional<double> first_zero;
+    for (const auto& c : obs.cmds) {
+      if (c.t <= last_odom) continue;
+      if (!first_zero && !moving(c)) first_zero = c.t;
+      if (c.t > last_odom + 0.3) {
+        EXPECT_FALSE(moving(c)) << "motion " << c.t - last_odom << " s after odometry stopped";
+      }
+    }
+    ASSERT_TRUE(first_zero) << "no zero command after odometry stopped";
+    EXPECT_LE(*first_zero - last_odom, 0.3);
+    std::printf("watchdog: zero /cmd_vel %.3f s after the last odometry\n", *first_zero - last_odom);
+    ASSERT_TRUE(obs.status);
+  }
+  b.data = false;
+  pause.publish(b);
+  const double t_resume = now_s();
+  const double t_motion = wait_motion(t_resume, 30.0);
+  EXPECT_GT(t_motion, 0) << "motion did not resume after odometry returned";
+  EXPECT_TRUE(node.running()) << "the runner must keep running";
+}
+
+sensor_msgs::Image image(const std::string& enc, uint32_t w, uint32_t h, uint32_t bpp, size_t bytes) {
+  sensor_msgs::Image m;
+  m.header.stamp = ros::Time::now();
+  m.header.frame_id = "camera_color_optical_frame";
+  m.encoding = enc;
+  m.width = w;
+  m.height = h;
+  m.step = w * bpp;
+  m.data.assign(bytes, 10);
+  return m;
+}
+
+TEST(Go2Ros, MalformedInputsAreLoggedOnceDroppedAndNeverMove) {
+  Observer obs;
+  ros::NodeHandle& nh = obs.nh;
+  ros::Publisher p_depth = nh.advertise<sensor_msgs::Image>("camera/aligned_depth_to_color/image_raw", 10);
+  ros::Publisher p_color = nh.advertise<sensor_msgs::Image>("camera/color/image_raw", 10);
+  ros::Publisher p_info = nh.advertise<sensor_msgs::CameraInfo>("camera/color/camera_info", 10);
+  ros::Publisher p_odom = nh.advertise<nav_msgs::Odometry>("/Odometry", 10);
+  tf2_ros::StaticTransformBroadcaster tf;
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = ros::Time::now();
+  t.header.frame_id = "camera_init";
+  t.child_frame_id = "body";
+  t.transform.rotation.w = 1;
+  geometry_msgs::TransformStamped c = t;
+  c.header.frame_id = "body";
+  c.child_frame_id = "camera_color_optical_frame";
+  c.transform.rotation.x = -0.5;
+  c.transform.rotation.y = 0.5;
+  c.transform.rotation.z = -0.5;
+  c.transform.rotation.w = 0.5;
+  tf.sendTransform({t, c});
+  const std::string cfg = write_config("malformed.yaml", "perception: none\n");
+  Child node({GO2_NODE_EXE, "--config", cfg, "--report", ""}, (g_dir / "node.log").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // node up and subscribed
+  sensor_msgs::CameraInfo info;
+  info.width = 64;
+  info.height = 48;
+  info.K = {50, 0, 32, 0, 50, 24, 0, 0, 1};
+  for (int i = 0; i < 30; ++i) {
+    info.header.stamp = ros::Time::now();
+    p_info.publish(info);
+    p_depth.publish(image("rgb8", 64, 48, 3, 64 * 48 * 3));          // wrong encoding
+    p_depth.publish(image("16UC1", 64, 48, 2, 64 * 48 * 2 - 10));    // data shorter than step * height
+    p_depth.publish(image("16UC1", 32, 24, 2, 32 * 24 * 2));         // size != camera_info
+    p_color.publish(image("mono8", 64, 48, 1, 64 * 48));             // wrong encoding
+    nav_msgs::Odometry o;
+    o.header.stamp = ros::Time::now();
+    o.header.frame_id = "camera_init";
+    o.child_frame_id = "body";
+    o.pose.pose.position.x = std::nan("");
+    o.pose.pose.orientation.w = 1;
+    p_odom.publish(o);                                                // NaN odometry
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  EXPECT_TRUE(node.running()) << "the runner crashed; see " << (g_dir / "node.log");
+  std::lock_guard lock(obs.mutex);
+  for (const auto& cmd : obs.cmds) EXPECT_FALSE(moving(cmd)) << "motion on bad data";
+  auto count = [&](const std::string& needle) {
+    int n = 0, distinct = 0;
+    for (const auto& [msg, k] : obs.node_log)
+      if (msg.find(needle) != std::string::npos) {
+        n += k;
+        ++distinct;
+      }
+    return std::pair{n, distinct};
+  };
+  const std::vector<std::string> expected{"depth: unsupported encoding 'rgb8'", "depth: data size",
+                                          "depth: size 32x24 != camera_info 64x48",
+                                          "color: unsupported encoding 'mono8'", "odometry: non-finite position"};
+  for (const auto& e : expected) {
+    const auto [n, distinct] = count(e);
+    EXPECT_EQ(n, 1) << "'" << e << "' must be logged exactly once (30 bad messages sent)";
+  }
+  ASSERT_TRUE(obs.status);
+  EXPECT_NE(obs.status->at("stop_cause").get<std::string>(), "none");
+  EXPECT_EQ(obs.status->at("steps").get<int>(), 0);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  ::testing::AddGlobalTestEnvironment(new RosEnvironment);
+  return RUN_ALL_TESTS();
+}
