@@ -135,3 +135,13 @@ method:
   instance_fusion: true
   tour: true
   semantics: true
+control:
+  mode: discrete
+  v_max_mps: 1
+  a_max_mps2: 0.25
+  yaw_rate_max_radps: 1
+  tracker_v_max_mps: 1
+  tracker_a_max_mps2: 0.25
+  tracker_yaw_rate_max_radps: 1
+  holonomic: true
+  check_body: true
