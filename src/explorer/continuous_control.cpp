@@ -58,10 +58,12 @@ void ContinuousController::reset() {
   output_ = ContinuousControlOutput{};
   stats_ = ContinuousControlStats{};
   last_plan_time_s_.reset();
+  recent_positions_.clear();
+  blocked_ = false;
 }
 
 void ContinuousController::replan(std::span<const Vec3> path_world, const DistanceField& field,
-                                  const PlanarPose& pose, double time_s) {
+                                  const PlanarPose& pose, double time_s, const SupportCheck* support) {
   last_plan_time_s_ = time_s;
   last_path_end_ = path_world.back();
   MotionState start;
@@ -77,10 +79,25 @@ void ContinuousController::replan(std::span<const Vec3> path_world, const Distan
     if (r.status == BSplineStatus::Infeasible) ++stats_.rejected_infeasible;
   } else if (config_.check_body && body_.first_collision_s(r.trajectory, pose.yaw_rad).has_value()) {
     ++stats_.rejected_collision;
+  } else if (support != nullptr && [&] {
+               const double T = r.trajectory.duration_s();
+               const int n = std::max(2, int(std::ceil(T / 0.1)));
+               for (int k = 0; k <= n; ++k)
+                 if (!(*support)(r.trajectory.position(T * k / n))) return true;
+               return false;
+             }()) {
+    ++stats_.rejected_support;
   } else {
     trajectory_ = r.trajectory;
     trajectory_.start_time_s = time_s;
     ++stats_.accepted;
+    // The curve as a dense polyline (one point per 0.05 m of control polygon).
+    double polygon = 0;
+    for (size_t i = 0; i + 1 < trajectory_.control_points.size(); ++i)
+      polygon += (trajectory_.control_points[i + 1] - trajectory_.control_points[i]).norm();
+    const int n = std::max(2, int(std::ceil(polygon / 0.05)));
+    curve_.clear();
+    for (int k = 0; k <= n; ++k) curve_.push_back(trajectory_.position(trajectory_.duration_s() * k / n));
   }
   stats_.last_optimize_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   stats_.max_optimize_ms = std::max(stats_.max_optimize_ms, stats_.last_optimize_ms);
@@ -88,11 +105,25 @@ void ContinuousController::replan(std::span<const Vec3> path_world, const Distan
 
 const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, std::span<const Vec3> path_world,
                                                           const DistanceField& field, const PlanarPose& pose,
-                                                          double pitch_down_rad, double time_s) {
+                                                          double pitch_down_rad, double time_s,
+                                                          const SupportCheck* support) {
   if (!pose.position.allFinite() || !std::isfinite(pose.yaw_rad))
     throw InputError("ContinuousController.step: pose: not finite");
   if (!std::isfinite(time_s)) throw InputError("ContinuousController.step: time_s: not finite");
   ContinuousControlOutput& o = output_;
+  // Blocked detection over the forward periods (see take_blocked()).
+  if (tracker_.last_command().v_x_mps >= 0.15) {
+    recent_positions_.push_back(pose.position);
+    if (recent_positions_.size() > 10) {
+      recent_positions_.erase(recent_positions_.begin());
+      if ((recent_positions_.back() - recent_positions_.front()).norm() < 0.05) {
+        blocked_ = true;
+        recent_positions_.clear();
+      }
+    }
+  } else {
+    recent_positions_.clear();
+  }
   o = ContinuousControlOutput{};
   const double w_max = config_.tracker.yaw_rate_max_radps;
   switch (intent) {
@@ -131,9 +162,9 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
     e.z() = 0;
     due = e.norm() > config_.replan_deviation_m;
   }
-  if (due) replan(path_world, field, pose, time_s);
+  if (due) replan(path_world, field, pose, time_s, support);
   if (!trajectory_.empty()) {
-    o.velocity = tracker_.track(trajectory_, pose, time_s);
+    o.velocity = config_.track_time ? tracker_.track(trajectory_, pose, time_s) : tracker_.track_path(curve_, pose);
     o.trajectory = true;
   } else {
     o.velocity = tracker_.track_path(path_world, pose);

@@ -492,7 +492,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     }
     timings_.graph_ms += ms_since(t_graph);
   };
-  if (s.last_action == ExplorerAction::MoveForward && s.goal_id && !s.control) {  // discrete action model only
+  // Continuous mode: only when the controller finds the body blocked (x_hat
+  // of the last next_action is then 0.25 m ahead of the unmoved odometry).
+  if (s.last_action == ExplorerAction::MoveForward && s.goal_id && (!s.control || s.control->take_blocked())) {
     const ReviewResult& r = s.exec.review(pose, s.map, s.goal_voxel);
     if (r.stuck && r.occupancy != nullptr) propagate(*r.occupancy);
     if (r.dormant_goal) {
@@ -847,8 +849,17 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
                                    : a == ExplorerAction::LookUp    ? ControlIntent::LookUp
                                    : a == ExplorerAction::LookDown  ? ControlIntent::LookDown
                                                                     : ControlIntent::Hold;
+      // Support: a traversable voxel within 0.3 m below or above the curve point.
+      const SupportCheck support = [&](const Vec3& p) {
+        const GridGeometry& g = s.map.geometry();
+        const VoxelIndex v = g.index_of(Vec3(p.x(), p.y(), p.z() - 0.5 * g.resolution_m()));
+        const int32_t span = g.voxels_for(0.3);
+        for (int32_t dz = -span; dz <= span; ++dz)
+          if (s.trav.is_traversable({v.x, v.y, v.z + dz})) return true;
+        return false;
+      };
       const ContinuousControlOutput& cc = s.control->step(intent, path_world_, EsdfDistanceField(s.esdf), pose,
-                                                          obs.camera_pitch_down_rad, obs.time_s);
+                                                          obs.camera_pitch_down_rad, obs.time_s, &support);
       o.velocity = VelocityCommand{cc.velocity.v_x_mps, cc.velocity.v_y_mps, cc.velocity.omega_z_radps};
       o.pitch_command_rad = cc.pitch_command_rad;
     }
@@ -864,7 +875,12 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
 
   // Progress watchdog (look-around steps do not count).
   if (s.script.empty()) s.recent_positions.push_back(x_r);
-  const size_t window = size_t(b.max_stuck_steps);
+  // Continuous mode: the same distance budget in control periods (a period
+  // moves cruise * period, a discrete step forward_step_m).
+  const size_t window =
+      s.control ? size_t(std::ceil(b.max_stuck_steps * c.execute.forward_step_m /
+                                   (c.control.continuous.tracker.path_speed_mps * c.control.continuous.tracker.period_s)))
+                : size_t(b.max_stuck_steps);
   if (s.recent_positions.size() > window) s.recent_positions.erase(s.recent_positions.begin());
 
   // The stop test: a reliable target within stop distance on this storey, visible now.

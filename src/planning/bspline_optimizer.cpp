@@ -632,7 +632,9 @@ const BSplineResult& BSplineOptimizer::optimize(std::span<const Vec3> path, cons
   for (int attempt = 0; attempt <= config_.max_reallocations; ++attempt) {
     const double rv = r.trajectory.max_control_speed_mps() / config_.v_max_mps;
     const double ra = std::sqrt(r.trajectory.max_control_acceleration_mps2() / config_.a_max_mps2);
-    const double rw = r.trajectory.max_yaw_rate_radps() / config_.yaw_rate_max_radps;
+    // Yaw rate where the body is actually moving (>= half the cruise speed):
+    // slower, the robot turns in place within the yaw-rate limit (tracker).
+    const double rw = r.trajectory.max_yaw_rate_radps(200, 0.5 * config_.cruise_speed_mps) / config_.yaw_rate_max_radps;
     const double ratio = std::max({rv, ra, rw});
     if (ratio <= 1.0) {
       r.status = BSplineStatus::Ok;

@@ -275,7 +275,8 @@ TEST(BSplineOptimizer, LimitsHoldAfterTimeReallocation) {
   EXPECT_GT(r.trajectory.knot_span_s, r.initial.knot_span_s);
   EXPECT_LE(r.trajectory.max_control_speed_mps(), c.v_max_mps);
   EXPECT_LE(r.trajectory.max_control_acceleration_mps2(), c.a_max_mps2);
-  EXPECT_LE(r.trajectory.max_yaw_rate_radps(), c.yaw_rate_max_radps);
+  EXPECT_LE(r.trajectory.max_yaw_rate_radps(200, 0.5 * c.cruise_speed_mps), c.yaw_rate_max_radps)
+      << "yaw rate where the body moves at >= cruise / 2";
   // Dense samples of the curve itself (convex hull: never above the control-point bounds).
   const BSplineTrajectory& b = r.trajectory;
   for (int k = 0; k <= 500; ++k) {
@@ -286,7 +287,7 @@ TEST(BSplineOptimizer, LimitsHoldAfterTimeReallocation) {
   // The same problem before re-allocation violated a limit.
   const double before = std::max({r.initial.max_control_speed_mps() / c.v_max_mps,
                                   std::sqrt(r.initial.max_control_acceleration_mps2() / c.a_max_mps2),
-                                  r.initial.max_yaw_rate_radps() / c.yaw_rate_max_radps});
+                                  r.initial.max_yaw_rate_radps(200, 0.5 * c.cruise_speed_mps) / c.yaw_rate_max_radps});
   EXPECT_GT(before, 1.0);
 }
 

@@ -9,8 +9,10 @@
 /// Γ directly (TrajectoryTracker::track_path) until the next replan.
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <span>
+#include <vector>
 
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/core/types.hpp"
@@ -41,6 +43,16 @@ struct ContinuousControlConfig {
   double min_pitch_down_deg = -30.0;  ///< camera limits (the pan-tilt head)
   double max_pitch_down_deg = 60.0;
   bool check_body = true;             ///< reject trajectories whose body box hits an occupied voxel
+  /// true: track the time-parametrised trajectory (TrajectoryTracker::track).
+  /// false (default): pursue the optimised curve geometrically at the
+  /// tracker's cruise speed (track_path on the dense curve). Uniform time
+  /// re-allocation slows the whole segment for one sharp corner, and
+  /// replanning from that slow start every 0.5 s compounds it until the
+  /// robot stands still (measured in the closed loop: a knot span of 0.4 s
+  /// stretched to 1.66 s, commanded speed 0), so the timing is left to the
+  /// tracker's clamps (v, a, yaw rate) and the curve keeps the smoothing and
+  /// clearance of the optimisation.
+  bool track_time = false;
   [[nodiscard]] Validation validate() const;
 };
 
@@ -50,6 +62,10 @@ struct ExplorerControlConfig {
   ContinuousControlConfig continuous;
   [[nodiscard]] Validation validate() const { return continuous.validate(); }
 };
+
+/// True when a support-surface point stands on traversable ground (e.g. a
+/// traversable voxel within a few voxels below or above it).
+using SupportCheck = std::function<bool(const Vec3&)>;
 
 /// What the explorer wants this control period.
 enum class ControlIntent : uint8_t { Hold = 0, FollowPath = 1, TurnLeft = 2, TurnRight = 3, LookUp = 4, LookDown = 5 };
@@ -67,6 +83,7 @@ struct ContinuousControlStats {
   int accepted = 0;            ///< optimised, feasible and collision-free
   int rejected_infeasible = 0; ///< status != Ok
   int rejected_collision = 0;  ///< the body box hit an occupied voxel
+  int rejected_support = 0;    ///< the curve left the traversable surface
   double last_optimize_ms = 0;
   double max_optimize_ms = 0;
 };
@@ -87,10 +104,22 @@ class ContinuousController {
 
   /// One control period at `time_s` for a robot at `pose` whose camera is
   /// tilted `pitch_down_rad`. `path_world` is Γ (support-surface points);
-  /// `field` is d(Q) of J_o. Throws InputError for a non-finite pose or time.
+  /// `field` is d(Q) of J_o; `support` (may be null) rejects curves that
+  /// leave the traversable surface (J_o only sees obstacles, not drop-offs
+  /// such as an open stair side). Throws InputError for a non-finite pose or time.
   const ContinuousControlOutput& step(ControlIntent intent, std::span<const Vec3> path_world,
                                       const DistanceField& field, const PlanarPose& pose, double pitch_down_rad,
-                                      double time_s);
+                                      double time_s, const SupportCheck* support = nullptr);
+
+  /// True once when the body has been commanded forward (>= 0.15 m/s) for the
+  /// last 10 periods but moved less than 0.05 m: something the map does not
+  /// hold blocks it. The explorer then runs the execute-review of Sec. V-C
+  /// (v_front marked occupied, replan). Clears the flag.
+  bool take_blocked() {
+    const bool b = blocked_;
+    blocked_ = false;
+    return b;
+  }
 
   [[nodiscard]] const BSplineTrajectory& trajectory() const { return trajectory_; }
   [[nodiscard]] bool has_trajectory() const { return !trajectory_.empty(); }
@@ -100,7 +129,8 @@ class ContinuousController {
   [[nodiscard]] const Config& config() const { return config_; }
 
  private:
-  void replan(std::span<const Vec3> path_world, const DistanceField& field, const PlanarPose& pose, double time_s);
+  void replan(std::span<const Vec3> path_world, const DistanceField& field, const PlanarPose& pose, double time_s,
+              const SupportCheck* support);
 
   Config config_;
   BSplineOptimizer optimizer_;
@@ -111,6 +141,9 @@ class ContinuousController {
   ContinuousControlStats stats_;
   std::optional<double> last_plan_time_s_;
   Vec3 last_path_end_ = Vec3::Zero();
+  std::vector<Vec3> curve_;  ///< the accepted trajectory sampled every ~0.05 m
+  std::vector<Vec3> recent_positions_;  ///< blocked detection: positions of the last forward periods
+  bool blocked_ = false;
 };
 
 }  // namespace travexplorer

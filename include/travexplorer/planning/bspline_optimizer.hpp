@@ -91,7 +91,7 @@ struct BSplineOptimizerConfig {
   int max_control_points = 40;           ///< the knot span grows to keep N + 1 at most this
   double v_max_mps = 1.0;                ///< Go2 (paper)
   double a_max_mps2 = 0.25;              ///< Go2 (paper)
-  double yaw_rate_max_radps = 1.0;       ///< Go2 (paper)
+  double yaw_rate_max_radps = 1.0;       ///< Go2 (paper); checked where the horizontal speed is >= cruise / 2
   double d_min_m = 0.3;                  ///< F_obs(d) = max(d_min^2 - d^2, 0); d is the distance to O_inf
   double lambda_smooth = 1.0;            ///< lambda_s
   double lambda_obstacle = 200.0;        ///< lambda_o

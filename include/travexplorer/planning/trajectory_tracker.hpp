@@ -33,9 +33,9 @@ struct TrajectoryTrackerConfig {
   /// v_y = 0, the forward speed is the world velocity's component along the
   /// heading and zero when the heading error exceeds heading_gate_rad.
   bool holonomic = true;
-  double heading_gate_rad = 0.8;
+  double heading_gate_rad = 0.6;
   double path_speed_mps = 0.5;       ///< path following: cruise speed
-  double path_lookahead_m = 0.5;     ///< path following: carrot distance (arc length)
+  double path_lookahead_m = 0.3;     ///< path following: carrot distance (arc length; longer cuts corners into walls)
   double goal_tolerance_m = 0.15;    ///< stop this close to the end of the path or (past its end) the trajectory
   [[nodiscard]] Validation validate() const;
 };
