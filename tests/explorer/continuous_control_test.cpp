@@ -1,0 +1,132 @@
+// ContinuousController: intents become body-velocity and pitch commands; the
+// optimised curve is accepted on free ground and followed; a curve off the
+// traversable surface or through an obstacle is rejected for the path
+// fallback; a body that does not move under a forward command is reported
+// blocked once.
+#include "travexplorer/explorer/continuous_control.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+namespace travexplorer {
+namespace {
+
+struct Free final : DistanceField {
+  double distance_m(const Vec3&, Vec3* g) const override {
+    if (g != nullptr) g->setZero();
+    return 10.0;
+  }
+};
+
+std::vector<Vec3> straight(double length_m) {
+  std::vector<Vec3> p;
+  for (int i = 0; i * 0.05 <= length_m + 1e-9; ++i) p.emplace_back(0.05 * i, 0, 0);
+  return p;
+}
+
+void move(PlanarPose& pose, const BodyVelocityCommand& c, double dt) {
+  pose.yaw_rad += c.omega_z_radps * dt;
+  pose.position += dt * Vec3(std::cos(pose.yaw_rad) * c.v_x_mps - std::sin(pose.yaw_rad) * c.v_y_mps,
+                             std::sin(pose.yaw_rad) * c.v_x_mps + std::cos(pose.yaw_rad) * c.v_y_mps, 0);
+}
+
+TEST(ContinuousController, DefaultConfigIsValidAndBadFieldsAreNamed) {
+  EXPECT_FALSE(ContinuousControlConfig{}.validate().has_value());
+  ContinuousControlConfig c;
+  c.optimizer.v_max_mps = 0;
+  ASSERT_TRUE(c.validate().has_value());
+  EXPECT_EQ(c.validate()->field, "ContinuousControl.BSplineOptimizer.v_max_mps");
+  EXPECT_THROW(ContinuousController(c, 0.05), ConfigError);
+  c = {};
+  c.replan_period_s = 0;
+  EXPECT_EQ(c.validate()->field, "ContinuousControl.replan_period_s");
+  EXPECT_STREQ(to_string(ExplorerControlMode::Continuous), "continuous");
+}
+
+TEST(ContinuousController, TurnAndTiltIntents) {
+  ContinuousController cc(ContinuousControlConfig{}, 0.05);
+  const Free f;
+  const PlanarPose pose;
+  const auto& l = cc.step(ControlIntent::TurnLeft, {}, f, pose, 0.0, 0.0);
+  EXPECT_DOUBLE_EQ(l.velocity.omega_z_radps, 1.0);
+  EXPECT_DOUBLE_EQ(l.velocity.v_x_mps, 0.0);
+  EXPECT_FALSE(l.pitch_command_rad.has_value());
+  EXPECT_DOUBLE_EQ(cc.step(ControlIntent::TurnRight, {}, f, pose, 0.0, 0.1).velocity.omega_z_radps, -1.0);
+  const auto& d = cc.step(ControlIntent::LookDown, {}, f, pose, 0.0, 0.2);
+  ASSERT_TRUE(d.pitch_command_rad.has_value());
+  EXPECT_NEAR(*d.pitch_command_rad, 30.0 * M_PI / 180.0, 1e-12);
+  const auto& u = cc.step(ControlIntent::LookUp, {}, f, pose, -20.0 * M_PI / 180.0, 0.3);
+  EXPECT_NEAR(*u.pitch_command_rad, -30.0 * M_PI / 180.0, 1e-12) << "clamped to the head's limit";
+  EXPECT_THROW((void)cc.step(ControlIntent::Hold, {}, f, PlanarPose{Vec3(NAN, 0, 0), 0.0}, 0.0, 0.4), InputError);
+}
+
+TEST(ContinuousController, FollowsAnOptimisedCurveOnFreeGround) {
+  ContinuousControlConfig c;
+  c.tracker.holonomic = false;
+  ContinuousController cc(c, 0.05);
+  const Free f;
+  const std::vector<Vec3> path = straight(4.0);
+  const SupportCheck flat = [](const Vec3& p) { return std::abs(p.z()) < 0.3; };
+  PlanarPose pose;
+  for (int k = 0; k < 150; ++k) {
+    const auto& o = cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k, &flat);
+    if (k < 60) EXPECT_TRUE(o.trajectory) << k;  // then Γ's end comes closer than a control spacing
+    EXPECT_LE(o.velocity.v_x_mps, c.tracker.v_max_mps + 1e-9);
+    move(pose, o.velocity, 0.1);
+  }
+  EXPECT_GT(cc.stats().accepted, 10);
+  EXPECT_EQ(cc.stats().rejected_support + cc.stats().rejected_collision, 0);
+  EXPECT_NEAR(pose.position.x(), path.back().x(), c.tracker.goal_tolerance_m + 0.05) << "stops at Γ's end";
+  EXPECT_LT(std::abs(pose.position.y()), 0.05);
+  EXPECT_LT(std::abs(cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 15.0, &flat).velocity.v_x_mps), 0.05);
+}
+
+TEST(ContinuousController, CurvesOffTheSurfaceOrThroughObstaclesFallBackToThePath) {
+  const Free f;
+  const std::vector<Vec3> path = straight(4.0);
+  {
+    ContinuousController cc(ContinuousControlConfig{}, 0.05);
+    const SupportCheck nowhere = [](const Vec3&) { return false; };
+    const auto& o = cc.step(ControlIntent::FollowPath, path, f, PlanarPose{}, 0.0, 0.0, &nowhere);
+    EXPECT_FALSE(o.trajectory);
+    EXPECT_EQ(cc.stats().rejected_support, 1);
+    EXPECT_GE(o.velocity.v_x_mps, 0.0);
+  }
+  {
+    ContinuousController cc(ContinuousControlConfig{}, 0.05);
+    std::vector<VoxelIndex> wall;  // a wall across the path at x = 2 m, body height
+    for (int j = -10; j <= 10; ++j)
+      for (int k = 5; k <= 8; ++k) wall.push_back({40, j, k});
+    VoxelMap map(VoxelMapConfig{});
+    cc.update_obstacles(map.mark_occupied(wall));
+    const auto& o = cc.step(ControlIntent::FollowPath, path, f, PlanarPose{}, 0.0, 0.0);
+    EXPECT_FALSE(o.trajectory);
+    EXPECT_EQ(cc.stats().rejected_collision, 1);
+  }
+}
+
+TEST(ContinuousController, ReportsABlockedBodyOnce) {
+  ContinuousControlConfig c;
+  c.tracker.holonomic = false;
+  ContinuousController cc(c, 0.05);
+  const Free f;
+  const std::vector<Vec3> path = straight(4.0);
+  PlanarPose pose;
+  int blocked = 0, k = 0;
+  for (; k < 40; ++k) {  // accelerate
+    move(pose, cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k).velocity, 0.1);
+    blocked += cc.take_blocked();
+  }
+  EXPECT_EQ(blocked, 0) << "moving";
+  for (; k < 52; ++k) {  // the body stops moving under forward commands
+    (void)cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k);
+    blocked += cc.take_blocked();
+  }
+  EXPECT_EQ(blocked, 1);
+  EXPECT_FALSE(cc.take_blocked()) << "taken once";
+}
+
+}  // namespace
+}  // namespace travexplorer
