@@ -16,7 +16,8 @@ foreach(name safety dds)
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 60)
 endforeach()
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-simbridge)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-simbridge
+   AND TARGET travexplorer-simdata)
   add_executable(test_go2_ros ros_tests.cpp)
   # C++17 like ros_port.cpp: ROS 1 message headers do not compile as C++20.
   set_target_properties(test_go2_ros PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
@@ -25,8 +26,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-
   target_compile_definitions(test_go2_ros PRIVATE
     TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GO2_NODE_EXE="$<TARGET_FILE:travexplorer-go2>"
-    GO2_BRIDGE_EXE="$<TARGET_FILE:travexplorer-go2-simbridge>")
-  add_dependencies(test_go2_ros travexplorer-go2 travexplorer-go2-simbridge)
+    GO2_BRIDGE_EXE="$<TARGET_FILE:travexplorer-go2-simbridge>"
+    GO2_SIMDATA_EXE="$<TARGET_FILE:travexplorer-simdata>"
+    GO2_TEST_SET_DIR="${CMAKE_CURRENT_BINARY_DIR}/go2_set")
+  add_dependencies(test_go2_ros travexplorer-go2 travexplorer-go2-simbridge travexplorer-simdata)
   set_target_properties(test_go2_ros PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   gtest_discover_tests(test_go2_ros DISCOVERY_MODE PRE_TEST
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

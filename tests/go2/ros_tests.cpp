@@ -46,11 +46,15 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 double now_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
-// The closed-loop episode: bundled default set, a cross-floor episode
-// (chosen because the explorer solves it in few steps; see docs/go2.md).
-#ifndef GO2_TEST_EPISODE
-#define GO2_TEST_EPISODE "0"
-#endif
+// The closed-loop episode: a set of generated two-floor buildings made by
+// travexplorer-simdata on first use (deterministic), all episodes
+// cross-floor; episode 4 (gen-0019, target one floor down) is one the
+// explorer solves in about 100 steps with perfect perception, so the run fits
+// CI's wall time (docs/go2.md).
+constexpr const char* kTestEpisode = "4";
+const std::vector<std::string> kSimdataArgs{"--seed", "3", "--buildings", "8,19,3", "--floors", "2",
+                                            "--episodes-per-building", "4", "--cross-floor-fraction", "1.0",
+                                            "--min-geodesic", "3", "--max-geodesic", "12", "--force"};
 
 int free_port() {
   const int s = socket(AF_INET, SOCK_STREAM, 0);
@@ -106,7 +110,7 @@ class Child {
   void stop() {
     if (pid_ <= 0 || exited_) return;
     kill(-pid_, SIGINT);
-    if (!wait_exit(5.0)) {
+    if (!wait_exit(3.0)) {
       kill(-pid_, SIGKILL);
       wait_exit(5.0);
     }
@@ -209,15 +213,30 @@ struct Observer {
 
 bool moving(const Observer::Cmd& c) { return std::abs(c.vx) > 1e-6 || std::abs(c.vy) > 1e-6 || std::abs(c.wz) > 1e-6; }
 
+/// The generated test set (made once per build tree).
+std::string test_episodes() {
+  const fs::path dir = GO2_TEST_SET_DIR;
+  const fs::path file = dir / "episodes.json.gz";
+  if (!fs::exists(file)) {
+    std::vector<std::string> args{GO2_SIMDATA_EXE, "--out", dir.string()};
+    args.insert(args.end(), kSimdataArgs.begin(), kSimdataArgs.end());
+    Child gen(args, (g_dir / "simdata.log").string());
+    const auto code = gen.wait_exit(300.0);
+    if (!code || *code != 0) return "";
+  }
+  return file.string();
+}
+
 std::vector<std::string> bridge_args(const std::string& episode) {
-  return {GO2_BRIDGE_EXE, "--episode", episode, "--width", "320", "--height", "240"};
+  const std::string episodes = test_episodes();
+  return {GO2_BRIDGE_EXE, "--episodes", episodes, "--episode", episode, "--width", "320", "--height", "240"};
 }
 
 // The tests' runner settings: the bridge's 320x240 camera, higher limits
 // than the robot's defaults so one episode fits CI's wall-time budget.
 constexpr const char* kFastLimits =
-    "limits: {v_max_mps: 1.0, a_max_mps2: 2.0, yaw_rate_max_radps: 2.0}\n"
-    "safety: {mission_timeout_s: 160.0}\n";
+    "limits: {v_max_mps: 1.0, a_max_mps2: 4.0, yaw_rate_max_radps: 3.0}\n"
+    "safety: {mission_timeout_s: 150.0}\n";
 
 std::string wait_category(Observer& obs, double timeout_s) {
   const double t0 = now_s();
@@ -230,7 +249,7 @@ std::string wait_category(Observer& obs, double timeout_s) {
 
 TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
   Observer obs;
-  Child bridge(bridge_args(GO2_TEST_EPISODE), (g_dir / "bridge.log").string());
+  Child bridge(bridge_args(kTestEpisode), (g_dir / "bridge.log").string());
   const std::string category = wait_category(obs, 60.0);
   ASSERT_FALSE(category.empty()) << "bridge did not start; see " << (g_dir / "bridge.log");
   const auto gt0 = *obs.gt();
@@ -248,7 +267,7 @@ TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
   const auto gt = *obs.gt();
   EXPECT_EQ(gt.at("floor").get<int>(), gt.at("goal_floor").get<int>()) << gt.dump();
   ASSERT_FALSE(gt.at("distance_to_goal_m").is_null()) << gt.dump();
-  EXPECT_LE(gt.at("distance_to_goal_m").get<double>(), 1.0) << gt.dump();  // stopped near the target
+  EXPECT_LE(gt.at("distance_to_goal_m").get<double>(), 0.5) << gt.dump();  // stopped near the target
   EXPECT_LT(wall_s, 180.0);
   {
     std::lock_guard lock(obs.mutex);
@@ -256,8 +275,8 @@ TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
     double prev_v = 0;
     for (const auto& c : obs.cmds) {
       EXPECT_LE(std::hypot(c.vx, c.vy), 1.0 + 1e-9);
-      EXPECT_LE(std::abs(c.wz), 2.0 + 1e-9);
-      EXPECT_LE(std::abs(c.vx) - std::abs(prev_v), 2.0 * 0.1 + 1e-6);  // a_max over one period
+      EXPECT_LE(std::abs(c.wz), 3.0 + 1e-9);
+      EXPECT_LE(std::abs(c.vx) - std::abs(prev_v), 4.0 * 0.1 + 1e-6);  // a_max over one period
       prev_v = c.vx;
     }
     EXPECT_FALSE(moving(obs.cmds.back())) << "the last command must be a stop";
@@ -277,7 +296,7 @@ TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
 TEST(Go2Ros, WatchdogStopsOnMissingOdometryAndResumes) {
   Observer obs;
   ros::Publisher pause = obs.nh.advertise<std_msgs::Bool>("/sim/pause_odometry", 10, true);
-  Child bridge(bridge_args(GO2_TEST_EPISODE), (g_dir / "bridge.log").string());
+  Child bridge(bridge_args(kTestEpisode), (g_dir / "bridge.log").string());
   const std::string category = wait_category(obs, 60.0);
   ASSERT_FALSE(category.empty());
   const std::string cfg = write_config("watchdog.yaml", kFastLimits);
