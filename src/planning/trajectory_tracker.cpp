@@ -55,6 +55,11 @@ BodyVelocityCommand TrajectoryTracker::command(const Vec3& v_world, double headi
   if (!config_.holonomic) {
     vx = std::abs(heading_error) > config_.heading_gate_rad ? 0.0 : std::max(0.0, vx);
     vy = 0.0;
+    // Pure-pursuit arc to the heading reference at the carrot distance:
+    // curvature 2 sin(err) / L; at the yaw-rate limit the speed must not exceed
+    // omega_max / curvature, or the body swings wide (into a wall at a corner).
+    const double kappa = 2.0 * std::abs(std::sin(heading_error)) / config_.path_lookahead_m;
+    if (kappa > 1e-9) vx = std::min(vx, config_.yaw_rate_max_radps / kappa);
   }
   // Velocity limit.
   const double speed = std::hypot(vx, vy);
