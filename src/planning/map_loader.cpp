@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstring>
+#include <limits>
+#include <optional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -18,6 +21,19 @@ std::string lower(std::string s) {
 }
 
 [[noreturn]] void fail(const std::filesystem::path& p, const std::string& what) { throw InputError(p.string() + ": " + what); }
+
+/// Coordinates beyond this (metres) are rejected: voxel indices must fit in int32.
+constexpr double kMaxCoordinateM = 1.0e5;
+/// Upper bound of a reserve() from a count in a file header (the file may lie).
+constexpr size_t kMaxReserve = size_t(1) << 20;
+
+/// A point from a file's double coordinates, or nullopt when one is not finite
+/// or does not fit in a float.
+std::optional<Vec3f> to_point(const double xyz[3]) {
+  for (int a = 0; a < 3; ++a)
+    if (!std::isfinite(xyz[a]) || std::abs(xyz[a]) > double(std::numeric_limits<float>::max())) return std::nullopt;
+  return Vec3f(float(xyz[0]), float(xyz[1]), float(xyz[2]));
+}
 
 std::vector<std::string> split(const std::string& line) {
   std::istringstream in(line);
@@ -101,7 +117,7 @@ std::vector<Vec3f> load_ply(const std::filesystem::path& path, std::ifstream& in
         if (e.props[size_t(k)].type != "float" && e.props[size_t(k)].type != "double" &&
             e.props[size_t(k)].type != "float32" && e.props[size_t(k)].type != "float64")
           fail(path, "vertex: expected x, y, z of type float or double (got " + e.props[size_t(k)].type + ")");
-      points.reserve(e.count);
+      points.reserve(std::min(e.count, kMaxReserve));
     }
     if (!vertex && (has_list && !ascii)) {
       if (points.empty() && !elements.empty())
@@ -139,8 +155,8 @@ std::vector<Vec3f> load_ply(const std::filesystem::path& path, std::ifstream& in
           }
         }
       }
-      if (vertex && std::isfinite(xyz[0]) && std::isfinite(xyz[1]) && std::isfinite(xyz[2]))
-        points.push_back(Vec3f(float(xyz[0]), float(xyz[1]), float(xyz[2])));
+      if (!vertex) continue;
+      if (const auto p = to_point(xyz)) points.push_back(*p);
     }
     if (vertex) break;
   }
@@ -206,8 +222,14 @@ std::vector<Vec3f> load_pcd(const std::filesystem::path& path, std::ifstream& in
   for (int k : {ix, iy, iz})
     if (types[size_t(k)] != "F" || (sizes[size_t(k)] != 4 && sizes[size_t(k)] != 8) || counts[size_t(k)] != 1)
       fail(path, "field " + fields[size_t(k)] + ": expected TYPE F with SIZE 4 or 8 and COUNT 1");
+  for (size_t k = 0; k < fields.size(); ++k) {
+    if (sizes[k] != 1 && sizes[k] != 2 && sizes[k] != 4 && sizes[k] != 8)
+      fail(path, "SIZE: field " + fields[k] + ": expected 1, 2, 4 or 8 (got " + std::to_string(sizes[k]) + ")");
+    if (counts[k] < 1 || counts[k] > (1 << 16))
+      fail(path, "COUNT: field " + fields[k] + ": expected 1..65536 (got " + std::to_string(counts[k]) + ")");
+  }
   std::vector<Vec3f> out;
-  out.reserve(points);
+  out.reserve(std::min(points, kMaxReserve));
   if (data == "ascii") {
     size_t values = 0;
     for (int c : counts) values += size_t(c);
@@ -218,8 +240,8 @@ std::vector<Vec3f> load_pcd(const std::filesystem::path& path, std::ifstream& in
       const auto t = split(line);
       if (t.size() < values) fail(path, "point " + std::to_string(i) + ": expected " + std::to_string(values) + " values");
       try {
-        const Vec3f p(std::stof(t[col[size_t(ix)]]), std::stof(t[col[size_t(iy)]]), std::stof(t[col[size_t(iz)]]));
-        if (p.allFinite()) out.push_back(p);
+        const double xyz[3] = {std::stod(t[col[size_t(ix)]]), std::stod(t[col[size_t(iy)]]), std::stod(t[col[size_t(iz)]])};
+        if (const auto p = to_point(xyz)) out.push_back(*p);
       } catch (...) {
         fail(path, "point " + std::to_string(i) + ": expected numbers for x y z");
       }
@@ -245,8 +267,7 @@ std::vector<Vec3f> load_pcd(const std::filesystem::path& path, std::ifstream& in
           std::memcpy(&xyz[a++], row.data() + off[size_t(k)], 8);
         }
       }
-      const Vec3f p{float(xyz[0]), float(xyz[1]), float(xyz[2])};
-      if (p.allFinite()) out.push_back(p);
+      if (const auto p = to_point(xyz)) out.push_back(*p);
     }
   }
   return out;
@@ -271,7 +292,14 @@ VoxelMap load_map(const std::filesystem::path& path, const VoxelMapConfig& confi
   VoxelMap map(config);
   std::vector<VoxelIndex> voxels;
   voxels.reserve(points.size());
-  for (const Vec3f& p : points) voxels.push_back(map.geometry().index_of(p));
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Vec3f& p = points[i];
+    if (!(p.cwiseAbs().maxCoeff() <= kMaxCoordinateM))
+      fail(path, "point " + std::to_string(i) + " (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
+                     std::to_string(p.z()) + "): expected coordinates within +-" + std::to_string(int(kMaxCoordinateM)) +
+                     " m");
+    voxels.push_back(map.geometry().index_of(p));
+  }
   std::sort(voxels.begin(), voxels.end());
   voxels.erase(std::unique(voxels.begin(), voxels.end()), voxels.end());
   map.mark_occupied(voxels);
