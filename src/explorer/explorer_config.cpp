@@ -276,16 +276,22 @@ ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::st
       fail(source_name, mn["name"], "method.name", e.what());
     }
   }
+  // A key that is not a scalar ("? [a, b]") has no name: reject it rather
+  // than let yaml-cpp's conversion exception escape.
+  auto key_of = [&](const YAML::Node& key, const std::string& where) {
+    if (!key.IsScalar()) fail(source_name, key, where, "expected a plain key");
+    return key.Scalar();
+  };
   for (const auto& section : root) {
-    const std::string sname = section.first.as<std::string>();
+    const std::string sname = key_of(section.first, "");
     if (!section.second.IsMap()) fail(source_name, section.second, sname, "expected a mapping of keys");
     for (const auto& kv : section.second) {
-      const std::string key = kv.first.as<std::string>();
+      const std::string key = key_of(kv.first, sname);
       std::string path = sname + "." + key;
       // tour.atsp is a nested mapping.
       if (kv.second.IsMap() && path == "tour.atsp") {
         for (const auto& a : kv.second) {
-          const std::string apath = path + "." + a.first.as<std::string>();
+          const std::string apath = path + "." + key_of(a.first, path);
           auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.path == apath; });
           if (it == fields.end()) fail(source_name, a.first, apath, "unknown key");
           read_field(source_name, apath, a.second, it->ref);
