@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <map>
@@ -34,8 +35,17 @@ constexpr const char* kRunJson = "run.json";
 /// run.json keys that must agree for --resume and merge (merge ignores "shard").
 const std::vector<std::string>& identity_keys() {
   static const std::vector<std::string> keys{"method",     "ablations", "perception",    "seed",       "max_steps",
-                                             "success_distance_m", "realtime", "shard", "episodes_hash", "config_hash"};
+                                             "success_distance_m", "realtime", "shard", "episodes_hash", "config_hash",
+                                             "control",    "max_time_s"};
   return keys;
+}
+
+/// A run.json identity value; directories written before --control existed
+/// were discrete runs without a time budget.
+nlohmann::json identity_value(const nlohmann::json& run, const std::string& key) {
+  if (run.contains(key)) return run[key];
+  if (key == "control") return "discrete";
+  return nlohmann::json();
 }
 
 std::atomic<int> g_interrupts{0};
@@ -211,6 +221,8 @@ RunDescription description_from_run_json(const nlohmann::json& run, size_t expec
   d.episodes_hash = run.value("episodes_hash", "");
   d.config_hash = run.value("config_hash", "");
   d.episodes_expected = expected;
+  d.control = run.value("control", "discrete");
+  d.max_time_s = run.value("max_time_s", 300.0);
   return d;
 }
 
@@ -267,6 +279,11 @@ RunReport run_benchmark(const RunOptions& opt) {
 
   if (opt.jobs < 0) throw InputError("--jobs: must be >= 1 (got " + std::to_string(opt.jobs) + ")");
   if (opt.max_steps < 1) throw InputError("--max-steps: must be >= 1 (got " + std::to_string(opt.max_steps) + ")");
+  if (opt.control != "discrete" && opt.control != "continuous")
+    throw InputError("--control: expected discrete or continuous (got \"" + opt.control + "\")");
+  const bool continuous = opt.control == "continuous";
+  if (!(opt.max_time_s > 0) || !std::isfinite(opt.max_time_s))
+    throw InputError("--max-time-s: must be a time > 0 (got " + std::to_string(opt.max_time_s) + ")");
   const PerceptionPreset perception = parse_perception(opt.perception);
   const auto methods = to_strings(explorer_methods());
   if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
@@ -284,6 +301,15 @@ RunReport run_benchmark(const RunOptions& opt) {
   apply_method(config, opt.method);
   for (const std::string& a : ablations) apply_ablation(config, a);
   if (!opt.realtime) config.tour.atsp.time_limit_s = 1.0e6;  // trials bound the solver, not the clock
+  config.control.mode = continuous ? ExplorerControlMode::Continuous : ExplorerControlMode::Discrete;
+  // The simulator's agent moves forward and turns (Agent::step_velocity has no v_y).
+  if (continuous) config.control.continuous.tracker.holonomic = false;
+  // The step cap: discrete --max-steps; continuous the time budget unless --max-steps is given.
+  const sim::AgentConfig default_agent;
+  const int max_steps =
+      continuous && !opt.max_steps_given
+          ? int(std::floor(opt.max_time_s / default_agent.control_period_s + 1e-6))
+          : opt.max_steps;
   if (Validation issue = config.validate())
     throw InputError((opt.config_path.empty() ? std::string("explorer config") : opt.config_path) + ": " +
                      issue->what());
@@ -320,7 +346,13 @@ RunReport run_benchmark(const RunOptions& opt) {
   }
 
   // Ground-truth settings recorded by the generator (NavGraph resolution, agent body).
-  const sim::SceneCacheConfig cache_config = sim::scene_cache_config(dataset, scenes_dir.string());
+  const sim::SceneCacheConfig cache_config = [&] {
+    try {
+      return sim::scene_cache_config(dataset, scenes_dir.string());
+    } catch (const InputError& e) {  // the record names the key, not the file it came from
+      throw InputError(episodes_path.string() + ": " + e.what());
+    }
+  }();
 
   // Episode selection: shard, then limit.
   std::vector<int64_t> selected;
@@ -329,7 +361,9 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (opt.limit >= 0 && size_t(opt.limit) < selected.size()) selected.resize(size_t(opt.limit));
 
   // ---- Output directory. ----
-  const fs::path out = opt.out_dir.empty() ? default_out_dir(label, opt.perception) : fs::path(opt.out_dir);
+  const fs::path out = opt.out_dir.empty()
+                           ? default_out_dir(continuous ? label + "-continuous" : label, opt.perception)
+                           : fs::path(opt.out_dir);
   fs::create_directories(out, ec);
   if (!fs::is_directory(out, ec)) throw InputError(out.string() + ": --out: cannot create the output directory");
   if (::access(out.c_str(), W_OK) != 0) throw InputError(out.string() + ": --out: directory is not writable");
@@ -346,13 +380,15 @@ RunReport run_benchmark(const RunOptions& opt) {
   run["method_label"] = label;
   run["perception"] = opt.perception;
   run["seed"] = opt.seed;
-  run["max_steps"] = opt.max_steps;
+  run["max_steps"] = max_steps;
   run["success_distance_m"] = sim::MetricsConfig{}.success_distance_m;
   run["realtime"] = opt.realtime;
   run["shard"] = std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count);
   run["episodes_total"] = dataset.episodes.size();
   run["episodes_selected"] = selected.size();
   run["limit"] = opt.limit;
+  run["control"] = opt.control;
+  if (continuous) run["max_time_s"] = opt.max_time_s;
 
   const bool has_results = fs::exists(out / kResults, ec) || fs::exists(out / kJournal, ec);
   if (has_results && !opt.resume && !opt.force)
@@ -362,8 +398,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (opt.resume && fs::exists(out / kRunJson, ec)) {
     const nlohmann::json before = read_json_file(out / kRunJson);
     for (const std::string& key : identity_keys()) {
-      const nlohmann::json was = before.contains(key) ? before[key] : nlohmann::json();
-      const nlohmann::json now = nlohmann::json::parse(run[key].dump());
+      const nlohmann::json was = identity_value(before, key);
+      const nlohmann::json now = identity_value(nlohmann::json::parse(run.dump()), key);
       if (was != now)
         throw InputError((out / kRunJson).string() + ": " + key + ": the run in this directory used " + was.dump() +
                          ", this one " + now.dump() + "; --resume needs the same parameters (or use another --out)");
@@ -433,7 +469,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   settings.method_label = label;
   settings.perception = perception;
   settings.seed = opt.seed;
-  settings.metrics.max_steps = opt.max_steps;
+  settings.metrics.max_steps = max_steps;
+  settings.max_time_s = opt.max_time_s;
   settings.pictures = opt.pictures;
   settings.video = opt.video;
   settings.out_dir = out;
@@ -512,6 +549,8 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
   std::map<std::string, EpisodeTiming> timings;
   size_t expected = 0;
   std::set<std::string> shards;
+  std::set<int> shard_indices;
+  int merge_count = 1;
   for (const fs::path& dir : dirs) {
     const nlohmann::json run = read_json_file(dir / kRunJson);
     if (first_run.is_null()) {
@@ -519,15 +558,29 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
     } else {
       for (const std::string& key : identity_keys()) {
         if (key == "shard") continue;
-        if (run.value(key, nlohmann::json()) != first_run.value(key, nlohmann::json()))
+        if (identity_value(run, key) != identity_value(first_run, key))
           throw InputError((dir / kRunJson).string() + ": " + key + ": differs from " +
-                           (dirs.front() / kRunJson).string() + " (" + run.value(key, nlohmann::json()).dump() +
-                           " vs " + first_run.value(key, nlohmann::json()).dump() + "); only shards of one run merge");
+                           (dirs.front() / kRunJson).string() + " (" + identity_value(run, key).dump() + " vs " +
+                           identity_value(first_run, key).dump() + "); only shards of one run merge");
       }
     }
     const std::string shard = run.value("shard", "0/1");
+    int shard_index = 0, shard_count = 1;
+    try {
+      parse_shard(shard, shard_index, shard_count);
+    } catch (const InputError&) {
+      throw InputError((dir / kRunJson).string() + ": shard: expected K/N with 0 <= K < N (got \"" + shard + "\")");
+    }
+    if (shards.empty()) {
+      merge_count = shard_count;
+    } else if (shard_count != merge_count) {
+      throw InputError((dir / kRunJson).string() + ": shard: " + shard + " is a shard of " +
+                       std::to_string(shard_count) + ", " + (dirs.front() / kRunJson).string() + " one of " +
+                       std::to_string(merge_count) + "; only the shards of one --shard K/N split merge");
+    }
     if (!shards.insert(shard).second)
       throw InputError((dir / kRunJson).string() + ": shard: " + shard + " given twice");
+    shard_indices.insert(shard_index);
     expected += run.value("episodes_selected", size_t(0));
     for (const EpisodeRecord& r : read_results(dir / kResults)) {
       const std::string line = to_json_line(r);
@@ -536,6 +589,19 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
         throw InputError((dir / kResults).string() + ": episode " + r.episode_id + " disagrees with another directory");
     }
     for (auto& [id, t] : read_timings(dir / kTimings)) timings[id] = t;
+  }
+  // Every shard of the split, exactly once (duplicates were refused above).
+  if (int(shard_indices.size()) != merge_count) {
+    std::string missing;
+    int n_missing = 0;
+    for (int k = 0; k < merge_count; ++k)
+      if (!shard_indices.count(k)) {
+        missing += (n_missing++ ? ", " : "") + std::to_string(k) + "/" + std::to_string(merge_count);
+      }
+    throw InputError("merge: incomplete: shard" + std::string(n_missing > 1 ? "s " : " ") + missing + " missing (" +
+                     std::to_string(shard_indices.size()) + " of " + std::to_string(merge_count) +
+                     " shards given); merge needs every shard K/" + std::to_string(merge_count) +
+                     ", K = 0.." + std::to_string(merge_count - 1));
   }
   std::error_code ec;
   fs::create_directories(out_dir, ec);

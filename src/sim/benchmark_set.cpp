@@ -370,22 +370,35 @@ SceneCacheConfig scene_cache_config(const ObjectNavDataset& dataset, const std::
   cfg.scenes_dir = scenes_dir;
   if (dataset.generator_json.empty()) return cfg;
   const std::string where = "travexplorer_generator";
+  // Typed reads: a wrong type, a non-finite number or a non-integer level
+  // count is an InputError naming the key (nlohmann's value() would cast a
+  // float to int, undefined behaviour for a huge value).
+  auto number = [&](const json& obj, const std::string& key, double fallback) {
+    if (!obj.is_object() || !obj.contains(key)) return fallback;
+    const json& v = obj.at(key);
+    if (!v.is_number() || !std::isfinite(v.get<double>()))
+      throw InputError("", 0, where + "." + key, "expected a finite number (got " + v.dump() + ")");
+    return v.get<double>();
+  };
   try {
     const json gen = json::parse(dataset.generator_json);
     if (gen.contains("nav_graph")) {
       const json& ng = gen.at("nav_graph");
-      cfg.nav_graph.resolution_m = ng.value("resolution_m", cfg.nav_graph.resolution_m);
-      cfg.nav_graph.max_levels = ng.value("max_levels", cfg.nav_graph.max_levels);
-      cfg.nav_graph.slope_window_m = ng.value("slope_window_m", cfg.nav_graph.slope_window_m);
+      cfg.nav_graph.resolution_m = number(ng, "resolution_m", cfg.nav_graph.resolution_m);
+      const double levels = number(ng, "max_levels", cfg.nav_graph.max_levels);
+      if (levels != std::floor(levels) || std::abs(levels) > 1e6)
+        throw InputError("", 0, where + ".max_levels", "expected an integer (got " + ng.at("max_levels").dump() + ")");
+      cfg.nav_graph.max_levels = int(levels);
+      cfg.nav_graph.slope_window_m = number(ng, "slope_window_m", cfg.nav_graph.slope_window_m);
     }
     if (gen.contains("agent")) {
       const json& ag = gen.at("agent");
-      cfg.agent.radius_m = ag.value("radius_m", cfg.agent.radius_m);
-      cfg.agent.height_m = ag.value("height_m", cfg.agent.height_m);
-      cfg.agent.max_climb_m = ag.value("max_climb_m", cfg.agent.max_climb_m);
-      cfg.agent.max_slope_deg = ag.value("max_slope_deg", cfg.agent.max_slope_deg);
+      cfg.agent.radius_m = number(ag, "radius_m", cfg.agent.radius_m);
+      cfg.agent.height_m = number(ag, "height_m", cfg.agent.height_m);
+      cfg.agent.max_climb_m = number(ag, "max_climb_m", cfg.agent.max_climb_m);
+      cfg.agent.max_slope_deg = number(ag, "max_slope_deg", cfg.agent.max_slope_deg);
     }
-    if (gen.contains("building")) cfg.import.floor_to_floor_m = gen.at("building").value("floor_to_floor_m", 3.0);
+    if (gen.contains("building")) cfg.import.floor_to_floor_m = number(gen.at("building"), "floor_to_floor_m", 3.0);
   } catch (const json::exception& ex) {
     throw InputError("", 0, where, std::string("malformed generator record: ") + ex.what());
   }

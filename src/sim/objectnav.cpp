@@ -7,10 +7,12 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <set>
 #include <sstream>
+#include <type_traits>
 
 #include "travexplorer/sim/rng.hpp"
 
@@ -361,16 +363,48 @@ json to_json(const ObjectNavDataset& ds) {
   return root;
 }
 
+/// True when `v` is an integer JSON number within T's range (nlohmann
+/// converts with a plain cast, so a float or an out-of-range integer would be
+/// undefined behaviour or a silently wrapped value).
+template <typename T>
+bool integer_fits(const json& v) {
+  if (v.is_number_unsigned()) return v.get<uint64_t>() <= uint64_t(std::numeric_limits<T>::max());
+  if (!v.is_number_integer()) return false;
+  const int64_t x = v.get<int64_t>();
+  if (x < 0) return std::is_signed_v<T> && x >= int64_t(std::numeric_limits<T>::min());
+  return uint64_t(x) <= uint64_t(std::numeric_limits<T>::max());
+}
+
 /// Reads field `name` of `j` as T; throws InputError naming file and field path.
+/// Integers must be integer numbers in T's range, doubles finite.
 template <typename T>
 T field(const json& j, const std::string& name, const std::string& file, const std::string& where) {
   if (!j.is_object() || !j.contains(name))
     throw InputError(file, 0, where + "." + name, "missing field");
+  const json& v = j.at(name);
+  auto bad = [&](const std::string& what) { return InputError(file, 0, where + "." + name, what + " (got " + v.dump() + ")"); };
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    if (!integer_fits<T>(v))
+      throw bad("expected an integer in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
+                std::to_string(std::numeric_limits<T>::max()) + "]");
+  } else if constexpr (std::is_same_v<T, std::map<std::string, int>>) {
+    if (v.is_object())
+      for (const auto& [key, x] : v.items())
+        if (!integer_fits<int>(x)) throw bad("expected an integer id for '" + key + "'");
+  }
+  T out;
   try {
-    return j.at(name).get<T>();
+    out = v.get<T>();
   } catch (const json::exception& ex) {
     throw InputError(file, 0, where + "." + name, std::string("wrong type: ") + ex.what());
   }
+  if constexpr (std::is_floating_point_v<T>) {
+    if (!std::isfinite(out)) throw bad("expected a finite number");
+  } else if constexpr (std::is_same_v<T, std::array<double, 3>> || std::is_same_v<T, std::array<double, 4>>) {
+    for (double x : out)
+      if (!std::isfinite(x)) throw bad("expected finite numbers");
+  }
+  return out;
 }
 
 std::string read_file(const std::string& path) {
@@ -429,7 +463,7 @@ ObjectNavDataset read_objectnav_dataset(const std::string& path) {
   json root;
   try {
     root = json::parse(text);
-  } catch (const json::parse_error& ex) {
+  } catch (const json::exception& ex) {  // parse_error, and out_of_range for a number overflow (1e999)
     throw InputError(path, 0, "", std::string("malformed JSON: ") + ex.what());
   }
   if (!root.is_object()) throw InputError(path, 0, "", "top level must be an object");
