@@ -72,7 +72,9 @@ int main(int argc, char** argv) {
   app.add_option("--width", width)->capture_default_str();
   app.add_option("--height", height)->capture_default_str();
   app.add_option("--hfov-deg", hfov_deg)->capture_default_str();
-  app.add_option("--rate", rate_hz, "Camera and control rate (Hz)")->capture_default_str();
+  app.add_option("--rate", rate_hz, "Camera and control rate (Hz); step_velocity integrates 1/rate")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 100.0));
   app.add_option("--odom-rate", odom_rate_hz, "Odometry and TF rate (Hz)")->capture_default_str();
   app.add_option("--head-rate", head_rate_radps, "Pan-tilt speed (rad/s)")->capture_default_str();
   app.add_option("--cmd-timeout", cmd_timeout_s, "A /cmd_vel older than this is treated as zero (s)")
@@ -90,7 +92,9 @@ int main(int argc, char** argv) {
     sim::SceneCache cache(&dataset, sim::scene_cache_config(dataset, scenes_dir));
     const sim::LoadedScene& scene = cache.get(ep->scene_id);
     const sim::GoalDistanceField& field = scene.goal_field(ep->object_category);
-    sim::Agent agent(*scene.tracer, cache.config().agent);
+    sim::AgentConfig agent_cfg = cache.config().agent;
+    agent_cfg.control_period_s = 1.0 / rate_hz;  // step_velocity integrates one bridge period
+    sim::Agent agent(*scene.tracer, agent_cfg);
     agent.reset(ep->start_position, ep->start_yaw_rad, 0.0);
     sim::RgbdCameraConfig cam_cfg;
     cam_cfg.width_px = width;

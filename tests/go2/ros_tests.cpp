@@ -232,8 +232,9 @@ std::vector<std::string> bridge_args(const std::string& episode) {
   return {GO2_BRIDGE_EXE, "--episodes", episodes, "--episode", episode, "--width", "320", "--height", "240"};
 }
 
-// The tests' runner settings: the bridge's 320x240 camera, higher limits
-// than the robot's defaults so one episode fits CI's wall-time budget.
+// The tests' runner settings: the bridge's 320x240 camera at 10 Hz, higher
+// limits than the robot's defaults (0.25 m/s^2, 1 rad/s), so one episode
+// fits CI's wall-time budget.
 constexpr const char* kFastLimits =
     "limits: {v_max_mps: 1.0, a_max_mps2: 4.0, yaw_rate_max_radps: 3.0}\n"
     "safety: {mission_timeout_s: 150.0}\n";
