@@ -31,8 +31,14 @@ function(travexplorer_add_fuzzer name)
       COMMAND ${target} -max_total_time=${TRAVEXPLORER_FUZZ_SECONDS} -timeout=20 -rss_limit_mb=2048
               -print_final_stats=1 -artifact_prefix=${artifacts}/
               ${work} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
+    # fuzz_scene runs without leak detection: Debian's assimp 5.2 leaks on
+    # some malformed files (inside libassimp, see docs/reliability.md).
+    set(leaks 1)
+    if(name STREQUAL "scene")
+      set(leaks 0)
+    endif()
     set_tests_properties(${target} PROPERTIES LABELS fuzz TIMEOUT 120
-      ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+      ENVIRONMENT "ASAN_OPTIONS=detect_leaks=${leaks};UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
   endif()
 endfunction()
 
