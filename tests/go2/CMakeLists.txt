@@ -13,7 +13,7 @@ foreach(name safety dds)
   target_compile_definitions(test_go2_${name} PRIVATE TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(test_go2_${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   gtest_discover_tests(test_go2_${name} DISCOVERY_MODE PRE_TEST
-                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 60)
+                       TEST_PREFIX "go2." WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 60)
 endforeach()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-simbridge
@@ -32,5 +32,5 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-
   add_dependencies(test_go2_ros travexplorer-go2 travexplorer-go2-simbridge travexplorer-simdata)
   set_target_properties(test_go2_ros PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
   gtest_discover_tests(test_go2_ros DISCOVERY_MODE PRE_TEST
-                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
+                       TEST_PREFIX "go2." WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
