@@ -139,11 +139,17 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
 
   EpisodeOutcome outcome;
   EpisodeTiming& timing = outcome.timing;
-  timing.step_ms.reserve(size_t(settings.metrics.max_steps));
+  timing.step_ms.reserve(size_t(std::min(settings.metrics.max_steps, 4096)));
   sim::RgbdFrame frame;
   sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
   ExplorerStopReason stop_reason = ExplorerStopReason::None;
-  for (int step = 0; step < settings.metrics.max_steps; ++step) {
+  const bool continuous = settings.explorer.control.mode == ExplorerControlMode::Continuous;
+  const double period_s = agent_config.control_period_s;
+  int max_steps = settings.metrics.max_steps;
+  // T_timeout in control periods (a tolerance so 300 s / 0.1 s is 3000, not 2999).
+  if (continuous) max_steps = std::min(max_steps, int(std::floor(settings.max_time_s / period_s + 1e-6)));
+  int periods = 0;
+  for (int step = 0; step < max_steps; ++step) {
     if (cancel && cancel->load(std::memory_order_relaxed)) {
       outcome.cancelled = true;
       return outcome;
@@ -178,7 +184,18 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
       video->add(compose_video_frame(frame.rgb.data(), frame.width, frame.height, panel, status));
     }
 
-    agent.step(sim::to_sim_action(out.action));
+    periods = step + 1;
+    if (continuous) {
+      // One control period: the head's pitch target, then the body velocity
+      // (the agent has no lateral motion; v_y is zero with holonomic = false).
+      if (out.pitch_command_rad) agent.command_pitch(*out.pitch_command_rad);
+      if (out.action != ExplorerAction::Stop) {
+        const VelocityCommand v = out.velocity.value_or(VelocityCommand{});
+        agent.step_velocity(v.v_x_mps, v.omega_z_radps);
+      }
+    } else {
+      agent.step(sim::to_sim_action(out.action));
+    }
     picture.true_trajectory.push_back(agent.state().position);
     if (out.action == ExplorerAction::Stop) {
       stop_reason = out.stop_reason;
@@ -197,7 +214,8 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   // Off the graph at the end counts as far away for the metrics (never a success).
   const double d_metric = d_end.value_or(std::numeric_limits<double>::infinity());
   const sim::EpisodeMetrics m =
-      sim::evaluate_episode(end, d_metric, l_m, agent.path_length_m(), agent.num_steps(), settings.metrics);
+      sim::evaluate_episode(end, d_metric, l_m, agent.path_length_m(), continuous ? periods : agent.num_steps(),
+                            settings.metrics);
 
   EpisodeRecord& r = outcome.record;
   r.index = task.index;
@@ -214,6 +232,7 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   r.geodesic_distance_m = l_m;
   r.path_length_m = m.path_length_m;
   r.steps = m.steps;
+  if (continuous) r.time_s = periods * period_s;  // t of SPT: until the stop decision or the timeout
   r.failure = failure_name(m.failure);
   r.stop_reason = stop_reason_name(stop_reason);
   r.cross_floor = ep.cross_floor();

@@ -33,7 +33,11 @@ struct EpisodeSettings {
   std::string method_label;          ///< e.g. "travexplorer+no-value-map"
   PerceptionPreset perception = PerceptionPreset::Paper;
   uint64_t seed = 1;                 ///< run seed; per-episode seeds are derived from it and the episode id
-  sim::MetricsConfig metrics;        ///< max_steps and success distance
+  sim::MetricsConfig metrics;        ///< max_steps (continuous: control periods) and success distance
+  /// Continuous control (explorer.control.mode == Continuous): each step is
+  /// one control period of Agent::step_velocity, the episode ends at
+  /// max_time_s (T_timeout) or metrics.max_steps periods, whichever is first.
+  double max_time_s = 300.0;
   sim::AgentConfig agent;            ///< Habitat defaults
   sim::RgbdCameraConfig camera;      ///< num_threads is forced to 1 (jobs give the parallelism)
   double floor_to_floor_m = 3.0;     ///< storey height for end_floor

@@ -38,7 +38,15 @@ void add_run_options(CLI::App& app, RunOptions& o, std::string& shard, std::stri
   app.add_option("--perception", o.perception, "Simulated perception: perfect | paper | harsh")->capture_default_str();
   app.add_option("--jobs,-j", o.jobs, "Worker threads (default: hardware threads)");
   app.add_option("--shard", shard, "Run episodes with index % N == K (K/N, 0 <= K < N)");
-  app.add_option("--max-steps", o.max_steps, "Step budget per episode")->capture_default_str();
+  app.add_option("--max-steps", o.max_steps,
+                 "Step budget per episode (continuous: control periods; default there: the time budget)")
+      ->capture_default_str()
+      ->each([&o](const std::string&) { o.max_steps_given = true; });
+  app.add_option("--control", o.control,
+                 "discrete (Habitat actions) | continuous (10 Hz velocity commands, Sec. V-D)")
+      ->capture_default_str();
+  app.add_option("--max-time-s", o.max_time_s, "Continuous control: time budget T_timeout per episode (s)")
+      ->capture_default_str();
   app.add_option("--seed", o.seed, "Run seed (perception noise per episode derives from it)")->capture_default_str();
   app.add_option("--out,-o", o.out_dir, "Result directory (default: results/<method>-<perception>)");
   app.add_flag("--resume", o.resume, "Continue the run in --out, skipping finished episodes");
@@ -116,8 +124,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? kExitOk : kExitBadInput;
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    std::fprintf(stderr, "travexplorer-sim: %s\n", e.what());  // one line, exit 2
+    return kExitBadInput;
   }
 
   try {

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <fstream>
 
 #include "common.hpp"
@@ -86,6 +87,7 @@ std::string to_json_line(const EpisodeRecord& r) {
   j["geodesic_distance"] = round_to(r.geodesic_distance_m, kDigits);
   j["path_length"] = round_to(r.path_length_m, kDigits);
   j["steps"] = r.steps;
+  if (r.time_s) j["time_s"] = round_to(*r.time_s, kDigits);
   j["failure"] = r.failure;
   j["stop_reason"] = r.stop_reason;
   j["cross_floor"] = r.cross_floor;
@@ -115,6 +117,11 @@ EpisodeRecord parse_record(const std::string& line, const std::string& source) {
   r.geodesic_distance_m = get_field<double>(j, "geodesic_distance", source);
   r.path_length_m = get_field<double>(j, "path_length", source);
   r.steps = get_field<int>(j, "steps", source);
+  if (j.contains("time_s")) {
+    r.time_s = get_field<double>(j, "time_s", source);
+    if (!std::isfinite(*r.time_s) || *r.time_s < 0)
+      throw InputError(source + ": time_s: must be a finite time >= 0 (got " + j["time_s"].dump() + ")");
+  }
   r.failure = get_field<std::string>(j, "failure", source);
   if (!is_known_failure(r.failure)) throw InputError(source + ": failure: unknown category \"" + r.failure + "\"");
   r.stop_reason = get_field<std::string>(j, "stop_reason", source);

@@ -30,7 +30,10 @@ struct EpisodeRecord {
   std::optional<double> distance_to_goal_m;  ///< null when the agent ended off the navigability graph
   double geodesic_distance_m = 0;
   double path_length_m = 0;
-  int steps = 0;
+  int steps = 0;                  ///< discrete: actions; continuous: control periods
+  /// Continuous control only: episode time (control periods x 0.1 s) until the
+  /// stop or the timeout. Absent in discrete runs (their lines stay unchanged).
+  std::optional<double> time_s;
   std::string failure = "none";   ///< none | false_positive | step_out | no_frontier | stuck
   std::string stop_reason = "none";  ///< the explorer's: none | target_reached | no_frontier | stuck
   bool cross_floor = false;

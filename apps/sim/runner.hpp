@@ -25,7 +25,12 @@ struct RunOptions {
   std::string perception = "paper";     ///< perfect | paper | harsh
   int jobs = 0;                         ///< 0: hardware threads
   int shard_index = 0, shard_count = 1; ///< --shard K/N: episodes with index % N == K
-  int max_steps = 500;
+  int max_steps = 500;                  ///< discrete: actions; continuous: control periods
+  /// --max-steps given explicitly. In the continuous mode the default step cap
+  /// is lifted to the time budget (max_time_s / 0.1 s periods).
+  bool max_steps_given = false;
+  std::string control = "discrete";     ///< --control discrete | continuous (sets ExplorerConfig.control.mode)
+  double max_time_s = 300.0;            ///< --max-time-s: continuous T_timeout of SPT
   uint64_t seed = 1;
   std::string out_dir;                  ///< empty: results/<method>-<perception>[-2, -3, ...]
   bool resume = false;
@@ -60,8 +65,9 @@ void parse_shard(const std::string& text, int& index, int& count);
 
 /// Merges result directories (shards of one run) into `out_dir`: results.jsonl
 /// (episode order), timings.jsonl, run.json, summary.json / .md. Throws
-/// InputError when the runs differ in anything but the shard, or disagree on
-/// an episode.
+/// InputError when the runs differ in anything but the shard, disagree on an
+/// episode, or do not cover every shard K of 0..N-1 of one N exactly once (a
+/// run without --shard is 0/1); the message names the missing shards.
 nlohmann::ordered_json merge_results(const std::vector<std::filesystem::path>& dirs,
                                      const std::filesystem::path& out_dir);
 

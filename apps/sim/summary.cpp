@@ -18,8 +18,10 @@ ojson number_or_null(double sum, size_t n) {
   return round_to(sum / double(n), kDigits);
 }
 
-/// Metrics of one split (records in index order).
-ojson split_stats(const std::vector<const EpisodeRecord*>& rs) {
+/// Metrics of one split (records in index order). `max_time_s` > 0 adds the
+/// continuous-control metrics AT and SPT (paper Sec. VI-A: SPT = SR(1 - t/T_timeout)
+/// per episode, averaged).
+ojson split_stats(const std::vector<const EpisodeRecord*>& rs, double max_time_s) {
   double success = 0, spl = 0, soft = 0, dtg = 0, steps = 0;
   size_t n_dtg = 0;
   double fp = 0, so = 0, nf = 0, st = 0;
@@ -45,6 +47,17 @@ ojson split_stats(const std::vector<const EpisodeRecord*>& rs) {
   j["soft_spl"] = number_or_null(soft, n);
   j["distance_to_goal"] = number_or_null(dtg, n_dtg);
   j["mean_steps"] = number_or_null(steps, n);
+  if (max_time_s > 0) {
+    double success_time = 0, spt = 0;
+    for (const EpisodeRecord* r : rs) {
+      if (!r->success) continue;
+      const double t = r->time_s.value_or(max_time_s);
+      success_time += t;
+      spt += std::max(0.0, 1.0 - t / max_time_s);
+    }
+    j["average_time_s"] = number_or_null(success_time, size_t(success));
+    j["spt"] = number_or_null(spt, n);
+  }
   ojson f;
   f["false_positive"] = number_or_null(fp, n);
   f["step_out"] = number_or_null(so, n);
@@ -98,14 +111,16 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
     if (r.direction == "up") up.push_back(&r);
     if (r.direction == "down") down.push_back(&r);
   }
-  ojson s = split_stats(all);
+  const bool continuous = run.control == "continuous";
+  const double t_max = continuous ? run.max_time_s : 0.0;
+  ojson s = split_stats(all, t_max);
   const ojson failures = s["failures"];
   s.erase("failures");
   ojson by_floor;
-  by_floor["single"] = split_stats(single);
-  by_floor["cross"] = split_stats(cross);
-  by_floor["cross_up"] = split_stats(up);
-  by_floor["cross_down"] = split_stats(down);
+  by_floor["single"] = split_stats(single, t_max);
+  by_floor["cross"] = split_stats(cross, t_max);
+  by_floor["cross_up"] = split_stats(up, t_max);
+  by_floor["cross_down"] = split_stats(down, t_max);
   s["by_floor"] = std::move(by_floor);
   s["failures"] = failures;
 
@@ -141,6 +156,7 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
 
   s["episodes_expected"] = run.episodes_expected;
   s["complete"] = records.size() >= run.episodes_expected;
+  s["control"] = run.control;
   ojson r;
   r["method"] = run.method_label;
   r["base_method"] = run.method;
@@ -151,6 +167,8 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
   r["success_distance_m"] = run.success_distance_m;
   r["episodes_hash"] = run.episodes_hash;
   r["config_hash"] = run.config_hash;
+  r["control"] = run.control;
+  if (continuous) r["max_time_s"] = run.max_time_s;
   s["run"] = std::move(r);
 
   ojson timing;
@@ -168,13 +186,23 @@ std::string summary_markdown(const ojson& s) {
   std::string md;
   const std::string method = text_or(at_path(s, {"run", "method"}), "?");
   const std::string perception = text_or(at_path(s, {"run", "perception"}), "?");
-  md += "# travexplorer-sim: " + method + ", " + perception + " perception\n\n";
-  md += "| Split | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | Mean steps |\n";
-  md += "|---|---:|---:|---:|---:|---:|---:|\n";
+  const bool continuous = text_or(at_path(s, {"control"}), "discrete") == "continuous";
+  md += "# travexplorer-sim: " + method + ", " + perception + " perception";
+  md += continuous ? ", continuous control\n\n" : "\n\n";
+  if (continuous) {
+    md += "| Split | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | Mean periods | AT (s) | SPT (%) |\n";
+    md += "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  } else {
+    md += "| Split | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | Mean steps |\n";
+    md += "|---|---:|---:|---:|---:|---:|---:|\n";
+  }
   auto row = [&](const std::string& name, const nlohmann::json& j) {
     md += "| " + name + " | " + std::to_string(j.value("episodes", 0)) + " | " + pct(at_path(j, {"success_rate"})) +
           " | " + pct(at_path(j, {"spl"})) + " | " + pct(at_path(j, {"soft_spl"})) + " | " +
-          fixed(at_path(j, {"distance_to_goal"}), 2) + " | " + fixed(at_path(j, {"mean_steps"}), 1) + " |\n";
+          fixed(at_path(j, {"distance_to_goal"}), 2) + " | " + fixed(at_path(j, {"mean_steps"}), 1) + " |";
+    if (continuous)
+      md += " " + fixed(at_path(j, {"average_time_s"}), 1) + " | " + pct(at_path(j, {"spt"})) + " |";
+    md += "\n";
   };
   row("all", s);
   row("single-floor", at_path(s, {"by_floor", "single"}));
@@ -189,6 +217,9 @@ std::string summary_markdown(const ojson& s) {
         " ms, max " + fixed(at_path(s, {"step_ms", "max"}), 1) + " ms over " +
         std::to_string(at_path(s, {"step_ms", "steps"}).is_number() ? at_path(s, {"step_ms", "steps"}).get<size_t>() : 0) +
         " steps. Episode wall time mean " + fixed(at_path(s, {"timing", "episode_wall_s_mean"}), 1) + " s.\n";
+  if (continuous)
+    md += "\nContinuous control: 0.1 s control periods, T_timeout " + fixed(at_path(s, {"run", "max_time_s"}), 0) +
+          " s; AT = mean time of the successes, SPT = mean of success * (1 - t / T_timeout).\n";
   if (!at_path(s, {"complete"}).is_boolean() || !at_path(s, {"complete"}).get<bool>())
     md += "\n**Incomplete**: " + std::to_string(s.value("episodes", 0)) + " of " +
           std::to_string(s.value("episodes_expected", 0)) + " episodes.\n";

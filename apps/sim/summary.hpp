@@ -24,6 +24,8 @@ struct RunDescription {
   std::string episodes_hash;           ///< FNV-1a of the episode file's bytes
   std::string config_hash;             ///< FNV-1a of the effective config (to_yaml)
   size_t episodes_expected = 0;        ///< episodes the run selected (shard, limit)
+  std::string control = "discrete";    ///< discrete | continuous (--control)
+  double max_time_s = 300.0;           ///< continuous: T_timeout of SPT
 };
 
 /// The summary of `records` (any order; sorted by index inside, so the result
@@ -31,8 +33,11 @@ struct RunDescription {
 /// spl, soft_spl, distance_to_goal, mean_steps, by_floor {single, cross,
 /// cross_up, cross_down}, failures {false_positive, step_out, no_frontier,
 /// stuck} (fractions of all episodes), step_ms {p50, p95, p99, mean, max,
-/// steps}, episodes_expected, complete, run {...}, timing {...}. Metrics of an
-/// empty split are null. Latency keys come from `timings` (by episode id).
+/// steps}, episodes_expected, complete, control, run {...}, timing {...}.
+/// Continuous runs add average_time_s (AT: mean time_s of the successes,
+/// null when none) and spt (mean of success * (1 - time_s / max_time_s)) to
+/// the top level and to each split. Metrics of an empty split are null.
+/// Latency keys come from `timings` (by episode id).
 [[nodiscard]] nlohmann::ordered_json make_summary(std::vector<EpisodeRecord> records,
                                                   const std::map<std::string, EpisodeTiming>& timings,
                                                   const RunDescription& run);

@@ -214,3 +214,54 @@ TEST(SimRunnerResults, AtomicWriteReplacesWholeFile) {
   EXPECT_THROW(write_file_atomic(dir / "missing" / "a.json", "x"), InputError);
   fs::remove_all(dir);
 }
+
+TEST(SimRunnerResults, ContinuousSummaryHasHandComputedAverageTimeAndSpt) {
+  // T_timeout 300 s: successes at 60 s and 150 s, a false positive at 30 s,
+  // a timeout at 300 s. AT = (60 + 150) / 2 = 105 s; SPT = (0.8 + 0.5 + 0 + 0) / 4 = 0.325.
+  std::vector<EpisodeRecord> rs{record(0, true, 0.5, 0.6, 0.1, 600, "none", 0, 0),
+                                record(1, true, 0.4, 0.5, 0.1, 1500, "none", 0, 1),
+                                record(2, false, 0.0, 0.2, 3.0, 300, "false_positive", 0, 0),
+                                record(3, false, 0.0, 0.1, 6.0, 3000, "step_out", 1, 0)};
+  const double times[] = {60.0, 150.0, 30.0, 300.0};
+  for (size_t i = 0; i < rs.size(); ++i) rs[i].time_s = times[i];
+  RunDescription run;
+  run.method_label = "travexplorer";
+  run.control = "continuous";
+  run.max_time_s = 300.0;
+  run.episodes_expected = 4;
+  const auto s = make_summary(rs, {}, run);
+  EXPECT_EQ(s["control"], "continuous");
+  EXPECT_DOUBLE_EQ(s["success_rate"].get<double>(), 0.5);
+  EXPECT_NEAR(s["average_time_s"].get<double>(), 105.0, 1e-9);
+  EXPECT_NEAR(s["spt"].get<double>(), 0.325, 1e-9);
+  // Splits: single = {0, 2}: AT 60, SPT 0.4; cross = {1, 3}: AT 150, SPT 0.25; down = {3}: no success.
+  EXPECT_NEAR(s["by_floor"]["single"]["average_time_s"].get<double>(), 60.0, 1e-9);
+  EXPECT_NEAR(s["by_floor"]["single"]["spt"].get<double>(), 0.4, 1e-9);
+  EXPECT_NEAR(s["by_floor"]["cross"]["average_time_s"].get<double>(), 150.0, 1e-9);
+  EXPECT_NEAR(s["by_floor"]["cross"]["spt"].get<double>(), 0.25, 1e-9);
+  EXPECT_TRUE(s["by_floor"]["cross_down"]["average_time_s"].is_null()) << "AT of no successes is null";
+  EXPECT_DOUBLE_EQ(s["by_floor"]["cross_down"]["spt"].get<double>(), 0.0);
+  const std::string md = summary_markdown(s);
+  EXPECT_NE(md.find("| all | 4 | 50.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 105.0 | 32.5 |"), std::string::npos) << md;
+
+  // time_s round-trips through a line; a discrete record has no time_s key.
+  const EpisodeRecord back = parse_record(to_json_line(rs[1]), "test");
+  ASSERT_TRUE(back.time_s.has_value());
+  EXPECT_DOUBLE_EQ(*back.time_s, 150.0);
+  EpisodeRecord discrete = rs[1];
+  discrete.time_s.reset();
+  EXPECT_EQ(to_json_line(discrete).find("time_s"), std::string::npos);
+  EXPECT_FALSE(parse_record(to_json_line(discrete), "test").time_s.has_value());
+  std::string bad = to_json_line(rs[1]);
+  bad.replace(bad.find("\"time_s\":150.0"), 14, "\"time_s\":-1.0");
+  EXPECT_THROW((void)parse_record(bad, "test"), InputError);
+
+  // A discrete summary keeps the old keys only (plus control).
+  RunDescription discrete_run = run;
+  discrete_run.control = "discrete";
+  const auto d = make_summary(rs, {}, discrete_run);
+  EXPECT_EQ(d["control"], "discrete");
+  EXPECT_FALSE(d.contains("spt"));
+  EXPECT_FALSE(d.contains("average_time_s"));
+}

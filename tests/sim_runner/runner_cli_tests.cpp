@@ -187,6 +187,11 @@ void check_summary(const fs::path& out) {
   EXPECT_NEAR(total, 1.0, 1e-5);
   // summary.md is the same table.
   EXPECT_NE(slurp(out / "summary.md").find("| all | " + std::to_string(kEpisodes) + " |"), std::string::npos);
+  // A discrete run: no continuous-control keys in the lines or the summary.
+  EXPECT_EQ(s["control"], "discrete");
+  EXPECT_FALSE(s.contains("spt"));
+  EXPECT_FALSE(s.contains("average_time_s"));
+  for (const auto& j : lines) EXPECT_FALSE(j.contains("time_s"));
 }
 
 }  // namespace
@@ -321,6 +326,28 @@ TEST(SimRunnerCli, MergeOfTwoShardsEqualsTheUnshardedRun) {
   EXPECT_EQ(simapp::deterministic_part(summary_of(merged)).dump(), simapp::deterministic_part(summary_of(all)).dump());
   EXPECT_EQ(summary_of(merged)["step_ms"]["steps"], summary_of(all)["step_ms"]["steps"]);
 
+  // An incomplete set of shards does not merge: exit 2 naming the missing shard.
+  expect_bad_input({"merge", s0.string(), "--out", fresh("merged_half").string()}, "shard 1/2 missing");
+  EXPECT_FALSE(fs::exists(work_dir() / "out" / "merged_half" / "summary.json"));
+  expect_bad_input({"merge", s1.string(), s1.string(), "--out", fresh("merged_twice").string()}, "1/2 given twice");
+  // Shards of different splits (N = 1 and N = 2) do not merge either.
+  expect_bad_input({"merge", all.string(), s1.string(), "--out", fresh("merged_mixed").string()}, "shard: 1/2");
+  // Three shards with the middle one missing: named, and only it.
+  const fs::path t0 = fresh("shard3_0"), t2 = fresh("shard3_2");
+  ASSERT_EQ(run_sim(run_args(t0, {"--jobs", "1", "--shard", "0/3", "--limit", "1"})).code, 0);
+  ASSERT_EQ(run_sim(run_args(t2, {"--jobs", "1", "--shard", "2/3", "--limit", "1"})).code, 0);
+  {
+    const Result r = run_sim({"merge", t2.string(), t0.string(), "--out", fresh("merged3").string()});
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find("shard 1/3 missing"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("0/3 missing"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("2/3 missing"), std::string::npos) << r.err;
+  }
+  // A run without --shard is the complete split 0/1 on its own.
+  const Result single = run_sim({"merge", all.string(), "--out", fresh("merged_single").string()});
+  ASSERT_EQ(single.code, 0) << single.err;
+  EXPECT_EQ(slurp(work_dir() / "out" / "merged_single" / "results.jsonl"), slurp(all / "results.jsonl"));
+
   // Runs that are not shards of one run do not merge.
   const fs::path other = fresh("shard_other");
   ASSERT_EQ(run_sim(run_args(other, {"--jobs", "1", "--shard", "1/2", "--no-value-map"})).code, 0);
@@ -354,4 +381,95 @@ TEST(SimRunnerCli, PicturesAndVideoAreWritten) {
   const bool mp4 = fs::exists(out / "videos" / (id + ".mp4")) && fs::file_size(out / "videos" / (id + ".mp4")) > 1000;
   const bool frames = fs::exists(out / "videos" / id / "frame_00000.png");
   EXPECT_TRUE(mp4 || frames);
+}
+
+// --control continuous: each step is one 0.1 s control period of velocity
+// commands, the budget is --max-time-s; the lines carry time_s, the summary
+// control, AT (mean time of the successes) and SPT = mean success (1 - t/T).
+TEST(SimRunnerCli, ContinuousControlReportsTimeAverageTimeAndSpt) {
+  const double t_max = 12.0;
+  const int periods_max = 120;
+  const fs::path out = fresh("continuous");
+  const Result r = run_sim({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception",
+                            "perfect", "--seed", "7", "--control", "continuous", "--max-time-s", "12", "--limit", "2",
+                            "--jobs", "2", "--out", out.string(), "--quiet"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::vector<nlohmann::json> lines;
+  {
+    std::ifstream in(out / "results.jsonl");
+    for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  }
+  ASSERT_EQ(lines.size(), 2u);
+  double success = 0, spt = 0, success_time = 0;
+  for (const auto& j : lines) {
+    ASSERT_TRUE(j.contains("time_s")) << j.dump();
+    const double t = j["time_s"].get<double>();
+    const int steps = j["steps"].get<int>();
+    EXPECT_GT(t, 0.0);
+    EXPECT_LE(t, t_max + 1e-9);
+    EXPECT_LE(steps, periods_max) << "the time budget caps the periods (no --max-steps)";
+    EXPECT_NEAR(t, 0.1 * steps, 1e-6) << "one step is one 0.1 s control period";
+    if (j["failure"] == "step_out") {
+      EXPECT_EQ(steps, periods_max) << "a timeout uses the whole budget";
+    }
+    EXPECT_GE(j["path_length"].get<double>(), 0.0);
+    const bool ok = j["success"].get<bool>();
+    success += ok;
+    if (ok) {
+      success_time += t;
+      spt += 1.0 - t / t_max;
+    }
+  }
+  const auto s = summary_of(out);
+  EXPECT_EQ(s["control"], "continuous");
+  EXPECT_EQ(s["run"]["control"], "continuous");
+  EXPECT_DOUBLE_EQ(s["run"]["max_time_s"].get<double>(), t_max);
+  ASSERT_TRUE(s.contains("spt"));
+  ASSERT_TRUE(s.contains("average_time_s"));
+  EXPECT_GE(s["spt"].get<double>(), 0.0);
+  EXPECT_LE(s["spt"].get<double>(), s["success_rate"].get<double>() + 1e-9) << "SPT <= SR";
+  EXPECT_NEAR(s["spt"].get<double>(), spt / double(lines.size()), 1e-5);
+  if (success > 0) {
+    EXPECT_NEAR(s["average_time_s"].get<double>(), success_time / success, 1e-5);
+  } else {
+    EXPECT_TRUE(s["average_time_s"].is_null());
+  }
+  for (const char* split : {"single", "cross"}) EXPECT_TRUE(s["by_floor"][split].contains("spt")) << split;
+  // The issue-7 keys are all still there.
+  for (const char* k : {"episodes", "success_rate", "spl", "soft_spl", "distance_to_goal", "mean_steps"})
+    EXPECT_TRUE(s.contains(k)) << k;
+  EXPECT_TRUE(s["step_ms"]["p50"].is_number());
+  const std::string md = slurp(out / "summary.md");
+  EXPECT_NE(md.find("SPT (%)"), std::string::npos) << md;
+  EXPECT_NE(md.find("AT (s)"), std::string::npos) << md;
+  const auto run = nlohmann::json::parse(slurp(out / "run.json"));
+  EXPECT_EQ(run["control"], "continuous");
+  EXPECT_EQ(run["max_steps"].get<int>(), periods_max);
+
+  // --resume refuses a discrete continuation of a continuous directory.
+  expect_bad_input({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception", "perfect",
+                    "--seed", "7", "--limit", "2", "--out", out.string(), "--quiet", "--resume"},
+                   "run.json: max_steps");
+
+  // An explicit --max-steps still caps the periods.
+  const fs::path capped = fresh("continuous_capped");
+  ASSERT_EQ(run_sim({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception", "perfect",
+                     "--control", "continuous", "--max-steps", "15", "--limit", "1", "--out", capped.string(),
+                     "--quiet"})
+                .code,
+            0);
+  std::ifstream in(capped / "results.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  const auto j = nlohmann::json::parse(line);
+  EXPECT_LE(j["steps"].get<int>(), 15);
+  EXPECT_LE(j["time_s"].get<double>(), 1.5 + 1e-9);
+
+  // Bad values of the new options exit 2 naming them.
+  expect_bad_input({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--control", "teleport",
+                    "--out", fresh("bad_control").string()},
+                   "--control");
+  expect_bad_input({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--control", "continuous",
+                    "--max-time-s", "0", "--out", fresh("bad_time").string()},
+                   "--max-time-s");
 }
