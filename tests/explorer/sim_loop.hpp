@@ -81,6 +81,10 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
           std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(), int(f.dormant),
                       f.representative_world.x(), f.representative_world.y(), f.representative_world.z());
         }
+      for (const Candidate& cd : explorer.candidate_pool())
+        if (cd.id >= (uint64_t(2) << 40))
+          std::printf("    stair candidate %llu kind %d goal (%d %d %d) penalty %.1f\n", (unsigned long long)(cd.id - (uint64_t(2) << 40)),
+                      int(cd.kind), cd.goal.x, cd.goal.y, cd.goal.z, cd.penalty_m);
       const Vec3 gw = explorer.goal_world().value_or(Vec3::Zero());
       std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey, off_z);
       std::printf("%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "

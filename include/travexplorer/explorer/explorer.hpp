@@ -155,17 +155,18 @@ struct ExplorerBehaviourConfig {
   double stairs_near_m = 100.0;
   /// Frontiers within this height of the feet are on the robot's storey (0 = no storey rule).
   double floor_first_band_m = 0.6;
-  /// Storey rule. Strict: frontiers off the storey wait while one on it is
-  /// reachable (finish the storey, then change floors). Soft (default): they
+  /// Storey rule. Strict (default): frontiers off the storey wait while one
+  /// on it is reachable (finish the storey, then change floors). Soft: they
   /// carry off_floor_penalty_m in J_front, so a staircase next to the robot
-  /// wins over a far corner of the storey.
-  bool floor_first_strict = false;
+  /// wins over a far corner of the storey (measured worse on the bundled
+  /// default, docs/benchmarks.md).
+  bool floor_first_strict = true;
   double off_floor_penalty_m = 6.0;
   /// A target given up as a goal (unreachable goal voxel, alignment failed)
   /// is retried after this many steps, with a fresh goal voxel.
   /// Soft storey rule only: reliable staircases not yet taken that lead off
   /// the storey are offered with the frontiers, at off_floor_penalty_m.
-  bool stairs_as_frontiers = true;
+  bool stairs_as_frontiers = false;
   int failed_target_retry_steps = 100;
   /// A frontier pursued (over all the steps it was the goal) for more than
   /// base + per_m x (length of its first path) steps goes dormant; 0 = off.
@@ -200,13 +201,12 @@ struct ExplorerConfig {
   ValueMapConfig value_map;
   PathSearchConfig path;
   /// The tour is re-solved every step, so the ATSP gets 5 ms (the per-step
-  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway. J_front sits
-  /// on the robot row only, so the value map and the storey rule choose the
-  /// next goal (in the paper's matrix they cannot change the order).
+  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway. The paper's
+  /// matrix (J_front on every arc) is kept: J_front on the robot row only
+  /// measured worse on the bundled default (docs/benchmarks.md).
   TourPlannerConfig tour = [] {
     TourPlannerConfig t;
     t.atsp.time_limit_s = 0.005;
-    t.front_cost_on_robot_row_only = true;
     return t;
   }();
   ExecuteReviewConfig execute;
