@@ -150,8 +150,23 @@ std::map<uint32_t, TableEntry> read_semantic_table(const std::string& path) {
   return table;
 }
 
+/// assimp 5.2's PLY reader loops forever on a header without "end_header"
+/// (found by tests/fuzz/fuzz_scene): check the header before handing it over.
+void check_ply_header(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0)
+    throw InputError(path, 1, "header", "expected the magic line 'ply'");
+  for (int line_no = 2; line_no <= 10000 && std::getline(in, line); ++line_no) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line == "end_header") return;
+  }
+  throw InputError(path, 0, "header", "expected a PLY header ending in 'end_header'");
+}
+
 const aiScene* read_ai(Assimp::Importer& importer, const std::string& path) {
   if (!std::filesystem::exists(path)) throw InputError(path, 0, "", "file not found");
+  if (extension(path) == ".ply") check_ply_header(path);
   const aiScene* ai = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType);
   if (!ai || !ai->mRootNode)
     throw InputError(path, 0, "", std::string("assimp cannot read it: ") + importer.GetErrorString());
