@@ -304,6 +304,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   config.control.mode = continuous ? ExplorerControlMode::Continuous : ExplorerControlMode::Discrete;
   // The simulator's agent moves forward and turns (Agent::step_velocity has no v_y).
   if (continuous) config.control.continuous.tracker.holonomic = false;
+  // Like the ATSP: L-BFGS evaluations bound the local optimiser, not the clock.
+  if (!opt.realtime) config.control.continuous.optimizer.time_budget_s = 1.0e6;
   // The step cap: discrete --max-steps; continuous the time budget unless --max-steps is given.
   const sim::AgentConfig default_agent;
   const int max_steps =

@@ -446,6 +446,15 @@ TEST(SimRunnerCli, ContinuousControlReportsTimeAverageTimeAndSpt) {
   EXPECT_EQ(run["control"], "continuous");
   EXPECT_EQ(run["max_steps"].get<int>(), periods_max);
 
+  // Deterministic for a seed whatever --jobs is, as in the discrete mode.
+  const fs::path one = fresh("continuous_jobs1");
+  ASSERT_EQ(run_sim({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception", "perfect",
+                     "--seed", "7", "--control", "continuous", "--max-time-s", "12", "--limit", "2", "--jobs", "1",
+                     "--out", one.string(), "--quiet"})
+                .code,
+            0);
+  EXPECT_EQ(slurp(one / "results.jsonl"), slurp(out / "results.jsonl"));
+
   // --resume refuses a discrete continuation of a continuous directory.
   expect_bad_input({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception", "perfect",
                     "--seed", "7", "--limit", "2", "--out", out.string(), "--quiet", "--resume"},
