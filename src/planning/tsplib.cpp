@@ -290,6 +290,10 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
           const std::string t = cur.at_end() ? std::string() : cur.next();
           if (!parse_double(t, v))
             cur.fail_at(l2, "NODE_COORD_SECTION", "expected a coordinate, got '" + t + "'");
+          // Distances must stay within the solver's +-2^40 cost range (and
+          // their rounding to int64 defined): |x|, |y| <= 1e11.
+          if (std::abs(v) > 1e11)
+            cur.fail_at(l2, "NODE_COORD_SECTION", "coordinate " + t + " is beyond +-1e11");
         }
         xs[size_t(id - 1)] = xy[0];
         ys[size_t(id - 1)] = xy[1];
