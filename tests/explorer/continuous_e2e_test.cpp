@@ -56,6 +56,10 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   ExplorerConfig config;
   config.control.mode = ExplorerControlMode::Continuous;
   config.control.continuous.tracker.holonomic = false;  // the agent has no lateral motion
+  // Iteration-bounded solvers, as travexplorer-sim runs them without --realtime:
+  // the run then does not depend on the machine's load.
+  config.tour.atsp.time_limit_s = 1.0e6;
+  config.control.continuous.optimizer.time_budget_s = 1.0e6;
   Explorer explorer(config, &segmenter, &scorer);
   explorer.reset(ep.object_category);
   const Pose T_world_start = agent.T_world_base();
@@ -167,6 +171,15 @@ class ContinuousEndToEnd : public ::testing::Test {
 // the corner) or, in another run (the tour's 5 ms ATSP budget makes the
 // goal sequence load-dependent), explores the upper floor until the 300 s
 // timeout. Run with --gtest_also_run_disabled_tests and TRAVEXPLORER_TRACE=1.
+// Re-measured 2026-12-15 00:00 (before the solver budgets above were lifted,
+// load average 10): one run stopped `stuck` after 99.6 s, 18.1 m from the
+// goal, having gone more than 2 m down the stair; a traced run went down to
+// z = 1.24 m, was refused there 4 times (twice with a support surface 0.1 m
+// ahead at 1.41 m and no body collision, once with none), turned back to the
+// upper floor and was still exploring it at 190 s, where its paths led 9
+// more times onto edges without support ahead (the stair's open side). A
+// fix needs the explorer (src/explorer/explorer.cpp) to drop a refused edge
+// from M_trav, not only mark v_front occupied.
 TEST_F(ContinuousEndToEnd, DISABLED_ClimbsTheStairsAndReachesTheTargetOnTheOtherFloor) {
   const sim::ObjectNavEpisode* ep = find_episode(true);
   ASSERT_NE(ep, nullptr);
