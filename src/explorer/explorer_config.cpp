@@ -5,6 +5,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <limits>
@@ -308,6 +309,10 @@ ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::st
 }
 
 ExplorerConfig load_explorer_config(const std::string& path) {
+  std::error_code ec;
+  // An ifstream opens a directory and reads nothing: that would be an empty
+  // config (all defaults) instead of an error.
+  if (std::filesystem::is_directory(path, ec)) throw InputError(path, 0, "", "is a directory, expected a YAML config file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the config file");
   std::stringstream ss;

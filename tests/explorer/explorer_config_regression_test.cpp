@@ -36,6 +36,18 @@ TEST(ExplorerConfigRegression, NonScalarKeysAreInputErrorsNamingFileAndLine) {
       << input_error("map:\n  ? [x]\n  : 1\n");
 }
 
+// Found by tests/cli (travexplorer-sim --config DIR ran with the defaults):
+// a directory opens as an empty stream, so it must be rejected by name.
+TEST(ExplorerConfigRegression, ADirectoryIsAnInputErrorNotAnEmptyConfig) {
+  const std::string dir = ::testing::TempDir();
+  try {
+    (void)load_explorer_config(dir);
+    ADD_FAILURE() << "a directory was read as a config";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ExplorerConfigRegression, PlainKeysStillParse) {
   const ExplorerConfig c = parse_explorer_config("map:\n  resolution_m: 0.1\ntour:\n  atsp:\n    seed: 3\n", "ok.yaml");
   EXPECT_DOUBLE_EQ(c.map.resolution_m, 0.1);
