@@ -76,7 +76,7 @@ tour:
   lambda_g_m: 0
   lambda_s_m: 2
   lambda_value_m: 1
-  front_cost_on_robot_row_only: true
+  front_cost_on_robot_row_only: false
   atsp:
     time_limit_s: 0.005
     seed: 1
@@ -106,9 +106,9 @@ explorer:
   stairs_detected_pixels: 2000
   stairs_near_m: 100
   floor_first_band_m: 0.6
-  floor_first_strict: false
+  floor_first_strict: true
   off_floor_penalty_m: 6
-  stairs_as_frontiers: true
+  stairs_as_frontiers: false
   failed_target_retry_steps: 100
   frontier_pursuit_base_steps: 40
   frontier_pursuit_steps_per_m: 8
