@@ -40,16 +40,6 @@ RawImage raw(const PortImage& m) {
   return {m.encoding, m.width, m.height, m.step, m.big_endian, std::span<const uint8_t>(m.data, m.size)};
 }
 
-const char* stop_reason_name(ExplorerStopReason r) {
-  switch (r) {
-    case ExplorerStopReason::None: return "none";
-    case ExplorerStopReason::TargetReached: return "target_reached";
-    case ExplorerStopReason::NoFrontier: return "no_frontier";
-    case ExplorerStopReason::Stuck: return "stuck";
-  }
-  return "none";
-}
-
 const char* goal_kind_name(GoalKind k) {
   switch (k) {
     case GoalKind::None: return "none";
@@ -451,7 +441,7 @@ struct Go2Node::Impl {
           pitch_dirty = true;
         }
         if (out->action == ExplorerAction::Stop || out->phase == ExplorerPhase::Done) {
-          stop_reason = stop_reason_name(out->stop_reason);
+          stop_reason = to_string(out->stop_reason);
           target_reached = out->stop_reason == ExplorerStopReason::TargetReached;
           mission_done = true;
         } else if (out->velocity) {
