@@ -6,15 +6,13 @@
 #include <numbers>
 #include <string>
 
+#include "travexplorer/core/internal/validation_text.hpp"
+
 namespace travexplorer {
 
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
+using internal::format_number;
 ConfigIssue prefixed(const ConfigIssue& issue) { return {"ContinuousControl." + issue.field, issue.message}; }
 }  // namespace
 
@@ -34,15 +32,15 @@ Validation ContinuousControlConfig::validate() const {
     return ConfigIssue{std::string("ContinuousControl.") + field, msg};
   };
   if (!(replan_period_s > 0.0) || !std::isfinite(replan_period_s))
-    return bad("replan_period_s", "must be > 0 (got " + num(replan_period_s) + ")");
+    return bad("replan_period_s", "must be > 0 (got " + format_number(replan_period_s) + ")");
   if (!(replan_deviation_m > 0.0) || !std::isfinite(replan_deviation_m))
-    return bad("replan_deviation_m", "must be > 0 (got " + num(replan_deviation_m) + ")");
+    return bad("replan_deviation_m", "must be > 0 (got " + format_number(replan_deviation_m) + ")");
   if (!(tilt_step_deg > 0.0) || !(tilt_step_deg <= 90.0))
-    return bad("tilt_step_deg", "must be in (0, 90] (got " + num(tilt_step_deg) + ")");
+    return bad("tilt_step_deg", "must be in (0, 90] (got " + format_number(tilt_step_deg) + ")");
   if (!(min_pitch_down_deg < max_pitch_down_deg) || !std::isfinite(min_pitch_down_deg) ||
       !std::isfinite(max_pitch_down_deg))
-    return bad("min_pitch_down_deg", "must be < max_pitch_down_deg (got " + num(min_pitch_down_deg) + " >= " +
-                                         num(max_pitch_down_deg) + ")");
+    return bad("min_pitch_down_deg", "must be < max_pitch_down_deg (got " + format_number(min_pitch_down_deg) + " >= " +
+                                         format_number(max_pitch_down_deg) + ")");
   return std::nullopt;
 }
 

@@ -274,10 +274,12 @@ struct Explorer::Impl {
     int budget;
   };
   std::vector<Pursuit> pursuits;
-  Pursuit& pursuit_of(uint64_t id, int budget) {
+  /// The pursuit of `id`; a new one gets budget(), evaluated only then.
+  template <class Budget>
+  Pursuit& pursuit_of(uint64_t id, const Budget& budget) {
     for (Pursuit& p : pursuits)
       if (p.id == id) return p;
-    pursuits.push_back({id, 0, budget});
+    pursuits.push_back({id, 0, budget()});
     return pursuits.back();
   }
   std::vector<std::pair<int, int>> failed_targets;  // (target cluster id, step given up)
@@ -1060,9 +1062,11 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // e.g. a mode switch that swaps the best frontier each time the robot
   // turns back towards the other one.
   if (is_frontier(role_of(pool[*next])) && b.frontier_pursuit_base_steps > 0) {
-    double length_m = 0;
-    for (size_t i = 1; i < path_world_.size(); ++i) length_m += (path_world_[i] - path_world_[i - 1]).norm();
-    auto& p = s.pursuit_of(pool[*next].id, b.frontier_pursuit_base_steps + int(b.frontier_pursuit_steps_per_m * length_m));
+    auto& p = s.pursuit_of(pool[*next].id, [&] {
+      double length_m = 0;
+      for (size_t i = 1; i < path_world_.size(); ++i) length_m += (path_world_[i] - path_world_[i - 1]).norm();
+      return b.frontier_pursuit_base_steps + int(b.frontier_pursuit_steps_per_m * length_m);
+    });
     if (++p.steps > p.budget) {
       s.frontiers.set_dormant(uint32_t(pool[*next].id));
       s.goal_id.reset();

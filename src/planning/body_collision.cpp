@@ -9,19 +9,13 @@
 #include <cmath>
 #include <string>
 
+#include "travexplorer/core/internal/validation_text.hpp"
+
 namespace travexplorer {
 
 namespace {
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-Validation positive(const char* field, double v) {
-  if (!(v > 0.0) || !std::isfinite(v))
-    return ConfigIssue{std::string("BodyCollision.") + field, "must be > 0 (got " + num(v) + ")"};
-  return std::nullopt;
-}
+using internal::format_number;
+Validation positive(const char* field, double v) { return internal::require_positive("BodyCollision", field, v); }
 /// OctoMap keys put voxel boundaries at multiples of the resolution, like
 /// GridGeometry: voxel i has key i + 2^15.
 octomap::OcTreeKey key_of(const VoxelIndex& v) {
@@ -41,7 +35,7 @@ Validation BodyCollisionConfig::validate() const {
   if (auto e = positive("height_m", height_m)) return e;
   if (!(bottom_clearance_m >= 0.0) || !(bottom_clearance_m < height_m))
     return ConfigIssue{"BodyCollision.bottom_clearance_m",
-                       "must be in [0, height_m) (got " + num(bottom_clearance_m) + ")"};
+                       "must be in [0, height_m) (got " + format_number(bottom_clearance_m) + ")"};
   if (auto e = positive("sample_spacing_m", sample_spacing_m)) return e;
   return std::nullopt;
 }
@@ -86,7 +80,7 @@ BodyCollisionChecker::BodyCollisionChecker(const Config& config, double resoluti
     : config_(config), resolution_m_(resolution_m), impl_(std::make_unique<Impl>()) {
   ensure_valid(config_);
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
-    throw ConfigError(ConfigIssue{"BodyCollision.resolution_m", "must be > 0 (got " + num(resolution_m) + ")"});
+    throw ConfigError(ConfigIssue{"BodyCollision.resolution_m", "must be > 0 (got " + format_number(resolution_m) + ")"});
   impl_->tree = std::make_shared<octomap::OcTree>(resolution_m);
   impl_->occupied_log_odds = impl_->tree->getClampingThresMaxLog();
   impl_->free_log_odds = impl_->tree->getClampingThresMinLog();

@@ -10,6 +10,7 @@
 #include <limits>
 #include <string>
 
+#include "travexplorer/core/internal/validation_text.hpp"
 #include "travexplorer/map/esdf.hpp"
 
 namespace travexplorer {
@@ -22,20 +23,13 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
+using internal::format_number;
 
 Validation bad(const std::string& field, const std::string& message) {
   return ConfigIssue{"BSplineOptimizer." + field, message};
 }
 
-Validation positive(const char* field, double v) {
-  if (!(v > 0.0) || !std::isfinite(v)) return bad(field, "must be > 0 (got " + num(v) + ")");
-  return std::nullopt;
-}
+Validation positive(const char* field, double v) { return internal::require_positive("BSplineOptimizer", field, v); }
 
 bool finite(const Vec3& v) { return v.allFinite(); }
 
@@ -192,11 +186,11 @@ Validation BSplineOptimizerConfig::validate() const {
   if (auto e = positive("a_max_mps2", a_max_mps2)) return e;
   if (auto e = positive("yaw_rate_max_radps", yaw_rate_max_radps)) return e;
   if (cruise_speed_mps > v_max_mps)
-    return bad("cruise_speed_mps", "must be <= v_max_mps (got " + num(cruise_speed_mps) + " > " + num(v_max_mps) + ")");
-  if (!(d_min_m >= 0.0) || !std::isfinite(d_min_m)) return bad("d_min_m", "must be >= 0 (got " + num(d_min_m) + ")");
+    return bad("cruise_speed_mps", "must be <= v_max_mps (got " + format_number(cruise_speed_mps) + " > " + format_number(v_max_mps) + ")");
+  if (!(d_min_m >= 0.0) || !std::isfinite(d_min_m)) return bad("d_min_m", "must be >= 0 (got " + format_number(d_min_m) + ")");
   for (auto [name, v] : {std::pair{"lambda_smooth", lambda_smooth}, std::pair{"lambda_obstacle", lambda_obstacle},
                          std::pair{"lambda_feasibility", lambda_feasibility}}) {
-    if (!(v >= 0.0) || !std::isfinite(v)) return bad(name, "must be >= 0 (got " + num(v) + ")");
+    if (!(v >= 0.0) || !std::isfinite(v)) return bad(name, "must be >= 0 (got " + format_number(v) + ")");
   }
   if (max_iterations < 1) return bad("max_iterations", "must be >= 1 (got " + std::to_string(max_iterations) + ")");
   if (auto e = positive("time_budget_s", time_budget_s)) return e;

@@ -7,19 +7,13 @@
 #include <numbers>
 #include <string>
 
+#include "travexplorer/core/internal/validation_text.hpp"
+
 namespace travexplorer {
 
 namespace {
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-Validation positive(const char* field, double v) {
-  if (!(v > 0.0) || !std::isfinite(v))
-    return ConfigIssue{std::string("TrajectoryTracker.") + field, "must be > 0 (got " + num(v) + ")"};
-  return std::nullopt;
-}
+using internal::format_number;
+Validation positive(const char* field, double v) { return internal::require_positive("TrajectoryTracker", field, v); }
 double wrap(double a) {
   a = std::fmod(a + std::numbers::pi, 2 * std::numbers::pi);
   if (a < 0) a += 2 * std::numbers::pi;
@@ -37,7 +31,7 @@ Validation TrajectoryTrackerConfig::validate() const {
   }
   for (auto [name, v] : {std::pair{"k_position", k_position}, std::pair{"k_yaw", k_yaw}}) {
     if (!(v >= 0.0) || !std::isfinite(v))
-      return ConfigIssue{std::string("TrajectoryTracker.") + name, "must be >= 0 (got " + num(v) + ")"};
+      return ConfigIssue{std::string("TrajectoryTracker.") + name, "must be >= 0 (got " + format_number(v) + ")"};
   }
   return std::nullopt;
 }
