@@ -253,8 +253,8 @@ int main(int argc, char** argv) {
   const std::pair<const char*, int64_t> instances[] = {
       {"br17", 39}, {"ftv33", 1286}, {"ftv70", 1950}, {"kro124p", 36230}};
   for (const auto& [name, optimum] : instances)
-    benchmark::RegisterBenchmark((std::string("BM_AtspTsplib/") + name).c_str(), BM_AtspTsplib,
-                                 std::string(name), optimum)
+    benchmark::RegisterBenchmark((std::string("BM_AtspTsplib/") + name).c_str(), BM_AtspTsplib, std::string(name),
+                                 optimum)
         ->Unit(benchmark::kMillisecond)
         ->Iterations(10);
   benchmark::Initialize(&argc, argv);

@@ -21,10 +21,10 @@
 #include <limits>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/planning/bspline_optimizer.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -39,8 +39,7 @@ class CorridorField final : public DistanceField {
 
 std::vector<Vec3> corridor_path() {
   std::vector<Vec3> path;
-  for (int i = 0; i <= 50; ++i)
-    path.emplace_back(0.05 * i, 0.4 + ((i / 3) % 2 == 0 ? 0.0 : 0.05), 0.05 * (i / 2));
+  for (int i = 0; i <= 50; ++i) path.emplace_back(0.05 * i, 0.4 + ((i / 3) % 2 == 0 ? 0.0 : 0.05), 0.05 * (i / 2));
   return path;
 }
 
@@ -114,7 +113,12 @@ void BM_BSplineOptimize(benchmark::State& state) {
   state.counters["clear_before_m"] = trajectory_clearance(r.initial, field);
   state.counters["clear_after_m"] = trajectory_clearance(r.trajectory, field);
 }
-BENCHMARK(BM_BSplineOptimize)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Repetitions(9)->ReportAggregatesOnly(true);
+BENCHMARK(BM_BSplineOptimize)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(9)
+    ->ReportAggregatesOnly(true);
 
 }  // namespace
 }  // namespace travexplorer

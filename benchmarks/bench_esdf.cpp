@@ -29,17 +29,17 @@
 #include <span>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
 
-const Vec3 kRoute[] = {{6.0, 2.0, 0}, {6.0, 7.5, 0},  {9.0, 7.5, 0}, {10.0, 5.5, 0}, {10.0, 2.5, 0},
-                       {6.0, 2.5, 0}, {2.0, 2.5, 0},  {2.0, 5.5, 0}, {2.0, 7.5, 0}};
+const Vec3 kRoute[] = {{6.0, 2.0, 0}, {6.0, 7.5, 0}, {9.0, 7.5, 0}, {10.0, 5.5, 0}, {10.0, 2.5, 0},
+                       {6.0, 2.5, 0}, {2.0, 2.5, 0}, {2.0, 5.5, 0}, {2.0, 7.5, 0}};
 
 struct FrameFlips {
   std::vector<VoxelIndex> voxels;  ///< voxels whose source status flipped in this frame
@@ -70,12 +70,11 @@ struct Sequence {
         trav.update_geometric(map, map.last_points_world(), support);
         const TraversabilityUpdate& cand = trav.pending_candidates();
         listed.clear();
-        for (const auto* list : {&occ.became_occupied, &occ.became_unoccupied, &cand.became_candidate,
-                                 &cand.lost_candidate})
+        for (const auto* list :
+             {&occ.became_occupied, &occ.became_unoccupied, &cand.became_candidate, &cand.lost_candidate})
           listed.insert(listed.end(), list->begin(), list->end());
-        std::sort(listed.begin(), listed.end(), [](const VoxelIndex& p, const VoxelIndex& q) {
-          return pack_index(p) < pack_index(q);
-        });
+        std::sort(listed.begin(), listed.end(),
+                  [](const VoxelIndex& p, const VoxelIndex& q) { return pack_index(p) < pack_index(q); });
         listed.erase(std::unique(listed.begin(), listed.end()), listed.end());
         before.clear();
         for (const VoxelIndex& v : listed) before.push_back(inflator.is_source(v));

@@ -20,11 +20,11 @@
 #include <memory>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -86,12 +86,15 @@ void BM_FrontierIncremental(benchmark::State& state) {
   m.extract_full(f.a.trav);
   bool on_b = false;
   for (auto _ : state) {
-    if (!on_b) m.update(f.b.trav, f.forward);
-    else m.update(f.a.trav, f.backward);
+    if (!on_b)
+      m.update(f.b.trav, f.forward);
+    else
+      m.update(f.a.trav, f.backward);
     on_b = !on_b;
     benchmark::DoNotOptimize(m.clusters().data());
   }
-  state.counters["changed_voxels"] = double(f.forward.became_traversable.size() + f.forward.became_untraversable.size());
+  state.counters["changed_voxels"] =
+      double(f.forward.became_traversable.size() + f.forward.became_untraversable.size());
   state.counters["clusters_B"] = double(probe.clusters().size());
   state.counters["evaluated"] = double(probe.last_stats().evaluated);
   state.counters["grown_cells"] = double(probe.last_stats().grown_cells);

@@ -33,16 +33,18 @@ namespace travexplorer {
 namespace {
 
 constexpr double kRes = 0.05;
-constexpr int kRoom = 100;       // 5 m
-constexpr int kWallTop = 50;     // 2.5 m
-constexpr int kDoorTop = 40;     // 2 m
+constexpr int kRoom = 100;                 // 5 m
+constexpr int kWallTop = 50;               // 2.5 m
+constexpr int kDoorTop = 40;               // 2 m
 constexpr int kDoorLo = 40, kDoorHi = 60;  // door at 2 .. 3 m of each 5 m segment
-constexpr int kLevel = 60;       // 3 m
-constexpr int kMaxN = 16384;     // largest change
+constexpr int kLevel = 60;                 // 3 m
+constexpr int kMaxN = 16384;               // largest change
 
 struct Scene {
   explicit Scene(int size_m, int height_m)
-      : n_xy(int(size_m / kRes)), levels(height_m / 3), rooms(n_xy / kRoom),
+      : n_xy(int(size_m / kRes)),
+        levels(height_m / 3),
+        rooms(n_xy / kRoom),
         inflator(InflatorConfig{}, GridGeometry(kRes)) {}
   int n_xy, levels, rooms;
   VoxelMap map{VoxelMapConfig{}};             ///< the building
@@ -163,7 +165,10 @@ void run_incremental(benchmark::State& state, Scene& s, int n) {
 }
 
 void BM_InflateIncremental(benchmark::State& state) { run_incremental(state, scene(40), int(state.range(0))); }
-BENCHMARK(BM_InflateIncremental)->RangeMultiplier(4)->Range(64, 16384)->Unit(benchmark::kMicrosecond)
+BENCHMARK(BM_InflateIncremental)
+    ->RangeMultiplier(4)
+    ->Range(64, 16384)
+    ->Unit(benchmark::kMicrosecond)
     ->Complexity(benchmark::oN);
 
 void BM_InflateFull(benchmark::State& state) {

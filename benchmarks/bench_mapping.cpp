@@ -33,8 +33,8 @@
 #include <numbers>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -122,9 +122,15 @@ std::vector<uint64_t> occupied_keys(const octomap::OcTree& tree) {
 size_t intersection_size(const std::vector<uint64_t>& a, const std::vector<uint64_t>& b) {
   size_t n = 0;
   for (size_t i = 0, j = 0; i < a.size() && j < b.size();) {
-    if (a[i] < b[j]) ++i;
-    else if (b[j] < a[i]) ++j;
-    else { ++n; ++i; ++j; }
+    if (a[i] < b[j])
+      ++i;
+    else if (b[j] < a[i])
+      ++j;
+    else {
+      ++n;
+      ++i;
+      ++j;
+    }
   }
   return n;
 }
@@ -154,8 +160,7 @@ void integrate_depth_bench(benchmark::State& state, const Scene& s) {
   state.counters["occupied_octomap"] = double(theirs.size());
   state.counters["jaccard"] = double(both) / double(ours.size() + theirs.size() - both);
   state.counters["recall_of_octomap"] = double(both) / double(theirs.size());
-  state.counters["jaccard_pushed"] =
-      double(both_pushed) / double(ours.size() + theirs_pushed.size() - both_pushed);
+  state.counters["jaccard_pushed"] = double(both_pushed) / double(ours.size() + theirs_pushed.size() - both_pushed);
   state.counters["recall_of_octomap_pushed"] = double(both_pushed) / double(theirs_pushed.size());
   state.counters["points"] = double(s.cloud.size());
   state.counters["free_voxels"] = double(map.num_known() - ours.size());

@@ -73,8 +73,8 @@ void BM_MapMemory40x40x10(benchmark::State& state) {
     domain.extend(tx::VoxelIndex{0, 0, 0});
     domain.extend(tx::VoxelIndex{X - 1, Y - 1, Z - 1});
     esdf.compute_full(inflator, domain);
-    const double total = double(map.memory_bytes() + trav.memory_bytes() + inflator.memory_bytes() +
-                                esdf.memory_bytes());
+    const double total =
+        double(map.memory_bytes() + trav.memory_bytes() + inflator.memory_bytes() + esdf.memory_bytes());
     state.counters["allocated_voxels_M"] = double(map.num_allocated_voxels()) / 1e6;
     state.counters["bytes_per_voxel_all_layers"] = total / double(map.num_allocated_voxels());
     state.counters["occupancy_MiB"] = double(map.memory_bytes()) / (1 << 20);

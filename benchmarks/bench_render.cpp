@@ -56,7 +56,8 @@ void BM_RenderFrame(benchmark::State& state) {
   state.counters["fps"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
   // CPU time of all rendering threads per frame: on a loaded machine the wall
   // clock is not the renderer's cost, this is (frames/s on N idle cores ~ N*1000/cpu_ms).
-  state.counters["cpu_ms_per_frame"] = 1000.0 * double(std::clock() - cpu0) / CLOCKS_PER_SEC / double(state.iterations());
+  state.counters["cpu_ms_per_frame"] =
+      1000.0 * double(std::clock() - cpu0) / CLOCKS_PER_SEC / double(state.iterations());
   state.counters["triangles"] = double(b.scene.triangles().size());
 }
 BENCHMARK(BM_RenderFrame)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

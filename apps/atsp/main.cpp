@@ -2,12 +2,12 @@
 //                        [--target L] [--tour-out FILE] [--json]
 // Solves a TSPLIB ATSP/TSP instance; bad input: one message on stderr, exit 2;
 // a runtime failure (e.g. out of memory): one message, exit 1.
-#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "travexplorer/planning/atsp.hpp"
 #include "travexplorer/planning/tsplib.hpp"
@@ -20,8 +20,7 @@ int main(int argc, char** argv) {
   bool json = false;
   std::optional<int64_t> target;
   app.add_option("file", file, "TSPLIB file (.atsp/.tsp)")->required();
-  app.add_option("--time-limit", config.time_limit_s, "wall-time budget in seconds")
-      ->capture_default_str();
+  app.add_option("--time-limit", config.time_limit_s, "wall-time budget in seconds")->capture_default_str();
   app.add_option("--seed", config.seed, "random seed")->capture_default_str();
   app.add_option("--runs", config.runs, "independent restarts")->capture_default_str();
   app.add_option("--trials", config.max_trials, "kicks per run (0 = 10 n)")->capture_default_str();
@@ -34,7 +33,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    if (e.get_exit_code() == 0) return app.exit(e);          // --help
     std::cerr << "travexplorer-atsp: " << e.what() << "\n";  // one line, exit 2
     return 2;
   }
@@ -64,8 +63,8 @@ int main(int argc, char** argv) {
       out["seed"] = config.seed;
       std::cout << out.dump() << "\n";
     } else {
-      std::printf("name: %s\nlength: %lld\ntime_s: %.6f\n", problem.name.c_str(),
-                  static_cast<long long>(result.length), result.time_s);
+      std::printf("name: %s\nlength: %lld\ntime_s: %.6f\n", problem.name.c_str(), static_cast<long long>(result.length),
+                  result.time_s);
       if (result.lower_bound)
         std::printf("lower_bound: %lld%s\n", static_cast<long long>(*result.lower_bound),
                     result.proven_optimal ? " (tour proven optimal)" : "");

@@ -2,21 +2,21 @@
 // frame goes through VoxelMap -> TraversabilityLayer -> IncrementalInflator ->
 // Esdf, and the demo writes pictures of the traversable map.
 
-#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
+#include <CLI/CLI.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace tx = travexplorer;
 namespace fs = std::filesystem;
@@ -142,7 +142,8 @@ int main(int argc, char** argv) {
       cv::rectangle(img, cv::Rect(px * s, py * s, s, s), cv::Scalar(c[0], c[1], c[2]), cv::FILLED);
     };
     map.for_each_occupied([&](const tx::VoxelIndex& v) {
-      put(side, v.x - box.min.x, box.max.z - v.z, inflator.is_inflated(v) ? cv::Vec3b(40, 40, 160) : cv::Vec3b(110, 110, 110));
+      put(side, v.x - box.min.x, box.max.z - v.z,
+          inflator.is_inflated(v) ? cv::Vec3b(40, 40, 160) : cv::Vec3b(110, 110, 110));
     });
     size_t n_trav = 0;
     trav.for_each_traversable([&](const tx::VoxelIndex& v) {
@@ -166,8 +167,8 @@ int main(int argc, char** argv) {
     for (const auto& t : world.tread_tops)
       treads_ok += trav.is_traversable(grid.index_of(tx::Vec3(t.point - tx::Vec3(0, 0, 1e-3))));
     std::printf("world %s: %zu frames (%d in semantic mode)\n", world.name.c_str(), frames.size(), semantic_frames);
-    std::printf("occupied voxels %zu, traversable voxels %zu, treads traversable %zu/%zu\n", map.num_occupied(),
-                n_trav, treads_ok, world.tread_tops.size());
+    std::printf("occupied voxels %zu, traversable voxels %zu, treads traversable %zu/%zu\n", map.num_occupied(), n_trav,
+                treads_ok, world.tread_tops.size());
     for (const auto& [stage, total] : ms)
       std::printf("  %-16s %8.2f ms/frame\n", stage.c_str(), total / double(frames.size()));
     std::printf("wrote %s and %s\n", top_path.c_str(), side_path.c_str());

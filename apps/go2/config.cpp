@@ -199,16 +199,16 @@ Go2Config parse_go2_config(const std::string& yaml_text, const std::string& sour
        }},
       {"model_servers",
        [&](const YAML::Node& n, const std::string& p) {
-         r.map(n, p,
-               {{"gdino", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.gdino); }},
-                {"blip2itm", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.blip2itm); }},
-                {"mobile_sam",
-                 [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.mobile_sam); }},
-                {"yolov7", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.yolov7); }},
-                {"detector", field(r, detector)},
-                {"box_threshold", field(r, ms.box_threshold)},
-                {"text_threshold", field(r, ms.text_threshold)},
-                {"jpeg_quality", field(r, ms.jpeg_quality)}});
+         r.map(
+             n, p,
+             {{"gdino", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.gdino); }},
+              {"blip2itm", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.blip2itm); }},
+              {"mobile_sam", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.mobile_sam); }},
+              {"yolov7", [&](const YAML::Node& m, const std::string& q) { read_endpoint(r, m, q, ms.yolov7); }},
+              {"detector", field(r, detector)},
+              {"box_threshold", field(r, ms.box_threshold)},
+              {"text_threshold", field(r, ms.text_threshold)},
+              {"jpeg_quality", field(r, ms.jpeg_quality)}});
        }},
   };
   r.map(root, "", root_handlers);

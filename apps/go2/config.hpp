@@ -5,36 +5,36 @@
 
 #include <string>
 
-#include "discrete_executor.hpp"
-#include "safety.hpp"
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/semantics/model_server_clients.hpp"
+#include "discrete_executor.hpp"
+#include "safety.hpp"
 
 namespace travexplorer::go2 {
 
 /// ROS topics (relative names resolve in the node's namespace).
 struct TopicsConfig {
-  std::string color = "camera/color/image_raw";                    ///< sensor_msgs/Image rgb8
-  std::string depth = "camera/aligned_depth_to_color/image_raw";   ///< sensor_msgs/Image 16UC1 mm or 32FC1 m
-  std::string camera_info = "camera/color/camera_info";            ///< sensor_msgs/CameraInfo
-  std::string odometry = "/Odometry";                              ///< nav_msgs/Odometry (FAST-LIO2)
-  std::string cmd_vel = "/cmd_vel";                                ///< geometry_msgs/Twist out
-  std::string pan_tilt_command = "/pan_tilt/command";              ///< sensor_msgs/JointState out (pan, tilt)
-  std::string pan_tilt_state = "/pan_tilt/joint_states";           ///< sensor_msgs/JointState in
-  std::string estop = "/travexplorer/estop";                       ///< std_msgs/Bool in (true latches a stop)
-  std::string status = "/travexplorer/status";                     ///< std_msgs/String out (JSON)
-  std::string markers = "/travexplorer/markers";                   ///< visualization_msgs/MarkerArray out
-  std::string sim_instance_ids = "/sim/instance_ids";              ///< SIMULATION: sensor_msgs/Image 32SC1
-  std::string sim_instances = "/sim/instances";                    ///< SIMULATION: std_msgs/String JSON (latched)
+  std::string color = "camera/color/image_raw";                   ///< sensor_msgs/Image rgb8
+  std::string depth = "camera/aligned_depth_to_color/image_raw";  ///< sensor_msgs/Image 16UC1 mm or 32FC1 m
+  std::string camera_info = "camera/color/camera_info";           ///< sensor_msgs/CameraInfo
+  std::string odometry = "/Odometry";                             ///< nav_msgs/Odometry (FAST-LIO2)
+  std::string cmd_vel = "/cmd_vel";                               ///< geometry_msgs/Twist out
+  std::string pan_tilt_command = "/pan_tilt/command";             ///< sensor_msgs/JointState out (pan, tilt)
+  std::string pan_tilt_state = "/pan_tilt/joint_states";          ///< sensor_msgs/JointState in
+  std::string estop = "/travexplorer/estop";                      ///< std_msgs/Bool in (true latches a stop)
+  std::string status = "/travexplorer/status";                    ///< std_msgs/String out (JSON)
+  std::string markers = "/travexplorer/markers";                  ///< visualization_msgs/MarkerArray out
+  std::string sim_instance_ids = "/sim/instance_ids";             ///< SIMULATION: sensor_msgs/Image 32SC1
+  std::string sim_instances = "/sim/instances";                   ///< SIMULATION: std_msgs/String JSON (latched)
 };
 
 /// TF frames and the head's joint names.
 struct FramesConfig {
-  std::string odom = "camera_init";                 ///< FAST-LIO2's world frame = the explorer's world
-  std::string body = "body";                        ///< FAST-LIO2's body frame (odometry child)
-  std::string camera = "camera_color_optical_frame";///< the RealSense colour optical frame
+  std::string odom = "camera_init";                   ///< FAST-LIO2's world frame = the explorer's world
+  std::string body = "body";                          ///< FAST-LIO2's body frame (odometry child)
+  std::string camera = "camera_color_optical_frame";  ///< the RealSense colour optical frame
   std::string pan_joint = "pan_joint";
-  std::string tilt_joint = "tilt_joint";            ///< positive looks down
+  std::string tilt_joint = "tilt_joint";  ///< positive looks down
   /// The feet (the explorer's base) lie this far below the body frame origin, along body -z.
   double body_height_m = 0.0;
   [[nodiscard]] Validation validate() const;
@@ -57,19 +57,19 @@ struct Go2Config {
   SafetyConfig safety;
   DiscreteExecutorConfig executor;  ///< FALLBACK discrete-action execution
   ModelServerConfig model_servers;
-  std::string target = "chair";          ///< object category to find
-  std::string explorer_config;           ///< explorer YAML (empty: built-in defaults)
+  std::string target = "chair";  ///< object category to find
+  std::string explorer_config;   ///< explorer YAML (empty: built-in defaults)
   PerceptionSource perception = PerceptionSource::Http;
   OutputMode output = OutputMode::CmdVel;
-  bool dry_run = false;                  ///< publish everything but motion
-  double control_rate_hz = 10.0;         ///< command / watchdog rate
-  double sync_tolerance_s = 0.05;        ///< colour and depth stamps must agree this well
-  double depth_scale_m = 0.001;          ///< 16UC1 unit (D435: 1 mm)
-  double pitch_rate_radps = 1.0;         ///< pan-tilt speed written into the command's velocity field
-  int dds_domain = 0;                    ///< the Go2's domain
-  std::string dds_interface;             ///< network interface for DDS (empty: Cyclone's default)
+  bool dry_run = false;                           ///< publish everything but motion
+  double control_rate_hz = 10.0;                  ///< command / watchdog rate
+  double sync_tolerance_s = 0.05;                 ///< colour and depth stamps must agree this well
+  double depth_scale_m = 0.001;                   ///< 16UC1 unit (D435: 1 mm)
+  double pitch_rate_radps = 1.0;                  ///< pan-tilt speed written into the command's velocity field
+  int dds_domain = 0;                             ///< the Go2's domain
+  std::string dds_interface;                      ///< network interface for DDS (empty: Cyclone's default)
   std::string report_path = "go2_results.jsonl";  ///< final report line appended here
-  double marker_period_s = 1.0;          ///< RViz markers this often
+  double marker_period_s = 1.0;                   ///< RViz markers this often
   [[nodiscard]] Validation validate() const;
 };
 

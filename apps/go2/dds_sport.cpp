@@ -36,7 +36,8 @@ DdsSportClient::DdsSportClient(int domain_id, const std::string& network_interfa
     if (domain < 0) throw InputError(std::string("DDS: cannot create domain: ") + dds_strretcode(domain));
   }
   participant_ = dds_create_participant(dds_domainid_t(domain_id), nullptr, nullptr);
-  if (participant_ < 0) throw InputError(std::string("DDS: cannot create participant: ") + dds_strretcode(participant_));
+  if (participant_ < 0)
+    throw InputError(std::string("DDS: cannot create participant: ") + dds_strretcode(participant_));
   const dds_entity_t request_topic =
       dds_create_topic(participant_, &unitree_api_msg_dds__Request__desc, kSportRequestTopic, nullptr, nullptr);
   const dds_entity_t state_topic =

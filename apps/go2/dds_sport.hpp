@@ -46,7 +46,7 @@ struct SportState {
   double yaw_speed_radps = 0;
   double body_height_m = 0;
   std::array<double, 3> rpy_rad{};
-  uint64_t samples = 0;              ///< states received so far
+  uint64_t samples = 0;  ///< states received so far
 };
 
 /// Publisher of sport requests and reader of the sport state on one DDS

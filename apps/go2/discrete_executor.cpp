@@ -39,9 +39,7 @@ PlanarState planar_state(const Pose& T_world_base) {
   return {T_world_base.translation().x(), T_world_base.translation().y(), std::atan2(R(1, 0), R(0, 0))};
 }
 
-DiscreteActionExecutor::DiscreteActionExecutor(const Config& config) : config_(config) {
-  ensure_valid(config_);
-}
+DiscreteActionExecutor::DiscreteActionExecutor(const Config& config) : config_(config) { ensure_valid(config_); }
 
 void DiscreteActionExecutor::start(ExplorerAction action, const PlanarState& state, double pitch_down_rad,
                                    double now_s) {
@@ -61,8 +59,8 @@ void DiscreteActionExecutor::start(ExplorerAction action, const PlanarState& sta
     case ExplorerAction::LookUp:
     case ExplorerAction::LookDown: {
       const double step = (action == ExplorerAction::LookDown ? 1.0 : -1.0) * config_.tilt_step_deg * kDeg;
-      pitch_target_ = std::clamp(pitch_down_rad + step, config_.min_pitch_down_deg * kDeg,
-                                 config_.max_pitch_down_deg * kDeg);
+      pitch_target_ =
+          std::clamp(pitch_down_rad + step, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
       break;
     }
   }
@@ -78,8 +76,8 @@ VelocityCommand DiscreteActionExecutor::update(const PlanarState& state, double 
   }
   switch (action_) {
     case ExplorerAction::MoveForward: {
-      const double progress = std::cos(start_.yaw_rad) * (state.x_m - start_.x_m) +
-                              std::sin(start_.yaw_rad) * (state.y_m - start_.y_m);
+      const double progress =
+          std::cos(start_.yaw_rad) * (state.x_m - start_.x_m) + std::sin(start_.yaw_rad) * (state.y_m - start_.y_m);
       if (progress > best_progress_m_ + 0.005) {
         best_progress_m_ = progress;
         last_progress_time_s_ = now_s;

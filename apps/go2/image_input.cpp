@@ -8,8 +8,8 @@ namespace travexplorer::go2 {
 namespace {
 
 std::optional<std::string> check_layout(const RawImage& image, uint32_t bytes_per_pixel) {
-  if (image.width == 0 || image.height == 0) return "empty image (" + std::to_string(image.width) + "x" +
-                                                    std::to_string(image.height) + ")";
+  if (image.width == 0 || image.height == 0)
+    return "empty image (" + std::to_string(image.width) + "x" + std::to_string(image.height) + ")";
   if (image.width > 16384 || image.height > 16384) return "image too large";
   if (image.step < image.width * bytes_per_pixel)
     return "step " + std::to_string(image.step) + " < width * " + std::to_string(bytes_per_pixel);

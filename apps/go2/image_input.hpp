@@ -23,7 +23,7 @@ struct RawImage {
   std::string_view encoding;
   uint32_t width = 0;
   uint32_t height = 0;
-  uint32_t step = 0;        ///< bytes per row
+  uint32_t step = 0;  ///< bytes per row
   bool big_endian = false;
   std::span<const uint8_t> data;
 };

@@ -3,9 +3,9 @@
 // The Explorer on a Unitree Go2 through ROS 1 (docs/go2.md). Exit codes:
 // 0 the explorer reported the target reached, 1 the mission ended otherwise,
 // 2 bad configuration or input, 3 a stop requested by SIGINT / SIGTERM.
-#include <CLI/CLI.hpp>
 #include <csignal>
 #include <cstdio>
+#include <CLI/CLI.hpp>
 
 #include "config.hpp"
 #include "node.hpp"

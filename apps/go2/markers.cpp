@@ -123,8 +123,7 @@ void build_markers(const Explorer& explorer, std::vector<PortMarker>& out, size_
 
   Marker traj = make("trajectory", kMarkerLineStrip, 0.03, rgba(1.0f, 0.3f, 1.0f));
   for (const TrajectoryPoint& p : explorer.trajectory()) traj.points.push_back(point(p.position));
-  for (Marker* m : {&occ, &trav, &infl, &fa, &fd, &inst, &value, &tour, &path, &traj})
-    out.push_back(std::move(*m));
+  for (Marker* m : {&occ, &trav, &infl, &fa, &fd, &inst, &value, &tour, &path, &traj}) out.push_back(std::move(*m));
   for (Marker& m : labels) out.push_back(std::move(m));
   // A LINE_STRIP needs two points; RViz warns otherwise.
   for (Marker& m : out)

@@ -8,15 +8,15 @@
 
 #include <vector>
 
-#include "ros_port.hpp"
 #include "travexplorer/explorer/explorer.hpp"
+#include "ros_port.hpp"
 
 namespace travexplorer::go2 {
 
 /// Marker namespaces (one Marker each, id 0, except instance labels).
-inline constexpr const char* kMarkerNamespaces[] = {"occupancy", "traversable", "inflated", "frontiers_active",
-                                                    "frontiers_dormant", "instances", "instance_labels",
-                                                    "value_map", "tour", "path", "trajectory"};
+inline constexpr const char* kMarkerNamespaces[] = {
+    "occupancy", "traversable", "inflated", "frontiers_active", "frontiers_dormant", "instances", "instance_labels",
+    "value_map", "tour",        "path",     "trajectory"};
 
 /// Fills `out` from the explorer (call from the thread that steps it).
 /// At most `max_points` points per voxel layer (a uniform subsample beyond).

@@ -8,18 +8,18 @@
 #include <deque>
 #include <fstream>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <thread>
+#include <nlohmann/json.hpp>
 
+#include "travexplorer/semantics/model_server_clients.hpp"
+#include "travexplorer/semantics/simulated_perception.hpp"
 #include "dds_sport.hpp"
 #include "discrete_executor.hpp"
 #include "image_input.hpp"
 #include "markers.hpp"
 #include "ros_port.hpp"
 #include "safety.hpp"
-#include "travexplorer/semantics/model_server_clients.hpp"
-#include "travexplorer/semantics/simulated_perception.hpp"
 
 namespace travexplorer::go2 {
 namespace {
@@ -56,8 +56,8 @@ struct Frame {
   double stamp = 0;
   int width = 0, height = 0;
   std::vector<float> depth_m;
-  RgbImage rgb;                  ///< empty when no colour matched
-  std::vector<int32_t> instance; ///< SIMULATION: empty unless perception == sim
+  RgbImage rgb;                   ///< empty when no colour matched
+  std::vector<int32_t> instance;  ///< SIMULATION: empty unless perception == sim
 };
 
 /// HTTP perception on its own thread: one request at a time; the planner
@@ -89,8 +89,8 @@ class PerceptionWorker {
   /// Waits up to `timeout_s` for the answer to `ticket`.
   bool wait(uint64_t ticket, double timeout_s, SegmentationResult& seg, ScoreResult& score) {
     std::unique_lock lock(mutex_);
-    const bool ok = cv_.wait_for(lock, std::chrono::duration<double>(timeout_s),
-                                 [&] { return done_ticket_ >= ticket || quit_; });
+    const bool ok =
+        cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return done_ticket_ >= ticket || quit_; });
     if (!ok || done_ticket_ != ticket) return false;
     seg = seg_;
     score = score_;
@@ -201,8 +201,8 @@ struct Go2Node::Impl {
     f.height = int(m.height);
     std::lock_guard lock(in_mutex);
     if (K && (K->width != f.width || K->height != f.height))
-      return drop("depth: size " + std::to_string(f.width) + "x" + std::to_string(f.height) +
-                  " != camera_info " + std::to_string(K->width) + "x" + std::to_string(K->height));
+      return drop("depth: size " + std::to_string(f.width) + "x" + std::to_string(f.height) + " != camera_info " +
+                  std::to_string(K->width) + "x" + std::to_string(K->height));
     safety.depth_received(mono_s());
     depth_frames.push_back(std::move(f));
     while (depth_frames.size() > 3) depth_frames.pop_front();
@@ -399,7 +399,8 @@ struct Go2Node::Impl {
       ExplorerObservation obs;
       obs.rgb = frame->rgb.empty() ? nullptr : &frame->rgb;
       obs.depth = DepthImageView{frame->depth_m.data(), frame->width, frame->height};
-      if (!frame->instance.empty()) obs.instance_ids = ImageView<int32_t>{frame->instance.data(), frame->width, frame->height};
+      if (!frame->instance.empty())
+        obs.instance_ids = ImageView<int32_t>{frame->instance.data(), frame->width, frame->height};
       obs.K = *K_now;
       obs.T_world_camera = *T_odom_camera;
       obs.T_world_base = *T_odom_body * T_body_base;
@@ -494,8 +495,11 @@ struct Go2Node::Impl {
     j["done"] = mission_done;
     if (dds) {
       if (auto s = dds->poll_state())
-        j["sport_state"] = {{"mode", s->mode}, {"error_code", s->error_code},
-                            {"position", s->position}, {"velocity", s->velocity}, {"samples", s->samples}};
+        j["sport_state"] = {{"mode", s->mode},
+                            {"error_code", s->error_code},
+                            {"position", s->position},
+                            {"velocity", s->velocity},
+                            {"samples", s->samples}};
     }
     return j.dump();
   }
@@ -708,8 +712,10 @@ MissionResult Go2Node::run() {
   r["dry_run"] = c.dry_run;
   if (!c.report_path.empty()) {
     std::ofstream out(c.report_path, std::ios::app);
-    if (out) out << r.dump() << "\n";
-    else ros_log_error("travexplorer-go2: cannot write the report to " + c.report_path);
+    if (out)
+      out << r.dump() << "\n";
+    else
+      ros_log_error("travexplorer-go2: cannot write the report to " + c.report_path);
   }
   ros_log_info("travexplorer-go2: mission ended: " + r.dump());
   return result;

@@ -18,12 +18,12 @@ namespace travexplorer::go2 {
 
 /// How a mission ended (also written to the report).
 struct MissionResult {
-  bool finished = false;          ///< the explorer stopped (any reason) or the mission timed out
-  bool target_reached = false;    ///< the explorer's own verdict (a robot has no ground truth)
-  std::string stop_reason;        ///< explorer stop reason or "mission_timeout" / "estop" / "shutdown"
-  double time_s = 0;              ///< mission wall time
-  double path_length_m = 0;       ///< odometry path length
-  int steps = 0;                  ///< explorer steps
+  bool finished = false;        ///< the explorer stopped (any reason) or the mission timed out
+  bool target_reached = false;  ///< the explorer's own verdict (a robot has no ground truth)
+  std::string stop_reason;      ///< explorer stop reason or "mission_timeout" / "estop" / "shutdown"
+  double time_s = 0;            ///< mission wall time
+  double path_length_m = 0;     ///< odometry path length
+  int steps = 0;                ///< explorer steps
 };
 
 /// The runner node. Construct after ros::init; run() blocks until the mission

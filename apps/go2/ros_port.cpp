@@ -183,8 +183,7 @@ class RunnerPortImpl final : public RunnerPort {
       r.ok = true;
       r.pose.stamp_s = t.header.stamp.toSec();
       r.pose.p = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
-      r.pose.q_wxyz = {t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y,
-                       t.transform.rotation.z};
+      r.pose.q_wxyz = {t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z};
     } catch (const tf2::TransformException& e) {
       r.error = e.what();
     }
@@ -216,10 +215,11 @@ class BridgePortImpl final : public BridgePort {
     subs_.push_back(nh_.subscribe<geometry_msgs::Twist>("/cmd_vel", 10, [this](const geometry_msgs::TwistConstPtr& m) {
       if (cb_.cmd_vel) cb_.cmd_vel(m->linear.x, m->angular.z);
     }));
-    subs_.push_back(nh_.subscribe<sensor_msgs::JointState>(
-        "/pan_tilt/command", 10, [this](const sensor_msgs::JointStateConstPtr& m) {
-          if (cb_.pan_tilt_command) cb_.pan_tilt_command(to_port(*m));
-        }));
+    subs_.push_back(nh_.subscribe<sensor_msgs::JointState>("/pan_tilt/command", 10,
+                                                           [this](const sensor_msgs::JointStateConstPtr& m) {
+                                                             if (cb_.pan_tilt_command)
+                                                               cb_.pan_tilt_command(to_port(*m));
+                                                           }));
     subs_.push_back(nh_.subscribe<std_msgs::Bool>("/sim/pause_odometry", 10, [this](const std_msgs::BoolConstPtr& m) {
       if (cb_.pause_odometry) cb_.pause_odometry(m->data);
     }));
@@ -284,9 +284,9 @@ class BridgePortImpl final : public BridgePort {
     pan.p = mount;
     PortPose tl;  // rotation about +y by the tilt (positive looks down)
     tl.q_wxyz = {std::cos(0.5 * tilt), 0.0, std::sin(0.5 * tilt), 0.0};
-    tf_.sendTransform(std::vector<geometry_msgs::TransformStamped>{
-        stamped(T, "camera_init", "body", t), stamped(pan, "body", "pan_link", t),
-        stamped(tl, "pan_link", "tilt_link", t)});
+    tf_.sendTransform(std::vector<geometry_msgs::TransformStamped>{stamped(T, "camera_init", "body", t),
+                                                                   stamped(pan, "body", "pan_link", t),
+                                                                   stamped(tl, "pan_link", "tilt_link", t)});
     sensor_msgs::JointState js;
     js.header.stamp = t;
     js.name = {"pan_joint", "tilt_joint"};

@@ -77,10 +77,10 @@ void ros_log_error(const std::string& text);
 
 /// Topics of the runner node.
 struct RunnerTopics {
-  std::string color, depth, camera_info, odometry, cmd_vel, pan_tilt_command, pan_tilt_state, estop, status,
-      markers, sim_instance_ids, sim_instances;
-  bool sim_inputs = false;   ///< subscribe to the SIMULATION topics
-  bool cmd_vel_out = true;   ///< advertise /cmd_vel
+  std::string color, depth, camera_info, odometry, cmd_vel, pan_tilt_command, pan_tilt_state, estop, status, markers,
+      sim_instance_ids, sim_instances;
+  bool sim_inputs = false;  ///< subscribe to the SIMULATION topics
+  bool cmd_vel_out = true;  ///< advertise /cmd_vel
 };
 /// Callbacks of the runner node (called on ROS spinner threads).
 struct RunnerCallbacks {
@@ -118,9 +118,9 @@ struct BridgeCallbacks {
 struct BridgeFrame {
   double stamp_s = 0;
   uint32_t width = 0, height = 0;
-  const uint8_t* rgb = nullptr;       ///< 3 bytes per pixel
-  const uint16_t* depth_mm = nullptr; ///< 16UC1
-  const int32_t* instance = nullptr;  ///< 32SC1, may be null
+  const uint8_t* rgb = nullptr;         ///< 3 bytes per pixel
+  const uint16_t* depth_mm = nullptr;   ///< 16UC1
+  const int32_t* instance = nullptr;    ///< 32SC1, may be null
   std::array<double, 4> fx_fy_cx_cy{};  ///< ROS pixel convention
 };
 

@@ -46,17 +46,17 @@ class VelocityLimiter {
 
 /// Watchdog and mission settings (issue 9's safety section).
 struct SafetyConfig {
-  double odometry_timeout_s = 0.2;  ///< odometry older than this stops the robot
-  double depth_timeout_s = 0.5;     ///< depth images older than this stop the robot
-  double tf_timeout_s = 0.5;        ///< the camera transform older than this (or missing) stops the robot
-  double mission_timeout_s = 300.0; ///< a trial fails after 300 s (the paper)
+  double odometry_timeout_s = 0.2;   ///< odometry older than this stops the robot
+  double depth_timeout_s = 0.5;      ///< depth images older than this stop the robot
+  double tf_timeout_s = 0.5;         ///< the camera transform older than this (or missing) stops the robot
+  double mission_timeout_s = 300.0;  ///< a trial fails after 300 s (the paper)
   [[nodiscard]] Validation validate() const;
 };
 
 /// Why the robot must not move (None: it may).
 enum class StopCause : uint8_t {
   None = 0,
-  NotStarted,      ///< no odometry / depth / TF seen yet
+  NotStarted,  ///< no odometry / depth / TF seen yet
   OdometryStale,
   DepthStale,
   TfMissing,

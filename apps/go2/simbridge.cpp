@@ -12,7 +12,6 @@
 //   /sim/instances (latched JSON instance table), /sim/ground_truth (JSON:
 //   true position, floor, distance to the goal), /sim/pause_odometry
 //   (std_msgs/Bool: true stops publishing odometry and TF, for watchdog tests).
-#include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -20,8 +19,9 @@
 #include <cstring>
 #include <filesystem>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <thread>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "travexplorer/sim/agent.hpp"
 #include "travexplorer/sim/benchmark_set.hpp"

@@ -111,8 +111,10 @@ std::string render_png(const VoxelMap& map, const TraversabilityLayer& trav, con
   if (!path.empty()) {
     for (cv::Mat* img : {&top, &side}) {
       const bool is_top = img == &top;
-      cv::circle(*img, is_top ? to_top(path.front()) : to_side(path.front()), 3 * scale, cv::Scalar(0, 170, 0), cv::FILLED);
-      cv::circle(*img, is_top ? to_top(path.back()) : to_side(path.back()), 3 * scale, cv::Scalar(200, 60, 0), cv::FILLED);
+      cv::circle(*img, is_top ? to_top(path.front()) : to_side(path.front()), 3 * scale, cv::Scalar(0, 170, 0),
+                 cv::FILLED);
+      cv::circle(*img, is_top ? to_top(path.back()) : to_side(path.back()), 3 * scale, cv::Scalar(200, 60, 0),
+                 cv::FILLED);
     }
   }
   const int h = std::max(top.rows, side.rows);
@@ -139,7 +141,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    if (e.get_exit_code() == 0) return app.exit(e);          // --help
     std::cerr << "travexplorer-plan: " << e.what() << "\n";  // one line, exit 2
     return 2;
   }
@@ -167,10 +169,12 @@ int main(int argc, char** argv) {
     search.rebuild(trav, &esdf);
     const int32_t s = search.snap_point(start), t = search.snap_point(goal);
     if (s < 0)
-      throw InputError(map_file + ": START " + start_text + ": expected a point on a traversable support surface (none within " +
+      throw InputError(map_file + ": START " + start_text +
+                       ": expected a point on a traversable support surface (none within " +
                        std::to_string(search.config().snap_radius_m) + " m)");
     if (t < 0)
-      throw InputError(map_file + ": GOAL " + goal_text + ": expected a point on a traversable support surface (none within " +
+      throw InputError(map_file + ": GOAL " + goal_text +
+                       ": expected a point on a traversable support surface (none within " +
                        std::to_string(search.config().snap_radius_m) + " m)");
     const auto path = search.find_path(s, t);
     if (!path) {

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <optional>
 
+#include "travexplorer/semantics/simulated_perception.hpp"
 #include "common.hpp"
 #include "pictures.hpp"
-#include "travexplorer/semantics/simulated_perception.hpp"
 
 namespace fs = std::filesystem;
 
@@ -16,9 +16,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 const char* failure_name(sim::FailureCategory f) {
   return f == sim::FailureCategory::kNone ? "none" : sim::to_string(f);
@@ -179,8 +177,8 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
 
     if (video) {
       const cv::Mat panel = render_floor_panel(explorer, picture, agent.state().position.z());
-      const std::string status = "step " + std::to_string(step) + "  " + to_string(out.action) + "  " +
-                                 to_string(out.phase);
+      const std::string status =
+          "step " + std::to_string(step) + "  " + to_string(out.action) + "  " + to_string(out.phase);
       video->add(compose_video_frame(frame.rgb.data(), frame.width, frame.height, panel, status));
     }
 
@@ -213,9 +211,8 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   const std::optional<double> d_end = distance_to_goal(field, end_position);
   // Off the graph at the end counts as far away for the metrics (never a success).
   const double d_metric = d_end.value_or(std::numeric_limits<double>::infinity());
-  const sim::EpisodeMetrics m =
-      sim::evaluate_episode(end, d_metric, l_m, agent.path_length_m(), continuous ? periods : agent.num_steps(),
-                            settings.metrics);
+  const sim::EpisodeMetrics m = sim::evaluate_episode(end, d_metric, l_m, agent.path_length_m(),
+                                                      continuous ? periods : agent.num_steps(), settings.metrics);
 
   EpisodeRecord& r = outcome.record;
   r.index = task.index;
@@ -242,15 +239,15 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   r.end_floor = floor_of(end_position.z(), settings.floor_to_floor_m);
 
   if (video) video->close();
-  const bool want_picture = settings.pictures == PictureMode::All ||
-                            (settings.pictures == PictureMode::Failures && !r.success);
+  const bool want_picture =
+      settings.pictures == PictureMode::All || (settings.pictures == PictureMode::Failures && !r.success);
   if (want_picture) {
     picture.end_world = end_position;
     char buf[200];
     std::snprintf(buf, sizeof buf, "%s  %s  %s  %s  steps %d  SPL %.3f  DTG %s m  path %.2f m  l %.2f m",
-                  r.method.c_str(), r.perception.c_str(), r.success ? "SUCCESS" : "FAILURE", r.failure.c_str(),
-                  r.steps, r.spl, d_end ? std::to_string(round_to(*d_end, 2)).substr(0, 5).c_str() : "inf",
-                  r.path_length_m, l_m);
+                  r.method.c_str(), r.perception.c_str(), r.success ? "SUCCESS" : "FAILURE", r.failure.c_str(), r.steps,
+                  r.spl, d_end ? std::to_string(round_to(*d_end, 2)).substr(0, 5).c_str() : "inf", r.path_length_m,
+                  l_m);
     picture.subtitle = buf;
     std::error_code ec;
     fs::create_directories(settings.out_dir / "pictures", ec);

@@ -8,7 +8,6 @@
 #include <string>
 #include <vector>
 
-#include "results.hpp"
 #include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
 #include "travexplorer/sim/agent.hpp"
@@ -16,6 +15,7 @@
 #include "travexplorer/sim/explorer_bridge.hpp"
 #include "travexplorer/sim/objectnav.hpp"
 #include "travexplorer/sim/rgbd_camera.hpp"
+#include "results.hpp"
 
 namespace travexplorer::simapp {
 
@@ -29,26 +29,26 @@ enum class PerceptionPreset { Perfect, Paper, Harsh };
 
 /// Settings shared by every episode of a run (read-only in the workers).
 struct EpisodeSettings {
-  ExplorerConfig explorer;           ///< method and ablations applied
-  std::string method_label;          ///< e.g. "travexplorer+no-value-map"
+  ExplorerConfig explorer;   ///< method and ablations applied
+  std::string method_label;  ///< e.g. "travexplorer+no-value-map"
   PerceptionPreset perception = PerceptionPreset::Paper;
-  uint64_t seed = 1;                 ///< run seed; per-episode seeds are derived from it and the episode id
-  sim::MetricsConfig metrics;        ///< max_steps (continuous: control periods) and success distance
+  uint64_t seed = 1;           ///< run seed; per-episode seeds are derived from it and the episode id
+  sim::MetricsConfig metrics;  ///< max_steps (continuous: control periods) and success distance
   /// Continuous control (explorer.control.mode == Continuous): each step is
   /// one control period of Agent::step_velocity, the episode ends at
   /// max_time_s (T_timeout) or metrics.max_steps periods, whichever is first.
   double max_time_s = 300.0;
-  sim::AgentConfig agent;            ///< Habitat defaults
-  sim::RgbdCameraConfig camera;      ///< num_threads is forced to 1 (jobs give the parallelism)
-  double floor_to_floor_m = 3.0;     ///< storey height for end_floor
+  sim::AgentConfig agent;         ///< Habitat defaults
+  sim::RgbdCameraConfig camera;   ///< num_threads is forced to 1 (jobs give the parallelism)
+  double floor_to_floor_m = 3.0;  ///< storey height for end_floor
   PictureMode pictures = PictureMode::None;
   bool video = false;
-  std::filesystem::path out_dir;     ///< pictures/ and videos/ go below it
+  std::filesystem::path out_dir;  ///< pictures/ and videos/ go below it
 };
 
 /// One episode to run.
 struct EpisodeTask {
-  int64_t index = -1;                          ///< position in the episode file
+  int64_t index = -1;  ///< position in the episode file
   const sim::ObjectNavEpisode* episode = nullptr;
   const std::vector<sim::ObjectGoal>* goals = nullptr;
 };

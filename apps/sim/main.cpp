@@ -13,10 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "travexplorer/core/error.hpp"
 #include "common.hpp"
 #include "runner.hpp"
 #include "summary.hpp"
-#include "travexplorer/core/error.hpp"
 
 namespace fs = std::filesystem;
 using namespace travexplorer;
@@ -26,15 +26,22 @@ namespace {
 
 void add_run_options(CLI::App& app, RunOptions& o, std::string& shard, std::string& pictures,
                      std::vector<std::string>& ablations) {
-  app.add_option("--episodes", o.episodes_path, "Habitat ObjectNav episode file (.json or .json.gz); default: the bundled benchmark");
+  app.add_option("--episodes", o.episodes_path,
+                 "Habitat ObjectNav episode file (.json or .json.gz); default: the bundled benchmark");
   app.add_option("--scenes-dir", o.scenes_dir, "Directory scene ids are relative to; default: <episodes dir>/scenes");
-  app.add_option("--config", o.config_path, "Explorer YAML config (data/configs/travexplorer.yaml layout); default: built-in defaults");
+  app.add_option("--config", o.config_path,
+                 "Explorer YAML config (data/configs/travexplorer.yaml layout); default: built-in defaults");
   app.add_option("--method", o.method, "travexplorer | frontier2d-value | nearest-frontier | frontier3d");
-  app.add_flag_callback("--no-penetration", [&] { ablations.push_back("no-penetration"); }, "Ablation: non-penetrating raycasting");
-  app.add_flag_callback("--semantic-only", [&] { ablations.push_back("semantic-only"); }, "Ablation: no 2-D raycast traversability");
-  app.add_flag_callback("--no-active-perception", [&] { ablations.push_back("no-active-perception"); }, "Ablation: no camera decisions");
-  app.add_flag_callback("--no-value-map", [&] { ablations.push_back("no-value-map"); }, "Ablation: no value-map utility");
-  app.add_flag_callback("--no-instance-fusion", [&] { ablations.push_back("no-instance-fusion"); }, "Ablation: single-frame detections");
+  app.add_flag_callback(
+      "--no-penetration", [&] { ablations.push_back("no-penetration"); }, "Ablation: non-penetrating raycasting");
+  app.add_flag_callback(
+      "--semantic-only", [&] { ablations.push_back("semantic-only"); }, "Ablation: no 2-D raycast traversability");
+  app.add_flag_callback(
+      "--no-active-perception", [&] { ablations.push_back("no-active-perception"); }, "Ablation: no camera decisions");
+  app.add_flag_callback(
+      "--no-value-map", [&] { ablations.push_back("no-value-map"); }, "Ablation: no value-map utility");
+  app.add_flag_callback(
+      "--no-instance-fusion", [&] { ablations.push_back("no-instance-fusion"); }, "Ablation: single-frame detections");
   app.add_option("--perception", o.perception, "Simulated perception: perfect | paper | harsh")->capture_default_str();
   app.add_option("--jobs,-j", o.jobs, "Worker threads (default: hardware threads)");
   app.add_option("--shard", shard, "Run episodes with index % N == K (K/N, 0 <= K < N)");
@@ -42,8 +49,7 @@ void add_run_options(CLI::App& app, RunOptions& o, std::string& shard, std::stri
                  "Step budget per episode (continuous: control periods; default there: the time budget)")
       ->capture_default_str()
       ->each([&o](const std::string&) { o.max_steps_given = true; });
-  app.add_option("--control", o.control,
-                 "discrete (Habitat actions) | continuous (10 Hz velocity commands, Sec. V-D)")
+  app.add_option("--control", o.control, "discrete (Habitat actions) | continuous (10 Hz velocity commands, Sec. V-D)")
       ->capture_default_str();
   app.add_option("--max-time-s", o.max_time_s, "Continuous control: time budget T_timeout per episode (s)")
       ->capture_default_str();
@@ -99,9 +105,12 @@ int main(int argc, char** argv) {
   CLI::App* gen_cmd = app.add_subcommand("generate", "Generate buildings and an episode set from seeds");
   gen_cmd->add_option("--out,-o", gen.out_dir, "Output directory (episodes.json.gz, scenes/)")->required();
   gen_cmd->add_option("--buildings", gen.buildings, "Number of buildings")->capture_default_str();
-  gen_cmd->add_option("--first-building-seed", gen.first_building_seed, "Seed of the first building")->capture_default_str();
-  gen_cmd->add_option("--episodes-per-building", gen.episodes_per_building, "Episodes per building")->capture_default_str();
-  gen_cmd->add_option("--cross-floor-fraction", gen.cross_floor_fraction, "Share of cross-floor episodes")->capture_default_str();
+  gen_cmd->add_option("--first-building-seed", gen.first_building_seed, "Seed of the first building")
+      ->capture_default_str();
+  gen_cmd->add_option("--episodes-per-building", gen.episodes_per_building, "Episodes per building")
+      ->capture_default_str();
+  gen_cmd->add_option("--cross-floor-fraction", gen.cross_floor_fraction, "Share of cross-floor episodes")
+      ->capture_default_str();
   gen_cmd->add_option("--floors", gen.floors, "Floors per building (0: drawn, 1-3)")->capture_default_str();
   gen_cmd->add_option("--min-geodesic", gen.min_geodesic_m, "Shortest episode geodesic (m)")->capture_default_str();
   gen_cmd->add_option("--max-geodesic", gen.max_geodesic_m, "Longest episode geodesic (m)")->capture_default_str();
@@ -124,7 +133,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    if (e.get_exit_code() == 0) return app.exit(e);            // --help
     std::fprintf(stderr, "travexplorer-sim: %s\n", e.what());  // one line, exit 2
     return kExitBadInput;
   }

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <map>
 
-#include "common.hpp"
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/semantics/perception.hpp"
+#include "common.hpp"
 
 namespace fs = std::filesystem;
 
@@ -19,7 +19,7 @@ namespace {
 // Colours (BGR).
 const cv::Scalar kBackground(255, 255, 255);
 const cv::Scalar kObstacle(80, 80, 80);
-const cv::Scalar kInflated(190, 190, 245);   // candidate removed by inflation: light red
+const cv::Scalar kInflated(190, 190, 245);  // candidate removed by inflation: light red
 const cv::Scalar kFrontierActive(255, 0, 255);
 const cv::Scalar kFrontierDormant(160, 120, 160);
 const cv::Scalar kTarget(0, 0, 230);
@@ -140,7 +140,8 @@ Scene2D gather(const Explorer& ex, const PictureContext& ctx) {
   });
   auto by_z = [](const VoxelIndex& a, const VoxelIndex& b) { return a.z < b.z; };
   std::stable_sort(s.occupied.begin(), s.occupied.end(), by_z);
-  std::stable_sort(s.flagged.begin(), s.flagged.end(), [&](const auto& a, const auto& b) { return by_z(a.first, b.first); });
+  std::stable_sort(s.flagged.begin(), s.flagged.end(),
+                   [&](const auto& a, const auto& b) { return by_z(a.first, b.first); });
 
   std::vector<Vec3> pts;
   for (const TrajectoryPoint& p : ex.trajectory()) pts.push_back(p.position);
@@ -203,8 +204,7 @@ void draw_markers_top(cv::Mat& img, const Explorer& ex, const PictureContext& ct
   }
   const auto path = ex.path_world();
   for (size_t i = 1; i < path.size(); ++i)
-    cv::line(img, s.f.top(path[i - 1].x(), path[i - 1].y()), s.f.top(path[i].x(), path[i].y()), kPath, 2,
-             cv::LINE_AA);
+    cv::line(img, s.f.top(path[i - 1].x(), path[i - 1].y()), s.f.top(path[i].x(), path[i].y()), kPath, 2, cv::LINE_AA);
   if (const auto goal = ex.goal_world(); goal && floor_of(goal->z(), s.f2f) == floor) {
     const cv::Point c = s.f.top(goal->x(), goal->y());
     cv::drawMarker(img, c, kPath, cv::MARKER_TILTED_CROSS, r * 3, 2, cv::LINE_AA);
@@ -219,7 +219,8 @@ void draw_markers_top(cv::Mat& img, const Explorer& ex, const PictureContext& ct
       const auto traj = ex.trajectory();
       if (!traj.empty()) {
         const double yaw = traj.back().yaw_rad;
-        const cv::Point tip(c.x + int(std::lround(2.5 * r * std::cos(yaw))), c.y - int(std::lround(2.5 * r * std::sin(yaw))));
+        const cv::Point tip(c.x + int(std::lround(2.5 * r * std::cos(yaw))),
+                            c.y - int(std::lround(2.5 * r * std::sin(yaw))));
         cv::arrowedLine(img, c, tip, kEnd, 2, cv::LINE_AA, 0, 0.4);
       }
     }
@@ -290,8 +291,7 @@ cv::Mat floor_value(const Explorer& ex, const PictureContext& ctx, const Scene2D
     if (cell.r <= 0.0f) return;
     const Vec3 c = g.center_of(v);
     if (floor_of(c.z(), s.f2f) != floor) return;
-    fill_cell(img, s.f.top_cell(ex.map().geometry().index_of(c)), s.f.scale,
-              value_colour(cell.s, cell.r));
+    fill_cell(img, s.f.top_cell(ex.map().geometry().index_of(c)), s.f.scale, value_colour(cell.s, cell.r));
   });
   draw_trajectory_top(img, ex, ctx, s, floor);
   if (ctx.goals)
@@ -319,7 +319,8 @@ cv::Mat side_view(const Explorer& ex, const PictureContext& ctx, const Scene2D& 
     cv::line(img, s.f.side(traj[i - 1].position.x(), traj[i - 1].position.z() + 0.05),
              s.f.side(traj[i].position.x(), traj[i].position.z() + 0.05), kTrajectory, 2, cv::LINE_AA);
   if (ctx.goals)
-    for (const sim::ObjectGoal& goal : *ctx.goals) draw_star(img, s.f.side(goal.position.x(), goal.position.z()), 8, kGoal);
+    for (const sim::ObjectGoal& goal : *ctx.goals)
+      draw_star(img, s.f.side(goal.position.x(), goal.position.z()), 8, kGoal);
   cv::circle(img, s.f.side(ctx.start_world.x(), ctx.start_world.z() + 0.05), 5, kStart, cv::FILLED, cv::LINE_AA);
   if (!ctx.true_trajectory.empty()) {
     const Vec3& e = ctx.true_trajectory.back();
@@ -346,11 +347,16 @@ cv::Mat legend(int width) {
     cv::Scalar colour;
     const char* text;
   };
-  const Item items[] = {{kObstacle, "occupied"},      {height_colour(0.5, 0, 1), "traversable (by height)"},
-                        {kInflated, "inflated"},      {kFrontierActive, "frontier"},
-                        {kFrontierDormant, "dormant"}, {kTarget, "target (filled: reliable)"},
-                        {kStairs, "stairs"},          {kGoal, "true goal"},
-                        {kPath, "path / goal"},       {kStart, "start"},
+  const Item items[] = {{kObstacle, "occupied"},
+                        {height_colour(0.5, 0, 1), "traversable (by height)"},
+                        {kInflated, "inflated"},
+                        {kFrontierActive, "frontier"},
+                        {kFrontierDormant, "dormant"},
+                        {kTarget, "target (filled: reliable)"},
+                        {kStairs, "stairs"},
+                        {kGoal, "true goal"},
+                        {kPath, "path / goal"},
+                        {kStart, "start"},
                         {kEnd, "end"}};
   int x = 4;
   for (const Item& it : items) {
@@ -392,7 +398,8 @@ cv::Mat render_episode_picture(const Explorer& explorer, const PictureContext& c
   std::vector<cv::Mat> rows;
   for (int floor : s.floors) {
     const cv::Mat map = labelled(floor_map(explorer, context, s, floor), "floor " + std::to_string(floor) + ": map");
-    const cv::Mat value = labelled(floor_value(explorer, context, s, floor), "floor " + std::to_string(floor) + ": value map");
+    const cv::Mat value =
+        labelled(floor_value(explorer, context, s, floor), "floor " + std::to_string(floor) + ": value map");
     rows.push_back(side_by_side(map, value));
   }
   rows.push_back(labelled(side_view(explorer, context, s), "side elevation (x-z)"));
@@ -419,8 +426,7 @@ VideoRecorder::VideoRecorder(fs::path path, double fps) : path_(std::move(path))
 VideoRecorder::~VideoRecorder() {
   try {
     close();
-  } catch (...) {
-  }
+  } catch (...) {}
 }
 
 fs::path VideoRecorder::temp_path() const {
@@ -479,10 +485,12 @@ cv::Mat compose_video_frame(const uint8_t* rgb, int width, int height, const cv:
   if (!map_panel.empty()) {
     const double k = std::min(double(box.width) / map_panel.cols, double(box.height) / map_panel.rows);
     cv::Mat panel;
-    cv::resize(map_panel, panel,
-               cv::Size(std::clamp(int(map_panel.cols * k), 1, box.width), std::clamp(int(map_panel.rows * k), 1, box.height)),
-               0, 0, cv::INTER_AREA);
-    panel.copyTo(out(cv::Rect(width + (box.width - panel.cols) / 2, (box.height - panel.rows) / 2, panel.cols, panel.rows)));
+    cv::resize(
+        map_panel, panel,
+        cv::Size(std::clamp(int(map_panel.cols * k), 1, box.width), std::clamp(int(map_panel.rows * k), 1, box.height)),
+        0, 0, cv::INTER_AREA);
+    panel.copyTo(
+        out(cv::Rect(width + (box.width - panel.cols) / 2, (box.height - panel.rows) / 2, panel.cols, panel.rows)));
   }
   put_text(out, status, {6, height + 19}, 0.55);
   return out;

@@ -19,13 +19,13 @@ namespace travexplorer::simapp {
 
 /// What the picture shows beyond the explorer's own state (ground truth).
 struct PictureContext {
-  std::string title;                           ///< first text line (episode, scene, target)
-  std::string subtitle;                        ///< second line (method, outcome)
+  std::string title;                                    ///< first text line (episode, scene, target)
+  std::string subtitle;                                 ///< second line (method, outcome)
   const std::vector<sim::ObjectGoal>* goals = nullptr;  ///< ground-truth goal objects and view points
   Vec3 start_world = Vec3::Zero();
-  Vec3 end_world = Vec3::Zero();               ///< ground-truth final feet position
-  std::vector<Vec3> true_trajectory;           ///< ground-truth feet positions per step
-  double floor_to_floor_m = 3.0;               ///< storey height: one top-down panel per storey
+  Vec3 end_world = Vec3::Zero();      ///< ground-truth final feet position
+  std::vector<Vec3> true_trajectory;  ///< ground-truth feet positions per step
+  double floor_to_floor_m = 3.0;      ///< storey height: one top-down panel per storey
 };
 
 /// The episode picture: a header, per floor a top-down map and a value-map

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <fstream>
 
-#include "common.hpp"
 #include "travexplorer/core/error.hpp"
+#include "common.hpp"
 
 namespace fs = std::filesystem;
 using ojson = nlohmann::ordered_json;
@@ -221,8 +221,7 @@ std::map<std::string, std::string> read_journal(const fs::path& path) {
     try {
       const EpisodeRecord r = parse_record(line, path.string());
       out[r.episode_id] = line;
-    } catch (const InputError&) {
-    }
+    } catch (const InputError&) {}
   }
   return out;
 }

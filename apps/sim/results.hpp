@@ -17,24 +17,24 @@ namespace travexplorer::simapp {
 
 /// Outcome of one episode: everything results.jsonl holds (deterministic).
 struct EpisodeRecord {
-  int64_t index = -1;             ///< position of the episode in the episode file
+  int64_t index = -1;  ///< position of the episode in the episode file
   std::string episode_id;
   std::string scene_id;
   std::string object_category;
-  std::string method;             ///< method label, e.g. "travexplorer+no-penetration"
-  std::string perception;         ///< perfect | paper | harsh
-  uint64_t seed = 0;              ///< run seed (--seed)
+  std::string method;      ///< method label, e.g. "travexplorer+no-penetration"
+  std::string perception;  ///< perfect | paper | harsh
+  uint64_t seed = 0;       ///< run seed (--seed)
   bool success = false;
   double spl = 0;
   double soft_spl = 0;
   std::optional<double> distance_to_goal_m;  ///< null when the agent ended off the navigability graph
   double geodesic_distance_m = 0;
   double path_length_m = 0;
-  int steps = 0;                  ///< discrete: actions; continuous: control periods
+  int steps = 0;  ///< discrete: actions; continuous: control periods
   /// Continuous control only: episode time (control periods x 0.1 s) until the
   /// stop or the timeout. Absent in discrete runs (their lines stay unchanged).
   std::optional<double> time_s;
-  std::string failure = "none";   ///< none | false_positive | step_out | no_frontier | stuck
+  std::string failure = "none";      ///< none | false_positive | step_out | no_frontier | stuck
   std::string stop_reason = "none";  ///< the explorer's: none | target_reached | no_frontier | stuck
   bool cross_floor = false;
   std::string direction = "none";  ///< up | down | none
@@ -48,12 +48,12 @@ struct EpisodeTiming {
   int64_t index = -1;
   std::string episode_id;
   int steps = 0;
-  double wall_s = 0;              ///< whole episode including rendering and pictures
-  double render_ms = 0;           ///< sum over steps of RgbdCamera::render
-  double explorer_ms = 0;         ///< sum of ExplorerTimings::total_ms
-  double perception_ms = 0;       ///< sum of ExplorerTimings::perception_ms
+  double wall_s = 0;                        ///< whole episode including rendering and pictures
+  double render_ms = 0;                     ///< sum over steps of RgbdCamera::render
+  double explorer_ms = 0;                   ///< sum of ExplorerTimings::total_ms
+  double perception_ms = 0;                 ///< sum of ExplorerTimings::perception_ms
   double step_p50_ms = 0, step_p95_ms = 0;  ///< of ExplorerTimings::total_ms
-  std::vector<double> step_ms;    ///< ExplorerTimings::total_ms per explorer step
+  std::vector<double> step_ms;              ///< ExplorerTimings::total_ms per explorer step
 };
 
 /// One JSON line (no newline) with a fixed key order.

@@ -13,11 +13,11 @@
 #include <set>
 #include <thread>
 
+#include "travexplorer/core/error.hpp"
+#include "travexplorer/sim/benchmark_set.hpp"
 #include "common.hpp"
 #include "results.hpp"
 #include "summary.hpp"
-#include "travexplorer/core/error.hpp"
-#include "travexplorer/sim/benchmark_set.hpp"
 
 namespace fs = std::filesystem;
 using ojson = nlohmann::ordered_json;
@@ -34,9 +34,9 @@ constexpr const char* kRunJson = "run.json";
 
 /// run.json keys that must agree for --resume and merge (merge ignores "shard").
 const std::vector<std::string>& identity_keys() {
-  static const std::vector<std::string> keys{"method",     "ablations", "perception",    "seed",       "max_steps",
-                                             "success_distance_m", "realtime", "shard", "episodes_hash", "config_hash",
-                                             "control",    "max_time_s"};
+  static const std::vector<std::string> keys{"method",        "ablations",          "perception", "seed",
+                                             "max_steps",     "success_distance_m", "realtime",   "shard",
+                                             "episodes_hash", "config_hash",        "control",    "max_time_s"};
   return keys;
 }
 
@@ -118,10 +118,10 @@ class Progress {
                   format_duration(eta).c_str());
       if (done_ >= total_) std::printf("\n");
     } else {
-      std::printf("[%zu/%zu] episode %s %s %s: %s%s spl=%.3f steps=%d (%.1f s) | SR %.1f%% SPL %.1f%% ETA %s\n",
-                  done_, total_, r.episode_id.c_str(), r.scene_id.c_str(), r.object_category.c_str(),
-                  r.success ? "success" : "failure", r.success ? "" : (" (" + r.failure + ")").c_str(), r.spl,
-                  r.steps, wall_s, sr, spl, format_duration(eta).c_str());
+      std::printf("[%zu/%zu] episode %s %s %s: %s%s spl=%.3f steps=%d (%.1f s) | SR %.1f%% SPL %.1f%% ETA %s\n", done_,
+                  total_, r.episode_id.c_str(), r.scene_id.c_str(), r.object_category.c_str(),
+                  r.success ? "success" : "failure", r.success ? "" : (" (" + r.failure + ")").c_str(), r.spl, r.steps,
+                  wall_s, sr, spl, format_duration(eta).c_str());
     }
     std::fflush(stdout);
   }
@@ -247,8 +247,7 @@ void parse_shard(const std::string& text, int& index, int& count) {
       ok = false;
     }
   }
-  if (!ok || n < 1 || k < 0 || k >= n)
-    throw InputError("--shard: expected K/N with 0 <= K < N (got \"" + text + "\")");
+  if (!ok || n < 1 || k < 0 || k >= n) throw InputError("--shard: expected K/N with 0 <= K < N (got \"" + text + "\")");
   index = int(k);
   count = int(n);
 }
@@ -308,10 +307,9 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (!opt.realtime) config.control.continuous.optimizer.time_budget_s = 1.0e6;
   // The step cap: discrete --max-steps; continuous the time budget unless --max-steps is given.
   const sim::AgentConfig default_agent;
-  const int max_steps =
-      continuous && !opt.max_steps_given
-          ? int(std::floor(opt.max_time_s / default_agent.control_period_s + 1e-6))
-          : opt.max_steps;
+  const int max_steps = continuous && !opt.max_steps_given
+                            ? int(std::floor(opt.max_time_s / default_agent.control_period_s + 1e-6))
+                            : opt.max_steps;
   if (Validation issue = config.validate())
     throw InputError((opt.config_path.empty() ? std::string("explorer config") : opt.config_path) + ": " +
                      issue->what());
@@ -333,8 +331,7 @@ RunReport run_benchmark(const RunOptions& opt) {
       if (ep.object_category.empty()) throw InputError(where + ".object_category: empty");
       try {
         const auto& goals = sim::episode_goals(dataset, ep);
-        if (goals.empty())
-          throw InputError("no goals for category \"" + ep.object_category + "\" in " + ep.scene_id);
+        if (goals.empty()) throw InputError("no goals for category \"" + ep.object_category + "\" in " + ep.scene_id);
       } catch (const InputError& e) {
         throw InputError(where + ".object_category: " + e.what());
       }
@@ -363,9 +360,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (opt.limit >= 0 && size_t(opt.limit) < selected.size()) selected.resize(size_t(opt.limit));
 
   // ---- Output directory. ----
-  const fs::path out = opt.out_dir.empty()
-                           ? default_out_dir(continuous ? label + "-continuous" : label, opt.perception)
-                           : fs::path(opt.out_dir);
+  const fs::path out = opt.out_dir.empty() ? default_out_dir(continuous ? label + "-continuous" : label, opt.perception)
+                                           : fs::path(opt.out_dir);
   fs::create_directories(out, ec);
   if (!fs::is_directory(out, ec)) throw InputError(out.string() + ": --out: cannot create the output directory");
   if (::access(out.c_str(), W_OK) != 0) throw InputError(out.string() + ": --out: directory is not writable");
@@ -427,8 +423,8 @@ RunReport run_benchmark(const RunOptions& opt) {
     for (const EpisodeRecord& r : prior) {
       const auto it = index_of_id.find(r.episode_id);
       if (it == index_of_id.end() || it->second != r.index)
-        throw InputError((out / kResults).string() + ": episode " + r.episode_id +
-                         " is not episode " + std::to_string(r.index) + " of " + episodes_path.string());
+        throw InputError((out / kResults).string() + ": episode " + r.episode_id + " is not episode " +
+                         std::to_string(r.index) + " of " + episodes_path.string());
       done.insert(r.index);
     }
   }
@@ -508,10 +504,11 @@ RunReport run_benchmark(const RunOptions& opt) {
     }
   };
   if (!opt.quiet) {
-    std::printf("travexplorer-sim: %s, %s perception: %zu episodes selected, %zu to run, %zu finished earlier; "
-                "%d jobs; results in %s\n",
-                label.c_str(), opt.perception.c_str(), selected.size(), tasks.size(), report.episodes_reused, jobs,
-                out.string().c_str());
+    std::printf(
+        "travexplorer-sim: %s, %s perception: %zu episodes selected, %zu to run, %zu finished earlier; "
+        "%d jobs; results in %s\n",
+        label.c_str(), opt.perception.c_str(), selected.size(), tasks.size(), report.episodes_reused, jobs,
+        out.string().c_str());
     std::fflush(stdout);
   }
   std::vector<std::thread> threads;
@@ -602,12 +599,13 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
       }
     throw InputError("merge: incomplete: shard" + std::string(n_missing > 1 ? "s " : " ") + missing + " missing (" +
                      std::to_string(shard_indices.size()) + " of " + std::to_string(merge_count) +
-                     " shards given); merge needs every shard K/" + std::to_string(merge_count) +
-                     ", K = 0.." + std::to_string(merge_count - 1));
+                     " shards given); merge needs every shard K/" + std::to_string(merge_count) + ", K = 0.." +
+                     std::to_string(merge_count - 1));
   }
   std::error_code ec;
   fs::create_directories(out_dir, ec);
-  if (!fs::is_directory(out_dir, ec)) throw InputError(out_dir.string() + ": --out: cannot create the output directory");
+  if (!fs::is_directory(out_dir, ec))
+    throw InputError(out_dir.string() + ": --out: cannot create the output directory");
   std::string results, timing_lines;
   std::vector<EpisodeRecord> records;
   for (const auto& [index, entry] : by_index) {
@@ -635,7 +633,8 @@ std::string compare_results(const std::vector<fs::path>& dirs) {
   for (const fs::path& dir : dirs) {
     CompareRow row;
     row.name = fs::path(dir).lexically_normal().filename().string();
-    if (row.name.empty() || row.name == ".") row.name = fs::path(dir).lexically_normal().parent_path().filename().string();
+    if (row.name.empty() || row.name == ".")
+      row.name = fs::path(dir).lexically_normal().parent_path().filename().string();
     row.summary = read_json_file(dir / "summary.json");
     if (!row.summary.is_object() || !row.summary.contains("success_rate"))
       throw InputError((dir / "summary.json").string() + ": success_rate: missing field");

@@ -200,8 +200,7 @@ std::string summary_markdown(const ojson& s) {
     md += "| " + name + " | " + std::to_string(j.value("episodes", 0)) + " | " + pct(at_path(j, {"success_rate"})) +
           " | " + pct(at_path(j, {"spl"})) + " | " + pct(at_path(j, {"soft_spl"})) + " | " +
           fixed(at_path(j, {"distance_to_goal"}), 2) + " | " + fixed(at_path(j, {"mean_steps"}), 1) + " |";
-    if (continuous)
-      md += " " + fixed(at_path(j, {"average_time_s"}), 1) + " | " + pct(at_path(j, {"spt"})) + " |";
+    if (continuous) md += " " + fixed(at_path(j, {"average_time_s"}), 1) + " | " + pct(at_path(j, {"spt"})) + " |";
     md += "\n";
   };
   row("all", s);
@@ -215,7 +214,8 @@ std::string summary_markdown(const ojson& s) {
   md += "\nExplorer step latency (everything but rendering and perception): p50 " +
         fixed(at_path(s, {"step_ms", "p50"}), 2) + " ms, p95 " + fixed(at_path(s, {"step_ms", "p95"}), 2) +
         " ms, max " + fixed(at_path(s, {"step_ms", "max"}), 1) + " ms over " +
-        std::to_string(at_path(s, {"step_ms", "steps"}).is_number() ? at_path(s, {"step_ms", "steps"}).get<size_t>() : 0) +
+        std::to_string(at_path(s, {"step_ms", "steps"}).is_number() ? at_path(s, {"step_ms", "steps"}).get<size_t>()
+                                                                    : 0) +
         " steps. Episode wall time mean " + fixed(at_path(s, {"timing", "episode_wall_s_mean"}), 1) + " s.\n";
   if (continuous)
     md += "\nContinuous control: 0.1 s control periods, T_timeout " + fixed(at_path(s, {"run", "max_time_s"}), 0) +
@@ -228,8 +228,9 @@ std::string summary_markdown(const ojson& s) {
 
 std::string compare_markdown(const std::vector<CompareRow>& rows) {
   std::string md;
-  md += "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
-        "SR cross (%) | Mean steps | Step p50 / p95 (ms) |\n";
+  md +=
+      "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
+      "SR cross (%) | Mean steps | Step p50 / p95 (ms) |\n";
   md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const CompareRow& r : rows) {
     const nlohmann::json& s = r.summary;

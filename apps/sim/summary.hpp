@@ -14,18 +14,18 @@ namespace travexplorer::simapp {
 
 /// What summary.json records about the run (not the episodes).
 struct RunDescription {
-  std::string method_label;            ///< method + "+ablation"...
+  std::string method_label;  ///< method + "+ablation"...
   std::string method;
   std::vector<std::string> ablations;
   std::string perception;
   uint64_t seed = 0;
   int max_steps = 500;
   double success_distance_m = 0.2;
-  std::string episodes_hash;           ///< FNV-1a of the episode file's bytes
-  std::string config_hash;             ///< FNV-1a of the effective config (to_yaml)
-  size_t episodes_expected = 0;        ///< episodes the run selected (shard, limit)
-  std::string control = "discrete";    ///< discrete | continuous (--control)
-  double max_time_s = 300.0;           ///< continuous: T_timeout of SPT
+  std::string episodes_hash;         ///< FNV-1a of the episode file's bytes
+  std::string config_hash;           ///< FNV-1a of the effective config (to_yaml)
+  size_t episodes_expected = 0;      ///< episodes the run selected (shard, limit)
+  std::string control = "discrete";  ///< discrete | continuous (--control)
+  double max_time_s = 300.0;         ///< continuous: T_timeout of SPT
 };
 
 /// The summary of `records` (any order; sorted by index inside, so the result

@@ -34,12 +34,11 @@ uintmax_t directory_bytes(const fs::path& dir) {
 
 void print_summary(const ObjectNavDataset& ds, const fs::path& out) {
   const nlohmann::json gen = nlohmann::json::parse(ds.generator_json);
-  std::printf("%-10s %-24s %6s %-34s %8s %4s %4s %8s %8s\n", "seed", "scene_id", "floors", "stairs", "episodes",
-              "up", "down", "mean_l_m", "MB");
+  std::printf("%-10s %-24s %6s %-34s %8s %4s %4s %8s %8s\n", "seed", "scene_id", "floors", "stairs", "episodes", "up",
+              "down", "mean_l_m", "MB");
   for (const auto& b : gen["buildings"]) {
     std::string stairs;
-    for (const auto& s : b["stairs"])
-    {
+    for (const auto& s : b["stairs"]) {
       if (!stairs.empty()) stairs.push_back(',');
       stairs.append(s["kind"].get<std::string>());
       if (s["open"].get<bool>()) stairs.append("(open)");
@@ -67,8 +66,8 @@ void print_summary(const ObjectNavDataset& ds, const fs::path& out) {
   std::printf("episodes %zu, cross-floor %d (%.0f%%: up %d, down %d), single-floor %zu\n", n, up + down,
               n ? 100.0 * (up + down) / double(n) : 0.0, up, down, n - size_t(up + down));
   if (n)
-    std::printf("geodesic: mean %.2f m, median %.2f m, max %.2f m, %d of %zu under 15 m\n", sum / double(n),
-                ls[n / 2], max_l, under_15, n);
+    std::printf("geodesic: mean %.2f m, median %.2f m, max %.2f m, %d of %zu under 15 m\n", sum / double(n), ls[n / 2],
+                max_l, under_15, n);
   std::printf("files: episodes.json.gz %.1f kB, scenes %.2f MB\n",
               double(fs::file_size(out / "episodes.json.gz")) / 1e3, double(directory_bytes(out / "scenes")) / 1e6);
 }
@@ -101,8 +100,8 @@ int main(int argc, char** argv) {
     if (show_only) {
       for (const uint64_t b : buildings) {
         const Building bld = generate_building(cfg.building, b);
-        std::printf("seed %llu: %d floors, %zu triangles, stairs:", static_cast<unsigned long long>(b),
-                    bld.num_floors, bld.scene.triangles().size());
+        std::printf("seed %llu: %d floors, %zu triangles, stairs:", static_cast<unsigned long long>(b), bld.num_floors,
+                    bld.scene.triangles().size());
         for (const StairInfo& s : bld.stairs) std::printf(" %s%s", to_string(s.kind), s.open ? "(open)" : "");
         std::printf("\n");
       }

@@ -59,15 +59,15 @@ using Clock = std::chrono::steady_clock;
 
 /// Settings of one soak run.
 struct SoakOptions {
-  std::string data_dir;               ///< holds benchmark/<set>/episodes.json.gz
-  std::string scene_id;               ///< empty: the largest bundled building
+  std::string data_dir;  ///< holds benchmark/<set>/episodes.json.gz
+  std::string scene_id;  ///< empty: the largest bundled building
   int steps = 5000;
   int window_steps = 250;
   uint64_t seed = 1;
-  double max_rss_growth = 0.05;       ///< fraction of the high-water mark at saturation
-  double rss_slack_mb = 16.0;         ///< absolute allowance on top (allocator noise)
-  double max_latency_growth = 0.25;   ///< fraction, second saturated half vs first
-  double saturation_growth = 0.02;    ///< the map is saturated within this fraction of its largest size
+  double max_rss_growth = 0.05;      ///< fraction of the high-water mark at saturation
+  double rss_slack_mb = 16.0;        ///< absolute allowance on top (allocator noise)
+  double max_latency_growth = 0.25;  ///< fraction, second saturated half vs first
+  double saturation_growth = 0.02;   ///< the map is saturated within this fraction of its largest size
   std::string out_path;
 };
 
@@ -109,14 +109,14 @@ double percentile(std::vector<double> v, double q) {
 /// One window of steps.
 struct Window {
   int first_step = 0, last_step = 0;
-  int tasks_started = 0;            ///< targets given so far (1 = the first)
-  double rss_mb = 0, hwm_mb = 0;    ///< at the window's end
-  double rss_mean_mb = 0;           ///< mean over the window's samples
+  int tasks_started = 0;                                     ///< targets given so far (1 = the first)
+  double rss_mb = 0, hwm_mb = 0;                             ///< at the window's end
+  double rss_mean_mb = 0;                                    ///< mean over the window's samples
   double wall_p50_ms = 0, wall_p95_ms = 0, wall_max_ms = 0;  ///< ExplorerTimings::total_ms
   double cpu_p50_ms = 0, cpu_p95_ms = 0;                     ///< thread CPU time of Explorer::step
-  double loop_ms_mean = 0;          ///< render + perception + explorer + agent, wall clock
-  size_t known_voxels = 0;          ///< VoxelMap::num_known at the window's end
-  size_t map_bytes = 0;             ///< VoxelMap::memory_bytes at the window's end
+  double loop_ms_mean = 0;                                   ///< render + perception + explorer + agent, wall clock
+  size_t known_voxels = 0;                                   ///< VoxelMap::num_known at the window's end
+  size_t map_bytes = 0;                                      ///< VoxelMap::memory_bytes at the window's end
 };
 
 /// One target given to the explorer and how it ended.
@@ -124,7 +124,7 @@ struct Task {
   std::string category;
   int first_step = 0;
   int steps = 0;
-  std::string end = "running";      ///< target_reached | no_frontier | stuck | running
+  std::string end = "running";  ///< target_reached | no_frontier | stuck | running
   double peak_rss_mb = 0;
   size_t known_voxels = 0;
 };
@@ -186,7 +186,8 @@ Candidate pick_building(const fs::path& data_dir, const std::string& scene_id) {
     }
   }
   if (best.scene_id.empty())
-    throw InputError(root.string() + ": --scene: " + (scene_id.empty() ? std::string("no scenes") : scene_id + " not found"));
+    throw InputError(root.string() +
+                     ": --scene: " + (scene_id.empty() ? std::string("no scenes") : scene_id + " not found"));
   return best;
 }
 
@@ -268,7 +269,9 @@ int run(const SoakOptions& opt) {
   size_t first_task_windows = 0;
   const auto t_run = Clock::now();
 
-  std::printf("| steps | tasks | RSS MB | peak RSS MB | map MB | known voxels | p50 ms | p95 ms | max ms | CPU p50 ms | CPU p95 ms | loop ms |\n");
+  std::printf(
+      "| steps | tasks | RSS MB | peak RSS MB | map MB | known voxels | p50 ms | p95 ms | max ms | CPU p50 ms | CPU "
+      "p95 ms | loop ms |\n");
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int step = 0; step < opt.steps; ++step) {
     const auto t_loop = Clock::now();
@@ -294,7 +297,8 @@ int run(const SoakOptions& opt) {
       task.end = stop_name(out.stop_reason);
       task.known_voxels = explorer.map().num_known();
       task.peak_rss_mb = read_memory().hwm_mb;
-      if (saturation_step < 0) saturation_step = step + 1, saturation_reason = std::string("the first task ended (") + task.end + ")";
+      if (saturation_step < 0)
+        saturation_step = step + 1, saturation_reason = std::string("the first task ended (") + task.end + ")";
       start_task(step + 1);
     } else {
       agent.step(sim::to_sim_action(out.action));
@@ -336,7 +340,8 @@ int run(const SoakOptions& opt) {
   tasks.back().known_voxels = explorer.map().num_known();
   tasks.back().peak_rss_mb = read_memory().hwm_mb;
 
-  std::printf("\n| task | target | steps %d.. | end | known voxels | peak RSS MB |\n|---:|---|---:|---|---:|---:|\n", 0);
+  std::printf("\n| task | target | steps %d.. | end | known voxels | peak RSS MB |\n|---:|---|---:|---|---:|---:|\n",
+              0);
   for (size_t i = 0; i < tasks.size(); ++i)
     std::printf("| %zu | %s | %d (from %d) | %s | %zu | %.1f |\n", i, tasks[i].category.c_str(), tasks[i].steps,
                 tasks[i].first_step, tasks[i].end.c_str(), tasks[i].known_voxels, tasks[i].peak_rss_mb);
@@ -376,15 +381,18 @@ int run(const SoakOptions& opt) {
     const double hwm_end = windows.back().hwm_mb;
     const double allowed = hwm_sat * opt.max_rss_growth + opt.rss_slack_mb;
     char buf[400];
-    std::snprintf(buf, sizeof buf, "memory bounded: peak RSS %.1f MB at saturation (step %d: %s), %.1f MB at the end "
-                  "(+%.1f MB, allowed +%.1f MB)", hwm_sat, sat, saturation_reason.c_str(),
-                  hwm_end, hwm_end - hwm_sat, allowed);
+    std::snprintf(buf, sizeof buf,
+                  "memory bounded: peak RSS %.1f MB at saturation (step %d: %s), %.1f MB at the end "
+                  "(+%.1f MB, allowed +%.1f MB)",
+                  hwm_sat, sat, saturation_reason.c_str(), hwm_end, hwm_end - hwm_sat, allowed);
     check(hwm_end - hwm_sat <= allowed, buf);
     std::vector<double> x, y;
-    for (size_t i = first_sat; i < windows.size(); ++i) x.push_back(windows[i].last_step), y.push_back(windows[i].rss_mean_mb);
+    for (size_t i = first_sat; i < windows.size(); ++i)
+      x.push_back(windows[i].last_step), y.push_back(windows[i].rss_mean_mb);
     const double trend_mb = slope(x, y) * double(x.back() - x.front());
-    std::snprintf(buf, sizeof buf, "no RSS trend: window-mean RSS trend over the saturated part %+.1f MB (allowed +%.1f MB)",
-                  trend_mb, allowed);
+    std::snprintf(buf, sizeof buf,
+                  "no RSS trend: window-mean RSS trend over the saturated part %+.1f MB (allowed +%.1f MB)", trend_mb,
+                  allowed);
     check(trend_mb <= allowed, buf);
 
     // Latency drift: split the saturated steps' windows in two halves.
@@ -395,10 +403,14 @@ int run(const SoakOptions& opt) {
       for (size_t i = a; i < b; ++i) s += windows[i].*field;
       return s / double(b - a);
     };
-    const double p50_a = mean_of(first_sat, mid, &Window::cpu_p50_ms), p50_b = mean_of(mid, windows.size(), &Window::cpu_p50_ms);
-    const double p95_a = mean_of(first_sat, mid, &Window::cpu_p95_ms), p95_b = mean_of(mid, windows.size(), &Window::cpu_p95_ms);
-    const double w50_a = mean_of(first_sat, mid, &Window::wall_p50_ms), w50_b = mean_of(mid, windows.size(), &Window::wall_p50_ms);
-    const double w95_a = mean_of(first_sat, mid, &Window::wall_p95_ms), w95_b = mean_of(mid, windows.size(), &Window::wall_p95_ms);
+    const double p50_a = mean_of(first_sat, mid, &Window::cpu_p50_ms),
+                 p50_b = mean_of(mid, windows.size(), &Window::cpu_p50_ms);
+    const double p95_a = mean_of(first_sat, mid, &Window::cpu_p95_ms),
+                 p95_b = mean_of(mid, windows.size(), &Window::cpu_p95_ms);
+    const double w50_a = mean_of(first_sat, mid, &Window::wall_p50_ms),
+                 w50_b = mean_of(mid, windows.size(), &Window::wall_p50_ms);
+    const double w95_a = mean_of(first_sat, mid, &Window::wall_p95_ms),
+                 w95_b = mean_of(mid, windows.size(), &Window::wall_p95_ms);
     std::snprintf(buf, sizeof buf, "no latency drift (CPU p50): %.2f ms -> %.2f ms (allowed %.2f ms)", p50_a, p50_b,
                   p50_a * (1 + opt.max_latency_growth) + 1.0);
     check(p50_b <= p50_a * (1 + opt.max_latency_growth) + 1.0, buf);
@@ -433,15 +445,27 @@ int run(const SoakOptions& opt) {
     j["checks"] = checks;
     j["findings"] = findings;
     for (const Window& w : windows)
-      j["windows"].push_back({{"first_step", w.first_step}, {"last_step", w.last_step}, {"tasks", w.tasks_started},
-                              {"rss_mb", w.rss_mb}, {"hwm_mb", w.hwm_mb}, {"rss_mean_mb", w.rss_mean_mb},
-                              {"map_bytes", w.map_bytes}, {"known_voxels", w.known_voxels},
-                              {"wall_p50_ms", w.wall_p50_ms}, {"wall_p95_ms", w.wall_p95_ms},
-                              {"wall_max_ms", w.wall_max_ms}, {"cpu_p50_ms", w.cpu_p50_ms},
-                              {"cpu_p95_ms", w.cpu_p95_ms}, {"loop_ms_mean", w.loop_ms_mean}});
+      j["windows"].push_back({{"first_step", w.first_step},
+                              {"last_step", w.last_step},
+                              {"tasks", w.tasks_started},
+                              {"rss_mb", w.rss_mb},
+                              {"hwm_mb", w.hwm_mb},
+                              {"rss_mean_mb", w.rss_mean_mb},
+                              {"map_bytes", w.map_bytes},
+                              {"known_voxels", w.known_voxels},
+                              {"wall_p50_ms", w.wall_p50_ms},
+                              {"wall_p95_ms", w.wall_p95_ms},
+                              {"wall_max_ms", w.wall_max_ms},
+                              {"cpu_p50_ms", w.cpu_p50_ms},
+                              {"cpu_p95_ms", w.cpu_p95_ms},
+                              {"loop_ms_mean", w.loop_ms_mean}});
     for (const Task& t : tasks)
-      j["tasks"].push_back({{"category", t.category}, {"first_step", t.first_step}, {"steps", t.steps},
-                            {"end", t.end}, {"known_voxels", t.known_voxels}, {"peak_rss_mb", t.peak_rss_mb}});
+      j["tasks"].push_back({{"category", t.category},
+                            {"first_step", t.first_step},
+                            {"steps", t.steps},
+                            {"end", t.end},
+                            {"known_voxels", t.known_voxels},
+                            {"peak_rss_mb", t.peak_rss_mb}});
     std::ofstream f(opt.out_path);
     if (!f) throw InputError(opt.out_path + ": --out: cannot write");
     f << j.dump(2) << "\n";
@@ -460,12 +484,18 @@ int main(int argc, char** argv) {
   app.add_option("--data", opt.data_dir, "data directory holding benchmark/<set>/")->capture_default_str();
   app.add_option("--scene", opt.scene_id, "scene id (default: the largest bundled building)");
   app.add_option("--steps", opt.steps, "steps to run")->capture_default_str()->check(CLI::Range(1, 10000000));
-  app.add_option("--window", opt.window_steps, "steps per report window")->capture_default_str()->check(CLI::Range(1, 1000000));
+  app.add_option("--window", opt.window_steps, "steps per report window")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
   app.add_option("--seed", opt.seed, "perception and odometry noise seed")->capture_default_str();
-  app.add_option("--max-rss-growth", opt.max_rss_growth, "allowed peak-RSS growth after saturation (fraction)")->capture_default_str();
+  app.add_option("--max-rss-growth", opt.max_rss_growth, "allowed peak-RSS growth after saturation (fraction)")
+      ->capture_default_str();
   app.add_option("--rss-slack-mb", opt.rss_slack_mb, "absolute RSS allowance, MB")->capture_default_str();
-  app.add_option("--max-latency-growth", opt.max_latency_growth, "allowed latency growth (fraction)")->capture_default_str();
-  app.add_option("--saturation-growth", opt.saturation_growth, "saturated: the map within this fraction of its largest size")->capture_default_str();
+  app.add_option("--max-latency-growth", opt.max_latency_growth, "allowed latency growth (fraction)")
+      ->capture_default_str();
+  app.add_option("--saturation-growth", opt.saturation_growth,
+                 "saturated: the map within this fraction of its largest size")
+      ->capture_default_str();
   app.add_option("--out", opt.out_path, "JSON file with every window and task");
   try {
     app.parse(argc, argv);

@@ -39,8 +39,8 @@ Validation ContinuousControlConfig::validate() const {
     return bad("tilt_step_deg", "must be in (0, 90] (got " + format_number(tilt_step_deg) + ")");
   if (!(min_pitch_down_deg < max_pitch_down_deg) || !std::isfinite(min_pitch_down_deg) ||
       !std::isfinite(max_pitch_down_deg))
-    return bad("min_pitch_down_deg", "must be < max_pitch_down_deg (got " + format_number(min_pitch_down_deg) + " >= " +
-                                         format_number(max_pitch_down_deg) + ")");
+    return bad("min_pitch_down_deg", "must be < max_pitch_down_deg (got " + format_number(min_pitch_down_deg) +
+                                         " >= " + format_number(max_pitch_down_deg) + ")");
   return std::nullopt;
 }
 
@@ -60,8 +60,8 @@ void ContinuousController::reset() {
   blocked_ = false;
 }
 
-void ContinuousController::replan(std::span<const Vec3> path_world, const DistanceField& field,
-                                  const PlanarPose& pose, double time_s, const SupportCheck* support) {
+void ContinuousController::replan(std::span<const Vec3> path_world, const DistanceField& field, const PlanarPose& pose,
+                                  double time_s, const SupportCheck* support) {
   last_plan_time_s_ = time_s;
   last_path_end_ = path_world.back();
   MotionState start;
@@ -140,8 +140,8 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
     case ControlIntent::LookUp:
     case ControlIntent::LookDown: {
       const double step = (intent == ControlIntent::LookDown ? 1.0 : -1.0) * config_.tilt_step_deg * kDeg;
-      o.pitch_command_rad = std::clamp(pitch_down_rad + step, config_.min_pitch_down_deg * kDeg,
-                                       config_.max_pitch_down_deg * kDeg);
+      o.pitch_command_rad =
+          std::clamp(pitch_down_rad + step, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
       o.velocity = tracker_.brake();
       return o;
     }

@@ -16,9 +16,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 constexpr uint64_t kTargetIdBase = uint64_t(1) << 40;
 constexpr uint64_t kStairIdBase = uint64_t(2) << 40;
@@ -80,8 +78,10 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (traversable_categories.empty()) return bad("traversable_categories", "must not be empty");
   if (!(stop_distance_m > 0) || !std::isfinite(stop_distance_m))
     return bad("stop_distance_m", "must be finite and > 0 (got " + std::to_string(stop_distance_m) + ")");
-  if (!(stop_max_rise_m >= 0) || !std::isfinite(stop_max_rise_m)) return bad("stop_max_rise_m", "must be finite and >= 0");
-  if (!(stop_max_drop_m >= 0) || !std::isfinite(stop_max_drop_m)) return bad("stop_max_drop_m", "must be finite and >= 0");
+  if (!(stop_max_rise_m >= 0) || !std::isfinite(stop_max_rise_m))
+    return bad("stop_max_rise_m", "must be finite and >= 0");
+  if (!(stop_max_drop_m >= 0) || !std::isfinite(stop_max_drop_m))
+    return bad("stop_max_drop_m", "must be finite and >= 0");
   if (stairs_detected_pixels < 1) return bad("stairs_detected_pixels", "must be >= 1");
   if (!(floor_first_band_m >= 0) || !std::isfinite(floor_first_band_m))
     return bad("floor_first_band_m", "must be finite and >= 0");
@@ -186,7 +186,8 @@ void apply_ablation(ExplorerConfig& config, std::string_view ablation) {
   } else {
     std::string known;
     for (auto k : kAblations) known += (known.empty() ? "" : ", ") + std::string(k);
-    throw ConfigError(ConfigIssue{"ablation", "unknown ablation '" + std::string(ablation) + "' (known: " + known + ")"});
+    throw ConfigError(
+        ConfigIssue{"ablation", "unknown ablation '" + std::string(ablation) + "' (known: " + known + ")"});
   }
   m.name += "+" + std::string(ablation);
 }
@@ -306,7 +307,7 @@ struct Explorer::Impl {
   int last_plan_step = -1000;
   std::vector<int32_t> frontier_nodes;   // scratch: frontier goal nodes
   std::vector<uint32_t> frontier_costs;  // scratch: J_geo(x_r, .) of those
-  int camera_cooldown = 0;  // steps until active perception may move the camera again
+  int camera_cooldown = 0;               // steps until active perception may move the camera again
 
   // Goal voxels of reliable instances, refreshed every goal_refresh_steps
   // (InstanceMap::goal_voxel scans the footprint's columns: too slow per step).
@@ -497,12 +498,15 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   if (output_.phase == ExplorerPhase::Done) return output_;
   if (auto v = obs.K.validate()) throw InputError("", 0, "observation.K", v->what());
   if (obs.depth.width != obs.K.width || obs.depth.height != obs.K.height || obs.depth.data == nullptr)
-    throw InputError("", 0, "observation.depth", "must be " + std::to_string(obs.K.width) + "x" +
-                                                     std::to_string(obs.K.height) + " like the intrinsics");
+    throw InputError(
+        "", 0, "observation.depth",
+        "must be " + std::to_string(obs.K.width) + "x" + std::to_string(obs.K.height) + " like the intrinsics");
   if (!obs.instance_ids.empty() && (obs.instance_ids.width != obs.K.width || obs.instance_ids.height != obs.K.height))
     throw InputError("", 0, "observation.instance_ids", "must have the depth image's size");
-  if (!is_valid_pose(obs.T_world_camera)) throw InputError("", 0, "observation.T_world_camera", "not a finite rigid transform");
-  if (!is_valid_pose(obs.T_world_base)) throw InputError("", 0, "observation.T_world_base", "not a finite rigid transform");
+  if (!is_valid_pose(obs.T_world_camera))
+    throw InputError("", 0, "observation.T_world_camera", "not a finite rigid transform");
+  if (!is_valid_pose(obs.T_world_base))
+    throw InputError("", 0, "observation.T_world_base", "not a finite rigid transform");
 
   const Vec3 x_r = obs.T_world_base.translation();
   const double yaw = yaw_of(obs.T_world_base);
@@ -684,9 +688,8 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       if (s.target_failed(cl.id, steps_, b.failed_target_retry_steps)) continue;
       targets.push_back(&cl);
     }
-    std::sort(targets.begin(), targets.end(), [](const SemanticCluster* a, const SemanticCluster* b2) {
-      return a->gamma * a->n > b2->gamma * b2->n;
-    });
+    std::sort(targets.begin(), targets.end(),
+              [](const SemanticCluster* a, const SemanticCluster* b2) { return a->gamma * a->n > b2->gamma * b2->n; });
     for (const SemanticCluster* cl : targets) {
       const std::optional<VoxelIndex> goal = s.cached_goal(*cl, steps_, b.goal_refresh_steps);
       if (!goal) continue;
@@ -747,7 +750,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       // robot's support height are reachable, the ones beyond (up or down a
       // staircase) wait; when none are left they lead to the next floor.
       const double z = x_r.z();
-      auto off_floor = [&](const Near& n) { return std::abs(n.f->representative_world.z() - z) > b.floor_first_band_m; };
+      auto off_floor = [&](const Near& n) {
+        return std::abs(n.f->representative_world.z() - z) > b.floor_first_band_m;
+      };
       if (!std::all_of(near.begin(), near.end(), off_floor))
         near.erase(std::remove_if(near.begin(), near.end(), off_floor), near.end());
     }
@@ -758,10 +763,9 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
         return std::abs(n.f->representative_world.z() - s.transition_z0) > 0.3;
       });
       if (any_off_floor)
-        near.erase(std::remove_if(near.begin(), near.end(),
-                                  [&](const Near& n) {
-                                    return std::abs(n.f->representative_world.z() - s.transition_z0) <= 0.3;
-                                  }),
+        near.erase(std::remove_if(
+                       near.begin(), near.end(),
+                       [&](const Near& n) { return std::abs(n.f->representative_world.z() - s.transition_z0) <= 0.3; }),
                    near.end());
     }
     std::sort(near.begin(), near.end(), [](const Near& a, const Near& b2) {
@@ -773,19 +777,22 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       VoxelIndex goal = n.f->representative;
       if (s.search.node_of(goal) < 0) goal = s.search.voxel_of(s.search.snap(goal));
       double u = 0.0;
-      if (c.method.value_map && c.method.semantics) u = s.utility_of(n.f->id, goal, steps_, b.goal_refresh_steps / 2 + 1);
-      pool.push_back({n.f->id,
-                      n.f->source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier
-                                                              : CandidateKind::GeometricFrontier,
-                      goal, u, soft_storey && off_storey(*n.f) ? b.off_floor_penalty_m : 0.0});
+      if (c.method.value_map && c.method.semantics)
+        u = s.utility_of(n.f->id, goal, steps_, b.goal_refresh_steps / 2 + 1);
+      pool.push_back(
+          {n.f->id,
+           n.f->source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier : CandidateKind::GeometricFrontier,
+           goal, u, soft_storey && off_storey(*n.f) ? b.off_floor_penalty_m : 0.0});
     }
   }
   // Soft storey rule: a reliable staircase not yet taken that leads off the
   // robot's storey joins F like an off-storey frontier (J_front carries
   // off_floor_penalty_m). The frontiers a staircase opens exist only in
   // M_s, so they vanish whenever the mode returns to g; the landmark stays.
-  const bool frontiers_in_pool = std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return is_frontier(cd.kind); });
-  const bool has_targets = std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return cd.kind == CandidateKind::TargetObject; });
+  const bool frontiers_in_pool =
+      std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return is_frontier(cd.kind); });
+  const bool has_targets =
+      std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return cd.kind == CandidateKind::TargetObject; });
   if (frontiers_in_pool && !has_targets && !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict &&
       b.stairs_as_frontiers && !c.method.single_floor && (c.method.semantic_traversability || c.method.semantic_only)) {
     const size_t first_stair = pool.size();
@@ -796,15 +803,15 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       if (geo.z_max < x_r.z() + b.floor_first_band_m && geo.z_min > x_r.z() - b.floor_first_band_m) continue;
       const std::optional<VoxelIndex> goal = s.cached_goal(cl, steps_, b.goal_refresh_steps);
       if (!goal) continue;
-      pool.push_back({kStairIdBase + uint64_t(cl.id), CandidateKind::GeometricFrontier, *goal, 0.0, b.off_floor_penalty_m});
+      pool.push_back(
+          {kStairIdBase + uint64_t(cl.id), CandidateKind::GeometricFrontier, *goal, 0.0, b.off_floor_penalty_m});
     }
     drop_unreachable(first_stair);
   }
   // O_stair: reliable stair landmarks, least used first (Sec. V-A: only when
   // neither O_tar nor F is non-empty, so their goals are computed only then).
-  const bool need_stairs = std::none_of(pool.begin(), pool.end(), [](const Candidate& cd) {
-    return cd.kind != CandidateKind::StairLandmark;
-  });
+  const bool need_stairs = std::none_of(pool.begin(), pool.end(),
+                                        [](const Candidate& cd) { return cd.kind != CandidateKind::StairLandmark; });
   if (need_stairs && !c.method.single_floor && (c.method.semantic_traversability || c.method.semantic_only)) {
     int min_uses = std::numeric_limits<int>::max();
     std::vector<std::pair<const SemanticCluster*, VoxelIndex>> stairs;
@@ -829,10 +836,10 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // only the path to it is searched again.
   std::optional<size_t> held;
   if (b.replan_period_steps > 1 && s.goal_id && steps_ - s.last_plan_step < b.replan_period_steps) {
-    const bool target_appeared = s.goal_kind != CandidateKind::TargetObject &&
-                                 std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) {
-                                   return cd.kind == CandidateKind::TargetObject;
-                                 });
+    const bool target_appeared =
+        s.goal_kind != CandidateKind::TargetObject && std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) {
+          return cd.kind == CandidateKind::TargetObject;
+        });
     if (!target_appeared)
       for (size_t j = 0; j < pool.size(); ++j)
         if (pool[j].id == *s.goal_id) held = j;
@@ -865,7 +872,8 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     }
     if (cur_j && new_j && plan.robot_cost_mm[*cur_j] < kInfiniteCostMm &&
         pool[plan.order[*cur_j]].kind != CandidateKind::StairLandmark &&
-        (pool[*next].kind == CandidateKind::TargetObject) == (pool[plan.order[*cur_j]].kind == CandidateKind::TargetObject)) {
+        (pool[*next].kind == CandidateKind::TargetObject) ==
+            (pool[plan.order[*cur_j]].kind == CandidateKind::TargetObject)) {
       const int64_t cur_cost = int64_t(plan.robot_cost_mm[*cur_j]) + s.tour.front_cost_mm(pool[plan.order[*cur_j]]);
       const int64_t new_cost = int64_t(plan.robot_cost_mm[*new_j]) + s.tour.front_cost_mm(pool[*next]);
       if (new_cost > cur_cost - int64_t(1000.0 * b.goal_switch_margin_m)) next = plan.order[*cur_j];
@@ -878,7 +886,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     } else {
       const int32_t src = s.search.snap(robot_voxel);
       const int32_t dst = s.search.node_of(pool[*next].goal) >= 0 ? s.search.node_of(pool[*next].goal)
-                                                                    : s.search.snap(pool[*next].goal);
+                                                                  : s.search.snap(pool[*next].goal);
       path = s.search.find_path(src, dst);
       if (!path) next.reset();
     }
@@ -917,7 +925,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     o.action = a;
     s.last_action = a;
     if (s.control) {
-      const ControlIntent intent = follow_path                       ? ControlIntent::FollowPath
+      const ControlIntent intent = follow_path                      ? ControlIntent::FollowPath
                                    : a == ExplorerAction::TurnLeft  ? ControlIntent::TurnLeft
                                    : a == ExplorerAction::TurnRight ? ControlIntent::TurnRight
                                    : a == ExplorerAction::LookUp    ? ControlIntent::LookUp
@@ -952,9 +960,10 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // Continuous mode: the same distance budget in control periods (a period
   // moves cruise * period, a discrete step forward_step_m).
   const size_t window =
-      s.control ? size_t(std::ceil(b.max_stuck_steps * c.execute.forward_step_m /
-                                   (c.control.continuous.tracker.path_speed_mps * c.control.continuous.tracker.period_s)))
-                : size_t(b.max_stuck_steps);
+      s.control
+          ? size_t(std::ceil(b.max_stuck_steps * c.execute.forward_step_m /
+                             (c.control.continuous.tracker.path_speed_mps * c.control.continuous.tracker.period_s)))
+          : size_t(b.max_stuck_steps);
   if (s.recent_positions.size() > window) s.recent_positions.erase(s.recent_positions.begin());
 
   // The stop test: a reliable target within stop distance on this storey, visible now.
@@ -1003,8 +1012,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   }
 
   // Stuck watchdog (outside the look-around).
-  if (s.recent_positions.size() >= window &&
-      (s.recent_positions.front() - s.recent_positions.back()).norm() < 0.25 &&
+  if (s.recent_positions.size() >= window && (s.recent_positions.front() - s.recent_positions.back()).norm() < 0.25 &&
       [&] {
         double spread = 0;
         for (const Vec3& p : s.recent_positions) spread = std::max(spread, (p - s.recent_positions.front()).norm());

@@ -216,21 +216,32 @@ void read_field(const std::string& source, const std::string& path, const YAML::
           if constexpr (std::is_same_v<T, std::string>) {
             *p = text;
           } else if constexpr (std::is_same_v<T, FrontierMode>) {
-            if (text == "traversable") *p = FrontierMode::Traversable;
-            else if (text == "projected2d") *p = FrontierMode::Projected2D;
-            else if (text == "unconstrained3d") *p = FrontierMode::Unconstrained3D;
-            else fail(source, node, path, "expected traversable, projected2d or unconstrained3d (got '" + text + "')");
+            if (text == "traversable")
+              *p = FrontierMode::Traversable;
+            else if (text == "projected2d")
+              *p = FrontierMode::Projected2D;
+            else if (text == "unconstrained3d")
+              *p = FrontierMode::Unconstrained3D;
+            else
+              fail(source, node, path, "expected traversable, projected2d or unconstrained3d (got '" + text + "')");
           } else if constexpr (std::is_same_v<T, ExplorerControlMode>) {
-            if (text == "discrete") *p = ExplorerControlMode::Discrete;
-            else if (text == "continuous") *p = ExplorerControlMode::Continuous;
-            else fail(source, node, path, "expected discrete or continuous (got '" + text + "')");
+            if (text == "discrete")
+              *p = ExplorerControlMode::Discrete;
+            else if (text == "continuous")
+              *p = ExplorerControlMode::Continuous;
+            else
+              fail(source, node, path, "expected discrete or continuous (got '" + text + "')");
           } else if constexpr (std::is_same_v<T, bool>) {
-            if (text == "true" || text == "True" || text == "yes") *p = true;
-            else if (text == "false" || text == "False" || text == "no") *p = false;
-            else fail(source, node, path, "expected true or false (got '" + text + "')");
+            if (text == "true" || text == "True" || text == "yes")
+              *p = true;
+            else if (text == "false" || text == "False" || text == "no")
+              *p = false;
+            else
+              fail(source, node, path, "expected true or false (got '" + text + "')");
           } else if constexpr (std::is_same_v<T, double>) {
             double v = 0;
-            for (const char* special : {".nan", ".NaN", ".NAN", ".inf", ".Inf", ".INF", "-.inf", "-.Inf", "-.INF", "+.inf"})
+            for (const char* special :
+                 {".nan", ".NaN", ".NAN", ".inf", ".Inf", ".INF", "-.inf", "-.Inf", "-.INF", "+.inf"})
               if (text == special) fail(source, node, path, "expected a finite number (got '" + text + "')");
             try {
               size_t used = 0;
@@ -320,7 +331,8 @@ ExplorerConfig load_explorer_config(const std::string& path) {
   std::error_code ec;
   // An ifstream opens a directory and reads nothing: that would be an empty
   // config (all defaults) instead of an error.
-  if (std::filesystem::is_directory(path, ec)) throw InputError(path, 0, "", "is a directory, expected a YAML config file");
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path, 0, "", "is a directory, expected a YAML config file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", "cannot open the config file");
   std::stringstream ss;

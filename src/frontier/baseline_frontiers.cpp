@@ -30,8 +30,10 @@ void projected_2d_frontier_cells(const VoxelMap& map, double floor_z_m, double b
       uint8_t s = kUnknown;
       for (int k = k_lo; k <= k_hi && s != kOccupied; ++k) {
         const VoxelState st = map.state({x, y, k});
-        if (st == VoxelState::Occupied) s = kOccupied;
-        else if (st == VoxelState::Free) s = kFree;
+        if (st == VoxelState::Occupied)
+          s = kOccupied;
+        else if (st == VoxelState::Free)
+          s = kFree;
       }
       grid[size_t(y - known.min.y + 1) * nx + size_t(x - known.min.x + 1)] = s;
     }

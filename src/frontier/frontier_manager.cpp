@@ -1,12 +1,12 @@
 #include "travexplorer/frontier/frontier_manager.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <string>
+#include <Eigen/Eigenvalues>
 
 #include "travexplorer/frontier/baseline_frontiers.hpp"
 #include "travexplorer/map/voxel_map.hpp"
@@ -100,7 +100,8 @@ Validation ActivePerceptionConfig::validate() const {
   auto bad = [](const char* f, const std::string& m) { return ConfigIssue{std::string("ActivePerception.") + f, m}; };
   if (!std::isfinite(d_blind_m) || d_blind_m < 0.0) return bad("d_blind_m", "must be finite and >= 0" + got(d_blind_m));
   if (n_down < 0) return bad("n_down", "must be >= 0" + got(n_down));
-  if (!std::isfinite(vg_depth_m) || vg_depth_m < 0.0) return bad("vg_depth_m", "must be finite and >= 0" + got(vg_depth_m));
+  if (!std::isfinite(vg_depth_m) || vg_depth_m < 0.0)
+    return bad("vg_depth_m", "must be finite and >= 0" + got(vg_depth_m));
   if (!std::isfinite(vg_forward_m) || vg_forward_m <= 0.0)
     return bad("vg_forward_m", "must be finite and > 0" + got(vg_forward_m));
   if (!std::isfinite(look_down_pitch_rad) || std::abs(look_down_pitch_rad) > M_PI / 2)

@@ -8,7 +8,7 @@
 namespace travexplorer {
 
 namespace {
-constexpr int32_t kTile = 96;  // inner tile edge, voxels: bounds the scratch memory
+constexpr int32_t kTile = 96;              // inner tile edge, voxels: bounds the scratch memory
 constexpr size_t kMaxIncremental = 65536;  // listed inflation changes beyond which update() recomputes the box
 
 int32_t floor_div8(int32_t v) { return v >> 3; }
@@ -16,8 +16,8 @@ int32_t floor_div8(int32_t v) { return v >> 3; }
 // 1-D lower envelope of parabolas (Felzenszwalb & Huttenlocher, "Distance
 // transforms of sampled functions"): out[i] = min(cap, min_p f[p] + (q0 + i - p)^2)
 // for the queries q0 .. q0 + n_out - 1; entries f[p] >= cap are absent.
-void lower_envelope(const int32_t* f, int32_t n, int32_t q0, int32_t n_out, int32_t cap, int32_t* v,
-                    double* z, uint16_t* out, ptrdiff_t out_stride) {
+void lower_envelope(const int32_t* f, int32_t n, int32_t q0, int32_t n_out, int32_t cap, int32_t* v, double* z,
+                    uint16_t* out, ptrdiff_t out_stride) {
   int32_t k = -1;
   for (int32_t p = 0; p < n; ++p) {
     if (f[p] >= cap) continue;
@@ -112,8 +112,7 @@ Validation EsdfConfig::validate(double resolution_m) const {
   return std::nullopt;
 }
 
-Esdf::Esdf(const Config& config, const GridGeometry& geometry)
-    : config_(config), geometry_(geometry), field_(0) {
+Esdf::Esdf(const Config& config, const GridGeometry& geometry) : config_(config), geometry_(geometry), field_(0) {
   if (Validation issue = config_.validate(geometry_.resolution_m())) throw ConfigError(*issue);
   const double rho = config_.max_distance_m / geometry_.resolution_m();
   cap_vox_ = int32_t(std::ceil(rho - 1e-9));
@@ -121,8 +120,9 @@ Esdf::Esdf(const Config& config, const GridGeometry& geometry)
   field_ = BlockGrid<uint16_t>(cap_sq_);
   distance_table_.resize(size_t(cap_sq_) + 1);
   for (size_t k = 0; k <= cap_sq_; ++k)
-    distance_table_[k] = k == cap_sq_ ? config_.max_distance_m
-                                      : std::min(config_.max_distance_m, std::sqrt(double(k)) * geometry_.resolution_m());
+    distance_table_[k] = k == cap_sq_
+                             ? config_.max_distance_m
+                             : std::min(config_.max_distance_m, std::sqrt(double(k)) * geometry_.resolution_m());
 }
 
 const EsdfUpdate& Esdf::update_box_recompute(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
@@ -314,8 +314,8 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
     for (int32_t xi = 0; xi < ix; ++xi) {
       const size_t c = size_t(yi) * ix + xi;
       const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
-      const bool raise_column = !raise.empty() && x >= raise.min.x && x <= raise.max.x && y >= raise.min.y &&
-                                y <= raise.max.y;
+      const bool raise_column =
+          !raise.empty() && x >= raise.min.x && x <= raise.max.x && y >= raise.min.y && y <= raise.max.y;
       int32_t lo = iz, hi = -1;  // tile-relative z range to visit
       if (any_added) {
         lo = range_added_[2 * c];

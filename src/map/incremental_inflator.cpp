@@ -114,8 +114,8 @@ IncrementalInflator IncrementalInflator::clone() const {
 }
 
 void IncrementalInflator::shrink_buffers() {
-  for (std::vector<VoxelIndex>* v : {&update_.became_inflated, &update_.became_uninflated, &pending_on_,
-                                     &pending_off_, &sources_scratch_}) {
+  for (std::vector<VoxelIndex>* v :
+       {&update_.became_inflated, &update_.became_uninflated, &pending_on_, &pending_off_, &sources_scratch_}) {
     v->clear();
     v->shrink_to_fit();
   }
@@ -124,19 +124,16 @@ void IncrementalInflator::shrink_buffers() {
   block_scratch_.shrink_to_fit();
 }
 
-size_t IncrementalInflator::memory_bytes() const {
-  return counts_.memory_bytes() + columns_.memory_bytes();
-}
+size_t IncrementalInflator::memory_bytes() const { return counts_.memory_bytes() + columns_.memory_bytes(); }
 
 const InflationUpdate& IncrementalInflator::update(const VoxelMap& map, const TraversabilityLayer& trav,
                                                    const OccupancyUpdate& occupancy,
                                                    const TraversabilityUpdate& candidates) {
-  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
-                      "map and inflator resolutions differ");
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(), "map and inflator resolutions differ");
   // Unknown -> Free (became_free) never changes the source status.
-  return update({occupancy.became_occupied, occupancy.became_unoccupied, candidates.became_candidate,
-                 candidates.lost_candidate},
-                [&](const VoxelIndex& v) { return map.is_occupied(v) && !trav.is_candidate(v); });
+  return update(
+      {occupancy.became_occupied, occupancy.became_unoccupied, candidates.became_candidate, candidates.lost_candidate},
+      [&](const VoxelIndex& v) { return map.is_occupied(v) && !trav.is_candidate(v); });
 }
 
 const InflationUpdate& IncrementalInflator::apply_pending() {
@@ -305,8 +302,7 @@ void IncrementalInflator::disc_add(int32_t x, int32_t y, int32_t z) { disc<true>
 void IncrementalInflator::disc_remove(int32_t x, int32_t y, int32_t z) { disc<false>(x, y, z); }
 
 const InflationUpdate& IncrementalInflator::inflate_full(const VoxelMap& map, const TraversabilityLayer& trav) {
-  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
-                      "map and inflator resolutions differ");
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(), "map and inflator resolutions differ");
   sources_scratch_.clear();
   map.for_each_occupied([&](const VoxelIndex& v) {
     if (!trav.is_candidate(v)) sources_scratch_.push_back(v);

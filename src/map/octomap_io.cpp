@@ -15,8 +15,8 @@ namespace travexplorer {
 
 namespace {
 
-constexpr int kTreeDepth = 16;         // OctoMap's fixed depth
-constexpr int32_t kKeyOffset = 32768;  // OctoMap's tree_max_val: key = floor(c / res) + 2^15
+constexpr int kTreeDepth = 16;                            // OctoMap's fixed depth
+constexpr int32_t kKeyOffset = 32768;                     // OctoMap's tree_max_val: key = floor(c / res) + 2^15
 constexpr uint64_t kMaxLoadedVoxels = uint64_t(1) << 30;  // refuse to expand beyond this
 const char* const kBinaryHeader = "# Octomap OcTree binary file";
 const char* const kFullHeader = "# Octomap OcTree file";
@@ -46,8 +46,7 @@ struct Header {
 // "# comment" lines and the keywords id, size, res and data (data last).
 Header parse_header(const std::string& bytes, Format format, const std::filesystem::path& path) {
   const std::string magic = format == Format::Binary ? kBinaryHeader : kFullHeader;
-  if (bytes.compare(0, magic.size(), magic) != 0)
-    corrupt(path, "first line must start with \"" + magic + "\"");
+  if (bytes.compare(0, magic.size(), magic) != 0) corrupt(path, "first line must start with \"" + magic + "\"");
   size_t pos = bytes.find('\n');
   if (pos == std::string::npos) corrupt(path, "header ends after the first line");
   ++pos;
@@ -88,8 +87,7 @@ Header parse_header(const std::string& bytes, Format format, const std::filesyst
 // node count, finite values, and the number of voxels the leaves cover.
 class StreamCheck {
  public:
-  StreamCheck(const std::string& bytes, size_t offset, Format format)
-      : bytes_(bytes), pos_(offset), format_(format) {}
+  StreamCheck(const std::string& bytes, size_t offset, Format format) : bytes_(bytes), pos_(offset), format_(format) {}
 
   // Returns an empty string when the stream is well formed.
   std::string run(uint64_t expected_nodes) {
@@ -197,13 +195,11 @@ void save_octomap(const VoxelMap& map, const std::filesystem::path& path) {
       in_range = false;
       return;
     }
-    tree.setNodeValue(octomap::OcTreeKey(octomap::key_type(kx), octomap::key_type(ky),
-                                         octomap::key_type(kz)),
-                      log_odds, /*lazy_eval=*/true);
+    tree.setNodeValue(octomap::OcTreeKey(octomap::key_type(kx), octomap::key_type(ky), octomap::key_type(kz)), log_odds,
+                      /*lazy_eval=*/true);
   });
   if (!in_range)
-    throw InputError(path.string(), 0, "",
-                     "save_octomap: map extends beyond OctoMap's +-32768-voxel key range");
+    throw InputError(path.string(), 0, "", "save_octomap: map extends beyond OctoMap's +-32768-voxel key range");
   tree.updateInnerOccupancy();
   tree.prune();
 

@@ -55,11 +55,11 @@ class BlockCursor {
 };
 
 // Bits of the label_static scratch byte.
-constexpr uint8_t kSupport = 1 << 0;      ///< occupied with robot_height_m headroom
-constexpr uint8_t kFootKnown = 1 << 1;    ///< footprint test evaluated
-constexpr uint8_t kFootOk = 1 << 2;       ///< footprint test passed
-constexpr uint8_t kVisitSeed = 1 << 3;    ///< reached by the flood (seeds / component search)
-constexpr uint8_t kVisitFinal = 1 << 4;   ///< reached by the flood from the largest component
+constexpr uint8_t kSupport = 1 << 0;     ///< occupied with robot_height_m headroom
+constexpr uint8_t kFootKnown = 1 << 1;   ///< footprint test evaluated
+constexpr uint8_t kFootOk = 1 << 2;      ///< footprint test passed
+constexpr uint8_t kVisitSeed = 1 << 3;   ///< reached by the flood (seeds / component search)
+constexpr uint8_t kVisitFinal = 1 << 4;  ///< reached by the flood from the largest component
 constexpr int32_t kNoLevel = std::numeric_limits<int32_t>::min();
 
 /// Footprint disc radius in voxels and its squared bound.
@@ -72,8 +72,7 @@ int32_t footprint_cells(double radius_m, double resolution_m) {
 Validation TraversabilityConfig::validate(double resolution_m) const {
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
     return bad("resolution_m", "must be finite and > 0 " + got(resolution_m));
-  if (!(h_min_m >= 0.0) || !std::isfinite(h_min_m))
-    return bad("h_min_m", "must be finite and >= 0 " + got(h_min_m));
+  if (!(h_min_m >= 0.0) || !std::isfinite(h_min_m)) return bad("h_min_m", "must be finite and >= 0 " + got(h_min_m));
   if (!(h_max_m > h_min_m) || !std::isfinite(h_max_m))
     return bad("h_max_m", "must be finite and > h_min_m = " + std::to_string(h_min_m) + " " + got(h_max_m));
   if (!(max_ray_length_m >= resolution_m) || !std::isfinite(max_ray_length_m))
@@ -169,8 +168,7 @@ const TraversabilityUpdate& TraversabilityLayer::set_mode(TraversabilityMode mod
   return candidate_update_;
 }
 
-const TraversabilityUpdate& TraversabilityLayer::update_mode(bool stairs_detected,
-                                                             double distance_to_stairs_m,
+const TraversabilityUpdate& TraversabilityLayer::update_mode(bool stairs_detected, double distance_to_stairs_m,
                                                              bool planner_requests_stairs) {
   if (mode_ == TraversabilityMode::Static) return candidate_update_;
   stair_frames_ = stairs_detected ? std::min(stair_frames_ + 1, config_.n_enter) : 0;
@@ -313,17 +311,15 @@ const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap&
                                                                  const CameraIntrinsics& K,
                                                                  const Pose& T_world_camera) {
   ensure_valid_pose(T_world_camera, "TraversabilityLayer::update_semantic");
-  if (Validation issue = K.validate())
-    throw InputError("TraversabilityLayer::update_semantic: " + issue->what());
+  if (Validation issue = K.validate()) throw InputError("TraversabilityLayer::update_semantic: " + issue->what());
   auto size_error = [&](const char* what, int w, int h) {
-    return InputError(std::string("TraversabilityLayer::update_semantic: ") + what + " is " +
-                      std::to_string(w) + "x" + std::to_string(h) + ", intrinsics expect " +
-                      std::to_string(K.width) + "x" + std::to_string(K.height));
+    return InputError(std::string("TraversabilityLayer::update_semantic: ") + what + " is " + std::to_string(w) + "x" +
+                      std::to_string(h) + ", intrinsics expect " + std::to_string(K.width) + "x" +
+                      std::to_string(K.height));
   };
   if (depth.data == nullptr || depth.width != K.width || depth.height != K.height)
     throw size_error("depth image", depth.width, depth.height);
-  if (traversable_mask.data == nullptr || traversable_mask.width != K.width ||
-      traversable_mask.height != K.height)
+  if (traversable_mask.data == nullptr || traversable_mask.width != K.width || traversable_mask.height != K.height)
     throw size_error("traversable_mask", traversable_mask.width, traversable_mask.height);
   TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
                       "map and traversability layer resolutions differ");
@@ -362,9 +358,7 @@ bool TraversabilityLayer::footprint_ok(const VoxelIndex& v) {
   // continuous surface (a slope), in voxels; anything larger is a step.
   const int32_t smooth = int32_t(std::ceil(tan_max - 1e-9)) + 1;
   auto inside = [&](int32_t dx, int32_t dy) { return double(dx) * dx + double(dy) * dy <= rr; };
-  auto support = [&](int32_t x, int32_t y, int32_t k) {
-    return (static_scratch_.get({x, y, k}) & kSupport) != 0;
-  };
+  auto support = [&](int32_t x, int32_t y, int32_t k) { return (static_scratch_.get({x, y, k}) & kSupport) != 0; };
 
   local_k_.assign(size_t(side) * side, kNoLevel);
   local_stack_.clear();
@@ -379,7 +373,14 @@ bool TraversabilityLayer::footprint_ok(const VoxelIndex& v) {
     local_k_[size_t(dy + n) * side + size_t(dx + n)] = k;
     local_stack_.push_back((dy + n) * side + (dx + n));
     const double x = dx * r, y = dy * r, h = (k - v.z) * r;
-    sx += x; sy += y; sh += h; sxx += x * x; syy += y * y; sxy += x * y; sxh += x * h; syh += y * h;
+    sx += x;
+    sy += y;
+    sh += h;
+    sxx += x * x;
+    syy += y * y;
+    sxy += x * y;
+    sxh += x * h;
+    syh += y * h;
     ++count;
   };
   add(0, 0, v.z);
@@ -428,8 +429,7 @@ bool TraversabilityLayer::footprint_ok(const VoxelIndex& v) {
   return ok;
 }
 
-const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& map,
-                                                              std::span<const Vec3> seeds_world) {
+const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& map, std::span<const Vec3> seeds_world) {
   TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(),
                       "map and traversability layer resolutions differ");
   const double r = geometry_.resolution_m();
@@ -491,9 +491,10 @@ const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& ma
     }
     if (queue_.empty()) {
       const Vec3& p = seeds_world.front();
-      throw InputError("TraversabilityLayer::label_static: no seed has a walkable support voxel within "
-                       "max_climb_m below it (first seed (" + std::to_string(p.x()) + ", " +
-                       std::to_string(p.y()) + ", " + std::to_string(p.z()) + "))");
+      throw InputError(
+          "TraversabilityLayer::label_static: no seed has a walkable support voxel within "
+          "max_climb_m below it (first seed (" +
+          std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " + std::to_string(p.z()) + "))");
     }
     flood(kVisitSeed);
   } else {

@@ -36,8 +36,8 @@ size_t vector_bytes(const std::vector<T>& v) {
 
 // Applies a clamped log-odds delta (delta relative to 0 when unknown) and
 // records the state flip in `up`.
-inline void apply(VoxelMap::Cell& c, int delta, int l_min, int l_max, int l_occ,
-                  const VoxelIndex& v, OccupancyUpdate& up) {
+inline void apply(VoxelMap::Cell& c, int delta, int l_min, int l_max, int l_occ, const VoxelIndex& v,
+                  OccupancyUpdate& up) {
   const bool was_unknown = c == VoxelMap::kUnknown;
   const bool was_occ = !was_unknown && c >= l_occ;
   const int base = was_unknown ? 0 : int(c);
@@ -46,23 +46,28 @@ inline void apply(VoxelMap::Cell& c, int delta, int l_min, int l_max, int l_occ,
   c = next;
   up.updated.extend(v);
   const bool occ = next >= l_occ;
-  if (occ && !was_occ) up.became_occupied.push_back(v);
-  else if (!occ && was_occ) up.became_unoccupied.push_back(v);
-  else if (!occ && was_unknown) up.became_free.push_back(v);
+  if (occ && !was_occ)
+    up.became_occupied.push_back(v);
+  else if (!occ && was_occ)
+    up.became_unoccupied.push_back(v);
+  else if (!occ && was_unknown)
+    up.became_free.push_back(v);
 }
 
 // Sets c to `value` (already clamped) and records the state flip.
-inline void assign(VoxelMap::Cell& c, VoxelMap::Cell value, int l_occ, const VoxelIndex& v,
-                   OccupancyUpdate& up) {
+inline void assign(VoxelMap::Cell& c, VoxelMap::Cell value, int l_occ, const VoxelIndex& v, OccupancyUpdate& up) {
   const bool was_unknown = c == VoxelMap::kUnknown;
   if (!was_unknown && c == value) return;
   const bool was_occ = !was_unknown && c >= l_occ;
   c = value;
   up.updated.extend(v);
   const bool occ = value >= l_occ;
-  if (occ && !was_occ) up.became_occupied.push_back(v);
-  else if (!occ && was_occ) up.became_unoccupied.push_back(v);
-  else if (!occ && was_unknown) up.became_free.push_back(v);
+  if (occ && !was_occ)
+    up.became_occupied.push_back(v);
+  else if (!occ && was_occ)
+    up.became_unoccupied.push_back(v);
+  else if (!occ && was_unknown)
+    up.became_free.push_back(v);
 }
 
 // floor() for finite values in int32 range, without a libm call.
@@ -78,8 +83,8 @@ enum class PointKind { Skip, Hit, Clipped };
 // and `free_end` the point pulled kHitPushM back towards the origin (the free
 // ray stops there, so it never enters the solid the surface bounds); Clipped
 // beyond max range with `end` = `free_end` at max range; Skip otherwise.
-inline PointKind classify_point(const Vec3f& p_world, const Vec3& o, double min_range_m,
-                                double max_range_m, Vec3f& end, Vec3f& free_end) {
+inline PointKind classify_point(const Vec3f& p_world, const Vec3& o, double min_range_m, double max_range_m, Vec3f& end,
+                                Vec3f& free_end) {
   if (!p_world.allFinite()) return PointKind::Skip;
   const Vec3 p = p_world.cast<double>();
   const Vec3 d = p - o;
@@ -99,9 +104,7 @@ inline VoxelIndex voxel_of_point(const Vec3f& p, double inv_resolution) {
           fast_floor(double(p.z()) * inv_resolution)};
 }
 
-inline int offset_in_block(int32_t x, int32_t y, int32_t z) {
-  return (x & 7) | ((y & 7) << 3) | ((z & 7) << 6);
-}
+inline int offset_in_block(int32_t x, int32_t y, int32_t z) { return (x & 7) | ((y & 7) << 3) | ((z & 7) << 6); }
 inline bool test_and_set(uint64_t* words, int offset) {
   const uint64_t bit = uint64_t(1) << (offset & 63);
   uint64_t& w = words[offset >> 6];
@@ -189,10 +192,9 @@ double VoxelMap::bytes_per_allocated_voxel() const {
 }
 
 size_t VoxelMap::memory_bytes() const {
-  return occupancy_bytes() + vector_bytes(update_.became_occupied) +
-         vector_bytes(update_.became_unoccupied) + vector_bytes(update_.became_free) +
-         vector_bytes(last_points_) + vector_bytes(rays_) + vector_bytes(representatives_) +
-         vector_bytes(pixel_x_) + vector_bytes(pixel_y_) + vector_bytes(scratch_dir_) +
+  return occupancy_bytes() + vector_bytes(update_.became_occupied) + vector_bytes(update_.became_unoccupied) +
+         vector_bytes(update_.became_free) + vector_bytes(last_points_) + vector_bytes(rays_) +
+         vector_bytes(representatives_) + vector_bytes(pixel_x_) + vector_bytes(pixel_y_) + vector_bytes(scratch_dir_) +
          vector_bytes(scratch_blocks_);
 }
 
@@ -254,8 +256,8 @@ void VoxelMap::begin_integration() {
 void VoxelMap::add_point(const Vec3f& p_world, const Vec3& origin_world) {
   Ray ray;
   Vec3f hit_end;
-  const PointKind kind = classify_point(p_world, origin_world, config_.min_range_m, config_.max_range_m,
-                                        hit_end, ray.end);
+  const PointKind kind =
+      classify_point(p_world, origin_world, config_.min_range_m, config_.max_range_m, hit_end, ray.end);
   if (kind == PointKind::Skip) return;
   ++stats_.valid_points;
   if (kind == PointKind::Hit) {
@@ -302,8 +304,7 @@ void VoxelMap::dedup_ray_ends() {
 }
 
 uint32_t VoxelMap::scratch_slot(const VoxelIndex& block) {
-  const size_t lin = (size_t(block.z - dir_min_.z) * size_t(dir_ny_) + size_t(block.y - dir_min_.y)) *
-                         size_t(dir_nx_) +
+  const size_t lin = (size_t(block.z - dir_min_.z) * size_t(dir_ny_) + size_t(block.y - dir_min_.y)) * size_t(dir_nx_) +
                      size_t(block.x - dir_min_.x);
   uint32_t& s = scratch_dir_[lin];
   if (s == kNoSlot) {
@@ -382,13 +383,11 @@ void VoxelMap::apply_scratch() {
     for (int w = 0; w < 8; ++w) {
       for (uint64_t bits = sb.hit[w]; bits != 0; bits &= bits - 1) {
         const int off = w * 64 + std::countr_zero(bits);
-        apply(block.data[off], l_hit_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off),
-              update_);
+        apply(block.data[off], l_hit_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off), update_);
       }
       for (uint64_t bits = sb.miss[w] & ~sb.hit[w]; bits != 0; bits &= bits - 1) {
         const int off = w * 64 + std::countr_zero(bits);
-        apply(block.data[off], l_miss_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off),
-              update_);
+        apply(block.data[off], l_miss_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off), update_);
       }
     }
   }
@@ -421,12 +420,13 @@ bool VoxelMap::behind_all_surfaces(const Eigen::Matrix3d& Rt, const Vec3& o, con
   const int v0 = int(std::max(vmin, 0.0)) >> 3, v1 = int(std::min(vmax, double(K.height - 1))) >> 3;
   float dmax = -1.0f;
   for (int tv = v0; tv <= v1; ++tv)
-    for (int tu = u0; tu <= u1; ++tu) dmax = std::max(dmax, tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
+    for (int tu = u0; tu <= u1; ++tu)
+      dmax = std::max(dmax, tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
   return dmax <= 0.0f || zmin >= double(dmax);
 }
 
-void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K,
-                             DepthImageView depth, const IndexBox& frustum) {
+void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
+                             const IndexBox& frustum) {
   // Visit the 8^3 blocks of the frustum's box; skip a block when its
   // bounding sphere (around its voxel centres) is beyond max range, behind
   // the camera or outside one of the four image-side planes; test each voxel
@@ -437,8 +437,8 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
   const Vec3& o = rule.origin();
   const double max_reach = config_.max_range_m + block_radius;
   // Inward normals of the side planes in the camera frame (u >= 0, u < W, v >= 0, v < H).
-  Vec3 normals[4] = {Vec3(1.0, 0.0, K.cx / K.fx), Vec3(-1.0, 0.0, (K.width - K.cx) / K.fx),
-                     Vec3(0.0, 1.0, K.cy / K.fy), Vec3(0.0, -1.0, (K.height - K.cy) / K.fy)};
+  Vec3 normals[4] = {Vec3(1.0, 0.0, K.cx / K.fx), Vec3(-1.0, 0.0, (K.width - K.cx) / K.fx), Vec3(0.0, 1.0, K.cy / K.fy),
+                     Vec3(0.0, -1.0, (K.height - K.cy) / K.fy)};
   for (Vec3& n : normals) n.normalize();
   const VoxelIndex b0 = BlockGrid<Cell>::block_of(frustum.min), b1 = BlockGrid<Cell>::block_of(frustum.max);
   for (int32_t bz = b0.z; bz <= b1.z; ++bz)
@@ -485,12 +485,10 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
       }
 }
 
-const OccupancyUpdate& VoxelMap::integrate_points(std::span<const Vec3f> points_world,
-                                                  const Vec3& origin_world) {
+const OccupancyUpdate& VoxelMap::integrate_points(std::span<const Vec3f> points_world, const Vec3& origin_world) {
   const double limit = double(kMaxIndex - 2 * 1024) * geometry_.resolution_m();
   if (!origin_world.allFinite() || origin_world.cwiseAbs().maxCoeff() > limit)
-    throw InputError("VoxelMap::integrate_points: origin must be finite and within +-" +
-                     std::to_string(limit) + " m");
+    throw InputError("VoxelMap::integrate_points: origin must be finite and within +-" + std::to_string(limit) + " m");
   begin_integration();
   for (const Vec3f& p : points_world) add_point(p, origin_world);
   if (rays_.empty()) return update_;
@@ -510,13 +508,12 @@ const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const Cam
   if (Validation issue = K.validate()) throw InputError("VoxelMap::integrate_depth: " + issue->what());
   if (depth.width != K.width || depth.height != K.height || depth.data == nullptr)
     throw InputError("VoxelMap::integrate_depth: depth image is " + std::to_string(depth.width) + "x" +
-                     std::to_string(depth.height) + (depth.data ? "" : " (null data)") +
-                     ", intrinsics expect " + std::to_string(K.width) + "x" + std::to_string(K.height));
+                     std::to_string(depth.height) + (depth.data ? "" : " (null data)") + ", intrinsics expect " +
+                     std::to_string(K.width) + "x" + std::to_string(K.height));
   const Vec3 o = T_world_camera.translation();
   const double limit = double(kMaxIndex - 2 * 1024) * geometry_.resolution_m();
   if (o.cwiseAbs().maxCoeff() > limit)
-    throw InputError("VoxelMap::integrate_depth: camera position must be within +-" +
-                     std::to_string(limit) + " m");
+    throw InputError("VoxelMap::integrate_depth: camera position must be within +-" + std::to_string(limit) + " m");
   begin_integration();
   // The box of the pyramid from the camera to z = max range through the image
   // corners (it contains every voxel within max range that projects into the
@@ -578,8 +575,7 @@ const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const Cam
       ++stats_.hit_points;
       last_points_.push_back((o + dir * z).cast<float>());
       const Vec3 end = o + dir * (z + kHitPushM);
-      const VoxelIndex hv{fast_floor(end.x() * inv_res), fast_floor(end.y() * inv_res),
-                          fast_floor(end.z() * inv_res)};
+      const VoxelIndex hv{fast_floor(end.x() * inv_res), fast_floor(end.y() * inv_res), fast_floor(end.z() * inv_res)};
       if (hv == prev) continue;  // common: neighbouring pixels
       prev = hv;
       TRAVEXPLORER_ASSERT(frustum.contains(hv), "hit outside the frustum box");

@@ -32,8 +32,7 @@ Validation AtspConfig::validate() const {
   if (!(time_limit_s > 0.0) || !std::isfinite(time_limit_s))
     return issue("time_limit_s", "must be a finite value > 0 (got " + std::to_string(time_limit_s) + ")");
   if (ascent_max_iterations < 0)
-    return issue("ascent_max_iterations",
-                 "must be >= 0 (got " + std::to_string(ascent_max_iterations) + ")");
+    return issue("ascent_max_iterations", "must be >= 0 (got " + std::to_string(ascent_max_iterations) + ")");
   if (max_depth < 1) return issue("max_depth", "must be >= 1 (got " + std::to_string(max_depth) + ")");
   return std::nullopt;
 }
@@ -53,9 +52,9 @@ struct AtspWorkspace {
   int nn = 0;  // symmetric nodes = 2n
   int k = 5;   // candidates per node
   int64_t forbidden = 0;
-  std::vector<int64_t> c;   // shifted costs, row-major n x n
+  std::vector<int64_t> c;       // shifted costs, row-major n x n
   std::vector<double> dc, dct;  // c as doubles, and transposed (1-tree scans)
-  std::vector<int64_t> sym; // dense 2n x 2n edge costs (small instances only)
+  std::vector<int64_t> sym;     // dense 2n x 2n edge costs (small instances only)
 
   // Ascent / 1-tree.
   std::vector<double> pi, best_pi, last_v, beta, parent_w;
@@ -139,8 +138,7 @@ struct AtspWorkspace {
     bw.assign(N, 0);
     chain_stamp.assign(N, 0u);
     chain_id = 0;
-    for (auto* v : {&order, &cur_order, &best_order, &run_best_order, &tmp_order, &order_pos})
-      v->assign(size_t(n), 0);
+    for (auto* v : {&order, &cur_order, &best_order, &run_best_order, &tmp_order, &order_pos}) v->assign(size_t(n), 0);
     visited.assign(size_t(n), 0);
     for (auto* v : {&rem_city, &par_city}) v->reserve(size_t(n));
     key_city.reserve(size_t(n));
@@ -449,8 +447,7 @@ struct AtspWorkspace {
         } else if (initial_phase && p > 0) {
           initial_phase = false;
         }
-        if (std::all_of(degree.begin(), degree.end(), [](int d) { return d == 2; }))
-          return best_l;
+        if (std::all_of(degree.begin(), degree.end(), [](int d) { return d == 2; })) return best_l;
         if ((iterations & 7) == 7 && Clock::now() > deadline) return best_l;
       }
       initial_phase = false;
@@ -470,14 +467,12 @@ struct AtspWorkspace {
     const double special_w = w(special_second, 0);
     int cnt = 0;  // entries in the current node's list
     auto insert = [&](int a, int b, double alpha, double wv) {
-      if (cnt == k && (alpha > alpha_buf[size_t(k - 1)] ||
-                       (alpha == alpha_buf[size_t(k - 1)] && wv >= w_buf[size_t(k - 1)])))
+      if (cnt == k &&
+          (alpha > alpha_buf[size_t(k - 1)] || (alpha == alpha_buf[size_t(k - 1)] && wv >= w_buf[size_t(k - 1)])))
         return;  // the common case: not among the k best
       int* list = cand.data() + size_t(a) * k;
       int at = cnt;
-      while (at > 0 && (alpha_buf[at - 1] > alpha ||
-                        (alpha_buf[at - 1] == alpha && w_buf[at - 1] > wv)))
-        --at;
+      while (at > 0 && (alpha_buf[at - 1] > alpha || (alpha_buf[at - 1] == alpha && w_buf[at - 1] > wv))) --at;
       if (at >= k) return;
       const int last = std::min(cnt, k - 1);
       for (int s = last; s > at; --s) {
@@ -822,7 +817,7 @@ class OrderSearch {
       const int64_t add = cost(x, e) + cost(s, y) - cost(x, y) + flip;
       if (add < best_add) best_add = add, best_x = x;
     };
-    const int* in_e = ws_.cand.data() + size_t(e) * k;       // twins x+n: arcs x -> e
+    const int* in_e = ws_.cand.data() + size_t(e) * k;        // twins x+n: arcs x -> e
     const int* out_s = ws_.cand.data() + size_t(s + n_) * k;  // cities y: arcs s -> y
     for (int r = 0; r < k; ++r) {
       if (in_e[r] >= 0) consider(in_e[r] - n_);
@@ -888,8 +883,7 @@ void initial_order(AtspWorkspace& ws, std::vector<int>& ord) {
 void double_bridge(AtspWorkspace& ws, std::vector<int>& ord) {
   const int n = ws.n;
   const int max_len = std::max(1, std::min(30, (n - 1) / 3));
-  const int l1 = 1 + ws.rng.below(max_len), l2 = 1 + ws.rng.below(max_len),
-            l3 = 1 + ws.rng.below(max_len);
+  const int l1 = 1 + ws.rng.below(max_len), l2 = 1 + ws.rng.below(max_len), l3 = 1 + ws.rng.below(max_len);
   const int start = ws.rng.below(n);
   auto& tmp = ws.tmp_order;
   auto at = [&](int p) { return ord[p % n]; };
@@ -899,9 +893,9 @@ void double_bridge(AtspWorkspace& ws, std::vector<int>& ord) {
   for (int i = 0; i < l1; ++i) tmp[w++] = at(start + i);
   for (int i = l1 + l2 + l3; i < n; ++i) tmp[w++] = at(start + i);
   for (int i = l1 + l2; i < l1 + l2 + l3; ++i) tmp[w++] = at(start + i);
-  const int marks[8] = {at(start), at(start + l1 - 1), at(start + l1), at(start + l1 + l2 - 1),
-                        at(start + l1 + l2), at(start + l1 + l2 + l3 - 1),
-                        at(start + l1 + l2 + l3), at(start + n - 1)};
+  const int marks[8] = {
+      at(start),           at(start + l1 - 1),           at(start + l1),           at(start + l1 + l2 - 1),
+      at(start + l1 + l2), at(start + l1 + l2 + l3 - 1), at(start + l1 + l2 + l3), at(start + n - 1)};
   std::copy(tmp.begin(), tmp.begin() + n, ord.begin());
   for (int r = 0; r < 8; ++r) {  // heads of new arcs: in-nodes; tails: out-nodes
     const int m = marks[r];
@@ -924,8 +918,8 @@ int64_t atsp_order_search(const CostMatrix& costs, std::vector<int>& order) {
     int r_in = 0, r_out = 0;
     for (int y = 0; y < n; ++y) {
       if (y == x) continue;
-      ws.cand[size_t(x) * ws.k + r_in++] = y + n;        // arcs y -> x
-      ws.cand[size_t(x + n) * ws.k + r_out++] = y;       // arcs x -> y
+      ws.cand[size_t(x) * ws.k + r_in++] = y + n;   // arcs y -> x
+      ws.cand[size_t(x + n) * ws.k + r_out++] = y;  // arcs x -> y
     }
   }
   std::copy(order.begin(), order.end(), ws.order.begin());
@@ -947,8 +941,7 @@ double atsp_one_tree_bound(const CostMatrix& costs, std::span<const double> pi) 
 
 }  // namespace internal
 
-AtspSolver::AtspSolver(Config config)
-    : config_(config), ws_(std::make_unique<internal::AtspWorkspace>()) {
+AtspSolver::AtspSolver(Config config) : config_(config), ws_(std::make_unique<internal::AtspWorkspace>()) {
   ensure_valid(config_);
 }
 AtspSolver::~AtspSolver() = default;
@@ -958,8 +951,7 @@ AtspSolver& AtspSolver::operator=(AtspSolver&&) noexcept = default;
 AtspResult AtspSolver::solve(const CostMatrix& costs) {
   const auto t_start = Clock::now();
   const auto deadline =
-      t_start + std::chrono::duration_cast<Clock::duration>(
-                    std::chrono::duration<double>(config_.time_limit_s));
+      t_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.time_limit_s));
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t_start).count(); };
   const int n = costs.size();
   TRAVEXPLORER_ASSERT(n >= 1, "AtspSolver::solve needs n >= 1");
@@ -971,8 +963,8 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
       const int64_t v = costs(i, j);
       if (v > kLimit || v < -kLimit)
         throw InputError("", 0, "AtspSolver",
-                         "cost (" + std::to_string(i) + ", " + std::to_string(j) + ") = " +
-                             std::to_string(v) + " is outside +-2^40");
+                         "cost (" + std::to_string(i) + ", " + std::to_string(j) + ") = " + std::to_string(v) +
+                             " is outside +-2^40");
       min_cost = std::min(min_cost, v);
     }
 
@@ -1007,15 +999,13 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   // earlier proof of optimality pay for it on 50-node instances).
   const auto t_ascent = Clock::now();
   const auto ascent_deadline =
-      t_ascent + std::chrono::duration_cast<Clock::duration>(
-                     std::chrono::duration<double>(0.4 * config_.time_limit_s));
-  const int ascent_iters =
-      config_.ascent_max_iterations > 0 ? config_.ascent_max_iterations : 4 * ws.nn;
+      t_ascent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.4 * config_.time_limit_s));
+  const int ascent_iters = config_.ascent_max_iterations > 0 ? config_.ascent_max_iterations : 4 * ws.nn;
   const double bound_shifted = ws.ascent(ascent_iters, ascent_deadline);
   ws.build_candidates();
   result.ascent_time_s = std::chrono::duration<double>(Clock::now() - t_ascent).count();
-  const int64_t bound = int64_t(std::ceil(bound_shifted - 1e-6 - 1e-9 * std::abs(bound_shifted))) +
-                        int64_t(n) * min_cost;
+  const int64_t bound =
+      int64_t(std::ceil(bound_shifted - 1e-6 - 1e-9 * std::abs(bound_shifted))) + int64_t(n) * min_cost;
   result.lower_bound = bound;
   const int64_t shift_total = int64_t(n) * min_cost;
   const int64_t stop_at = std::max(bound, config_.target_length);
@@ -1053,10 +1043,9 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
     if (cur_len < best_len) best_len = cur_len, ws.best_order = ws.cur_order;
     if (best_len + shift_total <= stop_at) break;
     // Each run gets an equal share of the remaining time.
-    const double run_budget =
-        std::max(0.0, config_.time_limit_s - elapsed()) / double(config_.runs - run);
-    const auto run_deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                                 std::chrono::duration<double>(run_budget));
+    const double run_budget = std::max(0.0, config_.time_limit_s - elapsed()) / double(config_.runs - run);
+    const auto run_deadline =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(run_budget));
     // Kicks from the current tour; after `stall` kicks without a strict
     // improvement the walk restarts from a random tour (tiny instances have
     // too few distinct kicks to leave a deep local optimum otherwise).

@@ -12,10 +12,8 @@ CostMatrix::CostMatrix(int n, int64_t fill) : n_(n), data_(size_t(n) * size_t(n)
   TRAVEXPLORER_ASSERT(n >= 0, "CostMatrix size must be >= 0");
 }
 
-CostMatrix CostMatrix::from_real(std::span<const double> costs, int n, double units_per_cost,
-                                 int64_t saturate) {
-  TRAVEXPLORER_ASSERT(n >= 0 && costs.size() == size_t(n) * size_t(n),
-                      "from_real needs n*n costs");
+CostMatrix CostMatrix::from_real(std::span<const double> costs, int n, double units_per_cost, int64_t saturate) {
+  TRAVEXPLORER_ASSERT(n >= 0 && costs.size() == size_t(n) * size_t(n), "from_real needs n*n costs");
   TRAVEXPLORER_ASSERT(units_per_cost > 0.0, "units_per_cost must be > 0");
   CostMatrix m(n);
   for (size_t k = 0; k < costs.size(); ++k) {
@@ -126,8 +124,7 @@ AtspResult held_karp(const CostMatrix& costs) {
   }
   result.length = tour_length(costs, result.tour);
   result.lower_bound = result.length;
-  result.time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  result.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
 

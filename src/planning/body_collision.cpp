@@ -80,12 +80,13 @@ BodyCollisionChecker::BodyCollisionChecker(const Config& config, double resoluti
     : config_(config), resolution_m_(resolution_m), impl_(std::make_unique<Impl>()) {
   ensure_valid(config_);
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
-    throw ConfigError(ConfigIssue{"BodyCollision.resolution_m", "must be > 0 (got " + format_number(resolution_m) + ")"});
+    throw ConfigError(
+        ConfigIssue{"BodyCollision.resolution_m", "must be > 0 (got " + format_number(resolution_m) + ")"});
   impl_->tree = std::make_shared<octomap::OcTree>(resolution_m);
   impl_->occupied_log_odds = impl_->tree->getClampingThresMaxLog();
   impl_->free_log_odds = impl_->tree->getClampingThresMinLog();
-  impl_->box = std::make_shared<fcl::Boxd>(config_.length_m, config_.width_m,
-                                           config_.height_m - config_.bottom_clearance_m);
+  impl_->box =
+      std::make_shared<fcl::Boxd>(config_.length_m, config_.width_m, config_.height_m - config_.bottom_clearance_m);
 }
 BodyCollisionChecker::~BodyCollisionChecker() = default;
 BodyCollisionChecker::BodyCollisionChecker(BodyCollisionChecker&&) noexcept = default;
@@ -118,8 +119,8 @@ size_t BodyCollisionChecker::num_occupied() const { return impl_->occupied; }
 
 bool BodyCollisionChecker::collides(const Vec3& feet_world, double yaw_rad, double pitch_rad) const {
   if (impl_->occupied == 0) return false;
-  const Eigen::Matrix3d R = (Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()) *
-                             Eigen::AngleAxisd(-pitch_rad, Vec3::UnitY())).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()) * Eigen::AngleAxisd(-pitch_rad, Vec3::UnitY())).toRotationMatrix();
   const double h = config_.height_m - config_.bottom_clearance_m;
   const Vec3 centre = feet_world + R * Vec3(0, 0, config_.bottom_clearance_m + 0.5 * h);
   fcl::Transform3d T = fcl::Transform3d::Identity();

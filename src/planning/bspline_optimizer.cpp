@@ -2,13 +2,13 @@
 
 #include <nlopt.h>
 
-#include <Eigen/CholmodSupport>
-#include <Eigen/SparseCore>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
+#include <Eigen/CholmodSupport>
+#include <Eigen/SparseCore>
 
 #include "travexplorer/core/internal/validation_text.hpp"
 #include "travexplorer/map/esdf.hpp"
@@ -19,9 +19,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 using internal::format_number;
 
@@ -186,8 +184,10 @@ Validation BSplineOptimizerConfig::validate() const {
   if (auto e = positive("a_max_mps2", a_max_mps2)) return e;
   if (auto e = positive("yaw_rate_max_radps", yaw_rate_max_radps)) return e;
   if (cruise_speed_mps > v_max_mps)
-    return bad("cruise_speed_mps", "must be <= v_max_mps (got " + format_number(cruise_speed_mps) + " > " + format_number(v_max_mps) + ")");
-  if (!(d_min_m >= 0.0) || !std::isfinite(d_min_m)) return bad("d_min_m", "must be >= 0 (got " + format_number(d_min_m) + ")");
+    return bad("cruise_speed_mps",
+               "must be <= v_max_mps (got " + format_number(cruise_speed_mps) + " > " + format_number(v_max_mps) + ")");
+  if (!(d_min_m >= 0.0) || !std::isfinite(d_min_m))
+    return bad("d_min_m", "must be >= 0 (got " + format_number(d_min_m) + ")");
   for (auto [name, v] : {std::pair{"lambda_smooth", lambda_smooth}, std::pair{"lambda_obstacle", lambda_obstacle},
                          std::pair{"lambda_feasibility", lambda_feasibility}}) {
     if (!(v >= 0.0) || !std::isfinite(v)) return bad(name, "must be >= 0 (got " + format_number(v) + ")");
@@ -366,7 +366,7 @@ void BSplineOptimizer::fit(std::span<const Vec3> samples, double dt, const Vec3&
   // Accumulate A^T W A (pentadiagonal, lower band kept) and A^T W b.
   s.band.assign(3 * M, 0.0);
   s.rhs.setZero(Eigen::Index(M), 3);
-  auto add_row = [&](size_t c0, const double (&coef)[3], const Vec3& b, double w) {
+  auto add_row = [&](size_t c0, const double(&coef)[3], const Vec3& b, double w) {
     for (int p = 0; p < 3; ++p) {
       if (coef[p] == 0.0) continue;
       for (int q = 0; q <= p; ++q) {
@@ -462,7 +462,8 @@ double BSplineOptimizer::horizontal_arc_of(const Vec3& p) const {
 const BSplineResult& BSplineOptimizer::optimize(std::span<const Vec3> path, const MotionState& start,
                                                 const DistanceField& field) {
   if (path.size() < 2)
-    throw InputError("BSplineOptimizer.optimize: path: needs at least 2 points (got " + std::to_string(path.size()) + ")");
+    throw InputError("BSplineOptimizer.optimize: path: needs at least 2 points (got " + std::to_string(path.size()) +
+                     ")");
   for (size_t i = 0; i < path.size(); ++i)
     if (!finite(path[i])) throw InputError("BSplineOptimizer.optimize: path[" + std::to_string(i) + "]: not finite");
   if (!finite(start.position)) throw InputError("BSplineOptimizer.optimize: start.position: not finite");
@@ -488,7 +489,8 @@ const BSplineResult& BSplineOptimizer::optimize(std::span<const Vec3> path, cons
   polyline_.push_back(start.position);
   for (size_t i = i0 + 1; i <= g; ++i) polyline_.push_back(path[i]);
   sigma_.assign(polyline_.size(), 0.0);
-  for (size_t i = 1; i < polyline_.size(); ++i) sigma_[i] = sigma_[i - 1] + horizontal_norm(polyline_[i] - polyline_[i - 1]);
+  for (size_t i = 1; i < polyline_.size(); ++i)
+    sigma_[i] = sigma_[i - 1] + horizontal_norm(polyline_[i] - polyline_[i - 1]);
   const double sigma_K = sigma_.back();
   if (sigma_K < 0.5 * config_.control_point_spacing_m) {
     r.fit_ms = ms_since(t0);

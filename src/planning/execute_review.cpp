@@ -17,12 +17,13 @@ double wrap_angle(double a) {
 
 Validation ExecuteReviewConfig::validate() const {
   auto bad = [](const char* field, double v, const char* what) {
-    return Validation{ConfigIssue{std::string("ExecuteReview.") + field,
-                                  std::string(what) + " (got " + std::to_string(v) + ")"}};
+    return Validation{
+        ConfigIssue{std::string("ExecuteReview.") + field, std::string(what) + " (got " + std::to_string(v) + ")"}};
   };
   if (!(lookahead_m > 0.0)) return bad("lookahead_m", lookahead_m, "must be > 0");
   if (!(forward_step_m > 0.0)) return bad("forward_step_m", forward_step_m, "must be > 0");
-  if (!(turn_step_deg > 0.0 && turn_step_deg <= 180.0)) return bad("turn_step_deg", turn_step_deg, "must be in (0, 180]");
+  if (!(turn_step_deg > 0.0 && turn_step_deg <= 180.0))
+    return bad("turn_step_deg", turn_step_deg, "must be in (0, 180]");
   if (!(turn_threshold_deg >= 0.0 && turn_threshold_deg < 180.0))
     return bad("turn_threshold_deg", turn_threshold_deg, "must be in [0, 180)");
   if (!(stuck_distance_m > 0.0 && stuck_distance_m < forward_step_m))
@@ -82,7 +83,8 @@ const ReviewResult& ExecuteReview::review(const PlanarPose& odom, VoxelMap& map,
   result_.stuck = true;
   // v_front: the column ahead of the robot inside the body band.
   const GridGeometry& g = map.geometry();
-  const Vec3 ahead = odom.position + config_.front_distance_m * Vec3(std::cos(odom.yaw_rad), std::sin(odom.yaw_rad), 0.0);
+  const Vec3 ahead =
+      odom.position + config_.front_distance_m * Vec3(std::cos(odom.yaw_rad), std::sin(odom.yaw_rad), 0.0);
   const VoxelIndex lo = g.index_of(Vec3(ahead + Vec3(0, 0, config_.front_min_height_m)));
   const VoxelIndex hi = g.index_of(Vec3(ahead + Vec3(0, 0, config_.front_max_height_m)));
   for (int32_t z = lo.z; z <= hi.z; ++z) result_.blocked.push_back({lo.x, lo.y, z});

@@ -4,9 +4,9 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <optional>
-#include <fstream>
 #include <sstream>
 #include <string>
 
@@ -20,7 +20,9 @@ std::string lower(std::string s) {
   return s;
 }
 
-[[noreturn]] void fail(const std::filesystem::path& p, const std::string& what) { throw InputError(p.string() + ": " + what); }
+[[noreturn]] void fail(const std::filesystem::path& p, const std::string& what) {
+  throw InputError(p.string() + ": " + what);
+}
 
 /// Coordinates beyond this (metres) are rejected: voxel indices must fit in int32.
 constexpr double kMaxCoordinateM = 1.0e5;
@@ -73,7 +75,8 @@ std::vector<Vec3f> load_ply(const std::filesystem::path& path, std::ifstream& in
     if (t.empty() || t[0] == "comment" || t[0] == "obj_info") continue;
     if (t[0] == "end_header") break;
     if (t[0] == "format") {
-      if (t.size() < 2) fail(path, "line " + std::to_string(line_no) + ": format: expected ascii or binary_little_endian");
+      if (t.size() < 2)
+        fail(path, "line " + std::to_string(line_no) + ": format: expected ascii or binary_little_endian");
       format = t[1];
     } else if (t[0] == "element") {
       if (t.size() != 3) fail(path, "line " + std::to_string(line_no) + ": element: expected 'element NAME COUNT'");
@@ -92,7 +95,8 @@ std::vector<Vec3f> load_ply(const std::filesystem::path& path, std::ifstream& in
         elements.back().props.push_back({t.size() > 4 ? t[4] : "", "list " + (t.size() > 3 ? t[2] + " " + t[3] : "")});
       } else {
         if (t.size() != 3 || ply_size(t[1]) == 0)
-          fail(path, "line " + std::to_string(line_no) + ": property: expected 'property TYPE NAME' with a scalar type");
+          fail(path,
+               "line " + std::to_string(line_no) + ": property: expected 'property TYPE NAME' with a scalar type");
         elements.back().props.push_back({t[2], t[1]});
       }
     }
@@ -127,10 +131,13 @@ std::vector<Vec3f> load_ply(const std::filesystem::path& path, std::ifstream& in
     for (size_t i = 0; i < e.count; ++i) {
       double xyz[3] = {0, 0, 0};
       if (ascii) {
-        if (!std::getline(in, line)) fail(path, "element " + e.name + ": expected " + std::to_string(e.count) + " rows, file ends at row " + std::to_string(i));
+        if (!std::getline(in, line))
+          fail(path, "element " + e.name + ": expected " + std::to_string(e.count) + " rows, file ends at row " +
+                         std::to_string(i));
         if (!vertex) continue;
         const auto t = split(line);
-        if (t.size() < e.props.size()) fail(path, "vertex " + std::to_string(i) + ": expected " + std::to_string(e.props.size()) + " values");
+        if (t.size() < e.props.size())
+          fail(path, "vertex " + std::to_string(i) + ": expected " + std::to_string(e.props.size()) + " values");
         try {
           xyz[0] = std::stod(t[size_t(ix)]);
           xyz[1] = std::stod(t[size_t(iy)]);
@@ -142,7 +149,8 @@ std::vector<Vec3f> load_ply(const std::filesystem::path& path, std::ifstream& in
         for (size_t k = 0; k < e.props.size(); ++k) {
           const int sz = ply_size(e.props[k].type);
           char buf[8];
-          if (!in.read(buf, sz)) fail(path, "element " + e.name + ": truncated binary data at row " + std::to_string(i));
+          if (!in.read(buf, sz))
+            fail(path, "element " + e.name + ": truncated binary data at row " + std::to_string(i));
           if (!vertex) continue;
           const int axis = int(k) == ix ? 0 : int(k) == iy ? 1 : int(k) == iz ? 2 : -1;
           if (axis < 0) continue;
@@ -189,10 +197,14 @@ std::vector<Vec3f> load_pcd(const std::filesystem::path& path, std::ifstream& in
         }
       }
     };
-    if (key == "FIELDS") fields.assign(t.begin() + 1, t.end());
-    else if (key == "SIZE") ints(sizes);
-    else if (key == "TYPE") types.assign(t.begin() + 1, t.end());
-    else if (key == "COUNT") ints(counts);
+    if (key == "FIELDS")
+      fields.assign(t.begin() + 1, t.end());
+    else if (key == "SIZE")
+      ints(sizes);
+    else if (key == "TYPE")
+      types.assign(t.begin() + 1, t.end());
+    else if (key == "COUNT")
+      ints(counts);
     else if (key == "POINTS") {
       try {
         points = std::stoull(t.at(1));
@@ -236,11 +248,14 @@ std::vector<Vec3f> load_pcd(const std::filesystem::path& path, std::ifstream& in
     std::vector<size_t> col(fields.size());
     for (size_t k = 0, c = 0; k < fields.size(); c += size_t(counts[k]), ++k) col[k] = c;
     for (size_t i = 0; i < points; ++i) {
-      if (!std::getline(in, line)) fail(path, "data: expected " + std::to_string(points) + " points, file ends at point " + std::to_string(i));
+      if (!std::getline(in, line))
+        fail(path, "data: expected " + std::to_string(points) + " points, file ends at point " + std::to_string(i));
       const auto t = split(line);
-      if (t.size() < values) fail(path, "point " + std::to_string(i) + ": expected " + std::to_string(values) + " values");
+      if (t.size() < values)
+        fail(path, "point " + std::to_string(i) + ": expected " + std::to_string(values) + " values");
       try {
-        const double xyz[3] = {std::stod(t[col[size_t(ix)]]), std::stod(t[col[size_t(iy)]]), std::stod(t[col[size_t(iz)]])};
+        const double xyz[3] = {std::stod(t[col[size_t(ix)]]), std::stod(t[col[size_t(iy)]]),
+                               std::stod(t[col[size_t(iz)]])};
         if (const auto p = to_point(xyz)) out.push_back(*p);
       } catch (...) {
         fail(path, "point " + std::to_string(i) + ": expected numbers for x y z");
@@ -255,7 +270,8 @@ std::vector<Vec3f> load_pcd(const std::filesystem::path& path, std::ifstream& in
     }
     std::vector<char> row(stride);
     for (size_t i = 0; i < points; ++i) {
-      if (!in.read(row.data(), std::streamsize(stride))) fail(path, "data: truncated binary data at point " + std::to_string(i));
+      if (!in.read(row.data(), std::streamsize(stride)))
+        fail(path, "data: truncated binary data at point " + std::to_string(i));
       double xyz[3];
       int a = 0;
       for (int k : {ix, iy, iz}) {
@@ -296,8 +312,8 @@ VoxelMap load_map(const std::filesystem::path& path, const VoxelMapConfig& confi
     const Vec3f& p = points[i];
     if (!(p.cwiseAbs().maxCoeff() <= kMaxCoordinateM))
       fail(path, "point " + std::to_string(i) + " (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
-                     std::to_string(p.z()) + "): expected coordinates within +-" + std::to_string(int(kMaxCoordinateM)) +
-                     " m");
+                     std::to_string(p.z()) + "): expected coordinates within +-" +
+                     std::to_string(int(kMaxCoordinateM)) + " m");
     voxels.push_back(map.geometry().index_of(p));
   }
   std::sort(voxels.begin(), voxels.end());

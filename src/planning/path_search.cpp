@@ -48,22 +48,21 @@ Validation PathSearchConfig::validate(double resolution_m) const {
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
     return bad("resolution_m", "must be > 0 (got " + num(resolution_m) + ")");
   if (!(foothold_radius_m >= resolution_m) || !std::isfinite(foothold_radius_m))
-    return bad("foothold_radius_m", "must be >= resolution " + num(resolution_m) + " (got " + num(foothold_radius_m) + ")");
+    return bad("foothold_radius_m",
+               "must be >= resolution " + num(resolution_m) + " (got " + num(foothold_radius_m) + ")");
   if (foothold_radius_m > 16 * resolution_m)
     return bad("foothold_radius_m", "must be <= 16 voxels (got " + num(foothold_radius_m) + ")");
   if (!(max_climb_m >= 0.0) || max_climb_m > 32 * resolution_m)
     return bad("max_climb_m", "must be in [0, 32 voxels] (got " + num(max_climb_m) + ")");
   if (!(lambda_esdf_m >= 0.0) || lambda_esdf_m > 10.0)
     return bad("lambda_esdf_m", "must be in [0, 10] (got " + num(lambda_esdf_m) + ")");
-  if (!(d_safe_m > 0.0) || !std::isfinite(d_safe_m))
-    return bad("d_safe_m", "must be > 0 (got " + num(d_safe_m) + ")");
+  if (!(d_safe_m > 0.0) || !std::isfinite(d_safe_m)) return bad("d_safe_m", "must be > 0 (got " + num(d_safe_m) + ")");
   if (!(snap_radius_m >= 0.0) || snap_radius_m > 64 * resolution_m)
     return bad("snap_radius_m", "must be in [0, 64 voxels] (got " + num(snap_radius_m) + ")");
   return std::nullopt;
 }
 
-PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
-    : config_(config), geometry_(geometry) {
+PathSearch::PathSearch(const Config& config, const GridGeometry& geometry) : config_(config), geometry_(geometry) {
   if (Validation issue = config_.validate(geometry.resolution_m())) throw ConfigError(*issue);
   const double r = geometry_.resolution_m();
   climb_voxels_ = int32_t(std::floor(config_.max_climb_m / r + 1e-6));
@@ -94,8 +93,8 @@ PathSearch::PathSearch(const Config& config, const GridGeometry& geometry)
   uint32_t max_len = 0;
   for (size_t o = 0; o < offsets_.size(); ++o)
     for (int32_t dz = -climb_voxels_; dz <= climb_voxels_; ++dz) {
-      const double len = 1000.0 * r *
-                          std::sqrt(double(offsets_[o].dx * offsets_[o].dx + offsets_[o].dy * offsets_[o].dy + dz * dz));
+      const double len =
+          1000.0 * r * std::sqrt(double(offsets_[o].dx * offsets_[o].dx + offsets_[o].dy * offsets_[o].dy + dz * dz));
       const uint32_t mm = uint32_t(std::ceil(len - 1e-9));
       offset_len_mm_[o * size_t(span) + size_t(dz + climb_voxels_)] = mm;
       max_len = std::max(max_len, mm);
@@ -477,8 +476,7 @@ void PathSearch::gather_window(int32_t x, int32_t y) {
   for (size_t o = 0; o < offsets_.size(); ++o) {
     const int32_t cx = x + offsets_[o].dx, cy = y + offsets_[o].dy;
     const int32_t t = window_tiles_[size_t(((cy >> kTileBits) - ty0) * nx + ((cx >> kTileBits) - tx0))];
-    window_heads_[o] =
-        t < 0 ? -1 : tiles_[size_t(t)].heads[size_t(((cy & kTileMask) << kTileBits) | (cx & kTileMask))];
+    window_heads_[o] = t < 0 ? -1 : tiles_[size_t(t)].heads[size_t(((cy & kTileMask) << kTileBits) | (cx & kTileMask))];
   }
 }
 
@@ -677,8 +675,7 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
   const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
   const bool all_nodes = targets.empty();
   using Entry = std::pair<uint32_t, uint32_t>;  // (distance, node)
-  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue(std::greater<Entry>{},
-                                                                            std::move(heap_));
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue(std::greater<Entry>{}, std::move(heap_));
   if (source >= 0 && (remaining > 0 || all_nodes)) {
     state_[size_t(source)].dist = 0;
     state_[size_t(source)].parent = uint32_t(source);

@@ -32,12 +32,11 @@ Validation TourPlannerConfig::validate() const {
   if (!(lambda_g_m >= 0.0) || !std::isfinite(lambda_g_m))
     return bad("lambda_g_m", "must be >= 0 (got " + std::to_string(lambda_g_m) + ")");
   if (!(lambda_s_m > lambda_g_m) || !std::isfinite(lambda_s_m))
-    return bad("lambda_s_m", "must be > lambda_g_m = " + std::to_string(lambda_g_m) + " (got " +
-                                 std::to_string(lambda_s_m) + ")");
+    return bad("lambda_s_m",
+               "must be > lambda_g_m = " + std::to_string(lambda_g_m) + " (got " + std::to_string(lambda_s_m) + ")");
   if (!(lambda_value_m >= 0.0) || lambda_value_m > 1000.0)
     return bad("lambda_value_m", "must be in [0, 1000] (got " + std::to_string(lambda_value_m) + ")");
-  if (lambda_s_m + lambda_value_m > 1000.0)
-    return bad("lambda_s_m", "lambda_s_m + lambda_value_m must be <= 1000 m");
+  if (lambda_s_m + lambda_value_m > 1000.0) return bad("lambda_s_m", "lambda_s_m + lambda_value_m must be <= 1000 m");
   if (Validation issue = atsp.validate()) {
     issue->field = "TourPlanner.atsp." + issue->field;
     return issue;
@@ -173,8 +172,7 @@ void TourPlanner::validate_row(const PathSearch& search, uint32_t slot) {
   row.version = search.version();
 }
 
-const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_voxel,
-                                  std::span<const Candidate> pool) {
+const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_voxel, std::span<const Candidate> pool) {
   // Slots of the pool; ids must be unique in it.
   if (++plan_stamp_ == 0) {
     for (Slot& s : slots_) s.seen = 0;
@@ -304,10 +302,10 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
       const Entry& e = entry(si, active_slots_[j]);
       const bool known = nodes_[i] >= 0 && nodes_[j] >= 0 && e.valid && e.target == targets_[j];
       const uint32_t geo = known ? e.cost_mm : kInfiniteCostMm;
-      G(int(i) + 1, int(j) + 1) = geo >= kInfiniteCostMm ? int64_t(kInfiniteCostMm)
-                                                         : int64_t(geo) + (config_.front_cost_on_robot_row_only
-                                                                               ? 0
-                                                                               : front_cost_mm(pool[active_[j]]));
+      G(int(i) + 1, int(j) + 1) =
+          geo >= kInfiniteCostMm
+              ? int64_t(kInfiniteCostMm)
+              : int64_t(geo) + (config_.front_cost_on_robot_row_only ? 0 : front_cost_mm(pool[active_[j]]));
     }
   }
 

@@ -22,11 +22,11 @@ double wrap(double a) {
 }  // namespace
 
 Validation TrajectoryTrackerConfig::validate() const {
-  for (auto [name, v] : {std::pair{"period_s", period_s}, std::pair{"v_max_mps", v_max_mps},
-                         std::pair{"a_max_mps2", a_max_mps2}, std::pair{"yaw_rate_max_radps", yaw_rate_max_radps},
-                         std::pair{"heading_gate_rad", heading_gate_rad}, std::pair{"path_speed_mps", path_speed_mps},
-                         std::pair{"path_lookahead_m", path_lookahead_m},
-                         std::pair{"goal_tolerance_m", goal_tolerance_m}}) {
+  for (auto [name, v] :
+       {std::pair{"period_s", period_s}, std::pair{"v_max_mps", v_max_mps}, std::pair{"a_max_mps2", a_max_mps2},
+        std::pair{"yaw_rate_max_radps", yaw_rate_max_radps}, std::pair{"heading_gate_rad", heading_gate_rad},
+        std::pair{"path_speed_mps", path_speed_mps}, std::pair{"path_lookahead_m", path_lookahead_m},
+        std::pair{"goal_tolerance_m", goal_tolerance_m}}) {
     if (auto e = positive(name, v)) return e;
   }
   for (auto [name, v] : {std::pair{"k_position", k_position}, std::pair{"k_yaw", k_yaw}}) {

@@ -4,13 +4,13 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <cctype>
 #include <limits>
 #include <sstream>
 #include <vector>
@@ -34,12 +34,25 @@ std::string upper(std::string s) {
 }
 
 bool is_keyword(const std::string& tok) {
-  static const char* const kWords[] = {
-      "NAME", "TYPE", "COMMENT", "DIMENSION", "CAPACITY", "EDGE_WEIGHT_TYPE",
-      "EDGE_WEIGHT_FORMAT", "EDGE_DATA_FORMAT", "NODE_COORD_TYPE", "DISPLAY_DATA_TYPE",
-      "NODE_COORD_SECTION", "EDGE_WEIGHT_SECTION", "DISPLAY_DATA_SECTION",
-      "FIXED_EDGES_SECTION", "TOUR_SECTION", "DEPOT_SECTION", "DEMAND_SECTION",
-      "EDGE_DATA_SECTION", "EOF"};
+  static const char* const kWords[] = {"NAME",
+                                       "TYPE",
+                                       "COMMENT",
+                                       "DIMENSION",
+                                       "CAPACITY",
+                                       "EDGE_WEIGHT_TYPE",
+                                       "EDGE_WEIGHT_FORMAT",
+                                       "EDGE_DATA_FORMAT",
+                                       "NODE_COORD_TYPE",
+                                       "DISPLAY_DATA_TYPE",
+                                       "NODE_COORD_SECTION",
+                                       "EDGE_WEIGHT_SECTION",
+                                       "DISPLAY_DATA_SECTION",
+                                       "FIXED_EDGES_SECTION",
+                                       "TOUR_SECTION",
+                                       "DEPOT_SECTION",
+                                       "DEMAND_SECTION",
+                                       "EDGE_DATA_SECTION",
+                                       "EOF"};
   std::string key = upper(tok);
   if (const auto colon = key.find(':'); colon != std::string::npos) key = key.substr(0, colon);
   for (const char* w : kWords)
@@ -50,8 +63,7 @@ bool is_keyword(const std::string& tok) {
 /// Token cursor over the lines of the file (line numbers are 1-based).
 class Cursor {
  public:
-  Cursor(std::vector<std::string> lines, std::string source)
-      : lines_(std::move(lines)), source_(std::move(source)) {}
+  Cursor(std::vector<std::string> lines, std::string source) : lines_(std::move(lines)), source_(std::move(source)) {}
 
   const std::string& source() const { return source_; }
 
@@ -112,8 +124,7 @@ bool parse_int64(const std::string& tok, int64_t& out) {
   if (ec == std::errc() && p == e) return true;
   double d = 0;
   auto [p2, ec2] = std::from_chars(b, e, d);
-  if (ec2 == std::errc() && p2 == e && std::isfinite(d) && d == std::floor(d) &&
-      std::abs(d) < 9e18) {
+  if (ec2 == std::errc() && p2 == e && std::isfinite(d) && d == std::floor(d) && std::abs(d) < 9e18) {
     out = int64_t(d);
     return true;
   }
@@ -165,10 +176,9 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
       int64_t dummy = 0;
       if (parse_int64(tok, dummy))
         cur.fail("", "unexpected number '" + tok + "' (expected a keyword or EOF)" +
-                         (have_weights || have_coords
-                              ? "; the section has more entries than DIMENSION " +
-                                    std::to_string(dimension) + " implies"
-                              : ""));
+                         (have_weights || have_coords ? "; the section has more entries than DIMENSION " +
+                                                            std::to_string(dimension) + " implies"
+                                                      : ""));
       cur.fail("", "unknown keyword '" + tok + "'");
     }
     // "KEY : value", "KEY: value", "KEY :value" or a bare "KEY".
@@ -207,19 +217,16 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
     } else if (key == "EDGE_WEIGHT_TYPE") {
       weight_type = upper(value);
       weight_type_line = line;
-      if (weight_type != "EXPLICIT" && weight_type != "EUC_2D" && weight_type != "CEIL_2D" &&
-          weight_type != "ATT" && weight_type != "GEO")
+      if (weight_type != "EXPLICIT" && weight_type != "EUC_2D" && weight_type != "CEIL_2D" && weight_type != "ATT" &&
+          weight_type != "GEO")
         cur.fail_at(line, "EDGE_WEIGHT_TYPE",
-                    "unknown EDGE_WEIGHT_TYPE '" + value +
-                        "' (expected EXPLICIT, EUC_2D, CEIL_2D, ATT or GEO)");
+                    "unknown EDGE_WEIGHT_TYPE '" + value + "' (expected EXPLICIT, EUC_2D, CEIL_2D, ATT or GEO)");
     } else if (key == "EDGE_WEIGHT_FORMAT") {
       weight_format = upper(value);
-      static const char* const kFormats[] = {"FULL_MATRIX",    "UPPER_ROW",      "LOWER_ROW",
-                                             "UPPER_DIAG_ROW", "LOWER_DIAG_ROW", "UPPER_COL",
-                                             "LOWER_COL",      "UPPER_DIAG_COL", "LOWER_DIAG_COL",
-                                             "FUNCTION"};
-      if (std::none_of(std::begin(kFormats), std::end(kFormats),
-                       [&](const char* f) { return weight_format == f; }))
+      static const char* const kFormats[] = {"FULL_MATRIX",    "UPPER_ROW", "LOWER_ROW", "UPPER_DIAG_ROW",
+                                             "LOWER_DIAG_ROW", "UPPER_COL", "LOWER_COL", "UPPER_DIAG_COL",
+                                             "LOWER_DIAG_COL", "FUNCTION"};
+      if (std::none_of(std::begin(kFormats), std::end(kFormats), [&](const char* f) { return weight_format == f; }))
         cur.fail_at(line, "EDGE_WEIGHT_FORMAT",
                     "unknown EDGE_WEIGHT_FORMAT '" + value +
                         "' (expected FULL_MATRIX, UPPER_ROW, LOWER_ROW, UPPER_DIAG_ROW or "
@@ -230,22 +237,20 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
         cur.fail_at(line, "NODE_COORD_TYPE", "unsupported '" + value + "' (expected TWOD_COORDS)");
     } else if (key == "CAPACITY" || key == "DISPLAY_DATA_TYPE") {
       // Irrelevant for the TSP.
-    } else if (key == "EDGE_DATA_FORMAT" || key == "EDGE_DATA_SECTION" ||
-               key == "FIXED_EDGES_SECTION" || key == "DEPOT_SECTION" ||
-               key == "DEMAND_SECTION" || key == "TOUR_SECTION") {
+    } else if (key == "EDGE_DATA_FORMAT" || key == "EDGE_DATA_SECTION" || key == "FIXED_EDGES_SECTION" ||
+               key == "DEPOT_SECTION" || key == "DEMAND_SECTION" || key == "TOUR_SECTION") {
       cur.fail_at(line, key, "section not supported for a TSP/ATSP cost matrix");
     } else if (key == "EDGE_WEIGHT_SECTION") {
       need_dimension("EDGE_WEIGHT_SECTION");
       if (weight_type.empty()) cur.fail_at(line, "EDGE_WEIGHT_SECTION", "EDGE_WEIGHT_TYPE must be given first");
       if (weight_type != "EXPLICIT")
-        cur.fail_at(line, "EDGE_WEIGHT_SECTION",
-                    "EDGE_WEIGHT_SECTION given but EDGE_WEIGHT_TYPE is " + weight_type);
+        cur.fail_at(line, "EDGE_WEIGHT_SECTION", "EDGE_WEIGHT_SECTION given but EDGE_WEIGHT_TYPE is " + weight_type);
       if (weight_format.empty() || weight_format == "FUNCTION")
         cur.fail_at(line, "EDGE_WEIGHT_FORMAT", "EXPLICIT weights need an EDGE_WEIGHT_FORMAT");
       const int64_t n = dimension;
       int64_t count = n * n;
-      if (weight_format == "UPPER_ROW" || weight_format == "LOWER_ROW" ||
-          weight_format == "UPPER_COL" || weight_format == "LOWER_COL")
+      if (weight_format == "UPPER_ROW" || weight_format == "LOWER_ROW" || weight_format == "UPPER_COL" ||
+          weight_format == "LOWER_COL")
         count = n * (n - 1) / 2;
       else if (weight_format != "FULL_MATRIX")
         count = n * (n + 1) / 2;
@@ -253,16 +258,14 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
       weights.reserve(size_t(count));
       for (int64_t r = 0; r < count; ++r) {
         if (cur.at_end() || is_keyword(cur.peek()))
-          cur.fail("EDGE_WEIGHT_SECTION",
-                   "expected " + std::to_string(count) + " weights for DIMENSION " +
-                       std::to_string(dimension) + " (" + weight_format + "), found only " +
-                       std::to_string(r) + " (short matrix or wrong DIMENSION)");
+          cur.fail("EDGE_WEIGHT_SECTION", "expected " + std::to_string(count) + " weights for DIMENSION " +
+                                              std::to_string(dimension) + " (" + weight_format + "), found only " +
+                                              std::to_string(r) + " (short matrix or wrong DIMENSION)");
         const int tok_line = cur.line_no();
         const std::string t = cur.next();
         int64_t v = 0;
         if (!parse_int64(t, v))
-          cur.fail_at(tok_line, "EDGE_WEIGHT_SECTION",
-                      "expected an integer weight, got '" + t + "'");
+          cur.fail_at(tok_line, "EDGE_WEIGHT_SECTION", "expected an integer weight, got '" + t + "'");
         weights.push_back(v);
       }
       have_weights = true;
@@ -272,28 +275,25 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
       ys = xs;
       for (int r = 0; r < dimension; ++r) {
         if (cur.at_end() || is_keyword(cur.peek()))
-          cur.fail("NODE_COORD_SECTION", "expected " + std::to_string(dimension) +
-                                             " nodes for DIMENSION, found only " + std::to_string(r));
+          cur.fail("NODE_COORD_SECTION",
+                   "expected " + std::to_string(dimension) + " nodes for DIMENSION, found only " + std::to_string(r));
         const int tok_line = cur.line_no();
         const std::string id_tok = cur.next();
         int64_t id = 0;
         if (!parse_int64(id_tok, id))
           cur.fail_at(tok_line, "NODE_COORD_SECTION", "expected a node id, got '" + id_tok + "'");
         if (id < 1 || id > dimension)
-          cur.fail_at(tok_line, "NODE_COORD_SECTION",
-                      "node id " + id_tok + " outside 1.." + std::to_string(dimension));
+          cur.fail_at(tok_line, "NODE_COORD_SECTION", "node id " + id_tok + " outside 1.." + std::to_string(dimension));
         if (!std::isnan(xs[size_t(id - 1)]))
           cur.fail_at(tok_line, "NODE_COORD_SECTION", "node id " + id_tok + " given twice");
         double xy[2];
         for (double& v : xy) {
           const int l2 = cur.line_no();
           const std::string t = cur.at_end() ? std::string() : cur.next();
-          if (!parse_double(t, v))
-            cur.fail_at(l2, "NODE_COORD_SECTION", "expected a coordinate, got '" + t + "'");
+          if (!parse_double(t, v)) cur.fail_at(l2, "NODE_COORD_SECTION", "expected a coordinate, got '" + t + "'");
           // Distances must stay within the solver's +-2^40 cost range (and
           // their rounding to int64 defined): |x|, |y| <= 1e11.
-          if (std::abs(v) > 1e11)
-            cur.fail_at(l2, "NODE_COORD_SECTION", "coordinate " + t + " is beyond +-1e11");
+          if (std::abs(v) > 1e11) cur.fail_at(l2, "NODE_COORD_SECTION", "coordinate " + t + " is beyond +-1e11");
         }
         xs[size_t(id - 1)] = xy[0];
         ys[size_t(id - 1)] = xy[1];
@@ -358,8 +358,7 @@ TsplibProblem parse_tsplib(std::istream& in, const std::string& source) {
           constexpr double kRadius = 6378.388;
           const double lat_i = geo_radians(xs[i]), lon_i = geo_radians(ys[i]);
           const double lat_j = geo_radians(xs[j]), lon_j = geo_radians(ys[j]);
-          const double q1 = std::cos(lon_i - lon_j), q2 = std::cos(lat_i - lat_j),
-                       q3 = std::cos(lat_i + lat_j);
+          const double q1 = std::cos(lon_i - lon_j), q2 = std::cos(lat_i - lat_j), q3 = std::cos(lat_i + lat_j);
           const double a = std::clamp(0.5 * ((1.0 + q1) * q2 - (1.0 - q1) * q3), -1.0, 1.0);
           d = int64_t(kRadius * std::acos(a) + 1.0);
         }
@@ -376,8 +375,7 @@ TsplibProblem read_tsplib(const std::string& path) {
   return parse_tsplib(in, path);
 }
 
-void write_tsplib_tour(const std::string& path, const std::string& name,
-                       std::span<const int> tour, int64_t length) {
+void write_tsplib_tour(const std::string& path, const std::string& name, std::span<const int> tour, int64_t length) {
   std::ostringstream text;
   text << "NAME : " << name << ".tour\n"
        << "COMMENT : Length = " << length << "\n"
@@ -401,8 +399,10 @@ void write_tsplib_tour(const std::string& path, const std::string& name,
   size_t off = 0;
   while (ok && off < data.size()) {
     const ssize_t w = ::write(fd, data.data() + off, data.size() - off);
-    if (w <= 0) ok = false;
-    else off += size_t(w);
+    if (w <= 0)
+      ok = false;
+    else
+      off += size_t(w);
   }
   if (::fsync(fd) != 0) ok = false;
   if (::close(fd) != 0) ok = false;

@@ -25,7 +25,8 @@ std::string got(double v) { return " (got " + std::to_string(v) + ")"; }
 }  // namespace
 
 Validation InstanceMapConfig::validate() const {
-  if (!(delta_asso_m > 0) || !std::isfinite(delta_asso_m)) return issue("delta_asso_m", "must be finite and > 0" + got(delta_asso_m));
+  if (!(delta_asso_m > 0) || !std::isfinite(delta_asso_m))
+    return issue("delta_asso_m", "must be finite and > 0" + got(delta_asso_m));
   if (!(downsample_voxel_m > 0) || !std::isfinite(downsample_voxel_m))
     return issue("downsample_voxel_m", "must be finite and > 0" + got(downsample_voxel_m));
   if (!(min_detection_confidence >= 0 && min_detection_confidence <= 1))
@@ -34,7 +35,8 @@ Validation InstanceMapConfig::validate() const {
   if (!(reliable_confidence >= 0 && reliable_confidence <= 1))
     return issue("reliable_confidence", "must be in [0, 1]" + got(reliable_confidence));
   if (min_observations < 1) return issue("min_observations", "must be >= 1" + got(min_observations));
-  if (!(max_depth_m > 0) || !std::isfinite(max_depth_m)) return issue("max_depth_m", "must be finite and > 0" + got(max_depth_m));
+  if (!(max_depth_m > 0) || !std::isfinite(max_depth_m))
+    return issue("max_depth_m", "must be finite and > 0" + got(max_depth_m));
   if (pixel_stride < 1) return issue("pixel_stride", "must be >= 1" + got(pixel_stride));
   if (min_visible_points < 1) return issue("min_visible_points", "must be >= 1" + got(min_visible_points));
   if (!(visibility_margin_m >= 0) || !std::isfinite(visibility_margin_m))
@@ -64,7 +66,8 @@ InstanceMap::InstanceMap(const Config& config, std::vector<std::string> object_q
   for (auto& q : landmark_queries) queries_.push_back(normalize_label(q));
   for (size_t i = 0; i < queries_.size(); ++i)
     for (size_t j = 0; j < i; ++j)
-      if (queries_[i] == queries_[j]) throw ConfigError({"InstanceMap.queries", "duplicate query '" + queries_[i] + "'"});
+      if (queries_[i] == queries_[j])
+        throw ConfigError({"InstanceMap.queries", "duplicate query '" + queries_[i] + "'"});
   stairs_query_ = query_index(config_.stairs_label);
 }
 
@@ -97,7 +100,10 @@ const InstanceMapFrameStats& InstanceMap::integrate(const SegmentationResult& se
   std::string error;
   thread_local std::vector<int> asked;  // small; reused per thread
   asked.clear();
-  struct Pending { int query; double confidence; };
+  struct Pending {
+    int query;
+    double confidence;
+  };
   thread_local std::vector<Pending> pending;
   pending.clear();
   if (segmentation.ok) {
@@ -109,8 +115,9 @@ const InstanceMapFrameStats& InstanceMap::integrate(const SegmentationResult& se
         if (m.mask.width != depth.width || m.mask.height != depth.height ||
             m.mask.data.size() != size_t(m.mask.width) * m.mask.height) {
           ++rejected;
-          error = "mask for '" + qm.query + "' is " + std::to_string(m.mask.width) + "x" + std::to_string(m.mask.height) +
-                  ", depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height);
+          error = "mask for '" + qm.query + "' is " + std::to_string(m.mask.width) + "x" +
+                  std::to_string(m.mask.height) + ", depth image is " + std::to_string(depth.width) + "x" +
+                  std::to_string(depth.height);
           continue;
         }
         det_offsets_.push_back(backprojected_.size());
@@ -128,9 +135,9 @@ const InstanceMapFrameStats& InstanceMap::integrate(const SegmentationResult& se
   }
   det_offsets_.push_back(backprojected_.size());
   for (size_t i = 0; i < pending.size(); ++i)
-    detections_.push_back({pending[i].query, pending[i].confidence,
-                           std::span<const Vec3f>(backprojected_.data() + det_offsets_[i],
-                                                  det_offsets_[i + 1] - det_offsets_[i])});
+    detections_.push_back(
+        {pending[i].query, pending[i].confidence,
+         std::span<const Vec3f>(backprojected_.data() + det_offsets_[i], det_offsets_[i + 1] - det_offsets_[i])});
   if (asked.empty()) {
     // No query of Q answered: nothing to integrate, no negative evidence.
     stats_ = {};
@@ -244,8 +251,8 @@ const InstanceMapFrameStats& InstanceMap::integrate_detections(std::span<const D
   return stats_;
 }
 
-int InstanceMap::visible_support(const SemanticCluster& cluster, const CameraIntrinsics& K,
-                                 const Pose& T_world_camera, const VoxelMap& map) const {
+int InstanceMap::visible_support(const SemanticCluster& cluster, const CameraIntrinsics& K, const Pose& T_world_camera,
+                                 const VoxelMap& map) const {
   const Eigen::Matrix3d Rt = T_world_camera.linear().transpose();
   const Vec3 o = T_world_camera.translation();
   const GridGeometry& mg = map.geometry();
@@ -294,9 +301,12 @@ int InstanceMap::visible_support(const SemanticCluster& cluster, const CameraInt
       const int a = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
       t = t_max[a];
       t_max[a] += t_delta[a];
-      if (a == 0) cur.x += step[0];
-      else if (a == 1) cur.y += step[1];
-      else cur.z += step[2];
+      if (a == 0)
+        cur.x += step[0];
+      else if (a == 1)
+        cur.y += step[1];
+      else
+        cur.z += step[2];
     }
     if (!blocked) ++visible;
   }
@@ -426,7 +436,11 @@ std::vector<ObjectCandidate> InstanceMap::candidates(bool landmarks, const Trave
   return out;
 }
 
-std::vector<ObjectCandidate> InstanceMap::targets(const TraversabilityLayer& trav) const { return candidates(false, trav); }
-std::vector<ObjectCandidate> InstanceMap::stairs(const TraversabilityLayer& trav) const { return candidates(true, trav); }
+std::vector<ObjectCandidate> InstanceMap::targets(const TraversabilityLayer& trav) const {
+  return candidates(false, trav);
+}
+std::vector<ObjectCandidate> InstanceMap::stairs(const TraversabilityLayer& trav) const {
+  return candidates(true, trav);
+}
 
 }  // namespace travexplorer

@@ -20,11 +20,14 @@ using nlohmann::json;
 
 Validation ModelServerEndpoint::validate(const std::string& prefix) const {
   if (host.empty()) return ConfigIssue{prefix + ".host", "must not be empty"};
-  if (port < 1 || port > 65535) return ConfigIssue{prefix + ".port", "must be in 1..65535 (got " + std::to_string(port) + ")"};
+  if (port < 1 || port > 65535)
+    return ConfigIssue{prefix + ".port", "must be in 1..65535 (got " + std::to_string(port) + ")"};
   if (!(connect_timeout_s > 0) || !std::isfinite(connect_timeout_s))
     return ConfigIssue{prefix + ".connect_timeout_s", "must be finite and > 0"};
-  if (!(read_timeout_s > 0) || !std::isfinite(read_timeout_s)) return ConfigIssue{prefix + ".read_timeout_s", "must be finite and > 0"};
-  if (retries < 0 || retries > 10) return ConfigIssue{prefix + ".retries", "must be in 0..10 (got " + std::to_string(retries) + ")"};
+  if (!(read_timeout_s > 0) || !std::isfinite(read_timeout_s))
+    return ConfigIssue{prefix + ".read_timeout_s", "must be finite and > 0"};
+  if (retries < 0 || retries > 10)
+    return ConfigIssue{prefix + ".retries", "must be in 0..10 (got " + std::to_string(retries) + ")"};
   return std::nullopt;
 }
 
@@ -50,8 +53,8 @@ ModelServerClient::ModelServerClient(const Config& config, std::shared_ptr<const
 
 ModelServerStats ModelServerClient::stats() const {
   const Counters& c = *counters_;
-  return {c.requests.load(), c.succeeded.load(), c.transport_failures.load(), c.timeouts.load(), c.retries.load(),
-          c.malformed.load()};
+  return {c.requests.load(), c.succeeded.load(), c.transport_failures.load(),
+          c.timeouts.load(), c.retries.load(),   c.malformed.load()};
 }
 
 std::string ModelServerClient::encode_image(const RgbImage& image) const {
@@ -87,7 +90,8 @@ std::optional<std::string> ModelServerClient::post(const ModelServerEndpoint& ep
     httplib::Result res = cli.Post(path, body, "application/json");
     if (!res) {
       const httplib::Error e = res.error();
-      if (e == httplib::Error::Read || e == httplib::Error::ConnectionTimeout || e == httplib::Error::Write) ++c.timeouts;
+      if (e == httplib::Error::Read || e == httplib::Error::ConnectionTimeout || e == httplib::Error::Write)
+        ++c.timeouts;
       error = where + ": " + httplib::to_string(e) + " (attempt " + std::to_string(attempt + 1) + " of " +
               std::to_string(ep.retries + 1) + ")";
       continue;
@@ -144,10 +148,12 @@ DetectionsResult ModelServerClient::parse_detections(const std::string& body, co
     for (int k = 0; k < 4; ++k) {
       if (!b[size_t(k)].is_number()) return fail("box " + std::to_string(i) + " has a non-number");
       v[k] = b[size_t(k)].get<double>();
-      if (!std::isfinite(v[k]) || v[k] < -0.01 || v[k] > 1.01) return fail("box " + std::to_string(i) + " is not normalised to [0, 1]");
+      if (!std::isfinite(v[k]) || v[k] < -0.01 || v[k] > 1.01)
+        return fail("box " + std::to_string(i) + " is not normalised to [0, 1]");
     }
     if (v[2] < v[0] || v[3] < v[1]) return fail("box " + std::to_string(i) + " has x2 < x1 or y2 < y1");
-    if (!logits[i].is_number() || !std::isfinite(logits[i].get<double>())) return fail("logit " + std::to_string(i) + " is not a number");
+    if (!logits[i].is_number() || !std::isfinite(logits[i].get<double>()))
+      return fail("logit " + std::to_string(i) + " is not a number");
     if (!phrases[i].is_string()) return fail("phrase " + std::to_string(i) + " is not a string");
     Box2D box;
     box.x1 = std::clamp(v[0], 0.0, 1.0) * width;
@@ -192,8 +198,9 @@ DetectionsResult ModelServerClient::detect_yolov7(const std::string& image_b64, 
 }
 
 MaskResult ModelServerClient::segment_box(const std::string& image_b64, int width, int height, const Box2D& box) const {
-  const json req = {{"image", image_b64},
-                    {"bbox", {int(std::floor(box.x1)), int(std::floor(box.y1)), int(std::ceil(box.x2)), int(std::ceil(box.y2))}}};
+  const json req = {
+      {"image", image_b64},
+      {"bbox", {int(std::floor(box.x1)), int(std::floor(box.y1)), int(std::ceil(box.x2)), int(std::ceil(box.y2))}}};
   MaskResult out;
   auto fail = [&](const std::string& why) {
     count_malformed();
@@ -234,8 +241,10 @@ ScoreResult ModelServerClient::itm_score(const std::string& image_b64, const std
   const json j = json::parse(*body, nullptr, false);
   const char* key = nullptr;
   if (!j.is_discarded() && j.is_object()) {
-    if (j.contains("response") && j["response"].is_number()) key = "response";
-    else if (j.contains("itm score") && j["itm score"].is_number()) key = "itm score";
+    if (j.contains("response") && j["response"].is_number())
+      key = "response";
+    else if (j.contains("itm score") && j["itm score"].is_number())
+      key = "itm score";
   }
   if (key == nullptr || !std::isfinite(j[key].get<double>())) {
     count_malformed();
@@ -248,11 +257,13 @@ ScoreResult ModelServerClient::itm_score(const std::string& image_b64, const std
   return out;
 }
 
-ModelServerSegmenter::ModelServerSegmenter(std::shared_ptr<const ModelServerClient> client) : client_(std::move(client)) {
+ModelServerSegmenter::ModelServerSegmenter(std::shared_ptr<const ModelServerClient> client)
+    : client_(std::move(client)) {
   TRAVEXPLORER_ASSERT(client_ != nullptr, "ModelServerSegmenter needs a client");
 }
 
-SegmentationResult ModelServerSegmenter::segment(const PerceptionFrame& frame, std::span<const std::string> queries) const {
+SegmentationResult ModelServerSegmenter::segment(const PerceptionFrame& frame,
+                                                 std::span<const std::string> queries) const {
   SegmentationResult out;
   if (frame.rgb == nullptr || frame.rgb->empty()) {
     out.ok = false;

@@ -62,17 +62,26 @@ void erode_mask(Mask& mask, int r, std::vector<uint8_t>& scratch) {
 }  // namespace internal
 
 namespace {
-enum Salt : uint64_t { kMiss = 1, kConf = 2, kConfus = 3, kFalse = 4, kFalseConf = 5, kStairs = 6, kStairsBox = 7, kErode = 8,
-                       kNoise1 = 9, kNoise2 = 10 };
+enum Salt : uint64_t {
+  kMiss = 1,
+  kConf = 2,
+  kConfus = 3,
+  kFalse = 4,
+  kFalseConf = 5,
+  kStairs = 6,
+  kStairsBox = 7,
+  kErode = 8,
+  kNoise1 = 9,
+  kNoise2 = 10
+};
 
 ConfigIssue seg_issue(const char* f, const std::string& m) { return {std::string("SimulatedSegmenter.") + f, m}; }
 bool prob(double p) { return p >= 0.0 && p <= 1.0; }
 }  // namespace
 
 std::vector<std::vector<std::string>> SimulatedSegmenterConfig::default_confusion_groups() {
-  return {{"sofa", "bed"},        {"chair", "stool", "seating"}, {"tv_monitor", "picture"},
-          {"plant", "towel"},     {"toilet", "sink"},            {"cabinet", "chest_of_drawers"},
-          {"table", "counter"},   {"bathtub", "shower"}};
+  return {{"sofa", "bed"},    {"chair", "stool", "seating"},   {"tv_monitor", "picture"}, {"plant", "towel"},
+          {"toilet", "sink"}, {"cabinet", "chest_of_drawers"}, {"table", "counter"},      {"bathtub", "shower"}};
 }
 
 SimulatedSegmenterConfig SimulatedSegmenterConfig::paper(uint64_t seed) {
@@ -105,8 +114,8 @@ Validation SimulatedSegmenterConfig::validate() const {
   if (!(miss_per_5m >= 0) || !std::isfinite(miss_per_5m)) return seg_issue("miss_per_5m", "must be finite and >= 0");
   if (!prob(miss_at_min_size)) return seg_issue("miss_at_min_size", "must be in [0, 1]");
   if (min_size_px < 0 || full_size_px <= min_size_px)
-    return seg_issue("full_size_px", "must be > min_size_px >= 0 (got " + std::to_string(full_size_px) + " <= " +
-                                         std::to_string(min_size_px) + ")");
+    return seg_issue("full_size_px", "must be > min_size_px >= 0 (got " + std::to_string(full_size_px) +
+                                         " <= " + std::to_string(min_size_px) + ")");
   if (!prob(true_confidence_min) || !prob(true_confidence_max) || true_confidence_min > true_confidence_max)
     return seg_issue("true_confidence_min", "need 0 <= true_confidence_min <= true_confidence_max <= 1");
   if (!prob(false_positive_rate)) return seg_issue("false_positive_rate", "must be in [0, 1]");
@@ -130,7 +139,8 @@ SimulatedSegmenter::SimulatedSegmenter(const Config& config, std::vector<SimInst
   for (size_t i = 0; i < instances_.size(); ++i)
     for (size_t j = 0; j < i; ++j)
       if (instances_[i].id == instances_[j].id)
-        throw ConfigError({"SimulatedSegmenter.instances", "duplicate instance id " + std::to_string(instances_[i].id)});
+        throw ConfigError(
+            {"SimulatedSegmenter.instances", "duplicate instance id " + std::to_string(instances_[i].id)});
   for (const auto& g : config_.confusion_groups) {
     groups_.emplace_back();
     for (const auto& s : g) groups_.back().push_back(normalize_label(s));
@@ -142,9 +152,13 @@ double SimulatedSegmenter::miss_probability(int pixels, double distance_m) const
   const Config& c = config_;
   const double at_full = c.miss_base + c.miss_per_5m * (std::max(0.0, distance_m) / 5.0);
   double p;
-  if (pixels >= c.full_size_px) p = at_full;
-  else if (pixels <= c.min_size_px) p = c.miss_at_min_size;
-  else p = c.miss_at_min_size + (at_full - c.miss_at_min_size) * double(pixels - c.min_size_px) / double(c.full_size_px - c.min_size_px);
+  if (pixels >= c.full_size_px)
+    p = at_full;
+  else if (pixels <= c.min_size_px)
+    p = c.miss_at_min_size;
+  else
+    p = c.miss_at_min_size +
+        (at_full - c.miss_at_min_size) * double(pixels - c.min_size_px) / double(c.full_size_px - c.min_size_px);
   return std::clamp(p * c.error_scale, 0.0, 1.0);
 }
 
@@ -162,7 +176,8 @@ bool SimulatedSegmenter::confusable(std::string_view a, std::string_view b) cons
   return false;
 }
 
-SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame, std::span<const std::string> queries) const {
+SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
+                                               std::span<const std::string> queries) const {
   SegmentationResult out;
   const ImageView<int32_t> ids = frame.instance_ids;
   if (ids.empty()) {
@@ -240,7 +255,8 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame, std
         if (internal::hash_uniform(c.seed, f, id, 0, kMiss) < miss_probability(pixels[s], d)) continue;
         Mask m = make_mask(s);
         if (m.count() == 0) continue;
-        const double conf = lerp(c.true_confidence_min, c.true_confidence_max, internal::hash_uniform(c.seed, f, id, 0, kConf));
+        const double conf =
+            lerp(c.true_confidence_min, c.true_confidence_max, internal::hash_uniform(c.seed, f, id, 0, kConf));
         qm.masks.push_back({std::move(m), conf});
       } else if (confusable(inst.category, q)) {
         const double p = std::min(1.0, c.false_positive_rate * c.error_scale * confusability(inst.id));
@@ -328,9 +344,12 @@ double SimulatedImageTextScorer::expected_score(const PerceptionFrame& frame, co
   std::vector<uint8_t> kind(instances_.size(), 0), room(instances_.size(), 0);
   for (size_t i = 0; i < instances_.size(); ++i) {
     const SimInstance& inst = instances_[i];
-    if (inst.category == target) kind[i] = 1;
-    else if (co && std::find(co->objects.begin(), co->objects.end(), inst.category) != co->objects.end()) kind[i] = 2;
-    room[i] = co && !inst.room_type.empty() && std::find(co->rooms.begin(), co->rooms.end(), inst.room_type) != co->rooms.end();
+    if (inst.category == target)
+      kind[i] = 1;
+    else if (co && std::find(co->objects.begin(), co->objects.end(), inst.category) != co->objects.end())
+      kind[i] = 2;
+    room[i] = co && !inst.room_type.empty() &&
+              std::find(co->rooms.begin(), co->rooms.end(), inst.room_type) != co->rooms.end();
   }
   size_t n_t = 0, n_o = 0, n_r = 0;
   int32_t last_id = INT32_MIN;

@@ -13,7 +13,8 @@ Validation ValueMapConfig::validate() const {
   auto bad = [](const char* f, double v, const char* m) {
     return ConfigIssue{std::string("ValueMap.") + f, std::string(m) + " (got " + std::to_string(v) + ")"};
   };
-  if (!(max_range_m > 0) || !std::isfinite(max_range_m)) return bad("max_range_m", max_range_m, "must be finite and > 0");
+  if (!(max_range_m > 0) || !std::isfinite(max_range_m))
+    return bad("max_range_m", max_range_m, "must be finite and > 0");
   if (!(depth_tolerance_m >= 0) || !std::isfinite(depth_tolerance_m))
     return bad("depth_tolerance_m", depth_tolerance_m, "must be finite and >= 0");
   if (!(neighbourhood_radius_m >= 0) || !std::isfinite(neighbourhood_radius_m))
@@ -39,12 +40,14 @@ ValueCell ValueMap::fuse(ValueCell prev, double omega, double score) {
 const ValueMapFrameStats& ValueMap::update(double score, DepthImageView depth, const CameraIntrinsics& K,
                                            const Pose& T_world_camera, const TraversabilityLayer& trav) {
   stats_ = {};
-  if (!(score >= 0.0 && score <= 1.0)) throw InputError("ValueMap::update: score must be in [0, 1] (got " + std::to_string(score) + ")");
+  if (!(score >= 0.0 && score <= 1.0))
+    throw InputError("ValueMap::update: score must be in [0, 1] (got " + std::to_string(score) + ")");
   ensure_valid(K);
   ensure_valid_pose(T_world_camera, "ValueMap::update");
   if (depth.width != K.width || depth.height != K.height || depth.data == nullptr)
-    throw InputError("ValueMap::update: depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
-                     ", intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
+    throw InputError("ValueMap::update: depth image is " + std::to_string(depth.width) + "x" +
+                     std::to_string(depth.height) + ", intrinsics say " + std::to_string(K.width) + "x" +
+                     std::to_string(K.height));
   TRAVEXPLORER_ASSERT(std::abs(trav.geometry().resolution_m() - geometry_.resolution_m()) < 1e-12,
                       "ValueMap and TraversabilityLayer must share the grid resolution");
   const Eigen::Matrix3d Rt = T_world_camera.linear().transpose();

@@ -12,9 +12,9 @@ namespace travexplorer::sim {
 
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr int kRingRays = 24;        // horizontal rays around the body axis per height
-constexpr int kHeights = 6;          // ring heights between max_climb and the body top
-constexpr int kClearanceRays = 8;    // vertical rays on a ring (plus one on the axis)
+constexpr int kRingRays = 24;          // horizontal rays around the body axis per height
+constexpr int kHeights = 6;            // ring heights between max_climb and the body top
+constexpr int kClearanceRays = 8;      // vertical rays on a ring (plus one on the axis)
 constexpr double kSupportLift = 0.05;  // downward support rays start this far above max_climb
 
 double wrap_angle(double a) {
@@ -48,15 +48,19 @@ Validation AgentConfig::validate() const {
   if (!(forward_step_m > 0 && forward_step_m <= 1.0)) return bad("forward_step_m", "must be in (0, 1]", forward_step_m);
   if (!(turn_step_deg > 0 && turn_step_deg <= 180)) return bad("turn_step_deg", "must be in (0, 180]", turn_step_deg);
   if (!(tilt_step_deg > 0 && tilt_step_deg <= 90)) return bad("tilt_step_deg", "must be in (0, 90]", tilt_step_deg);
-  if (!(min_pitch_down_deg >= -90 && min_pitch_down_deg <= 0)) return bad("min_pitch_down_deg", "must be in [-90, 0]", min_pitch_down_deg);
-  if (!(max_pitch_down_deg >= 0 && max_pitch_down_deg <= 90)) return bad("max_pitch_down_deg", "must be in [0, 90]", max_pitch_down_deg);
+  if (!(min_pitch_down_deg >= -90 && min_pitch_down_deg <= 0))
+    return bad("min_pitch_down_deg", "must be in [-90, 0]", min_pitch_down_deg);
+  if (!(max_pitch_down_deg >= 0 && max_pitch_down_deg <= 90))
+    return bad("max_pitch_down_deg", "must be in [0, 90]", max_pitch_down_deg);
   if (!(radius_m > 0.01 && radius_m < 2)) return bad("radius_m", "must be in (0.01, 2)", radius_m);
   if (!(max_climb_m > 0 && max_climb_m < height_m)) return bad("max_climb_m", "must be in (0, height_m)", max_climb_m);
   if (!(height_m > max_climb_m + 0.1)) return bad("height_m", "must exceed max_climb_m + 0.1", height_m);
   if (!(camera_height_m > 0)) return bad("camera_height_m", "must be > 0", camera_height_m);
   if (!(max_slope_deg > 0 && max_slope_deg < 90)) return bad("max_slope_deg", "must be in (0, 90)", max_slope_deg);
-  if (!(control_period_s > 0 && control_period_s <= 1)) return bad("control_period_s", "must be in (0, 1]", control_period_s);
-  if (!(pitch_rate_deg_s > 0 && std::isfinite(pitch_rate_deg_s))) return bad("pitch_rate_deg_s", "must be > 0", pitch_rate_deg_s);
+  if (!(control_period_s > 0 && control_period_s <= 1))
+    return bad("control_period_s", "must be in (0, 1]", control_period_s);
+  if (!(pitch_rate_deg_s > 0 && std::isfinite(pitch_rate_deg_s)))
+    return bad("pitch_rate_deg_s", "must be > 0", pitch_rate_deg_s);
   if (!(odometry_noise_xy_m >= 0)) return bad("odometry_noise_xy_m", "must be >= 0", odometry_noise_xy_m);
   if (!(odometry_noise_yaw_rad >= 0)) return bad("odometry_noise_yaw_rad", "must be >= 0", odometry_noise_yaw_rad);
   return std::nullopt;
@@ -69,8 +73,7 @@ Agent::Agent(const RayTracer& tracer, const Config& config)
 
 std::optional<double> Agent::support_height(double x, double y, double z_from) const {
   const double top = z_from + config_.max_climb_m + kSupportLift;
-  const auto hit = tracer_->cast(Vec3(x, y, top), Vec3(0, 0, -1), 0.0,
-                                 2 * config_.max_climb_m + kSupportLift + 1e-4);
+  const auto hit = tracer_->cast(Vec3(x, y, top), Vec3(0, 0, -1), 0.0, 2 * config_.max_climb_m + kSupportLift + 1e-4);
   if (!hit) return std::nullopt;
   const double h = top - hit->distance_m;
   if (h > z_from + config_.max_climb_m + 1e-5) return std::nullopt;
@@ -133,14 +136,13 @@ void Agent::reset(const Vec3& position, double yaw_rad, double pitch_down_rad) {
   if (!position.allFinite() || !std::isfinite(yaw_rad) || !std::isfinite(pitch_down_rad))
     throw InputError("Agent.reset: start pose must be finite (got " + fmt(position) + ")");
   const auto z = support_height(position.x(), position.y(), position.z());
-  if (!z)
-    throw InputError("Agent.reset.position: no support surface within max_climb of " + fmt(position));
+  if (!z) throw InputError("Agent.reset.position: no support surface within max_climb of " + fmt(position));
   const Vec3 p(position.x(), position.y(), *z);
-  if (body_collides(p))
-    throw InputError("Agent.reset.position: start pose inside geometry at " + fmt(p));
+  if (body_collides(p)) throw InputError("Agent.reset.position: start pose inside geometry at " + fmt(p));
   state_.position = p;
   state_.yaw_rad = wrap_angle(yaw_rad);
-  state_.pitch_down_rad = std::clamp(pitch_down_rad, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
+  state_.pitch_down_rad =
+      std::clamp(pitch_down_rad, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
   T_start_base_odom_ = Pose::Identity();
   pitch_target_rad_.reset();
   path_length_m_ = 0;
@@ -156,8 +158,7 @@ Pose Agent::T_world_base() const {
 }
 
 Pose Agent::T_world_camera() const {
-  return camera_pose(state_.position + Vec3(0, 0, config_.camera_height_m), state_.yaw_rad,
-                     state_.pitch_down_rad);
+  return camera_pose(state_.position + Vec3(0, 0, config_.camera_height_m), state_.yaw_rad, state_.pitch_down_rad);
 }
 
 void Agent::apply_odometry(const Pose& before) {
@@ -175,9 +176,7 @@ StepOutcome Agent::step(Action action) {
   StepOutcome out;
   const Pose before = T_world_base();
   switch (action) {
-    case Action::kStop:
-      stop_called_ = true;
-      return out;
+    case Action::kStop: stop_called_ = true; return out;
     case Action::kMoveForward: {
       const Vec3 d = config_.forward_step_m * Vec3(std::cos(state_.yaw_rad), std::sin(state_.yaw_rad), 0);
       if (const auto to = try_move(state_.position, d)) {

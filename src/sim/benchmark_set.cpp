@@ -7,8 +7,8 @@
 #include <filesystem>
 #include <map>
 #include <numbers>
-#include <nlohmann/json.hpp>
 #include <set>
+#include <nlohmann/json.hpp>
 
 #include "travexplorer/sim/rng.hpp"
 
@@ -52,8 +52,9 @@ json building_config_json(const BuildingConfig& b) {
 /// goals' object ids (generator instance ids) are the loaded scene's ids.
 void check_same_labels(const Scene& generated, const Scene& loaded, const std::string& path) {
   if (loaded.instances().size() != generated.instances().size())
-    throw InputError(path, 0, "", "reloaded scene has " + std::to_string(loaded.instances().size()) +
-                                      " instances, the generator made " + std::to_string(generated.instances().size()));
+    throw InputError(path, 0, "",
+                     "reloaded scene has " + std::to_string(loaded.instances().size()) +
+                         " instances, the generator made " + std::to_string(generated.instances().size()));
   for (size_t i = 0; i < generated.instances().size(); ++i)
     if (loaded.instances()[i].category != generated.instances()[i].category)
       throw InputError(path, 0, "instance " + std::to_string(i),
@@ -106,8 +107,7 @@ Validation BenchmarkSetConfig::validate() const {
   if (!(min_geodesic_m >= 0 && max_geodesic_m > min_geodesic_m))
     return ConfigIssue{"BenchmarkSetConfig.max_geodesic_m", "must be > min_geodesic_m >= 0"};
   if (categories.empty()) return ConfigIssue{"BenchmarkSetConfig.categories", "must not be empty"};
-  if (!(view_point_distance_m > 0))
-    return ConfigIssue{"BenchmarkSetConfig.view_point_distance_m", "must be > 0"};
+  if (!(view_point_distance_m > 0)) return ConfigIssue{"BenchmarkSetConfig.view_point_distance_m", "must be > 0"};
   if (scene_prefix.empty() || scene_prefix.find_first_of("/\\") != std::string::npos)
     return ConfigIssue{"BenchmarkSetConfig.scene_prefix", "must be a non-empty file name part without '/'"};
   if (const auto v = agent.validate()) return v;
@@ -268,8 +268,9 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
     total_up += cross_up;
     total_down += cross_down;
     if (count < n)
-      throw InputError(dir.string(), 0, "", "building seed " + std::to_string(building_seed) + " gave only " +
-                                                std::to_string(count) + " distinct start poses");
+      throw InputError(dir.string(), 0, "",
+                       "building seed " + std::to_string(building_seed) + " gave only " + std::to_string(count) +
+                           " distinct start poses");
     for (auto& [key, goals] : pool.goals_by_category) out.goals_by_category[key] = std::move(goals);
     if (out.category_to_task_category_id.empty()) {
       out.category_to_task_category_id = pool.category_to_task_category_id;
@@ -295,34 +296,33 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
   if (any_multi_floor && config.cross_floor_fraction > 0 && (total_up == 0 || total_down == 0)) {
     std::string seeds;
     for (const uint64_t b : config.building_seeds) seeds += (seeds.empty() ? "" : ",") + std::to_string(b);
-    throw InputError(scenes_dir, 0, "BenchmarkSetConfig.building_seeds",
-                     "buildings " + seeds + " give " + std::to_string(total_up) + " up and " +
-                         std::to_string(total_down) +
-                         " down cross-floor episodes; both directions are needed (other seeds or a longer max_geodesic_m)");
+    throw InputError(
+        scenes_dir, 0, "BenchmarkSetConfig.building_seeds",
+        "buildings " + seeds + " give " + std::to_string(total_up) + " up and " + std::to_string(total_down) +
+            " down cross-floor episodes; both directions are needed (other seeds or a longer max_geodesic_m)");
   }
-  const json generator = {
-      {"tool", "travexplorer::sim::generate_benchmark_set"},
-      {"seed", seed},
-      {"building_seeds", config.building_seeds},
-      {"building", building_config_json(config.building)},
-      {"episodes_per_building", config.episodes_per_building},
-      {"cross_floor_fraction", config.cross_floor_fraction},
-      {"both_directions_per_building", config.both_directions_per_building},
-      {"min_geodesic_m", config.min_geodesic_m},
-      {"max_geodesic_m", config.max_geodesic_m},
-      {"categories", config.categories},
-      {"view_point_distance_m", config.view_point_distance_m},
-      {"scene_prefix", config.scene_prefix},
-      {"agent",
-       {{"radius_m", config.agent.radius_m},
-        {"height_m", config.agent.height_m},
-        {"max_climb_m", config.agent.max_climb_m},
-        {"max_slope_deg", config.agent.max_slope_deg}}},
-      {"nav_graph",
-       {{"resolution_m", config.nav_graph.resolution_m},
-        {"max_levels", config.nav_graph.max_levels},
-        {"slope_window_m", config.nav_graph.slope_window_m}}},
-      {"buildings", buildings}};
+  const json generator = {{"tool", "travexplorer::sim::generate_benchmark_set"},
+                          {"seed", seed},
+                          {"building_seeds", config.building_seeds},
+                          {"building", building_config_json(config.building)},
+                          {"episodes_per_building", config.episodes_per_building},
+                          {"cross_floor_fraction", config.cross_floor_fraction},
+                          {"both_directions_per_building", config.both_directions_per_building},
+                          {"min_geodesic_m", config.min_geodesic_m},
+                          {"max_geodesic_m", config.max_geodesic_m},
+                          {"categories", config.categories},
+                          {"view_point_distance_m", config.view_point_distance_m},
+                          {"scene_prefix", config.scene_prefix},
+                          {"agent",
+                           {{"radius_m", config.agent.radius_m},
+                            {"height_m", config.agent.height_m},
+                            {"max_climb_m", config.agent.max_climb_m},
+                            {"max_slope_deg", config.agent.max_slope_deg}}},
+                          {"nav_graph",
+                           {{"resolution_m", config.nav_graph.resolution_m},
+                            {"max_levels", config.nav_graph.max_levels},
+                            {"slope_window_m", config.nav_graph.slope_window_m}}},
+                          {"buildings", buildings}};
   out.generator_json = generator.dump();
   return out;
 }

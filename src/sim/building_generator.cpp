@@ -18,17 +18,21 @@ const char* to_string(StairKind kind) {
 
 Validation BuildingConfig::validate() const {
   if (num_floors < 0 || num_floors > 3)
-    return ConfigIssue{"BuildingConfig.num_floors", "must be 0 (draw) or 1..3 (got " + std::to_string(num_floors) + ")"};
+    return ConfigIssue{"BuildingConfig.num_floors",
+                       "must be 0 (draw) or 1..3 (got " + std::to_string(num_floors) + ")"};
   if (!(floor_to_floor_m >= 2.6 && floor_to_floor_m <= 3.6))
-    return ConfigIssue{"BuildingConfig.floor_to_floor_m", "must be in [2.6, 3.6] (got " + std::to_string(floor_to_floor_m) + ")"};
+    return ConfigIssue{"BuildingConfig.floor_to_floor_m",
+                       "must be in [2.6, 3.6] (got " + std::to_string(floor_to_floor_m) + ")"};
   if (!(slab_thickness_m >= 0.1 && slab_thickness_m <= 0.4))
-    return ConfigIssue{"BuildingConfig.slab_thickness_m", "must be in [0.1, 0.4] (got " + std::to_string(slab_thickness_m) + ")"};
+    return ConfigIssue{"BuildingConfig.slab_thickness_m",
+                       "must be in [0.1, 0.4] (got " + std::to_string(slab_thickness_m) + ")"};
   if (num_floors > 0 && !stair_kinds.empty() && int(stair_kinds.size()) != num_floors - 1)
-    return ConfigIssue{"BuildingConfig.stair_kinds", "must be empty or have num_floors - 1 entries (got " + std::to_string(stair_kinds.size()) + ")"};
-  if (num_floors == 0 && !stair_kinds.empty())
-    return ConfigIssue{"BuildingConfig.stair_kinds", "needs num_floors > 0"};
+    return ConfigIssue{"BuildingConfig.stair_kinds",
+                       "must be empty or have num_floors - 1 entries (got " + std::to_string(stair_kinds.size()) + ")"};
+  if (num_floors == 0 && !stair_kinds.empty()) return ConfigIssue{"BuildingConfig.stair_kinds", "needs num_floors > 0"};
   if (open_stair < -2 || (num_floors > 0 && open_stair >= std::max(1, num_floors - 1)))
-    return ConfigIssue{"BuildingConfig.open_stair", "must be -2 (none), -1 (draw) or a stair index (got " + std::to_string(open_stair) + ")"};
+    return ConfigIssue{"BuildingConfig.open_stair",
+                       "must be -2 (none), -1 (draw) or a stair index (got " + std::to_string(open_stair) + ")"};
   return std::nullopt;
 }
 
@@ -41,15 +45,15 @@ namespace {
 
 using Vec2 = Eigen::Vector2d;
 
-constexpr double kExtWall = 0.15;     // exterior wall thickness
-constexpr double kIntWall = 0.12;     // interior wall thickness
+constexpr double kExtWall = 0.15;  // exterior wall thickness
+constexpr double kIntWall = 0.12;  // interior wall thickness
 constexpr double kDoorHeight = 2.1;
-constexpr double kParapet = 1.0;      // height of stair walls above the upper floor
-constexpr double kStairWall = 0.1;    // stair side wall / parapet thickness
-constexpr double kHallDepth = 4.6;    // inner depth of the corridor strip holding the stairs
+constexpr double kParapet = 1.0;        // height of stair walls above the upper floor
+constexpr double kStairWall = 0.1;      // stair side wall / parapet thickness
+constexpr double kHallDepth = 4.6;      // inner depth of the corridor strip holding the stairs
 constexpr double kStairMaxDepth = 2.8;  // stair footprint extent in y
-constexpr double kOpenOffset = 0.4;   // open stairs keep this gap to the south wall
-constexpr double kMargin = 1.0;       // free space before and after a stair in x
+constexpr double kOpenOffset = 0.4;     // open stairs keep this gap to the south wall
+constexpr double kMargin = 1.0;         // free space before and after a stair in x
 
 Box3 box(double x0, double y0, double z0, double x1, double y1, double z1) {
   return Box3(Vec3(std::min(x0, x1), std::min(y0, y1), std::min(z0, z1)),
@@ -163,7 +167,7 @@ class Generator {
     std::vector<int> room_ids;       // room cells (north row) then the hall last
     std::vector<std::string> types;  // per north-row room
     int hall_room = -1;
-    std::vector<std::pair<double, double>> hall_doors;      // x intervals on the corridor wall
+    std::vector<std::pair<double, double>> hall_doors;       // x intervals on the corridor wall
     std::vector<std::pair<double, double>> partition_doors;  // y interval per partition (or empty)
     std::vector<bool> partition_has_door;
   };
@@ -203,7 +207,8 @@ class Generator {
         const double dx = rng_.uniform(x0 + 0.3, x1 - 0.3 - dw);
         p.hall_doors.emplace_back(dx, dx + dw);
       }
-      p.hall_room = b_.scene.add_room("corridor", f, rect(kExtWall, kExtWall, W_ - kExtWall, yh_ - kIntWall / 2), z_of(f));
+      p.hall_room =
+          b_.scene.add_room("corridor", f, rect(kExtWall, kExtWall, W_ - kExtWall, yh_ - kIntWall / 2), z_of(f));
       for (int i = 1; i < k; ++i) {
         const bool door = rng_.bernoulli(0.6);
         const double dw = rng_.uniform(0.95, 1.1);
@@ -323,8 +328,8 @@ class Generator {
     Rect2 r;
     double top;
   };
-  std::vector<std::vector<Tread>> treads_;   // per stair
-  std::vector<std::vector<Box3>> walls_;      // per stair: side walls / parapets
+  std::vector<std::vector<Tread>> treads_;  // per stair
+  std::vector<std::vector<Box3>> walls_;    // per stair: side walls / parapets
 
   /// Computes the geometry of stair s (treads, landings, walls, openings, path).
   void layout_stair(int idx) {
@@ -369,7 +374,8 @@ class Generator {
       for (int i = 1; i <= n1 - 1; ++i) treads.push_back({rect(xl, y1 - i * t, xl + w, y1 - (i - 1) * t), z0 + i * r});
       treads.push_back({rect(xl, ys, xl + w, ys + w), z0 + n1 * r});  // landing
       const double x_end = xl + w + (n2 - 1) * t;
-      for (int j = 1; j <= n2 - 1; ++j) treads.push_back({rect(xl + w + (j - 1) * t, ys, xl + w + j * t, ys + w), z0 + (n1 + j) * r});
+      for (int j = 1; j <= n2 - 1; ++j)
+        treads.push_back({rect(xl + w + (j - 1) * t, ys, xl + w + j * t, ys + w), z0 + (n1 + j) * r});
       s.risers_first_flight = n1;
       s.slab_openings = {rect(xl + w, ys, x_end, ys + w)};
       s.footprint = rect(xl, ys, x_end, y1);
@@ -395,7 +401,8 @@ class Generator {
       const double y2 = ys + w + gap;  // south edge of flight 2
       for (int i = 1; i <= n1 - 1; ++i) treads.push_back({rect(xs + (i - 1) * t, ys, xs + i * t, ys + w), z0 + i * r});
       treads.push_back({rect(x_land, ys, x_land + w, y2 + w), z0 + n1 * r});  // landing
-      for (int j = 1; j <= n2 - 1; ++j) treads.push_back({rect(x_land - j * t, y2, x_land - (j - 1) * t, y2 + w), z0 + (n1 + j) * r});
+      for (int j = 1; j <= n2 - 1; ++j)
+        treads.push_back({rect(x_land - j * t, y2, x_land - (j - 1) * t, y2 + w), z0 + (n1 + j) * r});
       const double x_arr = x_land - (n2 - 1) * t;
       s.risers_first_flight = n1;
       s.slab_openings = {rect(x_arr, ys + w, x_land, y2 + w)};
@@ -432,7 +439,7 @@ class Generator {
 
   struct Placer {
     Rect2 inner;
-    std::vector<Rect2> taken;  // footprints and keep-out zones
+    std::vector<Rect2> taken;                       // footprints and keep-out zones
     std::vector<std::pair<int, Rect2>> wall_spans;  // (side, span along the wall) blocked for wall objects
   };
 
@@ -559,7 +566,8 @@ class Generator {
   void add_tv(int room, int f, double z, const Rect2& r, int side) {
     add_block("cabinet", room, f, z, r, 0.5);
     const int id = inst("tv_monitor", room, f);
-    const Rect2 screen = centred_along(band(r, side, 0.05, 0.12), side, 0.9 * ((side == kSouth || side == kNorth) ? r.sizes().x() : r.sizes().y()));
+    const Rect2 screen = centred_along(band(r, side, 0.05, 0.12), side,
+                                       0.9 * ((side == kSouth || side == kNorth) ? r.sizes().x() : r.sizes().y()));
     b_.scene.add_box(id, box(screen, z + 0.5, z + 1.1));
   }
   /// A thin object on a wall (picture, towel) at height [z0, z1] above the floor.
@@ -580,7 +588,8 @@ class Generator {
     const double cs = 0.45;
     const Vec2 c = table.center();
     const Rect2 around[4] = {
-        rect(c.x() - cs / 2, table.min().y() - cs - 0.02, c.x() + cs / 2, table.min().y() - 0.02),  // south of table, back south
+        rect(c.x() - cs / 2, table.min().y() - cs - 0.02, c.x() + cs / 2,
+             table.min().y() - 0.02),  // south of table, back south
         rect(c.x() - cs / 2, table.max().y() + 0.02, c.x() + cs / 2, table.max().y() + cs + 0.02),  // north, back north
         rect(table.min().x() - cs - 0.02, c.y() - cs / 2, table.min().x() - 0.02, c.y() + cs / 2),  // west, back west
         rect(table.max().x() + 0.02, c.y() - cs / 2, table.max().x() + cs + 0.02, c.y() + cs / 2),  // east, back east
@@ -608,7 +617,8 @@ class Generator {
       if (type == "bedroom") {
         const double bw = rng_.uniform(1.4, 1.8);
         if (place_wall(pl, bw, 2.0, r, side)) add_bed(room, f, z, r, side);
-        if (place_wall(pl, rng_.uniform(0.8, 1.2), 0.5, r, side)) add_block("cabinet", room, f, z, r, rng_.uniform(0.8, 1.9));
+        if (place_wall(pl, rng_.uniform(0.8, 1.2), 0.5, r, side))
+          add_block("cabinet", room, f, z, r, rng_.uniform(0.8, 1.9));
         if (rng_.bernoulli(0.7) && place_wall(pl, 0.5, 0.5, r, side)) add_plant(room, f, z, r);
         if (rng_.bernoulli(0.4) && place_wall(pl, 1.0, 0.4, r, side)) add_tv(room, f, z, r, side);
         add_on_wall("picture", pl, room, f, z, rng_.uniform(0.5, 0.9), 1.3, 1.8);
@@ -634,7 +644,8 @@ class Generator {
         add_on_wall("picture", pl, room, f, z, rng_.uniform(0.6, 1.0), 1.3, 1.9);
       } else if (type == "office") {
         add_dining(pl, room, f, z, rng_.uniform(1.2, 1.6), 0.7);
-        if (place_wall(pl, rng_.uniform(0.8, 1.2), 0.45, r, side)) add_block("cabinet", room, f, z, r, rng_.uniform(0.9, 1.9));
+        if (place_wall(pl, rng_.uniform(0.8, 1.2), 0.45, r, side))
+          add_block("cabinet", room, f, z, r, rng_.uniform(0.9, 1.9));
         if (rng_.bernoulli(0.6) && place_wall(pl, 0.5, 0.5, r, side)) add_plant(room, f, z, r);
         if (rng_.bernoulli(0.4) && place_wall(pl, 1.0, 0.4, r, side)) add_tv(room, f, z, r, side);
         add_on_wall("picture", pl, room, f, z, rng_.uniform(0.5, 0.8), 1.3, 1.8);

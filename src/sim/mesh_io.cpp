@@ -16,7 +16,8 @@ namespace travexplorer::sim {
 
 Validation MeshImportConfig::validate() const {
   if (!(floor_to_floor_m > 0))
-    return ConfigIssue{"MeshImportConfig.floor_to_floor_m", "must be > 0 (got " + std::to_string(floor_to_floor_m) + ")"};
+    return ConfigIssue{"MeshImportConfig.floor_to_floor_m",
+                       "must be > 0 (got " + std::to_string(floor_to_floor_m) + ")"};
   return std::nullopt;
 }
 
@@ -86,8 +87,8 @@ aiScene* make_ai_scene(const Scene& scene, bool colours, bool single_mesh, bool 
         face.mIndices[k] = vi;
       }
     }
-    const std::string name = single_mesh ? std::string("scene")
-                                         : scene.instance(used[m]).category + "__" + std::to_string(used[m]);
+    const std::string name =
+        single_mesh ? std::string("scene") : scene.instance(used[m]).category + "__" + std::to_string(used[m]);
     mesh->mName = aiString(name);
     ai->mMeshes[m] = mesh;
     auto* node = new aiNode(name);
@@ -137,8 +138,8 @@ std::map<uint32_t, TableEntry> read_semantic_table(const std::string& path) {
     const size_t c1 = line.find(','), c2 = line.find(',', c1 + 1);
     const size_t q1 = line.find('"', c2 + 1), q2 = line.find('"', q1 + 1);
     const size_t c3 = line.find(',', q2 + 1);
-    if (c1 == std::string::npos || c2 == std::string::npos || q1 == std::string::npos ||
-        q2 == std::string::npos || c3 == std::string::npos)
+    if (c1 == std::string::npos || c2 == std::string::npos || q1 == std::string::npos || q2 == std::string::npos ||
+        c3 == std::string::npos)
       throw InputError(path, line_no, "", "expected instanceID,HEXRGB,\"category\",regionID");
     try {
       TableEntry e{std::stoi(line.substr(0, c1)), line.substr(q1 + 1, q2 - q1 - 1), std::stoi(line.substr(c3 + 1))};
@@ -173,9 +174,7 @@ const aiScene* read_ai(Assimp::Importer& importer, const std::string& path) {
   return ai;
 }
 
-Vec3 convert(const aiVector3D& v, bool y_up) {
-  return y_up ? Vec3(v.x, -v.z, v.y) : Vec3(v.x, v.y, v.z);
-}
+Vec3 convert(const aiVector3D& v, bool y_up) { return y_up ? Vec3(v.x, -v.z, v.y) : Vec3(v.x, v.y, v.z); }
 
 /// Visits every mesh instance with its accumulated transform and node name.
 template <typename F>
@@ -233,7 +232,9 @@ Scene import_by_colour(const aiScene* ai, const std::string& path, const std::st
     int room = -1;
     if (e->region >= 0) {
       auto [it, fresh] = region_to_room.emplace(e->region, -1);
-      if (fresh) it->second = scene.add_room("region_" + std::to_string(e->region), floor, Rect2(), floor * cfg.floor_to_floor_m);
+      if (fresh)
+        it->second =
+            scene.add_room("region_" + std::to_string(e->region), floor, Rect2(), floor * cfg.floor_to_floor_m);
       room = it->second;
     }
     id_to_instance[e->id] = scene.add_instance(e->category, room, floor);
@@ -278,23 +279,27 @@ Scene import_scene(const std::string& path, const MeshImportConfig& config) {
     std::vector<Vec3> verts;
   };
   std::vector<Pending> pending;
-  for_each_mesh(ai, ai->mRootNode, aiMatrix4x4(), [&](const aiMesh* mesh, const aiMatrix4x4& T, const std::string& node_name) {
-    // Node name first; OBJ groups may name only the mesh; then the material.
-    std::string name = node_name;
-    if (name.empty() || name == "root" || name == "defaultobject") name = mesh->mName.C_Str();
-    if (name.empty()) {
-      aiString mat;
-      if (ai->mMaterials[mesh->mMaterialIndex]->Get(AI_MATKEY_NAME, mat) == AI_SUCCESS) name = mat.C_Str();
-    }
-    if (name.empty()) throw InputError(path, 0, "mesh " + std::to_string(pending.size()), "has no node, mesh or material name to label it");
-    Pending p{name, {}};
-    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
-      const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices != 3) continue;
-      for (int k = 0; k < 3; ++k) p.verts.push_back(convert(T * mesh->mVertices[face.mIndices[k]], y_up));
-    }
-    pending.push_back(std::move(p));
-  });
+  for_each_mesh(ai, ai->mRootNode, aiMatrix4x4(),
+                [&](const aiMesh* mesh, const aiMatrix4x4& T, const std::string& node_name) {
+                  // Node name first; OBJ groups may name only the mesh; then the material.
+                  std::string name = node_name;
+                  if (name.empty() || name == "root" || name == "defaultobject") name = mesh->mName.C_Str();
+                  if (name.empty()) {
+                    aiString mat;
+                    if (ai->mMaterials[mesh->mMaterialIndex]->Get(AI_MATKEY_NAME, mat) == AI_SUCCESS)
+                      name = mat.C_Str();
+                  }
+                  if (name.empty())
+                    throw InputError(path, 0, "mesh " + std::to_string(pending.size()),
+                                     "has no node, mesh or material name to label it");
+                  Pending p{name, {}};
+                  for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+                    const aiFace& face = mesh->mFaces[f];
+                    if (face.mNumIndices != 3) continue;
+                    for (int k = 0; k < 3; ++k) p.verts.push_back(convert(T * mesh->mVertices[face.mIndices[k]], y_up));
+                  }
+                  pending.push_back(std::move(p));
+                });
   for (const Pending& p : pending) {
     if (p.verts.empty()) continue;
     auto it = key_to_instance.find(p.name);
@@ -303,9 +308,11 @@ Scene import_scene(const std::string& path, const MeshImportConfig& config) {
       const std::string category = sep == std::string::npos ? p.name : p.name.substr(0, sep);
       double z = p.verts[0].z();
       for (const Vec3& v : p.verts) z = std::min(z, v.z());
-      it = key_to_instance.emplace(p.name, scene.add_instance(category, -1, floor_of(z, config.floor_to_floor_m))).first;
+      it =
+          key_to_instance.emplace(p.name, scene.add_instance(category, -1, floor_of(z, config.floor_to_floor_m))).first;
     }
-    for (size_t k = 0; k + 2 < p.verts.size(); k += 3) scene.add_triangle(it->second, p.verts[k], p.verts[k + 1], p.verts[k + 2]);
+    for (size_t k = 0; k + 2 < p.verts.size(); k += 3)
+      scene.add_triangle(it->second, p.verts[k], p.verts[k + 1], p.verts[k + 2]);
   }
   return scene;
 }

@@ -11,9 +11,11 @@ namespace travexplorer::sim {
 
 Validation NavGraphConfig::validate() const {
   if (!(resolution_m >= 0.02 && resolution_m <= 0.5))
-    return ConfigIssue{"NavGraphConfig.resolution_m", "must be in [0.02, 0.5] (got " + std::to_string(resolution_m) + ")"};
+    return ConfigIssue{"NavGraphConfig.resolution_m",
+                       "must be in [0.02, 0.5] (got " + std::to_string(resolution_m) + ")"};
   if (!(slope_window_m >= 0 && slope_window_m <= 2.0))
-    return ConfigIssue{"NavGraphConfig.slope_window_m", "must be in [0, 2] (got " + std::to_string(slope_window_m) + ")"};
+    return ConfigIssue{"NavGraphConfig.slope_window_m",
+                       "must be in [0, 2] (got " + std::to_string(slope_window_m) + ")"};
   if (max_levels < 1 || max_levels > 1024)
     return ConfigIssue{"NavGraphConfig.max_levels", "must be in [1, 1024] (got " + std::to_string(max_levels) + ")"};
   return std::nullopt;
@@ -93,7 +95,8 @@ NavGraph::NavGraph(const Agent& agent, const Config& config) : config_(config) {
             }
             // Several levels may connect; keep the nearest in height per direction.
             if (nb[a][e] < 0 || std::abs(positions_[nb[a][e]].z() - pa.z()) > std::abs(pb.z() - pa.z())) nb[a][e] = b;
-            if (nb[b][e + 4] < 0 || std::abs(positions_[nb[b][e + 4]].z() - pb.z()) > std::abs(pa.z() - pb.z())) nb[b][e + 4] = a;
+            if (nb[b][e + 4] < 0 || std::abs(positions_[nb[b][e + 4]].z() - pb.z()) > std::abs(pa.z() - pb.z()))
+              nb[b][e + 4] = a;
           }
         }
       }
@@ -187,8 +190,7 @@ std::optional<int> NavGraph::nearest_node(const Vec3& p, double max_distance_m) 
   return best;
 }
 
-std::vector<double> NavGraph::distances_from(const std::vector<int>& sources,
-                                             std::vector<int>* nearest_source) const {
+std::vector<double> NavGraph::distances_from(const std::vector<int>& sources, std::vector<int>* nearest_source) const {
   std::vector<double> dist(positions_.size(), kUnreachable);
   std::vector<int> owner;
   if (nearest_source) owner.assign(positions_.size(), -1);

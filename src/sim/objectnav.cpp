@@ -8,11 +8,11 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 #include <numbers>
 #include <set>
 #include <sstream>
 #include <type_traits>
+#include <nlohmann/json.hpp>
 
 #include "travexplorer/sim/rng.hpp"
 
@@ -181,7 +181,8 @@ Validation EpisodeGeneratorConfig::validate() const {
   if (!(min_geodesic_m >= 0 && max_geodesic_m > min_geodesic_m))
     return ConfigIssue{"EpisodeGeneratorConfig.max_geodesic_m", "must be > min_geodesic_m >= 0"};
   if (!(cross_floor_fraction >= 0 && cross_floor_fraction <= 1))
-    return ConfigIssue{"EpisodeGeneratorConfig.cross_floor_fraction", "must be in [0, 1] (got " + std::to_string(cross_floor_fraction) + ")"};
+    return ConfigIssue{"EpisodeGeneratorConfig.cross_floor_fraction",
+                       "must be in [0, 1] (got " + std::to_string(cross_floor_fraction) + ")"};
   if (!(view_point_distance_m > 0)) return ConfigIssue{"EpisodeGeneratorConfig.view_point_distance_m", "must be > 0"};
   if (categories.empty()) return ConfigIssue{"EpisodeGeneratorConfig.categories", "must not be empty"};
   if (max_attempts < 1) return ConfigIssue{"EpisodeGeneratorConfig.max_attempts", "must be >= 1"};
@@ -328,8 +329,9 @@ json to_json(const ObjectNavDataset& ds) {
       jg["floor"] = g.floor;
       json vps = json::array();
       for (const ViewPoint& vp : g.view_points)
-        vps.push_back({{"agent_state", {{"position", position_json(vp.position)}, {"rotation", rotation_json(vp.yaw_rad)}}},
-                       {"iou", vp.iou}});
+        vps.push_back(
+            {{"agent_state", {{"position", position_json(vp.position)}, {"rotation", rotation_json(vp.yaw_rad)}}},
+             {"iou", vp.iou}});
       jg["view_points"] = std::move(vps);
       arr.push_back(std::move(jg));
     }
@@ -379,10 +381,11 @@ bool integer_fits(const json& v) {
 /// Integers must be integer numbers in T's range, doubles finite.
 template <typename T>
 T field(const json& j, const std::string& name, const std::string& file, const std::string& where) {
-  if (!j.is_object() || !j.contains(name))
-    throw InputError(file, 0, where + "." + name, "missing field");
+  if (!j.is_object() || !j.contains(name)) throw InputError(file, 0, where + "." + name, "missing field");
   const json& v = j.at(name);
-  auto bad = [&](const std::string& what) { return InputError(file, 0, where + "." + name, what + " (got " + v.dump() + ")"); };
+  auto bad = [&](const std::string& what) {
+    return InputError(file, 0, where + "." + name, what + " (got " + v.dump() + ")");
+  };
   if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
     if (!integer_fits<T>(v))
       throw bad("expected an integer in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
@@ -471,7 +474,8 @@ ObjectNavDataset read_objectnav_dataset(const std::string& path) {
   if (root.contains("category_to_task_category_id"))
     ds.category_to_task_category_id = field<std::map<std::string, int>>(root, "category_to_task_category_id", path, "");
   for (const char* alt : {"category_to_scene_annotation_category_id", "category_to_mp3d_category_id"})
-    if (root.contains(alt)) ds.category_to_scene_annotation_category_id = field<std::map<std::string, int>>(root, alt, path, "");
+    if (root.contains(alt))
+      ds.category_to_scene_annotation_category_id = field<std::map<std::string, int>>(root, alt, path, "");
   auto read_pos = [&](const json& j, const std::string& name, const std::string& where) {
     return from_habitat_position(field<std::array<double, 3>>(j, name, path, where));
   };
@@ -490,17 +494,20 @@ ObjectNavDataset read_objectnav_dataset(const std::string& path) {
         ObjectGoal g;
         g.position = read_pos(jg, "position", where);
         const json& oid = jg.contains("object_id") ? jg["object_id"] : json();
-        if (oid.is_number_integer()) g.object_id = oid.get<int>();
+        if (oid.is_number_integer())
+          g.object_id = oid.get<int>();
         else if (oid.is_string()) {
           try {
             g.object_id = std::stoi(oid.get<std::string>());
           } catch (const std::exception&) {
             throw InputError(path, 0, where + ".object_id", "not an integer id");
           }
-        } else throw InputError(path, 0, where + ".object_id", "missing field");
+        } else
+          throw InputError(path, 0, where + ".object_id", "missing field");
         g.object_category = field<std::string>(jg, "object_category", path, where);
         if (jg.contains("floor") && jg["floor"].is_number_integer()) g.floor = jg["floor"].get<int>();
-        if (jg.contains("room_id") && jg["room_id"].is_string()) g.room_id = std::atoi(jg["room_id"].get<std::string>().c_str());
+        if (jg.contains("room_id") && jg["room_id"].is_string())
+          g.room_id = std::atoi(jg["room_id"].get<std::string>().c_str());
         if (jg.contains("room_name") && jg["room_name"].is_string()) g.room_name = jg["room_name"].get<std::string>();
         if (jg.contains("view_points")) {
           const json& vps = jg["view_points"];
@@ -534,22 +541,28 @@ ObjectNavDataset read_objectnav_dataset(const std::string& path) {
     const std::string where = "episodes[" + std::to_string(i) + "]";
     ObjectNavEpisode e;
     const json& id = je.contains("episode_id") ? je["episode_id"] : json();
-    if (id.is_string()) e.episode_id = id.get<std::string>();
-    else if (id.is_number_integer()) e.episode_id = std::to_string(id.get<long long>());
-    else throw InputError(path, 0, where + ".episode_id", "missing field");
+    if (id.is_string())
+      e.episode_id = id.get<std::string>();
+    else if (id.is_number_integer())
+      e.episode_id = std::to_string(id.get<long long>());
+    else
+      throw InputError(path, 0, where + ".episode_id", "missing field");
     e.scene_id = field<std::string>(je, "scene_id", path, where);
     e.start_position = read_pos(je, "start_position", where);
     e.start_yaw_rad = read_rot(je, "start_rotation", where);
     e.object_category = field<std::string>(je, "object_category", path, where);
     if (je.contains("info") && je["info"].is_object()) {
       const json& info = je["info"];
-      if (info.contains("geodesic_distance")) e.geodesic_distance_m = field<double>(info, "geodesic_distance", path, where + ".info");
-      if (info.contains("euclidean_distance")) e.euclidean_distance_m = field<double>(info, "euclidean_distance", path, where + ".info");
+      if (info.contains("geodesic_distance"))
+        e.geodesic_distance_m = field<double>(info, "geodesic_distance", path, where + ".info");
+      if (info.contains("euclidean_distance"))
+        e.euclidean_distance_m = field<double>(info, "euclidean_distance", path, where + ".info");
       if (info.contains("closest_goal_object_id") && info["closest_goal_object_id"].is_number_integer())
         e.closest_goal_object_id = info["closest_goal_object_id"].get<int>();
       if (info.contains("start_floor")) e.start_floor = field<int>(info, "start_floor", path, where + ".info");
       if (info.contains("goal_floor")) e.goal_floor = field<int>(info, "goal_floor", path, where + ".info");
-      if (info.contains("building_seed")) e.building_seed = field<uint64_t>(info, "building_seed", path, where + ".info");
+      if (info.contains("building_seed"))
+        e.building_seed = field<uint64_t>(info, "building_seed", path, where + ".info");
     }
     if (!ds.goals_by_category.empty() && !ds.goals_by_category.count(goals_key(e.scene_id, e.object_category)))
       throw InputError(path, 0, where + ".object_category",
@@ -575,7 +588,8 @@ const char* to_string(FailureCategory f) {
 
 Validation MetricsConfig::validate() const {
   if (!(success_distance_m > 0))
-    return ConfigIssue{"MetricsConfig.success_distance_m", "must be > 0 (got " + std::to_string(success_distance_m) + ")"};
+    return ConfigIssue{"MetricsConfig.success_distance_m",
+                       "must be > 0 (got " + std::to_string(success_distance_m) + ")"};
   if (max_steps < 1) return ConfigIssue{"MetricsConfig.max_steps", "must be >= 1"};
   return std::nullopt;
 }

@@ -9,22 +9,23 @@ namespace travexplorer::sim {
 RayTracer::RayTracer(const Scene& scene) : scene_(&scene) {
   device_ = rtcNewDevice("threads=1");  // BVH build on the calling thread; rendering threads are ours
   if (!device_)
-    throw std::runtime_error("RayTracer: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+    throw std::runtime_error("RayTracer: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) +
+                             ")");
   rtc_scene_ = rtcNewScene(device_);
   rtcSetSceneBuildQuality(rtc_scene_, RTC_BUILD_QUALITY_HIGH);
   const auto& verts = scene.vertices();
   const auto& tris = scene.triangles();
   if (!tris.empty()) {
     RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                           3 * sizeof(float), verts.size()));
+    auto* vb = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), verts.size()));
     for (size_t i = 0; i < verts.size(); ++i) {
       vb[3 * i] = verts[i].x();
       vb[3 * i + 1] = verts[i].y();
       vb[3 * i + 2] = verts[i].z();
     }
-    auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                              3 * sizeof(unsigned), tris.size()));
+    auto* ib = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), tris.size()));
     for (size_t i = 0; i < tris.size(); ++i)
       for (int k = 0; k < 3; ++k) ib[3 * i + k] = tris[i][k];
     rtcCommitGeometry(geom);
@@ -43,8 +44,7 @@ void RayTracer::release() {
   device_ = nullptr;
 }
 
-RayTracer::RayTracer(RayTracer&& o) noexcept
-    : scene_(o.scene_), device_(o.device_), rtc_scene_(o.rtc_scene_) {
+RayTracer::RayTracer(RayTracer&& o) noexcept : scene_(o.scene_), device_(o.device_), rtc_scene_(o.rtc_scene_) {
   o.device_ = nullptr;
   o.rtc_scene_ = nullptr;
 }
@@ -80,8 +80,7 @@ RTCRay make_ray(const Vec3& o, const Vec3& d, double t_min, double t_max) {
 }
 }  // namespace
 
-std::optional<RayHit> RayTracer::cast(const Vec3& origin, const Vec3& direction, double t_min,
-                                      double t_max) const {
+std::optional<RayHit> RayTracer::cast(const Vec3& origin, const Vec3& direction, double t_min, double t_max) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh;

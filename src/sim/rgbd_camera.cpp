@@ -9,14 +9,14 @@
 namespace travexplorer::sim {
 
 Validation RgbdCameraConfig::validate() const {
-  if (width_px <= 0 || height_px <= 0)
-    return ConfigIssue{"RgbdCameraConfig.width_px/height_px", "must be > 0"};
+  if (width_px <= 0 || height_px <= 0) return ConfigIssue{"RgbdCameraConfig.width_px/height_px", "must be > 0"};
   if (!(hfov_deg > 1 && hfov_deg < 179))
     return ConfigIssue{"RgbdCameraConfig.hfov_deg", "must be in (1, 179) (got " + std::to_string(hfov_deg) + ")"};
   if (!(min_depth_m >= 0))
     return ConfigIssue{"RgbdCameraConfig.min_depth_m", "must be >= 0 (got " + std::to_string(min_depth_m) + ")"};
   if (!(max_depth_m > min_depth_m))
-    return ConfigIssue{"RgbdCameraConfig.max_depth_m", "must be > min_depth_m (got " + std::to_string(max_depth_m) + ")"};
+    return ConfigIssue{"RgbdCameraConfig.max_depth_m",
+                       "must be > min_depth_m (got " + std::to_string(max_depth_m) + ")"};
   if (!(max_ray_m >= max_depth_m))
     return ConfigIssue{"RgbdCameraConfig.max_ray_m", "must be >= max_depth_m (got " + std::to_string(max_ray_m) + ")"};
   if (num_threads < 1 || num_threads > 64)
@@ -30,12 +30,12 @@ std::array<uint8_t, 3> category_colour(const std::string& c) {
     std::array<uint8_t, 3> rgb;
   };
   static constexpr Entry kTable[] = {
-      {"floor", {150, 120, 90}},   {"ceiling", {235, 235, 230}}, {"wall", {205, 200, 190}},
-      {"stairs", {170, 110, 60}},  {"rug", {150, 40, 50}},       {"chair", {200, 60, 40}},
-      {"bed", {70, 110, 200}},     {"plant", {40, 160, 50}},     {"toilet", {240, 240, 250}},
-      {"tv_monitor", {30, 30, 35}}, {"sofa", {120, 70, 160}},    {"table", {140, 90, 40}},
-      {"cabinet", {180, 150, 110}}, {"stool", {90, 60, 30}},     {"sink", {190, 200, 210}},
-      {"picture", {220, 180, 40}}, {"towel", {60, 190, 200}},    {"counter", {110, 110, 120}},
+      {"floor", {150, 120, 90}},    {"ceiling", {235, 235, 230}}, {"wall", {205, 200, 190}},
+      {"stairs", {170, 110, 60}},   {"rug", {150, 40, 50}},       {"chair", {200, 60, 40}},
+      {"bed", {70, 110, 200}},      {"plant", {40, 160, 50}},     {"toilet", {240, 240, 250}},
+      {"tv_monitor", {30, 30, 35}}, {"sofa", {120, 70, 160}},     {"table", {140, 90, 40}},
+      {"cabinet", {180, 150, 110}}, {"stool", {90, 60, 30}},      {"sink", {190, 200, 210}},
+      {"picture", {220, 180, 40}},  {"towel", {60, 190, 200}},    {"counter", {110, 110, 120}},
   };
   for (const Entry& e : kTable)
     if (c == e.name) return e.rgb;
@@ -44,8 +44,7 @@ std::array<uint8_t, 3> category_colour(const std::string& c) {
   return {uint8_t(60 + (h & 0x7f) + 40), uint8_t(60 + ((h >> 8) & 0x7f)), uint8_t(60 + ((h >> 16) & 0x7f) + 20)};
 }
 
-RgbdCamera::RgbdCamera(const RayTracer& tracer, const Config& config)
-    : tracer_(&tracer), config_(config) {
+RgbdCamera::RgbdCamera(const RayTracer& tracer, const Config& config) : tracer_(&tracer), config_(config) {
   ensure_valid(config_);
   K_ = CameraIntrinsics::from_hfov(config_.width_px, config_.height_px, config_.hfov_deg);
   const Scene& scene = tracer.scene();

@@ -46,8 +46,8 @@ void Scene::add_box(int instance_id, const Box3& box) {
   const auto base = uint32_t(vertices_.size());
   // Corner k has x = bit 0, y = bit 1, z = bit 2.
   for (int k = 0; k < 8; ++k)
-    vertices_.push_back(Vec3f(float((k & 1) ? hi.x() : lo.x()), float((k & 2) ? hi.y() : lo.y()),
-                              float((k & 4) ? hi.z() : lo.z())));
+    vertices_.push_back(
+        Vec3f(float((k & 1) ? hi.x() : lo.x()), float((k & 2) ? hi.y() : lo.y()), float((k & 4) ? hi.z() : lo.z())));
   static constexpr uint32_t kFaces[12][3] = {
       {0, 2, 1}, {1, 2, 3},  // z- (bottom)
       {4, 5, 6}, {5, 7, 6},  // z+ (top)
@@ -89,8 +89,7 @@ Box3 Scene::bounds() const {
 Vec3 Scene::triangle_normal(uint32_t triangle_index) const {
   TRAVEXPLORER_ASSERT(triangle_index < triangles_.size(), "triangle index out of range");
   const auto& t = triangles_[triangle_index];
-  const Vec3 a = vertices_[t[0]].cast<double>(), b = vertices_[t[1]].cast<double>(),
-             c = vertices_[t[2]].cast<double>();
+  const Vec3 a = vertices_[t[0]].cast<double>(), b = vertices_[t[1]].cast<double>(), c = vertices_[t[2]].cast<double>();
   const Vec3 n = (b - a).cross(c - a);
   const double len = n.norm();
   return len > 0 ? Vec3(n / len) : Vec3::UnitZ();
@@ -104,7 +103,9 @@ struct Fnv {
     for (size_t i = 0; i < n; ++i) h = (h ^ c[i]) * 1099511628211ull;
   }
   template <typename T>
-  void value(const T& v) { bytes(&v, sizeof(T)); }
+  void value(const T& v) {
+    bytes(&v, sizeof(T));
+  }
   void string(const std::string& s) {
     value(s.size());
     bytes(s.data(), s.size());

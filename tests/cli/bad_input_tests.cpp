@@ -21,15 +21,15 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
+#include <nlohmann/json.hpp>
 
-#include "support/box_world.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
 #include "travexplorer/map/octomap_io.hpp"
+#include "support/box_world.hpp"
 
 namespace fs = std::filesystem;
 using namespace travexplorer;
@@ -111,8 +111,10 @@ std::map<std::string, std::string> snapshot(const fs::path& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return files;
   for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.is_regular_file()) files[fs::relative(e.path(), dir).string()] = slurp(e.path());
-    else if (e.is_directory()) files[fs::relative(e.path(), dir).string() + "/"] = "";
+    if (e.is_regular_file())
+      files[fs::relative(e.path(), dir).string()] = slurp(e.path());
+    else if (e.is_directory())
+      files[fs::relative(e.path(), dir).string() + "/"] = "";
   return files;
 }
 
@@ -128,7 +130,8 @@ void expect_rejected(const std::string& exe, const std::vector<std::string>& arg
   SCOPED_TRACE(cmd);
   EXPECT_EQ(r.code, expected_code) << "stderr: " << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "expected one message, got: " << r.err;
-  for (const std::string& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << "expected \"" << n << "\" in: " << r.err;
+  for (const std::string& n : needles)
+    EXPECT_NE(r.err.find(n), std::string::npos) << "expected \"" << n << "\" in: " << r.err;
   EXPECT_EQ(r.err.find("AddressSanitizer"), std::string::npos);
   EXPECT_EQ(r.err.find("runtime error"), std::string::npos);
   EXPECT_EQ(fs::exists(out_dir), existed) << out_dir << " was created or removed";
@@ -155,8 +158,7 @@ std::string atsp_text(const std::string& header_extra, const std::string& sectio
   return "NAME: t5\nTYPE: ATSP\n" + header_extra + "EDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n" +
          "EDGE_WEIGHT_SECTION\n" + section + "EOF\n";
 }
-const std::string kMatrix5 =
-    "0 3 5 48 48\n3 0 3 48 48\n5 3 0 72 72\n48 48 74 0 0\n48 48 74 0 0\n";
+const std::string kMatrix5 = "0 3 5 48 48\n3 0 3 48 48\n5 3 0 72 72\n48 48 74 0 0\n48 48 74 0 0\n";
 
 class AtspBadInput : public ::testing::Test {
  protected:
@@ -193,11 +195,13 @@ TEST_F(AtspBadInput, TruncatedMissingFieldsWrongTypesAndHugeNumbersExitTwo) {
                        {"EDGE_WEIGHT_SECTION"});
   expect_file_rejected("huge_weight.atsp", atsp_text("DIMENSION: 5\n", "0 3 1e300 48 48\n" + kMatrix5.substr(12)),
                        {"EDGE_WEIGHT_SECTION"});
-  expect_file_rejected("nan_coord.tsp",
-                       "NAME: c\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 nan 1\n3 1 1\nEOF\n",
-                       {"NODE_COORD_SECTION"});
+  expect_file_rejected(
+      "nan_coord.tsp",
+      "NAME: c\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 nan 1\n3 1 1\nEOF\n",
+      {"NODE_COORD_SECTION"});
   expect_file_rejected("inf_coord.tsp",
-                       "NAME: c\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 1e308 1\n3 -1e308 1\nEOF\n",
+                       "NAME: c\nTYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 0 0\n2 1e308 "
+                       "1\n3 -1e308 1\nEOF\n",
                        {"NODE_COORD_SECTION"});
   expect_file_rejected("unknown_type.atsp", "NAME: x\nTYPE: CVRP\nDIMENSION: 2\n", {"TYPE"});
   expect_file_rejected("empty.atsp", "", {});
@@ -290,11 +294,11 @@ TEST_F(PlanBadInput, MalformedMapFilesExitTwoNamingTheFile) {
     text.replace(text.find("end_header\n") + 11, 1, "x");  // first coordinate is not a number
     expect_map_rejected("not_a_number.ply", text, {});
   }
-  expect_map_rejected("all_nan.ply", "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
-                                     "property float z\nend_header\nnan nan nan\nnan 0 0\n",
+  expect_map_rejected("all_nan.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                      "property float z\nend_header\nnan nan nan\nnan 0 0\n",
                       {"finite point"});
-  expect_map_rejected("huge_coordinate.ply",
-                      ply_ascii({Vec3(1e30, 0, 0), Vec3(0, 0, 0), Vec3(-1e30, 5, 1)}, 3), {});
+  expect_map_rejected("huge_coordinate.ply", ply_ascii({Vec3(1e30, 0, 0), Vec3(0, 0, 0), Vec3(-1e30, 5, 1)}, 3), {});
   expect_map_rejected("no_z.ply",
                       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
                       {"z"});
@@ -306,10 +310,11 @@ TEST_F(PlanBadInput, MalformedMapFilesExitTwoNamingTheFile) {
                       "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F X\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
                       "DATA ascii\n0 0 0\n",
                       {"TYPE"});
-  expect_map_rejected("short_binary.pcd",
-                      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 1\nPOINTS 100\n"
-                      "DATA binary\n0123456789ab",
-                      {});
+  expect_map_rejected(
+      "short_binary.pcd",
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 100\nHEIGHT 1\nPOINTS 100\n"
+      "DATA binary\n0123456789ab",
+      {});
   expect_map_rejected("compressed.pcd",
                       "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\n"
                       "DATA binary_compressed\n0123456789ab",
@@ -353,7 +358,8 @@ TEST_F(PlanBadInput, BadPointsPathsAndOptionsExitTwoAndNoPathExitsOne) {
   expect_rejected(kPlan, {ply_, start_, goal_, "--out", below.string()}, 2, {"plainfile"}, out_);
   EXPECT_EQ(slurp(dir_ / "plainfile"), "x");
   expect_rejected(kPlan, {ply_, start_, goal_, "--out", out_.string(), "--format", "xml"}, 2, {"--format"}, out_);
-  expect_rejected(kPlan, {ply_, start_, goal_, "--out", out_.string(), "--resolution", "-1"}, 2, {"--resolution"}, out_);
+  expect_rejected(kPlan, {ply_, start_, goal_, "--out", out_.string(), "--resolution", "-1"}, 2, {"--resolution"},
+                  out_);
   expect_rejected(kPlan, {ply_, start_, goal_, "--out", out_.string(), "--resolution", "nan"}, 2, {"resolution"}, out_);
   expect_rejected(kPlan, {ply_, start_}, 2, {"GOAL"}, out_);
   // No path (runtime outcome, exit 1): the goal on a platform with no way up.
@@ -362,8 +368,8 @@ TEST_F(PlanBadInput, BadPointsPathsAndOptionsExitTwoAndNoPathExitsOne) {
     const GridGeometry g(0.05);
     for (int i = -20; i <= 20; ++i)
       for (int j = -20; j <= 20; ++j) {
-        pts.push_back(g.center_of(VoxelIndex{i, j, -1}));                        // ground floor
-        pts.push_back(g.center_of(VoxelIndex{i + 80, j, 29}));                   // an island 1.5 m up
+        pts.push_back(g.center_of(VoxelIndex{i, j, -1}));       // ground floor
+        pts.push_back(g.center_of(VoxelIndex{i + 80, j, 29}));  // an island 1.5 m up
       }
     write_file(dir_ / "island.ply", ply_ascii(pts, pts.size()));
     expect_rejected(kPlan, args((dir_ / "island.ply").string(), "0,0,0", "4,0,1.5"), 1, {"no path", "island.ply"},
@@ -389,9 +395,20 @@ class SimBadInput : public ::testing::Test {
     fs::create_directories(dir_);
   }
   std::vector<std::string> args(const fs::path& episodes, const std::vector<std::string>& extra = {}) const {
-    std::vector<std::string> a{"run", "--episodes", episodes.string(), "--scenes-dir", (kBundled / "scenes").string(),
-                               "--perception", "perfect", "--max-steps", "5", "--jobs", "1", "--quiet",
-                               "--out", out_.string()};
+    std::vector<std::string> a{"run",
+                               "--episodes",
+                               episodes.string(),
+                               "--scenes-dir",
+                               (kBundled / "scenes").string(),
+                               "--perception",
+                               "perfect",
+                               "--max-steps",
+                               "5",
+                               "--jobs",
+                               "1",
+                               "--quiet",
+                               "--out",
+                               out_.string()};
     a.insert(a.end(), extra.begin(), extra.end());
     return a;
   }
@@ -445,8 +462,8 @@ TEST_F(SimBadInput, MalformedEpisodeFilesExitTwoNamingFileAndField) {
     const size_t p = huge.find(key);
     ASSERT_NE(p, std::string::npos);
     huge.insert(p + key.size(), "1e999,");
-    huge.erase(huge.find(',', p + key.size() + 6), huge.find(',', huge.find(',', p + key.size() + 6) + 1) -
-                                                    huge.find(',', p + key.size() + 6));
+    huge.erase(huge.find(',', p + key.size() + 6),
+               huge.find(',', huge.find(',', p + key.size() + 6) + 1) - huge.find(',', p + key.size() + 6));
     write_file(dir_ / "huge_position.json", huge);
     expect_rejected(kSim, args(dir_ / "huge_position.json"), 2, {"huge_position.json", "1e999"}, out_);
     std::string nan = episodes_.dump();

@@ -5,8 +5,8 @@
 #include <random>
 #include <unordered_map>
 
-#include "support/box_world.hpp"
 #include "travexplorer/core/camera.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {

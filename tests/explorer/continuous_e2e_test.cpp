@@ -30,8 +30,8 @@ struct ContinuousResult {
   double time_s = 0;
   double distance_to_goal_m = 0;
   double max_z_m = -1e9, min_z_m = 1e9;
-  int commands = 0;           ///< steps whose output carried a velocity
-  double max_speed_mps = 0;   ///< |v| commanded
+  int commands = 0;          ///< steps whose output carried a velocity
+  double max_speed_mps = 0;  ///< |v| commanded
   double max_yaw_rate_radps = 0;
   int pitch_commands = 0;
   int blocked = 0;  ///< periods whose translation the agent refused
@@ -93,7 +93,7 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
       r.reason = out.stop_reason;
       end = out.stop_reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
             : out.stop_reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
-                                                                  : sim::EpisodeEnd::kStuck;
+                                                                 : sim::EpisodeEnd::kStuck;
       break;
     }
     EXPECT_TRUE(out.velocity.has_value()) << "continuous mode fills the velocity, period " << k;

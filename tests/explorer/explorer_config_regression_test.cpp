@@ -22,10 +22,9 @@ std::string input_error(const std::string& yaml) {
 }
 
 TEST(ExplorerConfigRegression, NonScalarKeysAreInputErrorsNamingFileAndLine) {
-  for (const std::string& yaml : {std::string("? [map, esdf]\n: {resolution_m: 0.05}\n"),
-                                 std::string("map:\n  ? {a: 1}\n  : 0.05\n"),
-                                 std::string("tour:\n  atsp:\n    ? [seed]\n    : 3\n"),
-                                 std::string("~: {resolution_m: 0.05}\n")}) {
+  for (const std::string& yaml :
+       {std::string("? [map, esdf]\n: {resolution_m: 0.05}\n"), std::string("map:\n  ? {a: 1}\n  : 0.05\n"),
+        std::string("tour:\n  atsp:\n    ? [seed]\n    : 3\n"), std::string("~: {resolution_m: 0.05}\n")}) {
     SCOPED_TRACE(yaml);
     const std::string msg = input_error(yaml);
     EXPECT_NE(msg.find("hostile.yaml:"), std::string::npos) << msg;

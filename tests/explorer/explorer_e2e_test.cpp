@@ -5,9 +5,9 @@
 
 #include <algorithm>
 
-#include "sim_loop.hpp"
 #include "travexplorer/sim/building_generator.hpp"
 #include "travexplorer/sim/nav_graph.hpp"
+#include "sim_loop.hpp"
 
 namespace travexplorer::testing {
 namespace {

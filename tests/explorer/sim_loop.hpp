@@ -28,8 +28,7 @@ struct LoopResult {
 /// Runs one episode; TRAVEXPLORER_TRACE=1 prints a line per step.
 inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tracer,
                               const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep,
-                              const ExplorerConfig& config, const SimulatedSegmenterConfig& seg_config,
-                              int max_steps) {
+                              const ExplorerConfig& config, const SimulatedSegmenterConfig& seg_config, int max_steps) {
   const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
   const std::vector<SimInstance> instances = sim::sim_instances(scene);
   SimulatedSegmenter segmenter(seg_config, instances);
@@ -78,29 +77,36 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
       for (const FrontierCluster& f : explorer.frontiers().clusters())
         if (std::abs(f.representative_world.z() - p.z()) > 0.6) {
           if (!f.dormant) ++off_storey, off_z = f.representative_world.z();
-          std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(), int(f.dormant),
-                      f.representative_world.x(), f.representative_world.y(), f.representative_world.z());
+          std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(),
+                      int(f.dormant), f.representative_world.x(), f.representative_world.y(),
+                      f.representative_world.z());
         }
       for (const Candidate& cd : explorer.candidate_pool())
         if (cd.id >= (uint64_t(2) << 40))
-          std::printf("    stair candidate %llu kind %d goal (%d %d %d) penalty %.1f\n", (unsigned long long)(cd.id - (uint64_t(2) << 40)),
-                      int(cd.kind), cd.goal.x, cd.goal.y, cd.goal.z, cd.penalty_m);
+          std::printf("    stair candidate %llu kind %d goal (%d %d %d) penalty %.1f\n",
+                      (unsigned long long)(cd.id - (uint64_t(2) << 40)), int(cd.kind), cd.goal.x, cd.goal.y, cd.goal.z,
+                      cd.penalty_m);
       const Vec3 gw = explorer.goal_world().value_or(Vec3::Zero());
-      std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey, off_z);
-      std::printf("%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
-                  "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f plan=%.1f perc=%.1f\n",
-                  step, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
-                  explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
-                  int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused, explorer.instances().clusters().size(), explorer.path_search().snap_point(explorer.trajectory().back().position), explorer.frontiers().num_active(), explorer.frontiers().num_dormant(), tm.total_ms, tm.mapping_ms, tm.traversability_ms,
-                  tm.inflation_ms, tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms,
-                  tm.perception_ms);
+      std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey,
+                  off_z);
+      std::printf(
+          "%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
+          "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f "
+          "plan=%.1f perc=%.1f\n",
+          step, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
+          explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
+          int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused,
+          explorer.instances().clusters().size(),
+          explorer.path_search().snap_point(explorer.trajectory().back().position), explorer.frontiers().num_active(),
+          explorer.frontiers().num_dormant(), tm.total_ms, tm.mapping_ms, tm.traversability_ms, tm.inflation_ms,
+          tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms, tm.perception_ms);
     }
     if (out.action == ExplorerAction::Stop) {
       r.reason = out.stop_reason;
       r.stop_called = out.stop_reason == ExplorerStopReason::TargetReached;
       end = out.stop_reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
             : out.stop_reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
-                                                                  : sim::EpisodeEnd::kStuck;
+                                                                 : sim::EpisodeEnd::kStuck;
       agent.step(sim::Action::kStop);
       break;
     }

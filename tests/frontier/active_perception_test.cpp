@@ -6,12 +6,12 @@
 #include <algorithm>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/frontier/active_perception.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {

@@ -6,12 +6,12 @@
 #include <string>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/frontier/baseline_frontiers.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -27,8 +27,7 @@ struct StairScene {
         const std::vector<float> depth = world.render_depth(K, T, 5.0);
         const std::vector<int> ids = world.render_box_ids(K, T, 5.0);
         std::vector<uint8_t> mask(ids.size(), 0);
-        for (size_t i = 0; i < ids.size(); ++i)
-          mask[i] = ids[i] >= 0 && world.boxes[size_t(ids[i])].label != "wall";
+        for (size_t i = 0; i < ids.size(); ++i) mask[i] = ids[i] >= 0 && world.boxes[size_t(ids[i])].label != "wall";
         const DepthImageView dv{depth.data(), K.width, K.height};
         const OccupancyUpdate& occ = map.integrate_depth(dv, K, T);
         trav.update_geometric(map, map.last_points_world(), support);

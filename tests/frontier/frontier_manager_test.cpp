@@ -10,11 +10,11 @@
 #include <string>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -83,7 +83,8 @@ std::string label_at(const BoxWorld& w, const GridGeometry& g, const VoxelIndex&
   const double r = g.resolution_m();
   const Vec3 lo(v.x * r, v.y * r, v.z * r), hi = lo + Vec3(r, r, r);
   for (const auto& b : w.boxes)
-    if ((b.min.array() < hi.array()).all() && (b.max.array() > lo.array()).all() && b.max.z() <= hi.z() + below_top_m + 1e-9)
+    if ((b.min.array() < hi.array()).all() && (b.max.array() > lo.array()).all() &&
+        b.max.z() <= hi.z() + below_top_m + 1e-9)
       return b.label;
   return "";
 }
@@ -95,8 +96,8 @@ std::string label_at(const BoxWorld& w, const GridGeometry& g, const VoxelIndex&
 /// max climb and no strict check: M_s (TraversabilityLayer) inserts a riser's
 /// highest voxel seen so far as a "top surface" until the tread above it is
 /// observed, so M_trav itself holds such voxels up to one riser below a tread.
-void expect_on_support(const FrontierManager& f, const BoxWorld& w, const TraversabilityLayer& trav,
-                       double below_top_m, bool strict) {
+void expect_on_support(const FrontierManager& f, const BoxWorld& w, const TraversabilityLayer& trav, double below_top_m,
+                       bool strict) {
   const GridGeometry& g = f.geometry();
   for (const FrontierCluster& c : f.clusters()) {
     ASSERT_FALSE(c.cells.empty());
@@ -105,7 +106,8 @@ void expect_on_support(const FrontierManager& f, const BoxWorld& w, const Traver
     for (const VoxelIndex& v : c.cells) {
       ASSERT_TRUE(trav.is_traversable(v));
       const std::string l = label_at(w, g, v, below_top_m);
-      ASSERT_TRUE(l == "floor" || l == "stairs" || l == "balcony") << w.name << ": frontier in '" << l << "' at " << g.center_of(v).transpose();
+      ASSERT_TRUE(l == "floor" || l == "stairs" || l == "balcony")
+          << w.name << ": frontier in '" << l << "' at " << g.center_of(v).transpose();
       if (strict) {
         ASSERT_FALSE(w.inside(g.center_of({v.x, v.y, v.z + 1}))) << w.name << ": frontier below a surface";
       }
@@ -154,7 +156,8 @@ TEST(FrontierManager, StaticWorldsFrontiersOnlyOnSupportSurfaces) {
     ASSERT_GT(f.clusters().size(), 0u);
     expect_on_support(f, w, s.trav, s.map.geometry().resolution_m(), true);
     // Candidates agree with the rule evaluated independently.
-    s.trav.for_each_traversable([&](const VoxelIndex& v) { ASSERT_EQ(f.is_candidate(v), f.test_candidate(s.trav, v)); });
+    s.trav.for_each_traversable(
+        [&](const VoxelIndex& v) { ASSERT_EQ(f.is_candidate(v), f.test_candidate(s.trav, v)); });
   }
 }
 

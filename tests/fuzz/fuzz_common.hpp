@@ -22,8 +22,8 @@ namespace travexplorer::fuzz {
 inline const std::filesystem::path& scratch_dir() {
   static const std::filesystem::path dir = [] {
     const char* tmp = std::getenv("TMPDIR");
-    std::filesystem::path d = std::filesystem::path(tmp && *tmp ? tmp : "/tmp") /
-                              ("travexplorer-fuzz-" + std::to_string(::getpid()));
+    std::filesystem::path d =
+        std::filesystem::path(tmp && *tmp ? tmp : "/tmp") / ("travexplorer-fuzz-" + std::to_string(::getpid()));
     std::filesystem::create_directories(d);
     return d;
   }();
@@ -41,12 +41,12 @@ inline std::string write_scratch(const std::string& name, std::string_view bytes
 }
 
 /// Fails the run (libFuzzer reports a crash with this input) when `cond` is false.
-#define TRAVEXPLORER_FUZZ_CHECK(cond)                                                   \
-  do {                                                                                  \
-    if (!(cond)) {                                                                      \
+#define TRAVEXPLORER_FUZZ_CHECK(cond)                                                           \
+  do {                                                                                          \
+    if (!(cond)) {                                                                              \
       std::fprintf(stderr, "fuzz invariant violated: %s (%s:%d)\n", #cond, __FILE__, __LINE__); \
-      __builtin_trap();                                                                 \
-    }                                                                                   \
+      __builtin_trap();                                                                         \
+    }                                                                                           \
   } while (0)
 
 /// Runs `f`; InputError/ConfigError (a clean rejection with a message) are

@@ -7,9 +7,9 @@
 
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/sim/benchmark_set.hpp"
 #include "travexplorer/sim/objectnav.hpp"
+#include "fuzz_common.hpp"
 
 namespace {
 std::string gzip(std::string_view in) {

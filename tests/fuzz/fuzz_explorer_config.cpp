@@ -2,8 +2,8 @@
 // accepted config must validate and survive a to_yaml round trip unchanged.
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/explorer/explorer.hpp"
+#include "fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace travexplorer;

@@ -117,8 +117,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
     case 3: {
       const ScoreResult r = c->itm_score(image_b64, "Seems like there is a chair ahead.");
-      if (r.ok) TRAVEXPLORER_FUZZ_CHECK(std::isfinite(r.score) && 0 <= r.score && r.score <= 1);
-      else TRAVEXPLORER_FUZZ_CHECK(!r.error.empty());
+      if (r.ok)
+        TRAVEXPLORER_FUZZ_CHECK(std::isfinite(r.score) && 0 <= r.score && r.score <= 1);
+      else
+        TRAVEXPLORER_FUZZ_CHECK(!r.error.empty());
       break;
     }
     default: {

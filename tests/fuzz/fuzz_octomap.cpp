@@ -2,8 +2,8 @@
 // travexplorer-plan). The first byte picks the extension.
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/map/octomap_io.hpp"
+#include "fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace travexplorer;

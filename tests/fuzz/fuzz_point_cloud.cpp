@@ -3,8 +3,8 @@
 // returned point must be finite (non-finite points are dropped).
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/planning/map_loader.hpp"
+#include "fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace travexplorer;

@@ -4,21 +4,22 @@
 // an accepted scene must refer to an existing instance and vertex.
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/sim/mesh_io.hpp"
+#include "fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace travexplorer;
   if (size < 1) return 0;
   static const bool table_written = [] {
-    fuzz::write_scratch("scene.semantic.txt",
-                        "HM3D Semantic Annotations\n0,0A0B0C,\"chair\",0\n1,FF0000,\"floor\",0\n2,000000,\"wall\",-1\n");
+    fuzz::write_scratch(
+        "scene.semantic.txt",
+        "HM3D Semantic Annotations\n0,0A0B0C,\"chair\",0\n1,FF0000,\"floor\",0\n2,000000,\"wall\",-1\n");
     return true;
   }();
   (void)table_written;
   static const char* const kExt[] = {".obj", ".ply", ".glb"};
-  const std::string path = fuzz::write_scratch(
-      std::string("scene") + kExt[data[0] % 3], std::string_view(reinterpret_cast<const char*>(data + 1), size - 1));
+  const std::string path = fuzz::write_scratch(std::string("scene") + kExt[data[0] % 3],
+                                               std::string_view(reinterpret_cast<const char*>(data + 1), size - 1));
   fuzz::expect_clean([&] {
     const sim::Scene scene = sim::import_scene(path);
     const auto& tris = scene.triangles();

@@ -3,8 +3,8 @@
 // colour 0x0A0B0C) beside it. An accepted table gives one instance.
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/sim/mesh_io.hpp"
+#include "fuzz_common.hpp"
 
 namespace {
 const std::string& ply_path() {

@@ -4,9 +4,9 @@
 #include <sstream>
 #include <string>
 
-#include "fuzz_common.hpp"
 #include "travexplorer/planning/atsp.hpp"
 #include "travexplorer/planning/tsplib.hpp"
+#include "fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace travexplorer;

@@ -11,9 +11,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <nlohmann/json.hpp>
 #include <thread>
 #include <vector>
+#include <nlohmann/json.hpp>
 
 #include "dds_sport.hpp"
 #include "safety.hpp"
@@ -50,8 +50,8 @@ int run_client(int domain) {
     const auto t0 = std::chrono::steady_clock::now();
     while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(10)) {
       if (auto s = client.poll_state(); s && s->samples > 0) {
-        const bool ok = std::abs(s->position[0] - 1.5) < 1e-5 && std::abs(s->yaw_speed_radps - 0.25) < 1e-6 &&
-                        s->mode == 1;
+        const bool ok =
+            std::abs(s->position[0] - 1.5) < 1e-5 && std::abs(s->yaw_speed_radps - 0.25) < 1e-6 && s->mode == 1;
         // Keep the writer alive long enough for the peer to read everything.
         std::this_thread::sleep_for(std::chrono::milliseconds(500));
         return ok ? 0 : 3;

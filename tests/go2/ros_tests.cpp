@@ -34,11 +34,11 @@
 #include <fstream>
 #include <map>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
 #include <vector>
+#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -52,9 +52,21 @@ double now_s() { return std::chrono::duration<double>(Clock::now().time_since_ep
 // explorer solves in about 100 steps with perfect perception, so the run fits
 // CI's wall time (docs/go2.md).
 constexpr const char* kTestEpisode = "4";
-const std::vector<std::string> kSimdataArgs{"--seed", "3", "--buildings", "8,19,3", "--floors", "2",
-                                            "--episodes-per-building", "4", "--cross-floor-fraction", "1.0",
-                                            "--min-geodesic", "3", "--max-geodesic", "12", "--force"};
+const std::vector<std::string> kSimdataArgs{"--seed",
+                                            "3",
+                                            "--buildings",
+                                            "8,19,3",
+                                            "--floors",
+                                            "2",
+                                            "--episodes-per-building",
+                                            "4",
+                                            "--cross-floor-fraction",
+                                            "1.0",
+                                            "--min-geodesic",
+                                            "3",
+                                            "--max-geodesic",
+                                            "12",
+                                            "--force"};
 
 int free_port() {
   const int s = socket(AF_INET, SOCK_STREAM, 0);
@@ -395,17 +407,17 @@ TEST(Go2Ros, MalformedInputsAreLoggedOnceDroppedAndNeverMove) {
   for (int i = 0; i < 30; ++i) {
     info.header.stamp = ros::Time::now();
     p_info.publish(info);
-    p_depth.publish(image("rgb8", 64, 48, 3, 64 * 48 * 3));          // wrong encoding
-    p_depth.publish(image("16UC1", 64, 48, 2, 64 * 48 * 2 - 10));    // data shorter than step * height
-    p_depth.publish(image("16UC1", 32, 24, 2, 32 * 24 * 2));         // size != camera_info
-    p_color.publish(image("mono8", 64, 48, 1, 64 * 48));             // wrong encoding
+    p_depth.publish(image("rgb8", 64, 48, 3, 64 * 48 * 3));        // wrong encoding
+    p_depth.publish(image("16UC1", 64, 48, 2, 64 * 48 * 2 - 10));  // data shorter than step * height
+    p_depth.publish(image("16UC1", 32, 24, 2, 32 * 24 * 2));       // size != camera_info
+    p_color.publish(image("mono8", 64, 48, 1, 64 * 48));           // wrong encoding
     nav_msgs::Odometry o;
     o.header.stamp = ros::Time::now();
     o.header.frame_id = "camera_init";
     o.child_frame_id = "body";
     o.pose.pose.position.x = std::nan("");
     o.pose.pose.orientation.w = 1;
-    p_odom.publish(o);                                                // NaN odometry
+    p_odom.publish(o);  // NaN odometry
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));

@@ -63,7 +63,8 @@ EsdfConfig cap(double m) {
 struct World {
   explicit World(const InflatorConfig& k) : inflator(k, GridGeometry(kRes)) {}
   const InflationUpdate& apply(const std::vector<VoxelIndex>& listed) {
-    return inflator.update({std::span<const VoxelIndex>(listed)}, [&](const VoxelIndex& v) { return sources.count(v) > 0; });
+    return inflator.update({std::span<const VoxelIndex>(listed)},
+                           [&](const VoxelIndex& v) { return sources.count(v) > 0; });
   }
   IncrementalInflator inflator;
   std::unordered_set<VoxelIndex> sources;
@@ -174,7 +175,7 @@ TEST_P(EsdfIncrementalRandom, EqualsComputeFullAndBoxRecompute) {
     ASSERT_EQ(unreported, 0u) << "step " << step;
     ASSERT_EQ(spurious, 0u) << "step " << step;
   }
-  EXPECT_GT(raised_steps, size_t(tc.steps / 4));        // removals that needed a recompute
+  EXPECT_GT(raised_steps, size_t(tc.steps / 4));         // removals that needed a recompute
   EXPECT_GT(multi_region_steps, size_t(tc.steps / 10));  // separate regions within one update
 }
 
@@ -200,7 +201,7 @@ TEST(EsdfIncremental, RemovalsRaiseToTheRemainingObstacle) {
   std::vector<VoxelIndex> listed = wall;
   world.sources.insert(wall.begin(), wall.end());
   esdf.update(world.inflator, world.apply(listed));
-  EXPECT_EQ(esdf.last_stats().recomputed_voxels, 0u);  // insertions only
+  EXPECT_EQ(esdf.last_stats().recomputed_voxels, 0u);                // insertions only
   EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{6, 0, 0}), 5 * kRes);  // inflated up to x = 1
   // Keep only (0, 0, 0): O_inf is its plus on z = 0 and z = -1.
   listed.clear();
@@ -215,7 +216,7 @@ TEST(EsdfIncremental, RemovalsRaiseToTheRemainingObstacle) {
   EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{6, 0, 0}), 5 * kRes);
   EXPECT_NEAR(esdf.distance_m(VoxelIndex{6, 8, 0}), std::sqrt(36.0 + 49.0) * kRes, 1e-12);  // to (0, 1, 0)
   EXPECT_NEAR(esdf.distance_m(VoxelIndex{0, 0, 9}), 9 * kRes, 1e-12);
-  EXPECT_NEAR(esdf.distance_m(VoxelIndex{0, 3, -9}), std::sqrt(4.0 + 64.0) * kRes, 1e-12);  // to (0, 1, -1)
+  EXPECT_NEAR(esdf.distance_m(VoxelIndex{0, 3, -9}), std::sqrt(4.0 + 64.0) * kRes, 1e-12);     // to (0, 1, -1)
   EXPECT_NEAR(esdf.distance_m(VoxelIndex{0, 10, 10}), std::sqrt(81.0 + 100.0) * kRes, 1e-12);  // to (0, 1, 0)
   // Remove the last one.
   listed.assign({VoxelIndex{0, 0, 0}});
@@ -267,9 +268,8 @@ TEST(EsdfIncremental, LargeChangeFallsBackToTheBoxRecompute) {
   const IndexBox domain{{-40, -12, -16}, {145, 112, 16}};
   full.compute_full(world.inflator, domain);
   size_t mismatches = 0;
-  domain.for_each([&](const VoxelIndex& v) {
-    mismatches += esdf.squared_distance_voxels(v) != full.squared_distance_voxels(v);
-  });
+  domain.for_each(
+      [&](const VoxelIndex& v) { mismatches += esdf.squared_distance_voxels(v) != full.squared_distance_voxels(v); });
   EXPECT_EQ(mismatches, 0u);
   // A small change afterwards is incremental again (two distant regions) and exact.
   listed.assign({VoxelIndex{-25, 50, 2}, VoxelIndex{130, 50, 2}});
@@ -279,9 +279,8 @@ TEST(EsdfIncremental, LargeChangeFallsBackToTheBoxRecompute) {
   EXPECT_EQ(esdf.last_stats().regions, 2u);
   full.compute_full(world.inflator, domain);
   mismatches = 0;
-  domain.for_each([&](const VoxelIndex& v) {
-    mismatches += esdf.squared_distance_voxels(v) != full.squared_distance_voxels(v);
-  });
+  domain.for_each(
+      [&](const VoxelIndex& v) { mismatches += esdf.squared_distance_voxels(v) != full.squared_distance_voxels(v); });
   EXPECT_EQ(mismatches, 0u);
 }
 
@@ -305,8 +304,10 @@ TEST(EsdfIncremental, SteadyStateUpdateDoesNotAllocate) {
   for (int cycle = 0; cycle < 6; ++cycle) {
     const bool add = cycle % 2 == 0;
     for (const VoxelIndex& v : patch) {
-      if (add) world.sources.insert(v);
-      else world.sources.erase(v);
+      if (add)
+        world.sources.insert(v);
+      else
+        world.sources.erase(v);
     }
     const InflationUpdate& inflation = world.apply(patch);
     g_allocations = 0;

@@ -31,8 +31,7 @@ EsdfConfig cap(double m) {
 class BruteForce {
  public:
   BruteForce(const IndexBox& query, double max_distance_m)
-      : query_(query), max_m_(max_distance_m), nx_(query.max.x - query.min.x + 1),
-        ny_(query.max.y - query.min.y + 1) {
+      : query_(query), max_m_(max_distance_m), nx_(query.max.x - query.min.x + 1), ny_(query.max.y - query.min.y + 1) {
     best_.resize(size_t(query.volume()));
   }
   void compute(const IncrementalInflator& inflator, const IndexBox& obstacle_box) {
@@ -107,11 +106,11 @@ TEST(Esdf, AnalyticDistancesToOneSource) {
   // O_inf = the plus {(0,0), (+-1,0), (0,+-1)} on layers z = 0 and -1.
   EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{1, 0, 0}), 0.0);
   EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{0, 0, 5}), 0.25);
-  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{5, 0, 0}), 0.20);                    // to (1,0,0)
+  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{5, 0, 0}), 0.20);                          // to (1,0,0)
   EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{4, 4, 0}), std::sqrt(9.0 + 16.0) * kRes);  // to (1,0,0)
-  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{0, 0, -7}), 0.30);                   // to (0,0,-1)
-  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{30, 0, 0}), 1.0);                    // capped
-  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{21, 0, 0}), 1.0);                    // exactly 20 voxels: the cap
+  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{0, 0, -7}), 0.30);                         // to (0,0,-1)
+  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{30, 0, 0}), 1.0);                          // capped
+  EXPECT_DOUBLE_EQ(esdf.distance_m(VoxelIndex{21, 0, 0}), 1.0);                          // exactly 20 voxels: the cap
   EXPECT_NEAR(esdf.distance_m(VoxelIndex{20, 1, 0}), std::sqrt(19.0 * 19 + 1) * kRes, 1e-12);
   // Removing the source clears everything it caused.
   const std::vector<VoxelIndex> none;
@@ -122,9 +121,9 @@ TEST(Esdf, AnalyticDistancesToOneSource) {
 
 struct EsdfCase {
   double cap_m;
-  int universe;    // voxels per side of the box where sources flip
-  int initial;     // sources at the start
-  int per_step;    // source flips per step
+  int universe;  // voxels per side of the box where sources flip
+  int initial;   // sources at the start
+  int per_step;  // source flips per step
   int steps;
   uint32_t seed;
 };
@@ -185,8 +184,7 @@ std::string esdf_case_name(const ::testing::TestParamInfo<EsdfCase>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Caps, EsdfRandom,
-                         ::testing::Values(EsdfCase{0.2, 16, 60, 6, 300, 11u},
-                                           EsdfCase{0.35, 14, 30, 4, 150, 12u},
+                         ::testing::Values(EsdfCase{0.2, 16, 60, 6, 300, 11u}, EsdfCase{0.35, 14, 30, 4, 150, 12u},
                                            EsdfCase{1.0, 24, 12, 3, 30, 13u}),
                          esdf_case_name);
 

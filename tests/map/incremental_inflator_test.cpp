@@ -23,8 +23,7 @@ std::vector<VoxelIndex> kernel_offsets(const InflatorConfig& c, double r) {
     if (dz * r < c.min_height_m * (1 - 1e-9)) continue;
     for (int dy = -20; dy <= 20; ++dy)
       for (int dx = -20; dx <= 20; ++dx)
-        if ((dx * dx + dy * dy) * r * r <= c.radius_xy_m * c.radius_xy_m * (1 + 1e-9))
-          out.push_back({dx, dy, -dz});
+        if ((dx * dx + dy * dy) * r * r <= c.radius_xy_m * c.radius_xy_m * (1 + 1e-9)) out.push_back({dx, dy, -dz});
   }
   return out;
 }
@@ -64,8 +63,7 @@ class DenseOracle {
 class DenseMask {
  public:
   explicit DenseMask(const IndexBox& box)
-      : box_(box), nx_(box.max.x - box.min.x + 1), ny_(box.max.y - box.min.y + 1),
-        bits_(size_t(box.volume()), 0) {}
+      : box_(box), nx_(box.max.x - box.min.x + 1), ny_(box.max.y - box.min.y + 1), bits_(size_t(box.volume()), 0) {}
   void clear() { std::fill(bits_.begin(), bits_.end(), 0); }
   void set(const VoxelIndex& v) {
     if (box_.contains(v)) bits_[index(v)] = 1;
@@ -220,7 +218,7 @@ TEST(IncrementalInflator, RiserDoesNotInflateTreadBelow) {
     const std::vector<VoxelIndex> cand = support_candidates(occ, 17);
     const IncrementalInflator inflator = inflate_checked(minus(occ, cand));
     const int top = int(std::floor(step_m / kRes - 0.5));  // the tread's support voxel
-    for (int y = -6; y < 6; ++y) {  // away from the side edges
+    for (int y = -6; y < 6; ++y) {                         // away from the side edges
       for (int x = -20; x < 0; ++x) {
         const bool near = x >= -3;  // within r_xy of the step edge
         const bool expected = step_m > 0.25 && near;
@@ -254,7 +252,7 @@ TEST(IncrementalInflator, TableTopInflatesFloorBelow) {
   EXPECT_FALSE(inflator.is_inflated({20, 11, -1}));
   EXPECT_TRUE(inflator.is_inflated({20, -11, -1}));
   EXPECT_FALSE(inflator.is_inflated({20, -12, -1}));
-  EXPECT_TRUE(inflator.is_inflated(support({2.4, 0.0, 0.0})));    // next to the wall
+  EXPECT_TRUE(inflator.is_inflated(support({2.4, 0.0, 0.0})));  // next to the wall
   EXPECT_FALSE(inflator.is_inflated(support(w.start)));
   for (const testing::Probe& p : w.not_traversable)
     if (p.what != "table top") {
@@ -265,8 +263,7 @@ TEST(IncrementalInflator, TableTopInflatesFloorBelow) {
   high.add({-1.0, -1.0, -0.05}, {1.0, 1.0, 0.0}, "floor");
   high.add({-0.5, -0.5, 0.91}, {0.5, 0.5, 0.95}, "table");
   const std::vector<VoxelIndex> occ_high = high.rasterize(g);
-  const IncrementalInflator high_inflator =
-      inflate_checked(minus(occ_high, support_candidates(occ_high, 17, -1)));
+  const IncrementalInflator high_inflator = inflate_checked(minus(occ_high, support_candidates(occ_high, 17, -1)));
   EXPECT_FALSE(high_inflator.is_inflated(support({0.0, 0.0, 0.0})));
 }
 
@@ -377,8 +374,8 @@ struct RandomCase {
 };
 
 void PrintTo(const RandomCase& c, std::ostream* os) {
-  *os << "r_xy " << c.config.radius_xy_m << " m, heights " << c.config.min_height_m << ".."
-      << c.config.max_height_m << " m, seed " << c.seed;
+  *os << "r_xy " << c.config.radius_xy_m << " m, heights " << c.config.min_height_m << ".." << c.config.max_height_m
+      << " m, seed " << c.seed;
 }
 
 class InflatorRandom : public ::testing::TestWithParam<RandomCase> {};
@@ -396,9 +393,7 @@ TEST_P(InflatorRandom, IncrementalEqualsFullAfterEveryStep) {
   IncrementalInflator reference(rc.config, g);
   std::mt19937 rng(rc.seed);
   const IndexBox universe{{0, 0, 0}, {13, 13, 35}};
-  auto random_voxel = [&] {
-    return VoxelIndex{int(rng() % 14), int(rng() % 14), int(rng() % 36)};
-  };
+  auto random_voxel = [&] { return VoxelIndex{int(rng() % 14), int(rng() % 14), int(rng() % 36)}; };
   auto is_source = [&](const VoxelIndex& v) { return map.is_occupied(v) && !cand.get(v); };
   const IndexBox check = universe.expanded(8, 8, 0).expanded(0, 0, 20);
   DenseOracle oracle(check, rc.config);
@@ -442,8 +437,7 @@ TEST_P(InflatorRandom, IncrementalEqualsFullAfterEveryStep) {
         became_cand.push_back(v);
       }
     }
-    const InflationUpdate& up =
-        inflator.update({occupied_list, unoccupied_list, became_cand, lost_cand}, is_source);
+    const InflationUpdate& up = inflator.update({occupied_list, unoccupied_list, became_cand, lost_cand}, is_source);
 
     sources.clear();
     universe.for_each([&](const VoxelIndex& v) {
@@ -471,7 +465,8 @@ TEST_P(InflatorRandom, IncrementalEqualsFullAfterEveryStep) {
     if (step % 100 == 99) {
       reference.inflate_full(sources);
       size_t ref_mismatches = 0;
-      check.for_each([&](const VoxelIndex& v) { ref_mismatches += reference.is_inflated(v) != inflator.is_inflated(v); });
+      check.for_each(
+          [&](const VoxelIndex& v) { ref_mismatches += reference.is_inflated(v) != inflator.is_inflated(v); });
       ASSERT_EQ(ref_mismatches, 0u) << "inflate_full differs at step " << step;
     }
     if (step == 600) {  // continue incrementally from a full state; nothing changes
@@ -497,8 +492,7 @@ std::string case_name(const ::testing::TestParamInfo<RandomCase>& info) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Kernels, InflatorRandom,
-                         ::testing::Values(RandomCase{InflatorConfig{}, 1u},
-                                           RandomCase{config_of(0.12, 0.0, 0.3), 2u},
+                         ::testing::Values(RandomCase{InflatorConfig{}, 1u}, RandomCase{config_of(0.12, 0.0, 0.3), 2u},
                                            RandomCase{config_of(0.05, 0.05, 0.1), 3u}),
                          case_name);
 

@@ -111,8 +111,8 @@ TEST(OctomapIo, OctomapKeysAreOurVoxelIndicesAndCentresCoincide) {
     std::uniform_int_distribution<int> cell(-600, 600);
     for (int i = 0; i < 20000; ++i) {
       // Random points, and points exactly on voxel boundaries.
-      const Vec3 p = i % 2 ? Vec3(coord(rng), coord(rng), coord(rng))
-                           : Vec3(cell(rng) * res, cell(rng) * res, cell(rng) * res);
+      const Vec3 p =
+          i % 2 ? Vec3(coord(rng), coord(rng), coord(rng)) : Vec3(cell(rng) * res, cell(rng) * res, cell(rng) * res);
       const VoxelIndex v = grid.index_of(p);
       const octomap::OcTreeKey k = tree.coordToKey(p.x(), p.y(), p.z());
       ASSERT_EQ(int(k[0]) - 32768, v.x);

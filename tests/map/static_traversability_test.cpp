@@ -6,9 +6,9 @@
 #include <string>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -21,8 +21,7 @@ struct Labelled {
 };
 
 /// Rasterises the world into a VoxelMap (all boxes occupied) and labels it.
-Labelled label(const BoxWorld& w, const std::vector<Vec3>& seeds,
-               const TraversabilityConfig& config = {}) {
+Labelled label(const BoxWorld& w, const std::vector<Vec3>& seeds, const TraversabilityConfig& config = {}) {
   VoxelMap map;
   map.mark_occupied(w.rasterize(map.geometry()));
   TraversabilityLayer layer(config, map.geometry());

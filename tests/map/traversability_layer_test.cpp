@@ -11,13 +11,13 @@
 #include <functional>
 #include <random>
 #include <set>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -27,14 +27,12 @@ using testing::BoxWorld;
 constexpr double kCameraHeight = 0.88;  // m above the support surface
 constexpr double kPitchDown = 0.35;     // rad
 
-CameraIntrinsics camera(int width = 320, int height = 240) {
-  return CameraIntrinsics::from_hfov(width, height, 87.0);
-}
+CameraIntrinsics camera(int width = 320, int height = 240) { return CameraIntrinsics::from_hfov(width, height, 87.0); }
 
 /// Renders a view of `w`, integrates it into `map` and feeds the hit points to
 /// the geometric source, robot standing at `robot`.
-void observe_geometric(const BoxWorld& w, VoxelMap& map, TraversabilityLayer& layer,
-                       const Vec3& robot, double yaw, const CameraIntrinsics& K = camera()) {
+void observe_geometric(const BoxWorld& w, VoxelMap& map, TraversabilityLayer& layer, const Vec3& robot, double yaw,
+                       const CameraIntrinsics& K = camera()) {
   const Pose T = camera_pose(robot + Vec3(0, 0, kCameraHeight), yaw, kPitchDown);
   const std::vector<float> depth = w.render_depth(K, T, map.config().max_range_m);
   map.integrate_depth({depth.data(), K.width, K.height}, K, T);
@@ -145,8 +143,7 @@ TEST(GeometricTraversability, RoomWithTable) {
   const BoxWorld w = testing::room_with_table();
   VoxelMap map;
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
-  for (double yaw : {0.0, M_PI / 2, M_PI, -M_PI / 2})
-    observe_geometric(w, map, layer, w.start, yaw, camera(640, 480));
+  for (double yaw : {0.0, M_PI / 2, M_PI, -M_PI / 2}) observe_geometric(w, map, layer, w.start, yaw, camera(640, 480));
 
   const VoxelIndex robot = map.geometry().index_of(Vec3(w.start - Vec3(0, 0, 1e-3)));
   EXPECT_EQ(robot.z, -1);
@@ -243,7 +240,7 @@ TEST(GeometricTraversability, PenetratingPassesALowObstacleNonPenetratingStops) 
   // robot may reach around the box); non-penetrating rays end at the box.
   BoxWorld w = without(testing::room_with_table(), "table");
   w.add({0.5, -0.25, 0.0}, {1.0, 0.25, 0.5}, "ottoman");
-  auto behind = [](int i, int j) { return i >= 22 && i <= 47 && j >= -2 && j <= 1; };  // x 1.1..2.4 m
+  auto behind = [](int i, int j) { return i >= 22 && i <= 47 && j >= -2 && j <= 1; };    // x 1.1..2.4 m
   auto in_front = [](int i, int j) { return i >= -18 && i <= 8 && j >= -2 && j <= 1; };  // x -0.9..0.45 m
   auto on_box = [](int i, int j) { return i >= 10 && i <= 19 && j >= -5 && j <= 4; };
   for (const bool penetrating : {true, false}) {
@@ -293,7 +290,8 @@ TEST(GeometricTraversability, FramesAreDeduplicatedAndSteadyStateAllocatesNothin
   for (int rep = 0; rep < 5; ++rep) {
     const auto t0 = std::chrono::steady_clock::now();
     const TraversabilityUpdate& up = layer.update_geometric(map, points, w.start);
-    best_ms = std::min(best_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    best_ms =
+        std::min(best_ms, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     EXPECT_EQ(up.became_candidate.size(), first) << "a repeated frame adds nothing";
     EXPECT_EQ(layer.memory_bytes(), bytes) << "steady state allocates nothing";
   }
@@ -339,8 +337,7 @@ std::set<std::pair<int, int>> reference_geometric(const VoxelMap& map, const std
           t0 = std::max(t0, ta);
           t1 = std::min(t1, tb);
         }
-        if (t1 > t0 && t0 <= t_end && !(i == ex && j == ey) && !(i == rx && j == ry))
-          crossed.push_back({t0, {i, j}});
+        if (t1 > t0 && t0 <= t_end && !(i == ex && j == ey) && !(i == rx && j == ry)) crossed.push_back({t0, {i, j}});
       }
     std::sort(crossed.begin(), crossed.end());
     for (const auto& [t, cell] : crossed) {
@@ -400,16 +397,15 @@ struct SemanticView {
 };
 
 /// A view of `w` with the mask of pixels whose box is floor or stairs.
-SemanticView semantic_view(const BoxWorld& w, const Vec3& camera_position, double yaw,
-                           double pitch_down, double max_range_m) {
+SemanticView semantic_view(const BoxWorld& w, const Vec3& camera_position, double yaw, double pitch_down,
+                           double max_range_m) {
   SemanticView s;
   s.T = camera_pose(camera_position, yaw, pitch_down);
   s.depth = w.render_depth(s.K, s.T, max_range_m);
   const std::vector<int> ids = w.render_box_ids(s.K, s.T, max_range_m);
   s.mask.resize(ids.size());
   for (size_t i = 0; i < ids.size(); ++i)
-    s.mask[i] = ids[i] >= 0 && (w.boxes[size_t(ids[i])].label == "floor" ||
-                                w.boxes[size_t(ids[i])].label == "stairs");
+    s.mask[i] = ids[i] >= 0 && (w.boxes[size_t(ids[i])].label == "floor" || w.boxes[size_t(ids[i])].label == "stairs");
   return s;
 }
 
@@ -420,8 +416,7 @@ TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
   const SemanticView s = semantic_view(w, {-1.0, 0.0, kCameraHeight}, 0.0, kPitchDown, map.config().max_range_m);
   const DepthImageView depth{s.depth.data(), s.K.width, s.K.height};
   map.integrate_depth(depth, s.K, s.T);
-  const TraversabilityUpdate& up =
-      layer.update_semantic(map, depth, {s.mask.data(), s.K.width, s.K.height}, s.K, s.T);
+  const TraversabilityUpdate& up = layer.update_semantic(map, depth, {s.mask.data(), s.K.width, s.K.height}, s.K, s.T);
   // Treads 1-4 (tops 0.17..0.68 m) are seen from the bottom (tread 5 at
   // 0.85 m is level with the camera). Every observed top-surface voxel of a
   // tread is in M_s; the centre probes of treads 1-3 are (tread 4 is seen at
@@ -497,7 +492,7 @@ struct TwoSourceLayer {
   VoxelIndex g{70, 60, -1};
   VoxelIndex s{0, 0, -1};
   TwoSourceLayer() {
-    const BoxWorld w = testing::cliff(0.0);  // flat floor at z = 0
+    const BoxWorld w = testing::cliff(0.0);                                           // flat floor at z = 0
     const SemanticView view = semantic_view(w, {0.0, 0.0, 1.0}, 0.0, M_PI / 2, 5.0);  // looking down
     const DepthImageView depth{view.depth.data(), view.K.width, view.K.height};
     map.integrate_depth(depth, view.K, view.T);
@@ -596,7 +591,7 @@ TEST(TraversabilityMode, CandidateChangesAccumulateUntilApplyInflation) {
   TwoSourceLayer t;
   TraversabilityLayer& l = t.layer;
   const size_t after_setup = l.pending_candidates().became_candidate.size();
-  ASSERT_GT(after_setup, 0u);  // the M_g ray cells
+  ASSERT_GT(after_setup, 0u);       // the M_g ray cells
   l.update_mode(false, 0.0, true);  // g -> s
   l.update_mode(false, 10.0, false);
   EXPECT_GE(l.pending_candidates().became_candidate.size(), after_setup + 1);

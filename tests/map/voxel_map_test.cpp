@@ -92,9 +92,8 @@ std::vector<Vec3f> back_project(const Frame& f, const std::vector<float>& depth)
 // 1e-4 m of z-depth; integrate_points: 1e-4 m), from exact ray casts against
 // the boxes.
 enum class Push { DepthZ, Euclidean };
-std::set<VoxelIndex> surface_voxels(const testing::BoxWorld& world, const Frame& f,
-                                    const GridGeometry& grid, double max_range_m,
-                                    Push push = Push::DepthZ) {
+std::set<VoxelIndex> surface_voxels(const testing::BoxWorld& world, const Frame& f, const GridGeometry& grid,
+                                    double max_range_m, Push push = Push::DepthZ) {
   std::set<VoxelIndex> out;
   const Vec3 o = f.T.translation();
   for (int v = 0; v < f.K.height; ++v)
@@ -117,8 +116,8 @@ std::set<VoxelIndex> occupied_set(const VoxelMap& map) {
 // True when the voxel's centre and 8 corners are all seen by the camera (2 px
 // inside the image), within max range, and at least `margin_m` in front of the
 // first surface along their own rays: the voxel is certainly observed free.
-bool surely_free(const testing::BoxWorld& world, const Frame& f, const GridGeometry& grid,
-                 const VoxelIndex& vox, double max_range_m, double margin_m) {
+bool surely_free(const testing::BoxWorld& world, const Frame& f, const GridGeometry& grid, const VoxelIndex& vox,
+                 double max_range_m, double margin_m) {
   const Vec3 o = f.T.translation();
   const Pose T_cw = f.T.inverse();
   const double r = grid.resolution_m();
@@ -176,8 +175,7 @@ TEST(VoxelMapConfig, ValidateNamesTheBadField) {
       {[](VoxelMapConfig& c) { c.p_occupied = 0.99; }, "VoxelMap.p_occupied"},
       {[](VoxelMapConfig& c) { c.max_range_m = 0.0; }, "VoxelMap.max_range_m"},
       {[](VoxelMapConfig& c) { c.max_range_m = -1.0; }, "VoxelMap.max_range_m"},
-      {[](VoxelMapConfig& c) { c.max_range_m = std::numeric_limits<double>::infinity(); },
-       "VoxelMap.max_range_m"},
+      {[](VoxelMapConfig& c) { c.max_range_m = std::numeric_limits<double>::infinity(); }, "VoxelMap.max_range_m"},
       {[](VoxelMapConfig& c) { c.max_range_m = 60.0; }, "VoxelMap.max_range_m"},
       {[](VoxelMapConfig& c) { c.min_range_m = -0.1; }, "VoxelMap.min_range_m"},
       {[](VoxelMapConfig& c) { c.min_range_m = 5.0; }, "VoxelMap.min_range_m"},
@@ -220,8 +218,7 @@ TEST(VoxelMap, DepthOfBoxWorldMarksExactlyTheSurfaceVoxelsAndFreeSpaceInFront) {
   const GridGeometry grid(0.05);
   std::vector<VoxelIndex> solid = world.rasterize(grid);
   const std::set<VoxelIndex> solid_set(solid.begin(), solid.end());
-  const Pose poses[] = {camera_pose({-1.5, -1.0, 0.88}, 0.3, 0.3),
-                        camera_pose({-2.0, 1.8, 0.88}, -0.6, 0.5),
+  const Pose poses[] = {camera_pose({-1.5, -1.0, 0.88}, 0.3, 0.3), camera_pose({-2.0, 1.8, 0.88}, -0.6, 0.5),
                         camera_pose({2.2, -2.2, 0.60}, 2.3, 0.2)};
   std::mt19937 rng(11);
   for (const Pose& T : poses) {
@@ -308,8 +305,8 @@ struct ValidPixel {
   int u, v;
   float depth_m;
 };
-Snapshot reference_integrate_depth(const std::vector<ValidPixel>& pixels, const CameraIntrinsics& K,
-                                   const Pose& T, const VoxelMap& like) {
+Snapshot reference_integrate_depth(const std::vector<ValidPixel>& pixels, const CameraIntrinsics& K, const Pose& T,
+                                   const VoxelMap& like) {
   const VoxelMapConfig& cfg = like.config();
   const GridGeometry& grid = like.geometry();
   const Vec3 o = T.translation();
@@ -607,9 +604,7 @@ TEST(VoxelMap, DepthBeyondMaxRangeCarvesFreeSpaceToMaxRangeWithoutAHit) {
       EXPECT_EQ(m.num_occupied(), 0u);
       EXPECT_GT(m.num_known(), 1000u);
       EXPECT_EQ(m.last_stats().clipped_points, size_t(40 * 30));
-      m.for_each_known([&](const VoxelIndex& v, float) {
-        EXPECT_LE((m.geometry().center_of(v)).norm(), 5.0 + 0.05);
-      });
+      m.for_each_known([&](const VoxelIndex& v, float) { EXPECT_LE((m.geometry().center_of(v)).norm(), 5.0 + 0.05); });
     } else {
       EXPECT_EQ(occupied_set(m), surface_voxels(world, f, m.geometry(), 5.0));
       m.for_each_occupied([](const VoxelIndex& v) { EXPECT_EQ(v.x, 80); });  // solid behind x = 4

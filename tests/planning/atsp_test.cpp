@@ -208,7 +208,7 @@ TEST(AtspOpenTour, MatrixLayoutAndVisitingOrder) {
   ASSERT_EQ(m.size(), 4);
   for (int k = 0; k < 3; ++k) {
     EXPECT_EQ(m(0, k + 1), robot_row[size_t(k)]);  // c_{r,A}
-    EXPECT_EQ(m(k + 1, 0), 0);                      // c_{A,r} = 0
+    EXPECT_EQ(m(k + 1, 0), 0);                     // c_{A,r} = 0
     for (int j = 0; j < 3; ++j)
       if (j != k) {
         EXPECT_EQ(m(k + 1, j + 1), cand(k, j));
@@ -237,8 +237,7 @@ TEST(AtspOpenTour, ClosedLengthEqualsOpenPathFromTheRobot) {
   const std::vector<int> order = rotate_to_start(r.tour, 0);
   EXPECT_EQ(r.length, path_length(m, order));
   EXPECT_EQ(r.length, 10 * m_count);  // straight sweep to the far end
-  for (size_t k = 2; k < order.size(); ++k)
-    EXPECT_LT(xs[size_t(order[k - 1] - 1)], xs[size_t(order[k] - 1)]);
+  for (size_t k = 2; k < order.size(); ++k) EXPECT_LT(xs[size_t(order[k - 1] - 1)], xs[size_t(order[k] - 1)]);
 }
 
 TEST(CostMatrix, FromRealRoundsAndSaturates) {
@@ -365,12 +364,12 @@ struct TsplibCase {
 TEST(AtspSolver, ReachesTsplibOptimaWithinOneSecond) {
   const std::filesystem::path dir = std::filesystem::path(TRAVEXPLORER_SHARED_DIR) / "data/tsplib";
   if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no TSPLIB data at " << dir;
-  for (const TsplibCase& c : {TsplibCase{"br17", 39}, TsplibCase{"ftv33", 1286},
-                              TsplibCase{"ftv70", 1950}, TsplibCase{"kro124p", 36230}}) {
+  for (const TsplibCase& c :
+       {TsplibCase{"br17", 39}, TsplibCase{"ftv33", 1286}, TsplibCase{"ftv70", 1950}, TsplibCase{"kro124p", 36230}}) {
     const TsplibProblem p = read_tsplib((dir / (std::string(c.name) + ".atsp")).string());
     AtspConfig config;
     config.time_limit_s = 1.0;
-    config.max_trials = 1000000;   // the time limit binds
+    config.max_trials = 1000000;       // the time limit binds
     config.target_length = c.optimum;  // stop once reached, like LKH's OPTIMUM
     AtspSolver solver(config);
     const AtspResult r = solver.solve(p.costs);

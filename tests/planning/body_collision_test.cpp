@@ -9,8 +9,8 @@
 #include <cmath>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {

@@ -333,8 +333,10 @@ TEST(BSplineOptimizer, NeverReturnsNonFiniteControlPoints) {
     for (int i = 0; i < n; ++i) {
       path.push_back(p);
       if (trial % 7 == 0 && i % 3 == 0) continue;  // duplicate points
-      if (trial % 11 == 0) p.z() += 0.05;           // vertical stacks
-      else p += Vec3(0.2 * u(rng), 0.2 * u(rng), 0.02 * u(rng));
+      if (trial % 11 == 0)
+        p.z() += 0.05;  // vertical stacks
+      else
+        p += Vec3(0.2 * u(rng), 0.2 * u(rng), 0.02 * u(rng));
     }
     MotionState s;
     s.position = path[0] + Vec3(0.1 * u(rng), 0.1 * u(rng), 0);

@@ -8,11 +8,11 @@
 #include <cmath>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/planning/path_search.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {

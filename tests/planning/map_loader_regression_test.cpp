@@ -45,8 +45,9 @@ TEST(MapLoaderRegression, HugeVertexCountIsATruncatedFileNotAnAllocationFailure)
   const std::string msg = input_error([&] { (void)load_point_cloud(ply); });
   EXPECT_NE(msg.find("huge.ply"), std::string::npos) << msg;
   EXPECT_NE(msg.find("rows"), std::string::npos) << msg;
-  const fs::path pcd = write("huge.pcd", kPcdHead + "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
-                                                    "POINTS 4611686018427387904\nDATA ascii\n0 0 0\n");
+  const fs::path pcd = write("huge.pcd", kPcdHead +
+                                             "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                                             "POINTS 4611686018427387904\nDATA ascii\n0 0 0\n");
   const std::string msg2 = input_error([&] { (void)load_point_cloud(pcd); });
   EXPECT_NE(msg2.find("huge.pcd"), std::string::npos) << msg2;
 }
@@ -57,26 +58,30 @@ TEST(MapLoaderRegression, CoordinatesBeyondFloatAreDroppedLikeNonFinitePoints) {
   ASSERT_EQ(points.size(), 1u);
   EXPECT_FLOAT_EQ(points[0].x(), 0.5f);
   EXPECT_FLOAT_EQ(points[0].z(), 1.0f);
-  const fs::path pcd = write("big.pcd", kPcdHead + "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 2\n"
-                                                   "DATA ascii\n1e300 0 0\n1 2 3\n");
+  const fs::path pcd = write("big.pcd", kPcdHead +
+                                            "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nPOINTS 2\n"
+                                            "DATA ascii\n1e300 0 0\n1 2 3\n");
   const auto p2 = load_point_cloud(pcd);
   ASSERT_EQ(p2.size(), 1u);
   EXPECT_FLOAT_EQ(p2[0].y(), 2.0f);
 }
 
 TEST(MapLoaderRegression, NegativeOrHugeFieldSizesAndCountsAreRejectedNamingTheField) {
-  const fs::path neg = write("neg.pcd", kPcdHead + "FIELDS x y z rgb\nSIZE 4 4 4 -4\nTYPE F F F U\nCOUNT 1 1 1 1\n"
-                                                   "POINTS 1\nDATA binary\n0123456789abcdef");
+  const fs::path neg = write("neg.pcd", kPcdHead +
+                                            "FIELDS x y z rgb\nSIZE 4 4 4 -4\nTYPE F F F U\nCOUNT 1 1 1 1\n"
+                                            "POINTS 1\nDATA binary\n0123456789abcdef");
   std::string msg = input_error([&] { (void)load_point_cloud(neg); });
   EXPECT_NE(msg.find("neg.pcd"), std::string::npos) << msg;
   EXPECT_NE(msg.find("SIZE"), std::string::npos) << msg;
   EXPECT_NE(msg.find("rgb"), std::string::npos) << msg;
-  const fs::path zero = write("zero.pcd", kPcdHead + "FIELDS x y z n\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 0\n"
-                                                     "POINTS 1\nDATA ascii\n0 0 0\n");
+  const fs::path zero = write("zero.pcd", kPcdHead +
+                                              "FIELDS x y z n\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 0\n"
+                                              "POINTS 1\nDATA ascii\n0 0 0\n");
   msg = input_error([&] { (void)load_point_cloud(zero); });
   EXPECT_NE(msg.find("COUNT"), std::string::npos) << msg;
-  const fs::path big = write("bigcount.pcd", kPcdHead + "FIELDS x y z h\nSIZE 4 4 4 4\nTYPE F F F F\n"
-                                                        "COUNT 1 1 1 2000000000\nPOINTS 1\nDATA binary\n0123");
+  const fs::path big = write("bigcount.pcd", kPcdHead +
+                                                 "FIELDS x y z h\nSIZE 4 4 4 4\nTYPE F F F F\n"
+                                                 "COUNT 1 1 1 2000000000\nPOINTS 1\nDATA binary\n0123");
   msg = input_error([&] { (void)load_point_cloud(big); });
   EXPECT_NE(msg.find("COUNT"), std::string::npos) << msg;
 }

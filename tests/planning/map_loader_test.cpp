@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/octomap_io.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -66,8 +66,10 @@ void write_pcd(const fs::path& p, const std::vector<Vec3>& pts, bool binary) {
       << (binary ? "binary" : "ascii") << "\n";
   for (const Vec3& q : pts) {
     const float f[4] = {float(q.x()), float(q.y()), float(q.z()), 1.0f};
-    if (binary) out.write(reinterpret_cast<const char*>(f), 16);
-    else out << f[0] << ' ' << f[1] << ' ' << f[2] << " 1\n";
+    if (binary)
+      out.write(reinterpret_cast<const char*>(f), 16);
+    else
+      out << f[0] << ' ' << f[1] << ' ' << f[2] << " 1\n";
   }
 }
 
@@ -90,11 +92,14 @@ TEST(MapLoader, PlyAndPcdInEveryEncodingGiveTheRasterisedWorld) {
     std::string name;
     bool binary, as_double, ply;
   };
-  for (const Case& c : {Case{"a.ply", false, false, true}, Case{"b.ply", true, false, true}, Case{"c.ply", true, true, true},
-                        Case{"d.pcd", false, false, false}, Case{"e.pcd", true, false, false}}) {
+  for (const Case& c :
+       {Case{"a.ply", false, false, true}, Case{"b.ply", true, false, true}, Case{"c.ply", true, true, true},
+        Case{"d.pcd", false, false, false}, Case{"e.pcd", true, false, false}}) {
     SCOPED_TRACE(c.name);
-    if (c.ply) write_ply(d / c.name, pts, c.binary, c.as_double);
-    else write_pcd(d / c.name, pts, c.binary);
+    if (c.ply)
+      write_ply(d / c.name, pts, c.binary, c.as_double);
+    else
+      write_pcd(d / c.name, pts, c.binary);
     EXPECT_EQ(load_point_cloud(d / c.name).size(), pts.size());
     EXPECT_EQ(occupied(load_map(d / c.name)), expected);
   }
@@ -117,13 +122,20 @@ TEST(MapLoader, BadFilesNameTheFileAndWhatWasExpected) {
   expect_error(d / "x.txt", "expected a map file");
   write_text(d / "bad_magic.ply", "plx\n");
   expect_error(d / "bad_magic.ply", "ply");
-  write_text(d / "big_endian.ply", "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
+  write_text(d / "big_endian.ply",
+             "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float "
+             "z\nend_header\n");
   expect_error(d / "big_endian.ply", "binary_little_endian");
-  write_text(d / "no_z.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
+  write_text(d / "no_z.ply",
+             "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n");
   expect_error(d / "no_z.ply", "x, y and z");
-  write_text(d / "short.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n");
+  write_text(d / "short.ply",
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float "
+             "z\nend_header\n1 2 3\n");
   expect_error(d / "short.ply", "expected 3 rows");
-  write_text(d / "trunc.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n12345678");
+  write_text(d / "trunc.ply",
+             "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty "
+             "float z\nend_header\n12345678");
   expect_error(d / "trunc.ply", "truncated");
   write_text(d / "nodata.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 1\n");
   expect_error(d / "nodata.pcd", "DATA");
@@ -152,7 +164,8 @@ TEST(MapLoader, OctomapFilesLoadThroughLoadMap) {
 int run(const std::string& args, std::string* err = nullptr) {
   const char* exe = std::getenv("TRAVEXPLORER_PLAN_EXE");
   const fs::path log = work_dir() / "stderr.txt";
-  const int status = std::system((std::string("'") + exe + "' " + args + " > /dev/null 2> '" + log.string() + "'").c_str());
+  const int status =
+      std::system((std::string("'") + exe + "' " + args + " > /dev/null 2> '" + log.string() + "'").c_str());
   if (err) {
     std::ifstream in(log);
     std::stringstream ss;
@@ -179,7 +192,9 @@ TEST(PlanCli, ExitCodesOnPlyPcdAndBtMaps) {
     const fs::path out = d / (std::string("out_") + name);
     fs::remove_all(out);
     std::string err;
-    ASSERT_EQ(run((d / name).string() + " " + s.str() + " " + g.str() + " --out " + out.string() + " --format both", &err), 0) << err;
+    ASSERT_EQ(
+        run((d / name).string() + " " + s.str() + " " + g.str() + " --out " + out.string() + " --format both", &err), 0)
+        << err;
     ASSERT_TRUE(fs::exists(out / "path.csv"));
     ASSERT_TRUE(fs::exists(out / "path.json"));
     ASSERT_GT(fs::file_size(out / "path.png"), 1000u);
@@ -210,7 +225,8 @@ TEST(PlanCli, ExitCodesOnPlyPcdAndBtMaps) {
   // use a second, unconnected platform 0.4 m up (a cliff).
   const testing::BoxWorld c = testing::cliff(0.4);
   write_ply(d / "cliff.ply", world_points(c), false, false);
-  EXPECT_EQ(run((d / "cliff.ply").string() + " -1.5,0,0 1.5,0,0.4 --out " + (d / "out_cliff").string(), &err), 1) << err;
+  EXPECT_EQ(run((d / "cliff.ply").string() + " -1.5,0,0 1.5,0,0.4 --out " + (d / "out_cliff").string(), &err), 1)
+      << err;
   EXPECT_NE(err.find("no path"), std::string::npos) << err;
   // Bad input: exit 2 with the file named.
   EXPECT_EQ(run((d / "missing.ply").string() + " " + s.str() + " " + g.str(), &err), 2);

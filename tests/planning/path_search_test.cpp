@@ -12,11 +12,11 @@
 #include <string>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -116,8 +116,7 @@ void check_stair_world(const BoxWorld& w) {
     for (const VoxelIndex& v : path->voxels) {
       const Vec3 c = g.center_of(v);
       on |= c.x() >= box->min.x() - kTol && c.x() <= box->max.x() + kTol && c.y() >= box->min.y() - kTol &&
-            c.y() <= box->max.y() + kTol &&
-            std::abs(top_z(g, v) - box->max.z()) <= 0.101;
+            c.y() <= box->max.y() + kTol && std::abs(top_z(g, v) - box->max.z()) <= 0.101;
     }
     std::string near;
     for (const VoxelIndex& v : path->voxels) {

@@ -8,9 +8,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstdlib>
 #include <iterator>
 #include <memory>
-#include <cstdlib>
 #include <new>
 #include <random>
 #include <vector>
@@ -86,8 +86,9 @@ TEST(TourPlanner, PlanVisitsOnlyTheActiveSetAndReturnsThePath) {
   TourPlanner planner;
   using K = CandidateKind;
   // A far target object beats a near frontier; stairs are ignored.
-  const std::vector<Candidate> pool = {cand(10, K::GeometricFrontier, {5, 0, 0}), cand(11, K::TargetObject, {50, 50, 0}),
-                                       cand(12, K::StairLandmark, {2, 2, 0}), cand(13, K::TargetObject, {30, 30, 0})};
+  const std::vector<Candidate> pool = {cand(10, K::GeometricFrontier, {5, 0, 0}),
+                                       cand(11, K::TargetObject, {50, 50, 0}), cand(12, K::StairLandmark, {2, 2, 0}),
+                                       cand(13, K::TargetObject, {30, 30, 0})};
   const TourPlan& p = planner.plan(search, {0, 0, 0}, pool);
   EXPECT_EQ(p.active, ActiveSet::TargetObjects);
   ASSERT_EQ(p.order.size(), 2u);
@@ -165,7 +166,8 @@ TEST(TourPlanner, UnreachableCandidatesGetMInfAndAreNotTheNextGoal) {
   search.rebuild(floor_patch(40, 10, {IndexBox{{20, 0, 0}, {24, 9, 0}}}));  // a wall of holes
   TourPlanner planner;
   using K = CandidateKind;
-  const std::vector<Candidate> pool = {cand(1, K::GeometricFrontier, {30, 5, 0}), cand(2, K::GeometricFrontier, {15, 5, 0})};
+  const std::vector<Candidate> pool = {cand(1, K::GeometricFrontier, {30, 5, 0}),
+                                       cand(2, K::GeometricFrontier, {15, 5, 0})};
   const TourPlan& p = planner.plan(search, {0, 5, 0}, pool);
   EXPECT_EQ(p.next, std::optional<size_t>(1));
   EXPECT_EQ(planner.cached_cost(2, 1), std::optional<uint32_t>(kInfiniteCostMm));
@@ -181,7 +183,9 @@ TEST(TourPlanner, CachedRowsEqualFreshSearchesAfterRandomChanges) {
   std::vector<IndexBox> holes;
   // Safety penalties by a fixed rule of the voxel, so J_geo is asymmetric
   // (the column-by-symmetry fill must add pen(j) - pen(i)).
-  auto phi = [](const VoxelIndex& v) { return (v.x * 7 + v.y * 3) % 5 == 0 ? 0.6 : ((v.x + v.y) % 7 == 0 ? 1.0 : 0.0); };
+  auto phi = [](const VoxelIndex& v) {
+    return (v.x * 7 + v.y * 3) % 5 == 0 ? 0.6 : ((v.x + v.y) % 7 == 0 ? 1.0 : 0.0);
+  };
   std::vector<VoxelIndex> current;
   // `search` is patched incrementally (as in the explorer), `fresh` rebuilt.
   auto rebuild = [&] {
@@ -206,13 +210,15 @@ TEST(TourPlanner, CachedRowsEqualFreshSearchesAfterRandomChanges) {
   std::uniform_int_distribution<int> coord(0, 79), coin(0, 9), kind(0, 3);
   std::vector<Candidate> pool;
   uint64_t next_id = 1;
-  for (int i = 0; i < 8; ++i) pool.push_back(cand(next_id++, CandidateKind::GeometricFrontier, {coord(rng), coord(rng), 0}));
+  for (int i = 0; i < 8; ++i)
+    pool.push_back(cand(next_id++, CandidateKind::GeometricFrontier, {coord(rng), coord(rng), 0}));
   size_t reused = 0;
   for (int step = 0; step < 60; ++step) {
     // Random candidate changes: move, replace, add, remove.
     for (Candidate& c : pool)
       if (coin(rng) == 0) c.goal = {coord(rng), coord(rng), 0};
-    if (coin(rng) < 2 && pool.size() < 11) pool.push_back(cand(next_id++, CandidateKind(2 + kind(rng) % 2), {coord(rng), coord(rng), 0}));
+    if (coin(rng) < 2 && pool.size() < 11)
+      pool.push_back(cand(next_id++, CandidateKind(2 + kind(rng) % 2), {coord(rng), coord(rng), 0}));
     if (coin(rng) < 2 && pool.size() > 3) pool.erase(pool.begin() + coin(rng) % pool.size());
     // Random map changes: add or remove a hole (walls that cut the floor too).
     if (coin(rng) < 3) {
@@ -252,7 +258,8 @@ TEST(TourPlanner, UnchangedPoolComputesNoRows) {
   TourPlanner planner;
   using K = CandidateKind;
   std::vector<Candidate> pool;
-  for (uint64_t k = 0; k < 7; ++k) pool.push_back(cand(100 + k, K::GeometricFrontier, {int(5 + 7 * k), int(5 + 6 * k), 0}));
+  for (uint64_t k = 0; k < 7; ++k)
+    pool.push_back(cand(100 + k, K::GeometricFrontier, {int(5 + 7 * k), int(5 + 6 * k), 0}));
   pool.push_back(cand(200, K::StairLandmark, {50, 50, 0}));  // inactive: no row
   const TourPlan first = planner.plan(search, {0, 0, 0}, pool);
   // Six searches: the last row is complete from the six columns (symmetry).

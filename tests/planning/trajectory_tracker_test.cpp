@@ -31,16 +31,19 @@ BSplineTrajectory s_curve() {
   BSplineOptimizer opt;
   MotionState s;
   s.position = path[0];
-  BSplineTrajectory t = opt.optimize(path, s, [] {
-    struct Free final : DistanceField {
-      double distance_m(const Vec3&, Vec3* g) const override {
-        if (g) g->setZero();
-        return 10;
-      }
-    };
-    static Free f;
-    return std::cref(f);
-  }().get()).trajectory;
+  BSplineTrajectory t = opt.optimize(path, s,
+                                     [] {
+                                       struct Free final : DistanceField {
+                                         double distance_m(const Vec3&, Vec3* g) const override {
+                                           if (g) g->setZero();
+                                           return 10;
+                                         }
+                                       };
+                                       static Free f;
+                                       return std::cref(f);
+                                     }()
+                                         .get())
+                            .trajectory;
   return t;
 }
 

@@ -5,8 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-#include <unistd.h>
 #include <string>
+#include <unistd.h>
 
 #include "travexplorer/planning/tsplib.hpp"
 
@@ -74,12 +74,10 @@ TEST(Tsplib, ExplicitFormats) {
 
 TEST(Tsplib, CoordinateWeightTypes) {
   const std::string coords = "NODE_COORD_SECTION\n1 0 0\n2 3 4\n3 1.2 0\nEOF\n";
-  const TsplibProblem euc =
-      parse("TYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\n" + coords);
+  const TsplibProblem euc = parse("TYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EUC_2D\n" + coords);
   EXPECT_EQ(euc.costs(0, 1), 5);
   EXPECT_EQ(euc.costs(0, 2), 1);  // nint(1.2)
-  const TsplibProblem ceil2d =
-      parse("TYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: CEIL_2D\n" + coords);
+  const TsplibProblem ceil2d = parse("TYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: CEIL_2D\n" + coords);
   EXPECT_EQ(ceil2d.costs(0, 2), 2);
   // ATT: r = sqrt(25/10) = 1.58 -> nint 2 (>= r, so 2).
   const TsplibProblem att = parse("TYPE: TSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: ATT\n" + coords);
@@ -127,8 +125,9 @@ TEST(TsplibErrors, UnknownEdgeWeightTypeAndOtherHeaderErrors) {
   EXPECT_NE(msg.find("test.atsp:2: DIMENSION"), std::string::npos) << msg;
   msg = error_of("TYPE: CVRP\n");
   EXPECT_NE(msg.find("test.atsp:1: TYPE"), std::string::npos) << msg;
-  msg = error_of("TYPE: ATSP\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n"
-                 "EDGE_WEIGHT_SECTION\n0 1\n1 0\n");
+  msg = error_of(
+      "TYPE: ATSP\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\n"
+      "EDGE_WEIGHT_SECTION\n0 1\n1 0\n");
   EXPECT_NE(msg.find("DIMENSION must be given"), std::string::npos) << msg;
   msg = error_of("TYPE: TSP\nDIMENSION: 2\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n1 0 0\n5 1 1\n");
   EXPECT_NE(msg.find("test.atsp:6"), std::string::npos) << msg;
@@ -165,9 +164,7 @@ TEST(TsplibTour, WritesAtomicallyAndLeavesNothingOnFailure) {
   int files = 0;
   for ([[maybe_unused]] const auto& entry : std::filesystem::directory_iterator(dir)) ++files;
   EXPECT_EQ(files, 1);
-  EXPECT_THROW(write_tsplib_tour((dir / "missing_dir" / "x.tour").string(), "t",
-                                 std::vector<int>{0}, 0),
-               InputError);
+  EXPECT_THROW(write_tsplib_tour((dir / "missing_dir" / "x.tour").string(), "t", std::vector<int>{0}, 0), InputError);
   EXPECT_FALSE(std::filesystem::exists(dir / "missing_dir"));
   std::filesystem::remove_all(dir);
 }

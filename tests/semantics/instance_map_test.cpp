@@ -7,10 +7,10 @@
 #include <cmath>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -102,7 +102,7 @@ TEST(InstanceMap, AssociationGateSameLabelOnly) {
   VoxelMap map;
   const Pose T = camera_pose({0, 0, 1.0}, 0.0, 0.0);
   const auto a = cube_points({3.0, -1.5, 0.5});
-  const auto b = cube_points({3.0, 1.5, 0.5});  // 3 m apart
+  const auto b = cube_points({3.0, 1.5, 0.5});    // 3 m apart
   const auto c = cube_points({3.05, -1.5, 0.5});  // overlaps a, other label
   std::vector<Detection3D> d{{0, 0.7, a}, {0, 0.7, b}, {1, 0.7, c}};
   im.integrate_detections(d, {}, kK, T, map);

@@ -119,7 +119,8 @@ struct StubServer {
     svr.Post("/yolov7", [this, detections](const httplib::Request& req, httplib::Response& res) {
       ++yolo_calls;
       const json j = json::parse(req.body, nullptr, false);
-      if (j.is_discarded() || !image_ok(j) || !j.contains("conf_thres") || !j.contains("iou_thres") || !j.contains("agnostic_nms")) {
+      if (j.is_discarded() || !image_ok(j) || !j.contains("conf_thres") || !j.contains("iou_thres") ||
+          !j.contains("agnostic_nms")) {
         ++bad_requests;
         res.status = 400;
         return;

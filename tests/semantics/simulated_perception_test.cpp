@@ -36,8 +36,8 @@ int hits(const QueryMasks& qm, const Scene& s, int32_t id) {
   return n;
 }
 
-const std::vector<SimInstance> kInstances{{1, "bed", "bedroom"},  {2, "sofa", "living_room"},
-                                          {3, "sofa", "living_room"}, {4, "sofa", "living_room"},
+const std::vector<SimInstance> kInstances{{1, "bed", "bedroom"},       {2, "sofa", "living_room"},
+                                          {3, "sofa", "living_room"},  {4, "sofa", "living_room"},
                                           {5, "chair", "dining_room"}, {6, "bed", "bedroom"}};
 
 TEST(SimulatedSegmenter, PresetsValid) {
@@ -123,7 +123,8 @@ TEST(SimulatedSegmenter, ConcurrentCallsMatchSerialOnes) {
   std::vector<size_t> serial, par(100, 0);
   for (uint64_t f = 0; f < 100; ++f) {
     const auto r = seg.segment(s.frame(f), q);
-    serial.push_back(r.per_query[0].masks.size() * 100 + r.per_query[1].masks.size() * 10 + r.per_query[2].masks.size());
+    serial.push_back(r.per_query[0].masks.size() * 100 + r.per_query[1].masks.size() * 10 +
+                     r.per_query[2].masks.size());
   }
   auto worker = [&](uint64_t first) {
     for (uint64_t f = first; f < 100; f += 2) {
@@ -139,9 +140,9 @@ TEST(SimulatedSegmenter, ConcurrentCallsMatchSerialOnes) {
 
 TEST(SimulatedSegmenter, EmpiricalRatesMatchModel) {
   Scene s;
-  s.rect(1, 5, 5, 30, 30);    // bed, 900 px at 2.5 m: miss 0.175
-  s.rect(6, 50, 5, 15, 20);   // bed, 300 px: miss 0.9 + (0.175 - 0.9) * 0.5 = 0.5375
-  s.rect(2, 80, 5, 25, 25);   // sofas: look-alikes of bed
+  s.rect(1, 5, 5, 30, 30);   // bed, 900 px at 2.5 m: miss 0.175
+  s.rect(6, 50, 5, 15, 20);  // bed, 300 px: miss 0.9 + (0.175 - 0.9) * 0.5 = 0.5375
+  s.rect(2, 80, 5, 25, 25);  // sofas: look-alikes of bed
   s.rect(3, 110, 5, 25, 25);
   s.rect(4, 80, 60, 25, 25);
   s.rect(5, 10, 60, 25, 25);  // chair: not confusable with bed
@@ -203,8 +204,8 @@ TEST(SimulatedSegmenter, EmpiricalRatesMatchModel) {
 }
 
 TEST(SimulatedImageTextScorer, EvidenceRaisesScore) {
-  const std::vector<SimInstance> inst{{1, "toilet", "bathroom"}, {2, "sink", "bathroom"}, {3, "bed", "bedroom"},
-                                      {4, "wall", "bathroom"}};
+  const std::vector<SimInstance> inst{
+      {1, "toilet", "bathroom"}, {2, "sink", "bathroom"}, {3, "bed", "bedroom"}, {4, "wall", "bathroom"}};
   SimulatedImageTextScorer sc(SimulatedScorerConfig{}, inst);
   const std::string text = "Seems like there is a toilet ahead.";
   Scene empty, room, sink, toilet;

@@ -10,10 +10,10 @@
 #include <new>
 #include <numbers>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
+#include "support/box_world.hpp"
 
 // Counts heap allocations so the steady-state test can assert none happen.
 // (GCC 12 falsely flags malloc/free inside replaced operators.)

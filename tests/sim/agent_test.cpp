@@ -45,8 +45,8 @@ void drive(Agent& agent, const std::vector<Vec3>& path, const std::string& what)
     for (int k = 0; k < steps; ++k) {
       const double z_before = agent.state().position.z();
       const StepOutcome out = agent.step(Action::kMoveForward);
-      ASSERT_TRUE(out.moved && !out.blocked) << what << ": blocked at segment " << i << " step " << k
-                                             << " at (" << agent.state().position.transpose() << ")";
+      ASSERT_TRUE(out.moved && !out.blocked) << what << ": blocked at segment " << i << " step " << k << " at ("
+                                             << agent.state().position.transpose() << ")";
       ASSERT_LE(std::abs(agent.state().position.z() - z_before), 0.2 + 1e-6);
     }
   }
@@ -171,7 +171,7 @@ TEST(Agent, TurnsAndLooksInThirtyDegreeStepsWithClampedPitch) {
 TEST(Agent, OdometryIsExactWithoutNoiseAndDriftsDeterministicallyWithIt) {
   const Scene s = flat_world({});
   const RayTracer tracer(s);
-  const Action actions[] = {Action::kMoveForward, Action::kTurnLeft, Action::kMoveForward,
+  const Action actions[] = {Action::kMoveForward, Action::kTurnLeft,  Action::kMoveForward,
                             Action::kMoveForward, Action::kTurnRight, Action::kMoveForward};
   Agent exact(tracer);
   exact.reset(Vec3(1, 2, 0), 0.3);
@@ -229,8 +229,8 @@ TEST_P(AgentOnStairs, ClimbsAndDescendsEveryGeneratedStair) {
     const RayTracer tracer(b.scene);
     for (const StairInfo& st : b.stairs) {
       if (st.open != GetParam().open) continue;
-      const std::string what = std::string(to_string(st.kind)) + (st.open ? " open" : " closed") +
-                               " seed " + std::to_string(seed) + " from floor " + std::to_string(st.lower_floor);
+      const std::string what = std::string(to_string(st.kind)) + (st.open ? " open" : " closed") + " seed " +
+                               std::to_string(seed) + " from floor " + std::to_string(st.lower_floor);
       Agent agent(tracer);
       drive(agent, st.path, what + " up");
       EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor + 1), 1e-4) << what;
@@ -247,9 +247,10 @@ TEST_P(AgentOnStairs, ClimbsAndDescendsEveryGeneratedStair) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, AgentOnStairs,
-                         ::testing::Values(StairCase{StairKind::kStraight, false}, StairCase{StairKind::kStraight, true},
-                                           StairCase{StairKind::kLShaped, false}, StairCase{StairKind::kLShaped, true},
-                                           StairCase{StairKind::kUShaped, false}, StairCase{StairKind::kUShaped, true}),
+                         ::testing::Values(StairCase{StairKind::kStraight, false},
+                                           StairCase{StairKind::kStraight, true}, StairCase{StairKind::kLShaped, false},
+                                           StairCase{StairKind::kLShaped, true}, StairCase{StairKind::kUShaped, false},
+                                           StairCase{StairKind::kUShaped, true}),
                          [](const auto& info) {
                            return std::string(to_string(info.param.kind)) + (info.param.open ? "_open" : "_closed");
                          });

@@ -10,10 +10,10 @@
 #include <fstream>
 #include <functional>
 #include <iterator>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <thread>
+#include <nlohmann/json.hpp>
 
 namespace travexplorer::sim {
 namespace {
@@ -24,7 +24,8 @@ const std::string kDefaultSet = std::string(TRAVEXPLORER_SOURCE_DIR) + "/data/be
 const std::string kSet100 = std::string(TRAVEXPLORER_SOURCE_DIR) + "/data/benchmark/objectnav-100";
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("travexplorer_benchmark_set_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("travexplorer_benchmark_set_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -51,9 +52,12 @@ struct Counts {
 Counts count_classes(const ObjectNavDataset& ds) {
   Counts c;
   for (const ObjectNavEpisode& e : ds.episodes) {
-    if (e.goal_floor > e.start_floor) ++c.up;
-    else if (e.goal_floor < e.start_floor) ++c.down;
-    else ++c.single;
+    if (e.goal_floor > e.start_floor)
+      ++c.up;
+    else if (e.goal_floor < e.start_floor)
+      ++c.down;
+    else
+      ++c.single;
   }
   return c;
 }

@@ -61,12 +61,9 @@ TEST(BuildingGenerator, FloorsAreThreeMetresApartAndFloorsAreLabelled) {
 
 TEST(BuildingGenerator, FurnitureStandsInTheRoomsItBelongsTo) {
   const std::map<std::string, std::set<std::string>> allowed = {
-      {"toilet", {"bathroom"}},
-      {"bed", {"bedroom"}},
-      {"sofa", {"living_room"}},
-      {"tv_monitor", {"living_room", "bedroom", "office"}},
-      {"sink", {"bathroom", "kitchen"}},
-      {"towel", {"bathroom"}},
+      {"toilet", {"bathroom"}},          {"bed", {"bedroom"}},
+      {"sofa", {"living_room"}},         {"tv_monitor", {"living_room", "bedroom", "office"}},
+      {"sink", {"bathroom", "kitchen"}}, {"towel", {"bathroom"}},
       {"counter", {"kitchen"}},
   };
   std::map<std::string, int> count;
@@ -107,8 +104,8 @@ TEST(BuildingGenerator, FurnitureStandsInTheRoomsItBelongsTo) {
       EXPECT_TRUE(near_table) << "chair " << c << " seed " << seed;
     }
   }
-  for (const char* cat : {"chair", "bed", "plant", "toilet", "tv_monitor", "sofa", "table", "cabinet",
-                          "rug", "picture", "stool", "sink", "towel", "stairs"})
+  for (const char* cat : {"chair", "bed", "plant", "toilet", "tv_monitor", "sofa", "table", "cabinet", "rug", "picture",
+                          "stool", "sink", "towel", "stairs"})
     EXPECT_GT(count[cat], 0) << cat << " never generated";
 }
 

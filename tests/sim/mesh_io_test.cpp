@@ -113,7 +113,8 @@ TEST(MeshIoErrors, NameTheFileAndTheProblem) {
     }
     return std::string("no error");
   };
-  EXPECT_NE(message([] { (void)import_scene(temp_dir() + "/missing.obj"); }).find("missing.obj: file not found"), std::string::npos);
+  EXPECT_NE(message([] { (void)import_scene(temp_dir() + "/missing.obj"); }).find("missing.obj: file not found"),
+            std::string::npos);
   const std::string garbage = temp_dir() + "/garbage.glb";
   std::ofstream(garbage) << "not a glb";
   EXPECT_NE(message([&] { (void)import_scene(garbage); }).find("garbage.glb"), std::string::npos);

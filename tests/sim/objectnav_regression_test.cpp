@@ -59,8 +59,9 @@ TEST(ObjectNavRegression, FloatsAndOutOfRangeIntegersAreRejectedNamingTheField) 
   // parse_error): found by tests/fuzz/fuzz_episodes, it escaped as an uncaught
   // exception. It is a malformed file naming the token.
   for (const std::string& where : {std::string("pos"), std::string("info")}) {
-    const std::string msg = where == "pos" ? input_error(episode_file("pos.json", "", "[1e999, 0, 2]"))
-                                           : input_error(episode_file("info.json", "\"geodesic_distance\": 0.8E571428"));
+    const std::string msg = where == "pos"
+                                ? input_error(episode_file("pos.json", "", "[1e999, 0, 2]"))
+                                : input_error(episode_file("info.json", "\"geodesic_distance\": 0.8E571428"));
     EXPECT_NE(msg.find(where + ".json"), std::string::npos) << msg;
     EXPECT_NE(msg.find("malformed JSON"), std::string::npos) << msg;
     EXPECT_NE(msg.find("number overflow"), std::string::npos) << msg;
@@ -80,11 +81,11 @@ TEST(ObjectNavRegression, InRangeValuesStillRead) {
 
 TEST(ObjectNavRegression, GeneratorRecordRejectsNonFiniteAndNonIntegerValuesNamingTheKey) {
   ObjectNavDataset d;
-  for (const auto& [record, key] :
-       std::vector<std::pair<std::string, std::string>>{{R"({"nav_graph": {"max_levels": 1e300}})", "max_levels"},
-                                                        {R"({"nav_graph": {"max_levels": 2.5}})", "max_levels"},
-                                                        {R"({"agent": {"radius_m": "wide"}})", "radius_m"},
-                                                        {R"({"building": {"floor_to_floor_m": null}})", "floor_to_floor_m"}}) {
+  for (const auto& [record, key] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"nav_graph": {"max_levels": 1e300}})", "max_levels"},
+           {R"({"nav_graph": {"max_levels": 2.5}})", "max_levels"},
+           {R"({"agent": {"radius_m": "wide"}})", "radius_m"},
+           {R"({"building": {"floor_to_floor_m": null}})", "floor_to_floor_m"}}) {
     SCOPED_TRACE(record);
     d.generator_json = record;
     try {

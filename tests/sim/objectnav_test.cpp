@@ -168,7 +168,8 @@ TEST_F(GeneratedEpisodes, AreReachableValidAndHalfCrossFloor) {
     // A geodesic is never shorter than the straight line to the nearest view point.
     double nearest_vp = 1e9;
     for (const ObjectGoal& g : goals)
-      for (const ViewPoint& vp : g.view_points) nearest_vp = std::min(nearest_vp, (vp.position - e.start_position).norm());
+      for (const ViewPoint& vp : g.view_points)
+        nearest_vp = std::min(nearest_vp, (vp.position - e.start_position).norm());
     EXPECT_GE(e.geodesic_distance_m + 1e-6, nearest_vp);
   }
   EXPECT_EQ(cross, 15);
@@ -180,7 +181,8 @@ TEST_F(GeneratedEpisodes, AreReachableValidAndHalfCrossFloor) {
   ec.num_episodes = 30;
   const ObjectNavDataset again = generate_episodes(*building_, "generated/seed_77.glb", *graph_, *agent_, ec, 5);
   ASSERT_EQ(again.episodes.size(), ds.episodes.size());
-  for (size_t i = 0; i < ds.episodes.size(); ++i) EXPECT_EQ(again.episodes[i].start_position, ds.episodes[i].start_position);
+  for (size_t i = 0; i < ds.episodes.size(); ++i)
+    EXPECT_EQ(again.episodes[i].start_position, ds.episodes[i].start_position);
 }
 
 TEST_F(GeneratedEpisodes, AnOracleSolvesThemWithHabitatMetrics) {
@@ -205,7 +207,8 @@ TEST_F(GeneratedEpisodes, AnOracleSolvesThemWithHabitatMetrics) {
     if (m.success) {
       ++successes;
       cross_successes += e.cross_floor();
-      EXPECT_EQ(building_->floor_of(agent.state().position.z()), building_->scene.instance(field.closest_goal(agent.state().position)).floor);
+      EXPECT_EQ(building_->floor_of(agent.state().position.z()),
+                building_->scene.instance(field.closest_goal(agent.state().position)).floor);
       EXPECT_GT(m.spl, 0.8) << "oracle path far longer than the geodesic";
       EXPECT_GT(m.path_length_m, 0.9 * m.geodesic_distance_m) << "geodesic longer than a real path";
       EXPECT_LE(m.spl, 1.0);
@@ -271,13 +274,20 @@ TEST(ObjectNavIo, BadFilesGiveErrorsNamingFileAndField) {
   write(bad, "{\"episodes\": [");
   EXPECT_NE(message_of(bad).find("malformed JSON"), std::string::npos);
   const std::string no_scene = temp_path("no_scene.json");
-  write(no_scene, R"({"episodes": [{"episode_id": "0", "start_position": [0,0,0], "start_rotation": [0,0,0,1], "object_category": "chair"}]})");
-  EXPECT_NE(message_of(no_scene).find("episodes[0].scene_id: missing field"), std::string::npos) << message_of(no_scene);
+  write(
+      no_scene,
+      R"({"episodes": [{"episode_id": "0", "start_position": [0,0,0], "start_rotation": [0,0,0,1], "object_category": "chair"}]})");
+  EXPECT_NE(message_of(no_scene).find("episodes[0].scene_id: missing field"), std::string::npos)
+      << message_of(no_scene);
   const std::string bad_pos = temp_path("bad_pos.json");
-  write(bad_pos, R"({"episodes": [{"episode_id": "0", "scene_id": "a.glb", "start_position": [0,0], "start_rotation": [0,0,0,1], "object_category": "chair"}]})");
+  write(
+      bad_pos,
+      R"({"episodes": [{"episode_id": "0", "scene_id": "a.glb", "start_position": [0,0], "start_rotation": [0,0,0,1], "object_category": "chair"}]})");
   EXPECT_NE(message_of(bad_pos).find("episodes[0].start_position"), std::string::npos);
   const std::string unknown = temp_path("unknown_cat.json");
-  write(unknown, R"({"goals_by_category": {"a.glb_chair": []}, "episodes": [{"episode_id": "0", "scene_id": "a.glb", "start_position": [0,0,0], "start_rotation": [0,0,0,1], "object_category": "unicorn"}]})");
+  write(
+      unknown,
+      R"({"goals_by_category": {"a.glb_chair": []}, "episodes": [{"episode_id": "0", "scene_id": "a.glb", "start_position": [0,0,0], "start_rotation": [0,0,0,1], "object_category": "unicorn"}]})");
   EXPECT_NE(message_of(unknown).find("unknown category 'unicorn'"), std::string::npos);
   // Writing into a missing directory fails cleanly and leaves nothing behind.
   const std::string nowhere = temp_path("no_such_dir/out.json.gz");

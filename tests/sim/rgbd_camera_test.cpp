@@ -90,11 +90,11 @@ TEST(RgbdCamera, InstanceImageLabelsTheRightObject) {
   const int floor = s.add_instance("floor", -1, 0);
   s.add_box(floor, Box3(Vec3(-10, -10, -0.2), Vec3(10, 10, 0.0)));
   const int chair = s.add_instance("chair", -1, 0);
-  s.add_box(chair, Box3(Vec3(2.0, 0.5, 0.0), Vec3(2.5, 1.0, 0.9)));    // left of the optical axis
+  s.add_box(chair, Box3(Vec3(2.0, 0.5, 0.0), Vec3(2.5, 1.0, 0.9)));  // left of the optical axis
   const int toilet = s.add_instance("toilet", -1, 0);
   s.add_box(toilet, Box3(Vec3(2.0, -1.0, 0.0), Vec3(2.5, -0.5, 0.9)));  // right
   const int wall = s.add_instance("wall", -1, 0);
-  s.add_box(wall, Box3(Vec3(7.0, -10, -1), Vec3(7.5, 10, 5)));         // beyond depth range
+  s.add_box(wall, Box3(Vec3(7.0, -10, -1), Vec3(7.5, 10, 5)));  // beyond depth range
   const RayTracer tracer(s);
   RgbdCamera cam(tracer);
   RgbdFrame f;
@@ -103,7 +103,8 @@ TEST(RgbdCamera, InstanceImageLabelsTheRightObject) {
   const CameraIntrinsics& K = cam.intrinsics();
   auto pixel_of = [&](const Vec3& p_world) {
     const Vec3 p = T.inverse() * p_world;
-    return std::pair<int, int>{int(std::floor(K.fx * p.x() / p.z() + K.cx)), int(std::floor(K.fy * p.y() / p.z() + K.cy))};
+    return std::pair<int, int>{int(std::floor(K.fx * p.x() / p.z() + K.cx)),
+                               int(std::floor(K.fy * p.y() / p.z() + K.cy))};
   };
   const auto [uc, vc] = pixel_of(Vec3(2.0, 0.75, 0.6));
   const auto [ut, vt] = pixel_of(Vec3(2.0, -0.75, 0.6));

@@ -6,11 +6,11 @@
 #include <filesystem>
 #include <fstream>
 
+#include "travexplorer/core/error.hpp"
 #include "common.hpp"
 #include "results.hpp"
 #include "runner.hpp"
 #include "summary.hpp"
-#include "travexplorer/core/error.hpp"
 
 namespace fs = std::filesystem;
 using namespace travexplorer;
@@ -76,9 +76,7 @@ TEST(SimRunnerResults, MalformedLinesNameFileLineAndField) {
   std::string good = to_json_line(r);
   std::string bad = good;
   bad.replace(bad.find("\"steps\""), 7, "\"stepz\"");
-  {
-    std::ofstream(dir / "results.jsonl") << good << "\n" << bad << "\n";
-  }
+  { std::ofstream(dir / "results.jsonl") << good << "\n" << bad << "\n"; }
   try {
     (void)read_results(dir / "results.jsonl");
     FAIL() << "expected InputError";
@@ -95,9 +93,7 @@ TEST(SimRunnerResults, PartialLastLineIsIgnoredAndCutOff) {
   const fs::path dir = temp_dir("partial");
   const std::string a = to_json_line(record(0, true, 1, 1, 0, 10, "none", 0, 0));
   const std::string b = to_json_line(record(1, false, 0, 0.2, 3, 500, "step_out", 0, 1));
-  {
-    std::ofstream(dir / "results.jsonl", std::ios::binary) << a << "\n" << b.substr(0, b.size() / 2);
-  }
+  { std::ofstream(dir / "results.jsonl", std::ios::binary) << a << "\n" << b.substr(0, b.size() / 2); }
   EXPECT_EQ(read_results(dir / "results.jsonl", false).size(), 1u);
   EXPECT_EQ(fs::file_size(dir / "results.jsonl"), a.size() + 1 + b.size() / 2);  // untouched without truncation
   const auto rs = read_results(dir / "results.jsonl", true);

@@ -15,15 +15,15 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <thread>
 #include <vector>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
+#include "travexplorer/sim/benchmark_set.hpp"
 #include "common.hpp"
 #include "summary.hpp"
-#include "travexplorer/sim/benchmark_set.hpp"
 
 namespace fs = std::filesystem;
 using namespace travexplorer;
@@ -116,10 +116,10 @@ fs::path fresh(const std::string& name) {
 
 /// Arguments of a benchmark run on the tiny set.
 std::vector<std::string> run_args(const fs::path& out, const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> a{"run",         "--episodes",   (dataset_dir() / "episodes.json.gz").string(),
-                             "--perception", "perfect",     "--max-steps",
-                             kMaxSteps,     "--seed",       "7",
-                             "--out",       out.string(),   "--quiet"};
+  std::vector<std::string> a{"run",          "--episodes", (dataset_dir() / "episodes.json.gz").string(),
+                             "--perception", "perfect",    "--max-steps",
+                             kMaxSteps,      "--seed",     "7",
+                             "--out",        out.string(), "--quiet"};
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
 }
@@ -148,12 +148,13 @@ void write_text(const fs::path& p, const std::string& text) {
 /// summary.json holds every key issue 7 lists and agrees with results.jsonl.
 void check_summary(const fs::path& out) {
   const auto s = summary_of(out);
-  const std::vector<std::string> metric_keys{"episodes", "success_rate", "spl", "soft_spl", "distance_to_goal",
-                                             "mean_steps"};
+  const std::vector<std::string> metric_keys{"episodes", "success_rate",     "spl",
+                                             "soft_spl", "distance_to_goal", "mean_steps"};
   for (const std::string& k : metric_keys) EXPECT_TRUE(s.contains(k)) << k;
   for (const char* split : {"single", "cross", "cross_up", "cross_down"})
     for (const std::string& k : metric_keys) EXPECT_TRUE(s["by_floor"][split].contains(k)) << split << "." << k;
-  for (const char* k : {"false_positive", "step_out", "no_frontier", "stuck"}) EXPECT_TRUE(s["failures"].contains(k)) << k;
+  for (const char* k : {"false_positive", "step_out", "no_frontier", "stuck"})
+    EXPECT_TRUE(s["failures"].contains(k)) << k;
   EXPECT_TRUE(s["step_ms"]["p50"].is_number());
   EXPECT_TRUE(s["step_ms"]["p95"].is_number());
   EXPECT_LE(s["step_ms"]["p50"].get<double>(), s["step_ms"]["p95"].get<double>());
@@ -166,8 +167,8 @@ void check_summary(const fs::path& out) {
   EXPECT_EQ(s["episodes"].get<size_t>(), lines.size());
   size_t cross = 0, success = 0, steps = 0;
   for (const auto& j : lines) {
-    for (const char* k : {"episode_id", "scene_id", "object_category", "method", "perception", "seed", "success",
-                          "spl", "soft_spl", "distance_to_goal", "geodesic_distance", "path_length", "steps", "failure",
+    for (const char* k : {"episode_id", "scene_id", "object_category", "method", "perception", "seed", "success", "spl",
+                          "soft_spl", "distance_to_goal", "geodesic_distance", "path_length", "steps", "failure",
                           "cross_floor", "direction", "start_floor", "end_floor"})
       EXPECT_TRUE(j.contains(k)) << k;
     cross += j["cross_floor"].get<bool>();
@@ -248,7 +249,8 @@ TEST(SimRunnerCli, BadInputExitsTwoNamingTheFileOrField) {
   write_text(dir / "plainfile", "x");
   expect_bad_input({"run", "--episodes", episodes.string(), "--out", (dir / "plainfile" / "out").string()}, "--out");
   // Nothing was written for any of them.
-  for (int i = 1; i <= 11; ++i) EXPECT_FALSE(fs::exists(work_dir() / "out" / ("bad" + std::to_string(i)) / "results.jsonl"));
+  for (int i = 1; i <= 11; ++i)
+    EXPECT_FALSE(fs::exists(work_dir() / "out" / ("bad" + std::to_string(i)) / "results.jsonl"));
 }
 
 TEST(SimRunnerCli, ExistingResultsAreKeptWithoutResumeAndResumeChecksTheParameters) {
@@ -462,11 +464,11 @@ TEST(SimRunnerCli, ContinuousControlReportsTimeAverageTimeAndSpt) {
 
   // An explicit --max-steps still caps the periods.
   const fs::path capped = fresh("continuous_capped");
-  ASSERT_EQ(run_sim({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception", "perfect",
-                     "--control", "continuous", "--max-steps", "15", "--limit", "1", "--out", capped.string(),
-                     "--quiet"})
-                .code,
-            0);
+  ASSERT_EQ(
+      run_sim({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--perception", "perfect",
+               "--control", "continuous", "--max-steps", "15", "--limit", "1", "--out", capped.string(), "--quiet"})
+          .code,
+      0);
   std::ifstream in(capped / "results.jsonl");
   std::string line;
   ASSERT_TRUE(std::getline(in, line));

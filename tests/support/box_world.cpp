@@ -35,8 +35,7 @@ bool BoxWorld::inside(const Vec3& p) const {
   return false;
 }
 
-double BoxWorld::raycast(const Vec3& origin, const Vec3& dir_unit, double max_range_m,
-                         int* box_id) const {
+double BoxWorld::raycast(const Vec3& origin, const Vec3& dir_unit, double max_range_m, int* box_id) const {
   const Vec3 inv_d = dir_unit.cwiseInverse();
   double best = kInf;
   int best_id = -1;
@@ -64,8 +63,7 @@ std::vector<VoxelIndex> BoxWorld::rasterize(const GridGeometry& grid) const {
       for (int y = lo.y; y <= hi.y; ++y)
         for (int x = lo.x; x <= hi.x; ++x) {
           const Vec3 c((x + 0.5) * r, (y + 0.5) * r, (z + 0.5) * r);
-          if ((c.array() >= b.min.array()).all() && (c.array() <= b.max.array()).all())
-            out.push_back({x, y, z});
+          if ((c.array() >= b.min.array()).all() && (c.array() <= b.max.array()).all()) out.push_back({x, y, z});
         }
   }
   std::sort(out.begin(), out.end());
@@ -109,14 +107,13 @@ std::vector<int> BoxWorld::render_box_ids(const CameraIntrinsics& K, const Pose&
 namespace {
 // Solid steps along +x starting at x0 from base height z0 (each step a block
 // from the slab bottom up to its tread), centred at y_mid.
-void solid_flight(BoxWorld& w, double x0, double z0, int steps, double y_min, double y_max,
-                  int dir, int tread_offset) {
+void solid_flight(BoxWorld& w, double x0, double z0, int steps, double y_min, double y_max, int dir, int tread_offset) {
   for (int i = 1; i <= steps; ++i) {
     const double xa = x0 + dir * (i - 1) * kTread, xb = x0 + dir * i * kTread;
     const double top = z0 + i * kRiser;
     w.add({std::min(xa, xb), y_min, z0 - kSlab}, {std::max(xa, xb), y_max, top}, "stairs");
-    w.tread_tops.push_back({{0.5 * (xa + xb), 0.5 * (y_min + y_max), top},
-                            "tread " + std::to_string(tread_offset + i)});
+    w.tread_tops.push_back(
+        {{0.5 * (xa + xb), 0.5 * (y_min + y_max), top}, "tread " + std::to_string(tread_offset + i)});
   }
 }
 }  // namespace
@@ -177,8 +174,8 @@ BoxWorld u_stair(int n) {
     const double xa = L - (i - 1) * kTread, xb = L - i * kTread, top = H1 + i * kRiser;
     w.add({xb, yB0, top - 0.05}, {xa, yB1, top}, "stairs");
     w.tread_tops.push_back({{0.5 * (xa + xb), 0.5 * (yB0 + yB1), top}, "tread " + std::to_string(n + i)});
-    w.not_traversable.push_back({{0.5 * (xa + xb), 0.5 * (yB0 + yB1), top - 0.05 - 0.03},
-                                 "below tread " + std::to_string(n + i)});
+    w.not_traversable.push_back(
+        {{0.5 * (xa + xb), 0.5 * (yB0 + yB1), top - 0.05 - 0.03}, "below tread " + std::to_string(n + i)});
   }
   // Upper floor from the top of flight B back over the ground floor.
   w.add({-4, yB0, H - kSlab}, {0.0, 3, H}, "floor");

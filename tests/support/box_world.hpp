@@ -34,9 +34,7 @@ struct BoxWorld {
   Vec3 start{0, 0, 0};                 ///< a standing point on the ground floor
   Vec3 upper{0, 0, 0};                 ///< a standing point on the highest level
 
-  void add(const Vec3& min, const Vec3& max, const std::string& label) {
-    boxes.push_back({min, max, label});
-  }
+  void add(const Vec3& min, const Vec3& max, const std::string& label) { boxes.push_back({min, max, label}); }
   /// True when p is inside some box (closed boxes).
   [[nodiscard]] bool inside(const Vec3& p) const;
   /// Distance along the unit ray to the first box surface, or +inf beyond max_range_m.

@@ -31,14 +31,11 @@ struct CameraIntrinsics {
     if (width <= 0 || height <= 0) return ConfigIssue{"CameraIntrinsics.width/height", "must be > 0"};
     if (!(fx > 0) || !(fy > 0) || !std::isfinite(fx) || !std::isfinite(fy))
       return ConfigIssue{"CameraIntrinsics.fx/fy", "must be finite and > 0"};
-    if (!std::isfinite(cx) || !std::isfinite(cy))
-      return ConfigIssue{"CameraIntrinsics.cx/cy", "must be finite"};
+    if (!std::isfinite(cx) || !std::isfinite(cy)) return ConfigIssue{"CameraIntrinsics.cx/cy", "must be finite"};
     return std::nullopt;
   }
   /// Unit-depth ray (z = 1) through the centre of pixel (u, v).
-  [[nodiscard]] Vec3 ray(double u, double v) const {
-    return {(u + 0.5 - cx) / fx, (v + 0.5 - cy) / fy, 1.0};
-  }
+  [[nodiscard]] Vec3 ray(double u, double v) const { return {(u + 0.5 - cx) / fx, (v + 0.5 - cy) / fy, 1.0}; }
   /// Horizontal field of view in radians.
   [[nodiscard]] double hfov_rad() const { return 2.0 * std::atan(0.5 * width / fx); }
 };
@@ -68,7 +65,8 @@ using DepthImageView = ImageView<float>;
 /// Throws InputError when the pose is not a finite rigid transform.
 inline void ensure_valid_pose(const Pose& T, const char* what) {
   if (!is_valid_pose(T))
-    throw InputError(std::string(what) + ": pose must be a finite rigid transform (got NaN/inf or non-orthonormal rotation)");
+    throw InputError(std::string(what) +
+                     ": pose must be a finite rigid transform (got NaN/inf or non-orthonormal rotation)");
 }
 
 }  // namespace travexplorer
@@ -88,12 +86,10 @@ namespace travexplorer {
 /// T_world_camera of an optical-frame camera at `position_world`, heading
 /// `yaw_rad` about +z (0 looks along +x) and pitched down by `pitch_down_rad`
 /// (positive looks down, as Habitat's look_down).
-[[nodiscard]] inline Pose camera_pose(const Vec3& position_world, double yaw_rad,
-                                      double pitch_down_rad) {
+[[nodiscard]] inline Pose camera_pose(const Vec3& position_world, double yaw_rad, double pitch_down_rad) {
   Pose T = Pose::Identity();
   T.translation() = position_world;
-  T.linear() = (Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()) *
-                Eigen::AngleAxisd(pitch_down_rad, Vec3::UnitY()))
+  T.linear() = (Eigen::AngleAxisd(yaw_rad, Vec3::UnitZ()) * Eigen::AngleAxisd(pitch_down_rad, Vec3::UnitY()))
                    .toRotationMatrix() *
                R_body_optical();
   return T;

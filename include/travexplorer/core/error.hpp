@@ -25,8 +25,7 @@ using Validation = std::optional<ConfigIssue>;
 /// Thrown by constructors given an invalid Config.
 class ConfigError : public std::invalid_argument {
  public:
-  explicit ConfigError(const ConfigIssue& issue)
-      : std::invalid_argument(issue.what()), field_(issue.field) {}
+  explicit ConfigError(const ConfigIssue& issue) : std::invalid_argument(issue.what()), field_(issue.field) {}
   [[nodiscard]] const std::string& field() const { return field_; }
 
  private:
@@ -38,13 +37,11 @@ class InputError : public std::runtime_error {
  public:
   explicit InputError(const std::string& message) : std::runtime_error(message) {}
   /// "file:line: field: message" with the parts that are known.
-  InputError(const std::string& file, int line, const std::string& field,
-             const std::string& message)
+  InputError(const std::string& file, int line, const std::string& field, const std::string& message)
       : std::runtime_error(compose(file, line, field, message)) {}
 
  private:
-  static std::string compose(const std::string& file, int line, const std::string& field,
-                             const std::string& message) {
+  static std::string compose(const std::string& file, int line, const std::string& field, const std::string& message) {
     std::string out;
     out.reserve(file.size() + field.size() + message.size() + 16);
     out.append(file);
@@ -66,10 +63,8 @@ void ensure_valid(const Config& config) {
 }
 
 namespace internal {
-[[noreturn]] inline void assert_fail(const char* cond, const char* file, int line,
-                                     const char* msg) {
-  std::fprintf(stderr, "travexplorer: assertion `%s` failed at %s:%d: %s\n", cond, file,
-               line, msg);
+[[noreturn]] inline void assert_fail(const char* cond, const char* file, int line, const char* msg) {
+  std::fprintf(stderr, "travexplorer: assertion `%s` failed at %s:%d: %s\n", cond, file, line, msg);
   std::abort();
 }
 }  // namespace internal
@@ -77,7 +72,7 @@ namespace internal {
 }  // namespace travexplorer
 
 /// Precondition check that stays on in release builds; names the condition.
-#define TRAVEXPLORER_ASSERT(cond, msg)                                              \
-  do {                                                                            \
+#define TRAVEXPLORER_ASSERT(cond, msg)                                                  \
+  do {                                                                                  \
     if (!(cond)) ::travexplorer::internal::assert_fail(#cond, __FILE__, __LINE__, msg); \
   } while (0)

@@ -2,18 +2,18 @@
 /// Basic geometric types: world points (Eigen, metres, z up) and integer voxel
 /// indices with an axis-aligned box of indices.
 
-#include <Eigen/Core>
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace travexplorer {
 
-using Vec3 = Eigen::Vector3d;   ///< world point or vector, metres, z up
-using Vec3f = Eigen::Vector3f;  ///< compact world point, metres
-using Pose = Eigen::Isometry3d; ///< rigid transform, e.g. T_world_camera
+using Vec3 = Eigen::Vector3d;    ///< world point or vector, metres, z up
+using Vec3f = Eigen::Vector3f;   ///< compact world point, metres
+using Pose = Eigen::Isometry3d;  ///< rigid transform, e.g. T_world_camera
 
 /// Integer voxel index (i, j, k) along (x, y, z). Voxel (i,j,k) spans
 /// [i*r, (i+1)*r) x [j*r, (j+1)*r) x [k*r, (k+1)*r) for resolution r.
@@ -29,9 +29,7 @@ struct VoxelIndex {
     if (y != o.y) return y < o.y;
     return x < o.x;
   }
-  [[nodiscard]] int64_t squared_norm() const {
-    return int64_t(x) * x + int64_t(y) * y + int64_t(z) * z;
-  }
+  [[nodiscard]] int64_t squared_norm() const { return int64_t(x) * x + int64_t(y) * y + int64_t(z) * z; }
 };
 
 /// 64-bit key of an index; unique for |coordinates| < 2^20.
@@ -71,12 +69,11 @@ struct IndexBox {
     extend(b.max);
   }
   [[nodiscard]] bool contains(const VoxelIndex& v) const {
-    return v.x >= min.x && v.x <= max.x && v.y >= min.y && v.y <= max.y && v.z >= min.z &&
-           v.z <= max.z;
+    return v.x >= min.x && v.x <= max.x && v.y >= min.y && v.y <= max.y && v.z >= min.z && v.z <= max.z;
   }
   [[nodiscard]] bool intersects(const IndexBox& b) const {
-    return !empty() && !b.empty() && min.x <= b.max.x && b.min.x <= max.x &&
-           min.y <= b.max.y && b.min.y <= max.y && min.z <= b.max.z && b.min.z <= max.z;
+    return !empty() && !b.empty() && min.x <= b.max.x && b.min.x <= max.x && min.y <= b.max.y && b.min.y <= max.y &&
+           min.z <= b.max.z && b.min.z <= max.z;
   }
   /// The box grown by (dx, dy, dz) voxels on every side.
   [[nodiscard]] IndexBox expanded(int32_t dx, int32_t dy, int32_t dz) const {
@@ -87,8 +84,7 @@ struct IndexBox {
     return b;
   }
   [[nodiscard]] int64_t volume() const {
-    return empty() ? 0
-                   : int64_t(max.x - min.x + 1) * (max.y - min.y + 1) * (max.z - min.z + 1);
+    return empty() ? 0 : int64_t(max.x - min.x + 1) * (max.y - min.y + 1) * (max.z - min.z + 1);
   }
   /// Calls f(VoxelIndex) for every index in the box, x fastest.
   template <typename F>
@@ -104,7 +100,5 @@ struct IndexBox {
 
 template <>
 struct std::hash<travexplorer::VoxelIndex> {
-  size_t operator()(const travexplorer::VoxelIndex& v) const {
-    return size_t(travexplorer::hash_index(v));
-  }
+  size_t operator()(const travexplorer::VoxelIndex& v) const { return size_t(travexplorer::hash_index(v)); }
 };

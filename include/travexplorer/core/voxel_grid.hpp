@@ -19,24 +19,19 @@ class GridGeometry {
  public:
   GridGeometry() = default;
   explicit GridGeometry(double resolution_m) : resolution_m_(resolution_m), inv_(1.0 / resolution_m) {
-    TRAVEXPLORER_ASSERT(resolution_m > 0.0 && std::isfinite(resolution_m),
-                        "resolution must be positive and finite");
+    TRAVEXPLORER_ASSERT(resolution_m > 0.0 && std::isfinite(resolution_m), "resolution must be positive and finite");
   }
   [[nodiscard]] double resolution_m() const { return resolution_m_; }
   [[nodiscard]] VoxelIndex index_of(const Vec3& p_world) const {
     return {int32_t(std::floor(p_world.x() * inv_)), int32_t(std::floor(p_world.y() * inv_)),
             int32_t(std::floor(p_world.z() * inv_))};
   }
-  [[nodiscard]] VoxelIndex index_of(const Vec3f& p_world) const {
-    return index_of(Vec3(p_world.cast<double>()));
-  }
+  [[nodiscard]] VoxelIndex index_of(const Vec3f& p_world) const { return index_of(Vec3(p_world.cast<double>())); }
   [[nodiscard]] Vec3 center_of(const VoxelIndex& v) const {
     return {(v.x + 0.5) * resolution_m_, (v.y + 0.5) * resolution_m_, (v.z + 0.5) * resolution_m_};
   }
   /// Voxels needed to cover `length_m` (ceil), e.g. an inflation radius.
-  [[nodiscard]] int32_t voxels_for(double length_m) const {
-    return int32_t(std::ceil(length_m * inv_ - 1e-9));
-  }
+  [[nodiscard]] int32_t voxels_for(double length_m) const { return int32_t(std::ceil(length_m * inv_ - 1e-9)); }
 
  private:
   double resolution_m_ = 0.05;
@@ -82,8 +77,7 @@ class BlockGrid {
     return (v.x & kMask) | ((v.y & kMask) << kBlockBits) | ((v.z & kMask) << (2 * kBlockBits));
   }
   [[nodiscard]] static VoxelIndex voxel_of(const VoxelIndex& block, int offset) {
-    return {(block.x << kBlockBits) | (offset & kMask),
-            (block.y << kBlockBits) | ((offset >> kBlockBits) & kMask),
+    return {(block.x << kBlockBits) | (offset & kMask), (block.y << kBlockBits) | ((offset >> kBlockBits) & kMask),
             (block.z << kBlockBits) | (offset >> (2 * kBlockBits))};
   }
 
@@ -142,8 +136,7 @@ class BlockGrid {
   [[nodiscard]] T empty_value() const { return empty_value_; }
   /// Bytes held: block payloads plus the table (excludes allocator overhead).
   [[nodiscard]] size_t memory_bytes() const {
-    return blocks_.size() * sizeof(Block) + blocks_.capacity() * sizeof(void*) +
-           table_.memory_bytes();
+    return blocks_.size() * sizeof(Block) + blocks_.capacity() * sizeof(void*) + table_.memory_bytes();
   }
   void clear() {
     blocks_.clear();

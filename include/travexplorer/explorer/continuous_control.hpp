@@ -42,7 +42,7 @@ struct ContinuousControlConfig {
   double tilt_step_deg = 30.0;        ///< camera pitch change per look-up / look-down intent
   double min_pitch_down_deg = -30.0;  ///< camera limits (the pan-tilt head)
   double max_pitch_down_deg = 60.0;
-  bool check_body = true;             ///< reject trajectories whose body box hits an occupied voxel
+  bool check_body = true;  ///< reject trajectories whose body box hits an occupied voxel
   /// true: track the time-parametrised trajectory (TrajectoryTracker::track).
   /// false (default): pursue the optimised curve geometrically at the
   /// tracker's cruise speed (track_path on the dense curve). Uniform time
@@ -79,11 +79,11 @@ struct ContinuousControlOutput {
 
 /// Counters since reset().
 struct ContinuousControlStats {
-  int optimisations = 0;       ///< BSplineOptimizer calls
-  int accepted = 0;            ///< optimised, feasible and collision-free
-  int rejected_infeasible = 0; ///< status != Ok
-  int rejected_collision = 0;  ///< the body box hit an occupied voxel
-  int rejected_support = 0;    ///< the curve left the traversable surface
+  int optimisations = 0;        ///< BSplineOptimizer calls
+  int accepted = 0;             ///< optimised, feasible and collision-free
+  int rejected_infeasible = 0;  ///< status != Ok
+  int rejected_collision = 0;   ///< the body box hit an occupied voxel
+  int rejected_support = 0;     ///< the curve left the traversable surface
   double last_optimize_ms = 0;
   double max_optimize_ms = 0;
 };
@@ -141,7 +141,7 @@ class ContinuousController {
   ContinuousControlStats stats_;
   std::optional<double> last_plan_time_s_;
   Vec3 last_path_end_ = Vec3::Zero();
-  std::vector<Vec3> curve_;  ///< the accepted trajectory sampled every ~0.05 m
+  std::vector<Vec3> curve_;             ///< the accepted trajectory sampled every ~0.05 m
   std::vector<Vec3> recent_positions_;  ///< blocked detection: positions of the last forward periods
   bool blocked_ = false;
 };

@@ -105,23 +105,23 @@ struct ExplorerOutput {
   ExplorerAction action = ExplorerAction::Stop;
   ExplorerPhase phase = ExplorerPhase::LookAround;
   ExplorerStopReason stop_reason = ExplorerStopReason::None;  ///< set when phase == Done
-  std::optional<VelocityCommand> velocity;  ///< continuous mode only
-  std::optional<double> pitch_command_rad;  ///< desired camera tilt (pan-tilt head), when it changes
+  std::optional<VelocityCommand> velocity;                    ///< continuous mode only
+  std::optional<double> pitch_command_rad;                    ///< desired camera tilt (pan-tilt head), when it changes
 };
 
 /// Milliseconds spent per module in the last step (wall clock).
 struct ExplorerTimings {
-  double mapping_ms = 0;          ///< VoxelMap::integrate_depth
-  double traversability_ms = 0;   ///< M_g, M_s, mode switching
-  double inflation_ms = 0;        ///< IncrementalInflator + apply_inflation
+  double mapping_ms = 0;         ///< VoxelMap::integrate_depth
+  double traversability_ms = 0;  ///< M_g, M_s, mode switching
+  double inflation_ms = 0;       ///< IncrementalInflator + apply_inflation
   double esdf_ms = 0;
-  double frontier_ms = 0;         ///< FrontierManager update + active perception
-  double perception_ms = 0;       ///< Segmenter / ImageTextScorer calls (0 when given by the caller)
-  double semantics_ms = 0;        ///< InstanceMap + ValueMap
-  double graph_ms = 0;            ///< PathSearch update
-  double planning_ms = 0;         ///< candidate pool, TourPlanner, path
-  double control_ms = 0;          ///< execute-review, camera decision
-  double total_ms = 0;            ///< everything except perception_ms
+  double frontier_ms = 0;    ///< FrontierManager update + active perception
+  double perception_ms = 0;  ///< Segmenter / ImageTextScorer calls (0 when given by the caller)
+  double semantics_ms = 0;   ///< InstanceMap + ValueMap
+  double graph_ms = 0;       ///< PathSearch update
+  double planning_ms = 0;    ///< candidate pool, TourPlanner, path
+  double control_ms = 0;     ///< execute-review, camera decision
+  double total_ms = 0;       ///< everything except perception_ms
 };
 
 /// Method switches: the full system, the baselines built from its parts and
@@ -129,21 +129,21 @@ struct ExplorerTimings {
 struct ExplorerMethodConfig {
   std::string name = "travexplorer";
   FrontierMode frontier_mode = FrontierMode::Traversable;
-  bool single_floor = false;          ///< frontier2d-value: plan only on the start floor's height band
-  bool semantic_traversability = true;///< mode switching to M_s near stairs (false: M_g only)
-  bool semantic_only = false;         ///< ablation: M_s only (no 2-D raycast traversability)
-  bool active_perception = true;      ///< Sec. III-D camera decisions
-  bool value_map = true;              ///< ValueMap utility in J_front
-  bool instance_fusion = true;        ///< false: single-frame detections (no Eqs. 4-6 fusion)
-  bool tour = true;                   ///< ATSP tour; false: nearest candidate (greedy)
-  bool semantics = true;              ///< false: no value guidance at all (nearest-frontier)
+  bool single_floor = false;            ///< frontier2d-value: plan only on the start floor's height band
+  bool semantic_traversability = true;  ///< mode switching to M_s near stairs (false: M_g only)
+  bool semantic_only = false;           ///< ablation: M_s only (no 2-D raycast traversability)
+  bool active_perception = true;        ///< Sec. III-D camera decisions
+  bool value_map = true;                ///< ValueMap utility in J_front
+  bool instance_fusion = true;          ///< false: single-frame detections (no Eqs. 4-6 fusion)
+  bool tour = true;                     ///< ATSP tour; false: nearest candidate (greedy)
+  bool semantics = true;                ///< false: no value guidance at all (nearest-frontier)
 };
 
 /// Explorer settings beyond the components' own configs.
 struct ExplorerBehaviourConfig {
   /// Objects whose masks make M_s (traversable categories).
   std::vector<std::string> traversable_categories{"floor", "stairs", "rug"};
-  std::vector<std::string> landmark_queries{"stairs"};  ///< Q_land
+  std::vector<std::string> landmark_queries{"stairs"};           ///< Q_land
   std::string value_prompt = "Seems like there is a {} ahead.";  ///< {} = target category (VLFM)
   double stop_distance_m = 0.85;      ///< horizontal distance from the target's points to stop at
   double stop_max_rise_m = 0.3;       ///< target bottom may be this far below the feet ...
@@ -172,11 +172,11 @@ struct ExplorerBehaviourConfig {
   /// base + per_m x (length of its first path) steps goes dormant; 0 = off.
   int frontier_pursuit_base_steps = 40;
   double frontier_pursuit_steps_per_m = 8.0;
-  int look_around_turns = 12;         ///< turns of the look-around (12 x 30 deg = 360 deg)
-  bool look_around_down = true;       ///< look down before the turn, up after it
-  int max_renewed_look_arounds = 1;   ///< look-arounds granted when candidates run out
-  int no_candidate_steps = 3;         ///< steps without a reachable candidate before a renewed look-around
-  int max_stuck_steps = 80;           ///< steps without 0.25 m of progress before Stuck
+  int look_around_turns = 12;        ///< turns of the look-around (12 x 30 deg = 360 deg)
+  bool look_around_down = true;      ///< look down before the turn, up after it
+  int max_renewed_look_arounds = 1;  ///< look-arounds granted when candidates run out
+  int no_candidate_steps = 3;        ///< steps without a reachable candidate before a renewed look-around
+  int max_stuck_steps = 80;          ///< steps without 0.25 m of progress before Stuck
   /// Most frontiers handed to the tour (nearest first). 10 frontiers plus the
   /// robot stay within Held-Karp's exact range and bound the J_geo rows per step.
   int frontier_limit = 10;

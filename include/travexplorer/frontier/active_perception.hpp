@@ -31,10 +31,10 @@ enum class PerceptionReason : uint8_t {
 /// What the robot knows at one decision (after the frame was integrated and
 /// the frontiers updated).
 struct PerceptionInput {
-  Vec3 robot_world{0, 0, 0};          ///< x_r: the robot's reference point (its support point works)
-  double robot_support_z_m = 0.0;     ///< height of the surface the robot stands on
-  double yaw_rad = 0.0;               ///< heading (0 looks along +x)
-  double pitch_down_rad = 0.0;        ///< current camera pitch (positive looks down)
+  Vec3 robot_world{0, 0, 0};            ///< x_r: the robot's reference point (its support point works)
+  double robot_support_z_m = 0.0;       ///< height of the surface the robot stands on
+  double yaw_rad = 0.0;                 ///< heading (0 looks along +x)
+  double pitch_down_rad = 0.0;          ///< current camera pitch (positive looks down)
   std::span<const Vec3f> points_world;  ///< P^t: the frame's observed points
 };
 
@@ -42,9 +42,9 @@ struct PerceptionInput {
 struct PerceptionDecision {
   CameraAction action = CameraAction::None;
   PerceptionReason reason = PerceptionReason::None;
-  int points_below = 0;                   ///< points below Pi_vg ahead this frame
-  std::vector<uint32_t> blind_clusters;   ///< ids of the blind-spot clusters looked at
-  std::vector<uint32_t> made_dormant;     ///< ids moved to F_dor by this call
+  int points_below = 0;                  ///< points below Pi_vg ahead this frame
+  std::vector<uint32_t> blind_clusters;  ///< ids of the blind-spot clusters looked at
+  std::vector<uint32_t> made_dormant;    ///< ids moved to F_dor by this call
 };
 
 /// The Sec. III-D state machine. Blind spot: an active cluster with

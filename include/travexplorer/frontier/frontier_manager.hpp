@@ -33,9 +33,9 @@ enum class FrontierSource : uint8_t { Geometric = 0, Semantic = 1 };
 
 /// Settings of FOV-aware active perception (Sec. III-D).
 struct ActivePerceptionConfig {
-  double d_blind_m = 1.0;            ///< blind-spot frontier: ||p_i - x_r|| < d_blind
-  int n_down = 100;                  ///< N_down: points below Pi_vg that trigger a downward look (scale with the image size)
-  double vg_depth_m = 0.3;           ///< Pi_vg lies this far below the robot's support surface
+  double d_blind_m = 1.0;   ///< blind-spot frontier: ||p_i - x_r|| < d_blind
+  int n_down = 100;         ///< N_down: points below Pi_vg that trigger a downward look (scale with the image size)
+  double vg_depth_m = 0.3;  ///< Pi_vg lies this far below the robot's support surface
   /// Only points within this horizontal distance ahead count. A level camera
   /// 0.88 m up sees a descending flight only past the edge's shadow, about
   /// 2.7 m ahead when standing 2 m from the edge.
@@ -56,9 +56,9 @@ struct FrontierConfig {
   /// climb): a 4-neighbour column is traversable when it has a traversable
   /// voxel within +- ceil(column_half_height_m / r) layers of v.
   double column_half_height_m = 0.20;
-  int min_cluster_size = 8;            ///< components with fewer cells are dropped
-  int max_cluster_size = 400;          ///< clusters with more cells are split (principal axis)
-  double max_cluster_extent_m = 1.0;   ///< ... and clusters with a cell farther than this (xy) from the centroid
+  int min_cluster_size = 8;           ///< components with fewer cells are dropped
+  int max_cluster_size = 400;         ///< clusters with more cells are split (principal axis)
+  double max_cluster_extent_m = 1.0;  ///< ... and clusters with a cell farther than this (xy) from the centroid
   /// Incremental removal. false (default): remove only the clusters holding
   /// a voxel whose candidacy changed, plus those region growing reaches.
   /// true: also every cluster whose AABB intersects B_m^t expanded by the
@@ -67,31 +67,31 @@ struct FrontierConfig {
   /// Projected2D: the height band above the robot's floor that forms the 2-D map.
   double band_min_m = 0.10;
   double band_max_m = 0.88;
-  ActivePerceptionConfig perception;   ///< d_blind, N_down, Pi_vg (Sec. III-D)
+  ActivePerceptionConfig perception;  ///< d_blind, N_down, Pi_vg (Sec. III-D)
   /// Names the bad field, e.g. "FrontierManager.headroom_layers: must be >= 1 (got 0)".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
 
 /// F_i = <C_i, p_i, B_i> plus bookkeeping.
 struct FrontierCluster {
-  uint32_t id = 0;                 ///< stable while the cell set is unchanged; fresh ids for new clusters
-  std::vector<VoxelIndex> cells;   ///< C_i, sorted (VoxelIndex::operator<)
-  Vec3 centroid_world{0, 0, 0};    ///< p_i of the paper: mean of the cell centres
-  VoxelIndex representative;       ///< the cell of C_i nearest p_i: a reachable goal on M_trav
+  uint32_t id = 0;                     ///< stable while the cell set is unchanged; fresh ids for new clusters
+  std::vector<VoxelIndex> cells;       ///< C_i, sorted (VoxelIndex::operator<)
+  Vec3 centroid_world{0, 0, 0};        ///< p_i of the paper: mean of the cell centres
+  VoxelIndex representative;           ///< the cell of C_i nearest p_i: a reachable goal on M_trav
   Vec3 representative_world{0, 0, 0};  ///< its voxel centre
-  IndexBox box;                    ///< B_i
+  IndexBox box;                        ///< B_i
   FrontierSource source = FrontierSource::Geometric;
-  bool dormant = false;            ///< in F_dor (else F_act)
-  uint64_t hash = 0;               ///< of the sorted cell set (matching across updates)
+  bool dormant = false;  ///< in F_dor (else F_act)
+  uint64_t hash = 0;     ///< of the sorted cell set (matching across updates)
 };
 
 /// Work counters of the last update/extraction (for tests and benchmarks).
 struct FrontierStats {
-  size_t evaluated = 0;   ///< candidate tests run
-  size_t removed = 0;     ///< clusters removed (AABB hit or absorbed)
-  size_t grown_cells = 0; ///< cells visited by region growing
-  size_t kept_ids = 0;    ///< rebuilt clusters that matched a removed one (id kept)
-  size_t new_ids = 0;     ///< clusters with a fresh id
+  size_t evaluated = 0;    ///< candidate tests run
+  size_t removed = 0;      ///< clusters removed (AABB hit or absorbed)
+  size_t grown_cells = 0;  ///< cells visited by region growing
+  size_t kept_ids = 0;     ///< rebuilt clusters that matched a removed one (id kept)
+  size_t new_ids = 0;      ///< clusters with a fresh id
 };
 
 /// Traversable frontier extraction and incremental update (Sec. III-C).

@@ -153,23 +153,23 @@ class Esdf {
   // Scratch of one dense tile, reused.
   std::vector<uint8_t> row_obstacle_;
   std::vector<int32_t> row_left_;
-  std::vector<uint16_t> pass_x_;  ///< after the x pass: inner x, outer y, outer z
-  std::vector<uint16_t> pass_y_;  ///< after the y pass: inner x, inner y, outer z
-  std::vector<int32_t> env_v_;    ///< lower envelope: parabola apexes
-  std::vector<double> env_z_;     ///< lower envelope: breakpoints
-  std::vector<int32_t> env_f_;    ///< 1-D input of the envelope
-  std::vector<int32_t> env_p_;    ///< 1-D input positions (sparse envelope)
+  std::vector<uint16_t> pass_x_;   ///< after the x pass: inner x, outer y, outer z
+  std::vector<uint16_t> pass_y_;   ///< after the y pass: inner x, inner y, outer z
+  std::vector<int32_t> env_v_;     ///< lower envelope: parabola apexes
+  std::vector<double> env_z_;      ///< lower envelope: breakpoints
+  std::vector<int32_t> env_f_;     ///< 1-D input of the envelope
+  std::vector<int32_t> env_p_;     ///< 1-D input positions (sparse envelope)
   std::vector<uint16_t> box_out_;  ///< compute_box result
   // Scratch of the incremental update, reused.
-  std::vector<VoxelIndex> added_, removed_;     ///< net changes of this update
-  std::vector<uint64_t> cell_keys_;             ///< clustering: coarse cells holding changes
+  std::vector<VoxelIndex> added_, removed_;  ///< net changes of this update
+  std::vector<uint64_t> cell_keys_;          ///< clustering: coarse cells holding changes
   std::vector<Region> regions_;
-  std::vector<uint64_t> tile_added_, tile_removed_;  ///< packed tile-relative sources
-  std::vector<uint16_t> dist_added_, dist_removed_;  ///< per tile voxel
+  std::vector<uint64_t> tile_added_, tile_removed_;   ///< packed tile-relative sources
+  std::vector<uint16_t> dist_added_, dist_removed_;   ///< per tile voxel
   std::vector<int32_t> range_added_, range_removed_;  ///< per tile column: z range below the cap
-  std::vector<uint16_t> rows_;                  ///< sparse pass 1: one x row per source row
+  std::vector<uint16_t> rows_;                        ///< sparse pass 1: one x row per source row
   std::vector<int32_t> row_y_;
-  std::vector<uint16_t> layers_;                ///< sparse pass 2: per (y, x) column, one value per layer
+  std::vector<uint16_t> layers_;  ///< sparse pass 2: per (y, x) column, one value per layer
   std::vector<int32_t> layer_z_, layer_first_row_;
 };
 

@@ -36,9 +36,10 @@ struct InflationUpdate {
 
 /// Shape of N_inf (Sec. III-B). Defaults: the Habitat agent (INTERFACES.md).
 struct InflatorConfig {
-  double radius_xy_m = 0.18;    ///< r_xy: the agent radius (Habitat/INTERFACES.md)
-  double min_height_m = 0.25;   ///< sources closer than this above a voxel do not inflate it (climbable: > max climb 0.2 m)
-  double max_height_m = 0.88;   ///< downward range: sources up to the robot's height above a voxel inflate it
+  double radius_xy_m = 0.18;  ///< r_xy: the agent radius (Habitat/INTERFACES.md)
+  double min_height_m =
+      0.25;  ///< sources closer than this above a voxel do not inflate it (climbable: > max climb 0.2 m)
+  double max_height_m = 0.88;  ///< downward range: sources up to the robot's height above a voxel inflate it
   /// Names the bad field; also refuses kernels the compact storage cannot hold
   /// (more than 127 z layers or 32767 disc cells at this resolution).
   [[nodiscard]] Validation validate(double resolution_m) const;
@@ -83,8 +84,8 @@ class BlockPointerCache {
   template <typename Grid>
   T* get(Grid& grid, int32_t bx, int32_t by, int32_t bz, bool allocate) {
     constexpr int32_t kAxisMask = (1 << kBits) - 1;
-    const size_t slot = size_t(bx & kAxisMask) | (size_t(by & kAxisMask) << kBits) |
-                        (size_t(bz & kAxisMask) << (2 * kBits));
+    const size_t slot =
+        size_t(bx & kAxisMask) | (size_t(by & kAxisMask) << kBits) | (size_t(bz & kAxisMask) << (2 * kBits));
     const uint64_t key = pack_index({bx, by, bz});
     if (keys_[slot] == key && (data_[slot] != nullptr || !allocate)) return data_[slot];
     T* data = nullptr;
@@ -135,15 +136,14 @@ class IncrementalInflator {
   /// voxel named by the occupancy and candidate change sets and updates O_inf
   /// around the ones that changed. Cost O(n) in changed voxels. The returned
   /// update is valid until the next call; allocation-free in steady state.
-  const InflationUpdate& update(const VoxelMap& map, const TraversabilityLayer& trav,
-                                const OccupancyUpdate& occupancy, const TraversabilityUpdate& candidates);
+  const InflationUpdate& update(const VoxelMap& map, const TraversabilityLayer& trav, const OccupancyUpdate& occupancy,
+                                const TraversabilityUpdate& candidates);
   /// The same for any source definition: `maybe_changed` lists voxels whose
   /// source status may have changed (duplicates and flip-backs allowed);
   /// `is_source(v)` gives the current status. Every voxel whose status may
   /// have changed since the last update must be listed.
   template <typename IsSource>
-  const InflationUpdate& update(std::initializer_list<std::span<const VoxelIndex>> maybe_changed,
-                                IsSource&& is_source);
+  const InflationUpdate& update(std::initializer_list<std::span<const VoxelIndex>> maybe_changed, IsSource&& is_source);
 
   /// Reference implementation: recomputes O_inf from scratch over the whole map.
   const InflationUpdate& inflate_full(const VoxelMap& map, const TraversabilityLayer& trav);
@@ -207,16 +207,16 @@ class IncrementalInflator {
   std::vector<DiscPlan> disc_plans_;
   std::vector<DiscBlock> disc_plan_blocks_;
   std::vector<DiscOp> disc_ops_;
-  std::vector<uint16_t*> disc_blocks_;  ///< block pointers of the disc being applied
-  std::vector<VoxelIndex> pending_on_;   ///< listed voxels that are sources now
-  std::vector<VoxelIndex> pending_off_;  ///< listed voxels that are not
-  std::vector<VoxelIndex> sources_scratch_;  ///< inflate_full(map, trav)
+  std::vector<uint16_t*> disc_blocks_;                           ///< block pointers of the disc being applied
+  std::vector<VoxelIndex> pending_on_;                           ///< listed voxels that are sources now
+  std::vector<VoxelIndex> pending_off_;                          ///< listed voxels that are not
+  std::vector<VoxelIndex> sources_scratch_;                      ///< inflate_full(map, trav)
   std::vector<const BlockGrid<uint8_t>::Block*> block_scratch_;  ///< inflate_full pass 2
 };
 
 template <typename IsSource>
-const InflationUpdate& IncrementalInflator::update(
-    std::initializer_list<std::span<const VoxelIndex>> maybe_changed, IsSource&& is_source) {
+const InflationUpdate& IncrementalInflator::update(std::initializer_list<std::span<const VoxelIndex>> maybe_changed,
+                                                   IsSource&& is_source) {
   pending_on_.clear();
   pending_off_.clear();
   for (std::span<const VoxelIndex> list : maybe_changed)

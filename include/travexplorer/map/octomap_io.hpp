@@ -29,7 +29,6 @@ void save_octomap(const VoxelMap& map, const std::filesystem::path& path);
 /// file when it is missing, unreadable, of another extension or tree type,
 /// truncated or otherwise corrupt; ConfigError if `base` is invalid with the
 /// file's resolution.
-[[nodiscard]] VoxelMap load_octomap(const std::filesystem::path& path,
-                                    const VoxelMapConfig& base = VoxelMapConfig{});
+[[nodiscard]] VoxelMap load_octomap(const std::filesystem::path& path, const VoxelMapConfig& base = VoxelMapConfig{});
 
 }  // namespace travexplorer

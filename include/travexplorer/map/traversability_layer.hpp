@@ -69,19 +69,19 @@ struct TraversableUpdate {
 /// TraversabilityLayer settings (paper defaults; robot body from INTERFACES.md).
 struct TraversabilityConfig {
   // Geometric source M_g (Sec. III-A).
-  double h_min_m = 0.25;         ///< obstacle band above the support plane: h_min < p_z - z_r
-  double h_max_m = 0.88;         ///< ... < h_max (the robot's height)
-  bool penetrating = true;       ///< rays skip occupied cells (paper); false: stop at the first
-  double max_ray_length_m = 5.0; ///< 2-D rays longer than this are clipped at the robot end
+  double h_min_m = 0.25;          ///< obstacle band above the support plane: h_min < p_z - z_r
+  double h_max_m = 0.88;          ///< ... < h_max (the robot's height)
+  bool penetrating = true;        ///< rays skip occupied cells (paper); false: stop at the first
+  double max_ray_length_m = 5.0;  ///< 2-D rays longer than this are clipped at the robot end
   // Robot body, shared with the static labelling.
-  double robot_height_m = 0.88;  ///< free headroom required above a support voxel
-  double max_climb_m = 0.20;     ///< largest step between neighbouring support voxels
-  double max_slope_deg = 45.0;   ///< steepest support surface, over the robot footprint
+  double robot_height_m = 0.88;      ///< free headroom required above a support voxel
+  double max_climb_m = 0.20;         ///< largest step between neighbouring support voxels
+  double max_slope_deg = 45.0;       ///< steepest support surface, over the robot footprint
   double footprint_radius_m = 0.18;  ///< disc over which the static slope is measured
   // Mode hysteresis.
-  int n_enter = 3;               ///< consecutive stair frames to switch to m = s
-  int n_exit = 10;               ///< consecutive frames far from stairs to switch back to g
-  double stair_far_m = 1.5;      ///< "far from the stair region"
+  int n_enter = 3;           ///< consecutive stair frames to switch to m = s
+  int n_exit = 10;           ///< consecutive frames far from stairs to switch back to g
+  double stair_far_m = 1.5;  ///< "far from the stair region"
   /// Names the first bad field, e.g. "TraversabilityLayer.h_max_m: must be > h_min_m ...".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
@@ -114,8 +114,7 @@ class TraversabilityLayer {
   /// their 2-D cell; steady state allocates nothing. M_g only grows.
   /// Returns the accumulated candidate changes (see TraversabilityUpdate).
   /// Throws InputError for a non-finite robot position.
-  const TraversabilityUpdate& update_geometric(const VoxelMap& map,
-                                               std::span<const Vec3f> points_world,
+  const TraversabilityUpdate& update_geometric(const VoxelMap& map, std::span<const Vec3f> points_world,
                                                const Vec3& robot_support_world);
   /// M_s: back-projects pixels with mask != 0 (traversable categories: floor,
   /// stairs, rug, ...) and valid depth within the map's range (the VoxelMap
@@ -126,8 +125,8 @@ class TraversabilityLayer {
   /// Throws InputError when mask, depth and intrinsics sizes differ, the
   /// intrinsics are invalid or the pose is not a finite rigid transform.
   const TraversabilityUpdate& update_semantic(const VoxelMap& map, DepthImageView depth,
-                                              ImageView<uint8_t> traversable_mask,
-                                              const CameraIntrinsics& K, const Pose& T_world_camera);
+                                              ImageView<uint8_t> traversable_mask, const CameraIntrinsics& K,
+                                              const Pose& T_world_camera);
   /// Proprioceptive evidence: the support voxels of the disc of `radius_m`
   /// around the robot's feet (at the layer of its support voxel, the voxel
   /// containing robot_support_world - (0, 0, 1e-3)) join M_g and M_s, since
@@ -170,8 +169,7 @@ class TraversabilityLayer {
   /// by the inflation update, sets traversable = candidate && !inflated, and
   /// reports the changes of M_trav. Then clears the accumulated candidate
   /// changes (also when `candidates` is that same object).
-  const TraversableUpdate& apply_inflation(const IncrementalInflator& inflator,
-                                           const TraversabilityUpdate& candidates,
+  const TraversableUpdate& apply_inflation(const IncrementalInflator& inflator, const TraversabilityUpdate& candidates,
                                            const InflationUpdate& inflation);
 
   /// The candidate changes accumulated since the last apply_inflation().
@@ -205,11 +203,11 @@ class TraversabilityLayer {
   [[nodiscard]] size_t memory_bytes() const;
 
   // Bits of the per-voxel flag byte.
-  static constexpr uint8_t kGeometric = 1 << 0;   ///< in M_g
-  static constexpr uint8_t kSemantic = 1 << 1;    ///< in M_s
-  static constexpr uint8_t kStatic = 1 << 2;      ///< in the static set
-  static constexpr uint8_t kCandidate = 1 << 3;   ///< in M_m
-  static constexpr uint8_t kTraversable = 1 << 4; ///< in M_trav
+  static constexpr uint8_t kGeometric = 1 << 0;    ///< in M_g
+  static constexpr uint8_t kSemantic = 1 << 1;     ///< in M_s
+  static constexpr uint8_t kStatic = 1 << 2;       ///< in the static set
+  static constexpr uint8_t kCandidate = 1 << 3;    ///< in M_m
+  static constexpr uint8_t kTraversable = 1 << 4;  ///< in M_trav
   [[nodiscard]] const BlockGrid<uint8_t>& flags() const { return flags_; }
 
  private:

@@ -72,20 +72,24 @@ struct VoxelMapConfig {
 /// (endpoint voxels) and win over this rule. Inline: evaluated per voxel.
 class DepthFreeSpaceRule {
  public:
-  DepthFreeSpaceRule(const CameraIntrinsics& K, const Pose& T_world_camera, double min_range_m,
-                     double max_range_m)
+  DepthFreeSpaceRule(const CameraIntrinsics& K, const Pose& T_world_camera, double min_range_m, double max_range_m)
       : Rt_(T_world_camera.linear().transpose()),
         o_(T_world_camera.translation()),
-        fx_(K.fx), fy_(K.fy), cx_(K.cx), cy_(K.cy),
-        width_(K.width), height_(K.height),
-        min2_(min_range_m * min_range_m), max2_(max_range_m * max_range_m) {}
+        fx_(K.fx),
+        fy_(K.fy),
+        cx_(K.cx),
+        cy_(K.cy),
+        width_(K.width),
+        height_(K.height),
+        min2_(min_range_m * min_range_m),
+        max2_(max_range_m * max_range_m) {}
 
   /// Pixel (u, v) and z-depth of c_world when min_range <= |c - o| <= max_range,
   /// z > 0 and the pixel is inside the image; false otherwise.
   [[nodiscard]] bool project(const Vec3& c_world, int& u, int& v, double& z_depth) const {
     const double dx = c_world.x() - o_.x(), dy = c_world.y() - o_.y(), dz = c_world.z() - o_.z();
-    return project_offset(dx, dy * dy + dz * dz, Rt_(0, 1) * dy + Rt_(0, 2) * dz,
-                          Rt_(1, 1) * dy + Rt_(1, 2) * dz, Rt_(2, 1) * dy + Rt_(2, 2) * dz, u, v, z_depth);
+    return project_offset(dx, dy * dy + dz * dz, Rt_(0, 1) * dy + Rt_(0, 2) * dz, Rt_(1, 1) * dy + Rt_(1, 2) * dz,
+                          Rt_(2, 1) * dy + Rt_(2, 2) * dz, u, v, z_depth);
   }
   /// project() of the offset (dx, dy, dz) = c - o given dx and the parts that
   /// do not depend on it (yz2 = dy^2 + dz^2, a_i = R_i1 dy + R_i2 dz), so a
@@ -130,15 +134,13 @@ class DepthFreeSpaceRule {
 /// CameraIntrinsics::ray), in double precision: the exact arithmetic of
 /// integrate_depth, o + (R_x r_x + (R_y r_y + R_z r_z)) * depth, so callers
 /// can reproduce its points and hit voxels bit for bit.
-[[nodiscard]] inline Vec3 depth_ray_point_world(const Pose& T_world_camera, const Vec3& ray_camera,
-                                                double depth_m) {
+[[nodiscard]] inline Vec3 depth_ray_point_world(const Pose& T_world_camera, const Vec3& ray_camera, double depth_m) {
   const auto R = T_world_camera.linear();
   const Vec3 dir = R.col(0) * ray_camera.x() + (R.col(1) * ray_camera.y() + R.col(2) * ray_camera.z());
   return T_world_camera.translation() + dir * depth_m;
 }
 /// The point cloud P^t of integrate_depth: depth_ray_point_world as floats.
-[[nodiscard]] inline Vec3f depth_point_world(const Pose& T_world_camera, const Vec3& ray_camera,
-                                             float depth_m) {
+[[nodiscard]] inline Vec3f depth_point_world(const Pose& T_world_camera, const Vec3& ray_camera, float depth_m) {
   return depth_ray_point_world(T_world_camera, ray_camera, double(depth_m)).cast<float>();
 }
 
@@ -171,8 +173,7 @@ class VoxelMap {
   /// leaving the map unchanged, for a non-finite or non-rigid pose, invalid
   /// intrinsics or a size mismatch. Returns the change set.
   /// O(pixels + frustum voxels within max range); no allocation in steady state.
-  const OccupancyUpdate& integrate_depth(DepthImageView depth, const CameraIntrinsics& K,
-                                         const Pose& T_world_camera);
+  const OccupancyUpdate& integrate_depth(DepthImageView depth, const CameraIntrinsics& K, const Pose& T_world_camera);
   /// Integrates world points observed from `origin_world`: a hit at each
   /// point within max range (the voxel of the point pushed 1e-4 m along its ray),
   /// and misses on the voxels of one 3-D DDA segment per distinct endpoint
@@ -181,8 +182,7 @@ class VoxelMap {
   /// included). Far from the origin, where points are sparser than voxels, its
   /// free space can have gaps between rays. Non-finite points are skipped.
   /// Throws InputError for a non-finite origin or one beyond +-2^20 voxels.
-  const OccupancyUpdate& integrate_points(std::span<const Vec3f> points_world,
-                                          const Vec3& origin_world);
+  const OccupancyUpdate& integrate_points(std::span<const Vec3f> points_world, const Vec3& origin_world);
   /// Sets voxels to the clamped maximum (occupied) and reports the changes,
   /// e.g. v_front of the execute-review loop (Sec. V-C) or a static map.
   const OccupancyUpdate& mark_occupied(std::span<const VoxelIndex> voxels);
@@ -267,8 +267,8 @@ class VoxelMap {
   void cast_free_ray(const Vec3& origin_world, const Ray& ray);
   void carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
                      const IndexBox& frustum);
-  bool behind_all_surfaces(const Eigen::Matrix3d& R_camera_world, const Vec3& origin_world,
-                           const CameraIntrinsics& K, const VoxelIndex& block) const;
+  bool behind_all_surfaces(const Eigen::Matrix3d& R_camera_world, const Vec3& origin_world, const CameraIntrinsics& K,
+                           const VoxelIndex& block) const;
   void apply_scratch();
 
   Config config_;
@@ -284,12 +284,12 @@ class VoxelMap {
   std::vector<double> pixel_x_, pixel_y_;  // per-column / per-row ray coordinates
   std::vector<float> tile_max_depth_;      // largest valid depth per 8x8-pixel tile (-1: none)
   int tiles_x_ = 0, tiles_y_ = 0;
-  std::vector<uint32_t> scratch_dir_;      // dense block directory over this call's AABB
+  std::vector<uint32_t> scratch_dir_;  // dense block directory over this call's AABB
   std::vector<ScratchBlock> scratch_blocks_;
   size_t scratch_used_ = 0;
   VoxelIndex dir_min_;  // directory origin (block index) and extent
   int32_t dir_nx_ = 0, dir_ny_ = 0, dir_nz_ = 0;
-  IndexBox ray_box_;    // voxel AABB of the origin and all ray ends
+  IndexBox ray_box_;  // voxel AABB of the origin and all ray ends
 };
 
 template <typename F>

@@ -69,8 +69,7 @@ class CostMatrix {
 /// The open-tour matrix C_G of Sec. V-A for a robot node r and candidates A:
 /// node 0 is the robot, node k+1 is candidate k; c_{r,A}(k) = robot_row[k],
 /// c_{A,r} = 0 (Eq. C_G: no cost for returning), C_{A,A} = candidates.
-[[nodiscard]] CostMatrix make_open_tour_matrix(std::span<const int64_t> robot_row,
-                                               const CostMatrix& candidates);
+[[nodiscard]] CostMatrix make_open_tour_matrix(std::span<const int64_t> robot_row, const CostMatrix& candidates);
 
 /// The tour rotated so that it starts at `start` (same cyclic order); with the
 /// open-tour matrix and start = 0 this is the visiting order from the robot.
@@ -78,17 +77,17 @@ class CostMatrix {
 
 /// Settings of AtspSolver; defaults follow LKH where the paper is silent.
 struct AtspConfig {
-  int exact_max_n = 12;          ///< n <= this: exact Held-Karp DP (0 disables)
-  int candidates = 6;            ///< alpha-nearest candidate edges per node (LKH: 5)
-  int max_trials = 0;            ///< kicks per run; 0 = auto (max(100, 10 n))
-  int runs = 1;                  ///< independent restarts from new initial tours
+  int exact_max_n = 12;  ///< n <= this: exact Held-Karp DP (0 disables)
+  int candidates = 6;    ///< alpha-nearest candidate edges per node (LKH: 5)
+  int max_trials = 0;    ///< kicks per run; 0 = auto (max(100, 10 n))
+  int runs = 1;          ///< independent restarts from new initial tours
   /// Wall-time budget of the whole solve, checked between kicks (a kick
   /// starts only while one of the mean kick duration still fits); the ascent
   /// gets at most 40% of it. Time-limited runs are not reproducible.
   double time_limit_s = 1.0;
-  uint64_t seed = 1;             ///< RNG seed (xoshiro256**); same seed, same tour
-  int ascent_max_iterations = 0; ///< Held-Karp ascent iterations; 0 = auto (4 * 2n)
-  int max_depth = 30;            ///< max chained 3-opt basic moves per LK step
+  uint64_t seed = 1;              ///< RNG seed (xoshiro256**); same seed, same tour
+  int ascent_max_iterations = 0;  ///< Held-Karp ascent iterations; 0 = auto (4 * 2n)
+  int max_depth = 30;             ///< max chained 3-opt basic moves per LK step
   /// Stop as soon as a tour of this length or shorter is found (e.g. a known
   /// optimum); the solver also stops when the tour meets the lower bound.
   int64_t target_length = std::numeric_limits<int64_t>::min();

@@ -78,7 +78,7 @@ struct BSplineTrajectory {
 
 /// BSplineOptimizer settings (limits: the paper's Go2 values; weights ours).
 struct BSplineOptimizerConfig {
-  double lookahead_m = 3.0;              ///< horizontal arc length from x_s to the local target x_g
+  double lookahead_m = 3.0;  ///< horizontal arc length from x_s to the local target x_g
   /// x_g is moved back along Gamma until every path point before it is within
   /// this height of the linear height interpolation (so Eq. z_i keeps Gamma's
   /// profile). 0.25 m, the inflator's min_height: on a real stair the linear
@@ -102,17 +102,17 @@ struct BSplineOptimizerConfig {
   /// height z_i stays where Eq. z_i put it. false: the literal P_xy update on
   /// (x, y), heights re-interpolated at each point's arc length afterwards.
   bool lateral_only = true;
-  int max_iterations = 200;              ///< L-BFGS evaluations
-  double time_budget_s = 0.005;          ///< L-BFGS wall-clock budget
-  int max_reallocations = 3;             ///< time re-allocations after optimisation
+  int max_iterations = 200;      ///< L-BFGS evaluations
+  double time_budget_s = 0.005;  ///< L-BFGS wall-clock budget
+  int max_reallocations = 3;     ///< time re-allocations after optimisation
   [[nodiscard]] Validation validate() const;
 };
 
 /// Outcome of one optimisation.
 enum class BSplineStatus : uint8_t {
-  Ok = 0,           ///< optimised and feasible (possibly after re-allocation)
-  TooShort = 1,     ///< x_s is within one control spacing of Gamma's end: nothing to optimise
-  Infeasible = 2,   ///< the limits still fail after max_reallocations
+  Ok = 0,          ///< optimised and feasible (possibly after re-allocation)
+  TooShort = 1,    ///< x_s is within one control spacing of Gamma's end: nothing to optimise
+  Infeasible = 2,  ///< the limits still fail after max_reallocations
 };
 [[nodiscard]] const char* to_string(BSplineStatus status);
 
@@ -131,10 +131,10 @@ struct BSplineResult {
   BSplineTrajectory initial;     ///< the least-squares fit of the initial segment
   BSplineTrajectory trajectory;  ///< optimised, re-allocated
   Vec3 local_target = Vec3::Zero();
-  size_t target_index = 0;       ///< index of x_g in Gamma
+  size_t target_index = 0;  ///< index of x_g in Gamma
   BSplineCostTerms cost_initial;
-  BSplineCostTerms cost_final;   ///< of the optimised control points at the optimisation's knot span
-  int evaluations = 0;           ///< cost evaluations by L-BFGS
+  BSplineCostTerms cost_final;  ///< of the optimised control points at the optimisation's knot span
+  int evaluations = 0;          ///< cost evaluations by L-BFGS
   int reallocations = 0;
   double fit_ms = 0.0;
   double optimize_ms = 0.0;
@@ -153,8 +153,7 @@ class BSplineOptimizer {
   /// Optimises the local segment of `path` (>= 2 finite points) from `start`.
   /// Throws InputError naming the field for a short path or non-finite input.
   /// Never returns non-finite control points.
-  const BSplineResult& optimize(std::span<const Vec3> path, const MotionState& start,
-                                const DistanceField& field);
+  const BSplineResult& optimize(std::span<const Vec3> path, const MotionState& start, const DistanceField& field);
 
   /// J and its analytic gradient (unprojected, one Vec3 per control point)
   /// for control points Q at knot span dt (the first and last three points

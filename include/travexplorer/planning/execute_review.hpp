@@ -25,17 +25,17 @@ enum class DiscreteAction : uint8_t { Stop = 0, MoveForward = 1, TurnLeft = 2, T
 
 /// ExecuteReview settings (action model from INTERFACES.md; the rest ours).
 struct ExecuteReviewConfig {
-  double lookahead_m = 0.5;         ///< waypoint: first path point this far (arc length) past the nearest one
-  double forward_step_m = 0.25;     ///< move_forward
-  double turn_step_deg = 30.0;      ///< turn_left / turn_right
-  double turn_threshold_deg = 15.0; ///< turn when |delta yaw| > this
-  double stuck_distance_m = 0.10;   ///< delta_stuck (horizontal)
-  double goal_reached_m = 0.20;     ///< Stop when the path end is this close (horizontal)
-  double front_distance_m = 0.25;   ///< v_front: this far ahead of the robot centre
-  double front_min_height_m = 0.30; ///< v_front column above the support surface: from ...
-  double front_max_height_m = 0.60; ///< ... to (inside the inflation band 0.25-0.88 m)
-  int max_failures = 3;             ///< failures near one goal before it goes dormant
-  double same_goal_radius_m = 0.5;  ///< goals closer than this count as the same
+  double lookahead_m = 0.5;          ///< waypoint: first path point this far (arc length) past the nearest one
+  double forward_step_m = 0.25;      ///< move_forward
+  double turn_step_deg = 30.0;       ///< turn_left / turn_right
+  double turn_threshold_deg = 15.0;  ///< turn when |delta yaw| > this
+  double stuck_distance_m = 0.10;    ///< delta_stuck (horizontal)
+  double goal_reached_m = 0.20;      ///< Stop when the path end is this close (horizontal)
+  double front_distance_m = 0.25;    ///< v_front: this far ahead of the robot centre
+  double front_min_height_m = 0.30;  ///< v_front column above the support surface: from ...
+  double front_max_height_m = 0.60;  ///< ... to (inside the inflation band 0.25-0.88 m)
+  int max_failures = 3;              ///< failures near one goal before it goes dormant
+  double same_goal_radius_m = 0.5;   ///< goals closer than this count as the same
   /// Names the bad field, e.g. "ExecuteReview.forward_step_m: must be > 0 (got 0)".
   [[nodiscard]] Validation validate() const;
 };
@@ -48,10 +48,10 @@ struct PlanarPose {
 
 /// Outcome of review().
 struct ReviewResult {
-  bool stuck = false;                  ///< the last forward action failed
-  std::vector<VoxelIndex> blocked;     ///< v_front voxels marked occupied (when stuck)
+  bool stuck = false;                      ///< the last forward action failed
+  std::vector<VoxelIndex> blocked;         ///< v_front voxels marked occupied (when stuck)
   std::optional<VoxelIndex> dormant_goal;  ///< goal to move to the dormant set
-  double error_m = 0.0;                ///< ||x_odom - x_hat|| (horizontal)
+  double error_m = 0.0;                    ///< ||x_odom - x_hat|| (horizontal)
   /// The map's change set of marking v_front (valid until the map changes
   /// again); feed it to IncrementalInflator::update. nullptr when not stuck.
   const OccupancyUpdate* occupancy = nullptr;

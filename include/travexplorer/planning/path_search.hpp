@@ -70,9 +70,9 @@ struct PathSearchConfig {
 
 /// Counters of the last search (for tests and benchmarks).
 struct PathSearchStats {
-  uint32_t settled = 0;       ///< nodes popped and settled
-  uint32_t relaxed = 0;       ///< edge relaxations that improved a distance
-  uint32_t targets_found = 0; ///< distinct targets settled
+  uint32_t settled = 0;        ///< nodes popped and settled
+  uint32_t relaxed = 0;        ///< edge relaxations that improved a distance
+  uint32_t targets_found = 0;  ///< distinct targets settled
 };
 
 /// A recovered path: support voxels from the source to the target.
@@ -143,9 +143,7 @@ class PathSearch {
   [[nodiscard]] size_t num_edges() const { return live_edges_; }
   /// Edges of a live node n are [edge_begin(n), edge_end(n)), in (offset, z) order.
   [[nodiscard]] uint32_t edge_begin(int32_t node) const { return adj_[size_t(node)].begin; }
-  [[nodiscard]] uint32_t edge_end(int32_t node) const {
-    return adj_[size_t(node)].begin + adj_[size_t(node)].count;
-  }
+  [[nodiscard]] uint32_t edge_end(int32_t node) const { return adj_[size_t(node)].begin + adj_[size_t(node)].count; }
   [[nodiscard]] uint32_t edge_target(uint32_t e) const { return edges_[e].to; }
   /// J_step of edge e in mm: length term + the target's safety term.
   [[nodiscard]] uint32_t edge_cost_mm(uint32_t e) const { return edges_[e].len_mm + penalty_mm_[edges_[e].to]; }
@@ -154,14 +152,13 @@ class PathSearch {
 
   /// Multi-target Dijkstra from `source` (bucket queue): costs_mm[i] =
   /// J_geo(source, targets[i]) in mm, kInfiniteCostMm when unreachable or
-  /// targets[i] is not a node (-1 or a freed id). `source`: -1 or a live node. Stops when every target is settled or the queue is
-  /// empty; with no targets it settles every reachable node. The parents stay
-  /// valid for path() until the next search or map change.
+  /// targets[i] is not a node (-1 or a freed id). `source`: -1 or a live node. Stops when every target is settled or
+  /// the queue is empty; with no targets it settles every reachable node. The parents stay valid for path() until the
+  /// next search or map change.
   const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
   /// Baseline: the same search with a std::priority_queue (lazy deletion).
   /// Same costs; used by the tests and bench_path. Invalidates path().
-  const PathSearchStats& search_heap(int32_t source, std::span<const int32_t> targets,
-                                     std::span<uint32_t> costs_mm);
+  const PathSearchStats& search_heap(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
   /// Cost (mm) of `node` in the last search, kInfiniteCostMm if not settled.
   [[nodiscard]] uint32_t settled_cost(int32_t node) const;
   /// The path of the last search() to a settled node by parent backtracking;
@@ -185,8 +182,8 @@ class PathSearch {
     uint16_t len_mm;
   };
   struct Adjacency {
-    uint32_t begin = 0;   // first slot of the node's chunk in edges_
-    uint16_t count = 0;   // edges in use
+    uint32_t begin = 0;      // first slot of the node's chunk in edges_
+    uint16_t count = 0;      // edges in use
     uint8_t size_class = 0;  // chunk capacity 8 << size_class
     bool live = false;
   };
@@ -228,11 +225,11 @@ class PathSearch {
   Config config_;
   GridGeometry geometry_;
   int32_t climb_voxels_ = 4;
-  int32_t reach_voxels_ = 2;                 // R: |dx|, |dy| <= R for every offset
-  std::vector<Offset> offsets_;              // horizontal offsets of one step
-  std::vector<uint32_t> via_begin_;          // per offset: range of via_ (long offsets only)
-  std::vector<uint32_t> via_;                // offset indices of the common 8-neighbours of (0, 0) and a long offset
-  std::vector<uint32_t> offset_len_mm_;      // [offset * (2 climb + 1) + dz + climb]
+  int32_t reach_voxels_ = 2;             // R: |dx|, |dy| <= R for every offset
+  std::vector<Offset> offsets_;          // horizontal offsets of one step
+  std::vector<uint32_t> via_begin_;      // per offset: range of via_ (long offsets only)
+  std::vector<uint32_t> via_;            // offset indices of the common 8-neighbours of (0, 0) and a long offset
+  std::vector<uint32_t> offset_len_mm_;  // [offset * (2 climb + 1) + dz + climb]
   // Nodes by id (free ids: adj_[id].live == false).
   std::vector<VoxelIndex> voxels_;
   std::vector<int32_t> next_in_column_;
@@ -245,12 +242,12 @@ class PathSearch {
   std::vector<Edge> edges_;
   std::vector<std::vector<uint32_t>> free_chunks_;
   std::vector<Edge> scratch_edges_;
-  std::vector<int32_t> window_heads_;        // per offset: column head around the node being computed
+  std::vector<int32_t> window_heads_;  // per offset: column head around the node being computed
   // Column tiles.
   std::vector<Tile> tiles_;
   std::vector<int32_t> free_tiles_;
   std::vector<uint64_t> tile_keys_;
-  std::vector<int32_t> tile_ids_;            // -1: empty slot
+  std::vector<int32_t> tile_ids_;  // -1: empty slot
   uint64_t tile_mask_ = 0;
   size_t num_tiles_ = 0;
   std::vector<int32_t> window_tiles_;
@@ -280,8 +277,8 @@ class PathSearch {
     uint32_t node;
     uint32_t next;
   };
-  std::vector<uint32_t> bucket_head_;    // circular bucket array: first entry of each LIFO list
-  std::vector<QueueEntry> queue_;        // entry pool of the bucket lists
+  std::vector<uint32_t> bucket_head_;  // circular bucket array: first entry of each LIFO list
+  std::vector<QueueEntry> queue_;      // entry pool of the bucket lists
   uint32_t bucket_mask_ = 0;
   std::vector<std::pair<uint32_t, uint32_t>> heap_;
   int32_t source_ = -1;

@@ -43,10 +43,10 @@ enum class CandidateKind : uint8_t {
 
 /// One navigation candidate of the pool.
 struct Candidate {
-  uint64_t id = 0;         ///< stable across replans (frontier / instance id); unique in a pool
+  uint64_t id = 0;  ///< stable across replans (frontier / instance id); unique in a pool
   CandidateKind kind = CandidateKind::GeometricFrontier;
-  VoxelIndex goal;         ///< goal voxel on M_trav (snapped to the nearest traversable voxel)
-  double utility = 0.0;    ///< semantic utility u in [0, 1] (ValueMap); used for frontiers
+  VoxelIndex goal;       ///< goal voxel on M_trav (snapped to the nearest traversable voxel)
+  double utility = 0.0;  ///< semantic utility u in [0, 1] (ValueMap); used for frontiers
   /// Extra J_front of this candidate in metres (>= 0), e.g. the explorer's
   /// cost for a frontier off the robot's storey. 0 in the paper.
   double penalty_m = 0.0;
@@ -57,8 +57,8 @@ enum class ActiveSet : uint8_t { None = 0, TargetObjects = 1, Frontiers = 2, Sta
 
 /// TourPlanner settings. The paper fixes only 0 <= lambda_g < lambda_s.
 struct TourPlannerConfig {
-  double lambda_g_m = 0.0;      ///< J_front of a geometric frontier (metres of path)
-  double lambda_s_m = 2.0;      ///< J_front of a semantic frontier
+  double lambda_g_m = 0.0;  ///< J_front of a geometric frontier (metres of path)
+  double lambda_s_m = 2.0;  ///< J_front of a semantic frontier
   /// Value guidance: J_front(v) = lambda_kind + lambda_value (1 - u(v)) for frontiers.
   double lambda_value_m = 1.0;
   /// false (the paper's matrix): J_front(v_j) is added to every arc into v_j,
@@ -78,13 +78,13 @@ struct TourPlannerConfig {
 /// Output of one replan.
 struct TourPlan {
   ActiveSet active = ActiveSet::None;
-  std::vector<size_t> order;           ///< pool indices of A in visiting order
-  std::optional<size_t> next;          ///< pool index of the next goal (reachable), if any
-  std::optional<VoxelPath> path;       ///< 3-D path from the robot to the next goal
-  std::vector<uint32_t> robot_cost_mm; ///< J_geo(x_r, v) per entry of `order`
-  int64_t tour_cost_mm = 0;            ///< cost of the open tour (C_G units, mm)
-  size_t rows_computed = 0;            ///< candidate rows searched this replan (robot row not counted)
-  size_t rows_reused = 0;              ///< candidate rows served from the cache (or M_inf: unsnapped source)
+  std::vector<size_t> order;            ///< pool indices of A in visiting order
+  std::optional<size_t> next;           ///< pool index of the next goal (reachable), if any
+  std::optional<VoxelPath> path;        ///< 3-D path from the robot to the next goal
+  std::vector<uint32_t> robot_cost_mm;  ///< J_geo(x_r, v) per entry of `order`
+  int64_t tour_cost_mm = 0;             ///< cost of the open tour (C_G units, mm)
+  size_t rows_computed = 0;             ///< candidate rows searched this replan (robot row not counted)
+  size_t rows_reused = 0;               ///< candidate rows served from the cache (or M_inf: unsnapped source)
 };
 
 /// Chain-of-exploration planner. Not thread-safe. Keeps the ATSP solver and
@@ -116,18 +116,18 @@ class TourPlanner {
 
  private:
   struct Entry {
-    VoxelIndex target;        // snapped target voxel the cost belongs to
+    VoxelIndex target;  // snapped target voxel the cost belongs to
     uint32_t cost_mm = 0;
     bool valid = false;
   };
   struct Slot {
     uint64_t id = 0;
     bool used = false;
-    bool has_row = false;     // the row below describes this source
-    bool source_ok = false;   // source snapped to a node
-    VoxelIndex source;        // snapped source voxel
-    uint64_t version = 0;     // PathSearch::version() the entries are valid for
-    uint32_t seen = 0;        // plan stamp of the last replan whose pool held the id
+    bool has_row = false;    // the row below describes this source
+    bool source_ok = false;  // source snapped to a node
+    VoxelIndex source;       // snapped source voxel
+    uint64_t version = 0;    // PathSearch::version() the entries are valid for
+    uint32_t seen = 0;       // plan stamp of the last replan whose pool held the id
   };
   void validate_row(const PathSearch& search, uint32_t slot);
   [[nodiscard]] int64_t find_slot(uint64_t id) const;
@@ -142,20 +142,20 @@ class TourPlanner {
   // id -> slot: linear probing, backward-shift deletion; -1 is empty.
   std::vector<uint64_t> table_keys_;
   std::vector<int32_t> table_slots_;
-  std::vector<Slot> slots_;        // capacity_ slots
-  std::vector<Entry> entries_;     // capacity_ x capacity_, row = source slot
+  std::vector<Slot> slots_;     // capacity_ slots
+  std::vector<Entry> entries_;  // capacity_ x capacity_, row = source slot
   std::vector<uint32_t> free_slots_;
   size_t capacity_ = 0;
   size_t used_slots_ = 0;
   uint32_t plan_stamp_ = 0;
   TourPlan plan_;
   std::vector<size_t> active_;
-  std::vector<uint32_t> pool_slots_;   // slot of every pool candidate
-  std::vector<uint32_t> active_slots_; // slot of every active candidate
+  std::vector<uint32_t> pool_slots_;    // slot of every pool candidate
+  std::vector<uint32_t> active_slots_;  // slot of every active candidate
   std::vector<int32_t> nodes_;
   std::vector<uint32_t> costs_;
   std::vector<uint8_t> row_state_;
-  std::vector<VoxelIndex> targets_;    // snapped target voxel per active candidate
+  std::vector<VoxelIndex> targets_;  // snapped target voxel per active candidate
   std::vector<int64_t> robot_row_;
   std::vector<uint32_t> robot_geo_;
   std::vector<int> order_;

@@ -23,20 +23,20 @@ struct BodyVelocityCommand {
 
 /// Tracker settings (limits: the paper's Go2 values).
 struct TrajectoryTrackerConfig {
-  double period_s = 0.1;             ///< 10 Hz
-  double v_max_mps = 1.0;            ///< |(v_x, v_y)| limit
-  double a_max_mps2 = 0.25;          ///< |change of (v_x, v_y)| per period / period_s limit
-  double yaw_rate_max_radps = 1.0;   ///< |omega_z| limit
-  double k_position = 1.0;           ///< 1/s, position error feedback
-  double k_yaw = 1.5;                ///< 1/s, heading error feedback
+  double period_s = 0.1;            ///< 10 Hz
+  double v_max_mps = 1.0;           ///< |(v_x, v_y)| limit
+  double a_max_mps2 = 0.25;         ///< |change of (v_x, v_y)| per period / period_s limit
+  double yaw_rate_max_radps = 1.0;  ///< |omega_z| limit
+  double k_position = 1.0;          ///< 1/s, position error feedback
+  double k_yaw = 1.5;               ///< 1/s, heading error feedback
   /// true (Go2): lateral velocity allowed. false (differential-drive agent):
   /// v_y = 0, the forward speed is the world velocity's component along the
   /// heading and zero when the heading error exceeds heading_gate_rad.
   bool holonomic = true;
   double heading_gate_rad = 0.6;
-  double path_speed_mps = 0.5;       ///< path following: cruise speed
-  double path_lookahead_m = 0.3;     ///< path following: carrot distance (arc length; longer cuts corners into walls)
-  double goal_tolerance_m = 0.15;    ///< stop this close to the end of the path or (past its end) the trajectory
+  double path_speed_mps = 0.5;     ///< path following: cruise speed
+  double path_lookahead_m = 0.3;   ///< path following: carrot distance (arc length; longer cuts corners into walls)
+  double goal_tolerance_m = 0.15;  ///< stop this close to the end of the path or (past its end) the trajectory
   [[nodiscard]] Validation validate() const;
 };
 
@@ -51,7 +51,8 @@ class TrajectoryTracker {
   /// Forgets the last command (the robot is at rest).
   void reset();
   /// Command toward trajectory(time_s - trajectory.start_time_s). Past the
-  /// end it approaches the end point and brakes within goal_tolerance_m. Throws InputError for a non-finite pose or time.
+  /// end it approaches the end point and brakes within goal_tolerance_m. Throws InputError for a non-finite pose or
+  /// time.
   BodyVelocityCommand track(const BSplineTrajectory& trajectory, const PlanarPose& pose, double time_s);
   /// Fallback: pursue the point `path_lookahead_m` ahead on `path_world`
   /// at path_speed_mps, braking with a_max before its end. Zero at the end.

@@ -34,7 +34,6 @@ struct TsplibProblem {
 /// goes to a temporary file in the same directory that is renamed over
 /// `path`, so a failure never leaves a partial file. Throws InputError when
 /// the file cannot be written.
-void write_tsplib_tour(const std::string& path, const std::string& name,
-                       std::span<const int> tour, int64_t length);
+void write_tsplib_tour(const std::string& path, const std::string& name, std::span<const int> tour, int64_t length);
 
 }  // namespace travexplorer

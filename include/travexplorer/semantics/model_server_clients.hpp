@@ -59,10 +59,10 @@ struct ModelServerConfig {
   ModelServerEndpoint mobile_sam{"127.0.0.1", 12183};
   ModelServerEndpoint yolov7{"127.0.0.1", 12184};
   BoxDetector detector = BoxDetector::GroundingDino;
-  double box_threshold = 0.35;   ///< /gdino (ApexNav)
-  double text_threshold = 0.25;  ///< /gdino (ApexNav)
-  double yolo_conf_thres = 0.25; ///< /yolov7 (ApexNav)
-  double yolo_iou_thres = 0.45;  ///< /yolov7 (ApexNav)
+  double box_threshold = 0.35;    ///< /gdino (ApexNav)
+  double text_threshold = 0.25;   ///< /gdino (ApexNav)
+  double yolo_conf_thres = 0.25;  ///< /yolov7 (ApexNav)
+  double yolo_iou_thres = 0.45;   ///< /yolov7 (ApexNav)
   bool yolo_agnostic_nms = false;
   int jpeg_quality = 90;
   /// Names the first bad field.
@@ -92,12 +92,12 @@ struct MaskResult {
 
 /// Counters of one client (atomic; read any time).
 struct ModelServerStats {
-  uint64_t requests = 0;          ///< calls made (each may take several attempts)
+  uint64_t requests = 0;  ///< calls made (each may take several attempts)
   uint64_t succeeded = 0;
-  uint64_t transport_failures = 0;///< calls that failed on connect/timeout/HTTP status after all retries
-  uint64_t timeouts = 0;          ///< attempts that ended in a connect or read timeout
-  uint64_t retries = 0;           ///< extra attempts
-  uint64_t malformed = 0;         ///< answers rejected as malformed
+  uint64_t transport_failures = 0;  ///< calls that failed on connect/timeout/HTTP status after all retries
+  uint64_t timeouts = 0;            ///< attempts that ended in a connect or read timeout
+  uint64_t retries = 0;             ///< extra attempts
+  uint64_t malformed = 0;           ///< answers rejected as malformed
 };
 
 /// Raw clients of the four routes. Thread-safe: every call opens its own connection.

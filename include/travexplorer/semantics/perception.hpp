@@ -62,9 +62,9 @@ struct QueryMasks {
 /// depth (the views may be empty for a real camera). `frame_id` keys the
 /// simulated noise so results do not depend on call order.
 struct PerceptionFrame {
-  const RgbImage* rgb = nullptr;          ///< may be null for simulated backends
-  DepthImageView depth;                   ///< z-depth, metres (optional)
-  ImageView<int32_t> instance_ids;        ///< simulator only: instance id per pixel, < 0 = none
+  const RgbImage* rgb = nullptr;    ///< may be null for simulated backends
+  DepthImageView depth;             ///< z-depth, metres (optional)
+  ImageView<int32_t> instance_ids;  ///< simulator only: instance id per pixel, < 0 = none
   uint64_t frame_id = 0;
 };
 

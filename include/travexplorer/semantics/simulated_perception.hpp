@@ -27,17 +27,17 @@ struct SimInstance {
 /// SimulatedSegmenter noise model (SIMULATION). Use the presets.
 struct SimulatedSegmenterConfig {
   uint64_t seed = 0;
-  double miss_base = 0.10;          ///< miss probability of a large, near instance
-  double miss_per_5m = 0.15;        ///< + this * (d / 5 m), d = mean depth of its pixels
-  int full_size_px = 500;           ///< >= this many pixels: distance model alone
-  int min_size_px = 100;            ///< at (and below) this size: miss_at_min_size
-  double miss_at_min_size = 0.9;    ///< linear between min_size_px and full_size_px
+  double miss_base = 0.10;        ///< miss probability of a large, near instance
+  double miss_per_5m = 0.15;      ///< + this * (d / 5 m), d = mean depth of its pixels
+  int full_size_px = 500;         ///< >= this many pixels: distance model alone
+  int min_size_px = 100;          ///< at (and below) this size: miss_at_min_size
+  double miss_at_min_size = 0.9;  ///< linear between min_size_px and full_size_px
   double true_confidence_min = 0.45, true_confidence_max = 0.90;
   double false_positive_rate = 0.15;  ///< per frame, times the instance's confusability c ~ U[0,1]
   double false_confidence_min = 0.30, false_confidence_max = 0.65;
-  double spurious_stairs_rate = 0.02; ///< frames with a spurious stairs mask
+  double spurious_stairs_rate = 0.02;          ///< frames with a spurious stairs mask
   int erosion_min_px = 1, erosion_max_px = 2;  ///< mask erosion radius, uniform integer
-  double error_scale = 1.0;         ///< multiplies every error probability (harsh: 2), clamped to 1
+  double error_scale = 1.0;                    ///< multiplies every error probability (harsh: 2), clamped to 1
   std::string stairs_label = "stairs";
   /// Look-alike categories: every pair inside one group can be confused.
   std::vector<std::vector<std::string>> confusion_groups = default_confusion_groups();
@@ -77,7 +77,7 @@ class SimulatedSegmenter final : public Segmenter {
 
  private:
   Config config_;
-  std::vector<SimInstance> instances_;      // categories normalized
+  std::vector<SimInstance> instances_;  // categories normalized
   std::vector<std::vector<std::string>> groups_;
 };
 
@@ -91,11 +91,11 @@ struct CoOccurrence {
 /// SimulatedImageTextScorer settings (SIMULATION; formula in docs/perception.md).
 struct SimulatedScorerConfig {
   uint64_t seed = 0;
-  double base = 0.05;          ///< score with no evidence
-  double k_target = 25.0;      ///< gain per image fraction of the target
-  double k_objects = 4.0;      ///< gain per image fraction of co-occurring objects
-  double k_rooms = 0.8;        ///< gain per image fraction of instances in the target's rooms
-  double noise_sigma = 0.03;   ///< Gaussian noise on the score
+  double base = 0.05;         ///< score with no evidence
+  double k_target = 25.0;     ///< gain per image fraction of the target
+  double k_objects = 4.0;     ///< gain per image fraction of co-occurring objects
+  double k_rooms = 0.8;       ///< gain per image fraction of instances in the target's rooms
+  double noise_sigma = 0.03;  ///< Gaussian noise on the score
   std::vector<CoOccurrence> co_occurrence = default_co_occurrence();
   static std::vector<CoOccurrence> default_co_occurrence();
   /// Names the first bad field.

@@ -15,9 +15,9 @@ class TraversabilityLayer;
 
 /// ValueMap settings.
 struct ValueMapConfig {
-  double max_range_m = 5.0;              ///< voxels farther from the camera are not updated
-  double depth_tolerance_m = 0.10;       ///< visible when projected depth <= measured + this
-  double neighbourhood_radius_m = 0.5;   ///< semantic utility: max s within this radius
+  double max_range_m = 5.0;             ///< voxels farther from the camera are not updated
+  double depth_tolerance_m = 0.10;      ///< visible when projected depth <= measured + this
+  double neighbourhood_radius_m = 0.5;  ///< semantic utility: max s within this radius
   /// Names the first bad field, e.g. "ValueMap.max_range_m: must be > 0 (got 0)".
   [[nodiscard]] Validation validate() const;
 };

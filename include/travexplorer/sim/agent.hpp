@@ -27,12 +27,12 @@ struct AgentConfig {
   double max_pitch_down_deg = 60.0;   ///< most downward pitch (look_down twice from level)
   double radius_m = 0.18;
   double height_m = 0.88;
-  double camera_height_m = 0.88;      ///< optical centre above the support surface
+  double camera_height_m = 0.88;  ///< optical centre above the support surface
   double max_climb_m = 0.2;
   double max_slope_deg = 45.0;
-  double control_period_s = 0.1;      ///< continuous mode: 10 Hz
-  double pitch_rate_deg_s = 60.0;     ///< continuous mode: camera tilt rate toward command_pitch's target
-  double odometry_noise_xy_m = 0.0;   ///< std dev per step of the odometry translation error
+  double control_period_s = 0.1;        ///< continuous mode: 10 Hz
+  double pitch_rate_deg_s = 60.0;       ///< continuous mode: camera tilt rate toward command_pitch's target
+  double odometry_noise_xy_m = 0.0;     ///< std dev per step of the odometry translation error
   double odometry_noise_yaw_rad = 0.0;  ///< std dev per step of the odometry heading error
   uint64_t noise_seed = 1;
   [[nodiscard]] Validation validate() const;
@@ -47,8 +47,8 @@ struct AgentState {
 
 /// What one step did.
 struct StepOutcome {
-  bool moved = false;     ///< position or orientation changed
-  bool blocked = false;   ///< a translation was refused (collision, step too high, drop, slope)
+  bool moved = false;    ///< position or orientation changed
+  bool blocked = false;  ///< a translation was refused (collision, step too high, drop, slope)
 };
 
 /// Embodied agent over a RayTracer. Not thread-safe.

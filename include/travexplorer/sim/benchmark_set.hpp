@@ -30,7 +30,7 @@ namespace travexplorer::sim {
 struct BenchmarkSetConfig {
   /// One generated building per seed (distinct), named scene_prefix + 4-digit seed.
   std::vector<uint64_t> building_seeds;
-  BuildingConfig building;            ///< shared by all buildings (num_floors 0 draws it per seed)
+  BuildingConfig building;  ///< shared by all buildings (num_floors 0 draws it per seed)
   int episodes_per_building = 10;
   /// Share of cross-floor episodes per multi-floor building; they are split
   /// evenly into up (start floor below the goal's) and down, at least one each
@@ -45,8 +45,8 @@ struct BenchmarkSetConfig {
   std::vector<std::string> categories = hm3d_categories();
   double view_point_distance_m = 1.0;
   std::string scene_prefix = "gen-";
-  AgentConfig agent;                  ///< body used for navigability (Habitat's defaults)
-  NavGraphConfig nav_graph;           ///< ground truth used for the geodesics (default 0.1 m)
+  AgentConfig agent;         ///< body used for navigability (Habitat's defaults)
+  NavGraphConfig nav_graph;  ///< ground truth used for the geodesics (default 0.1 m)
   [[nodiscard]] Validation validate() const;
 };
 
@@ -106,7 +106,7 @@ struct LoadedScene {
   LoadedScene& operator=(const LoadedScene&) = delete;
 
   std::string scene_id;
-  std::string path;              ///< resolved file
+  std::string path;  ///< resolved file
   Scene scene;
   std::unique_ptr<RayTracer> tracer;
   std::unique_ptr<NavGraph> graph;

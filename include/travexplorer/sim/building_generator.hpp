@@ -22,14 +22,14 @@ enum class StairKind { kStraight, kLShaped, kUShaped };
 /// Ground truth of one generated staircase between two adjacent floors.
 struct StairInfo {
   StairKind kind = StairKind::kStraight;
-  bool open = false;        ///< no side walls and no parapet around the opening
-  int lower_floor = 0;      ///< the stair connects lower_floor and lower_floor + 1
-  int instance_id = -1;     ///< the "stairs" instance (treads and landings)
-  int num_risers = 0;       ///< risers from the lower floor to the upper floor (incl. the last one up to the slab)
+  bool open = false;            ///< no side walls and no parapet around the opening
+  int lower_floor = 0;          ///< the stair connects lower_floor and lower_floor + 1
+  int instance_id = -1;         ///< the "stairs" instance (treads and landings)
+  int num_risers = 0;           ///< risers from the lower floor to the upper floor (incl. the last one up to the slab)
   int risers_first_flight = 0;  ///< risers up to the landing (L/U), num_risers for straight
-  double riser_m = 0;       ///< floor_to_floor / num_risers
-  double tread_m = 0;       ///< horizontal depth of one tread
-  double width_m = 0;       ///< clear width of a flight
+  double riser_m = 0;           ///< floor_to_floor / num_risers
+  double tread_m = 0;           ///< horizontal depth of one tread
+  double width_m = 0;           ///< clear width of a flight
   /// Walking centre line: approach point on the lower floor, the landing
   /// centre(s), arrival point on the upper floor. z is the support height.
   /// Consecutive segments are axis-aligned.
@@ -40,9 +40,9 @@ struct StairInfo {
 
 /// Settings of generate_building(). Zero / empty fields are drawn from the seed.
 struct BuildingConfig {
-  int num_floors = 0;              ///< 1..3; 0 draws it from the seed
-  double floor_to_floor_m = 3.0;   ///< storey height (floor top to floor top)
-  double slab_thickness_m = 0.2;   ///< floor slab; ceiling height = floor_to_floor - slab
+  int num_floors = 0;             ///< 1..3; 0 draws it from the seed
+  double floor_to_floor_m = 3.0;  ///< storey height (floor top to floor top)
+  double slab_thickness_m = 0.2;  ///< floor slab; ceiling height = floor_to_floor - slab
   /// Stair kind per floor transition (size num_floors - 1); empty draws them.
   std::vector<StairKind> stair_kinds;
   /// Index of the stair that is open (no side walls); -1 draws one, so every
@@ -60,7 +60,7 @@ struct Building {
   int num_floors = 1;
   double floor_to_floor_m = 3.0;
   double slab_thickness_m = 0.2;
-  Rect2 footprint;            ///< outer extent of the exterior walls
+  Rect2 footprint;  ///< outer extent of the exterior walls
   uint64_t seed = 0;
   /// Height of the walking surface of `floor`.
   [[nodiscard]] double floor_z(int floor) const { return floor * floor_to_floor_m; }

@@ -15,8 +15,8 @@ namespace travexplorer::sim {
 
 /// Settings of NavGraph.
 struct NavGraphConfig {
-  double resolution_m = 0.1;   ///< grid spacing; column (i, j) samples ((i+0.5)r, (j+0.5)r)
-  int max_levels = 32;         ///< surfaces examined per column, top to bottom
+  double resolution_m = 0.1;  ///< grid spacing; column (i, j) samples ((i+0.5)r, (j+0.5)r)
+  int max_levels = 32;        ///< surfaces examined per column, top to bottom
   /// Half-width of the window over which an edge's slope is measured; edge
   /// length = horizontal length * sqrt(1 + slope^2). 0 measures each edge alone.
   double slope_window_m = 0.4;
@@ -61,8 +61,8 @@ class NavGraph {
   double max_climb_m_ = 0.2;
   int i0_ = 0, j0_ = 0, ni_ = 0, nj_ = 0;
   std::vector<Vec3> positions_;
-  std::vector<int> column_start_;   // CSR: nodes of column c are [column_start_[c], column_start_[c+1])
-  std::vector<int> edge_start_;     // CSR adjacency
+  std::vector<int> column_start_;  // CSR: nodes of column c are [column_start_[c], column_start_[c+1])
+  std::vector<int> edge_start_;    // CSR adjacency
   std::vector<int> edge_to_;
   std::vector<float> edge_len_;
   std::vector<int> component_;

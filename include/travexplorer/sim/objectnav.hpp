@@ -20,17 +20,17 @@ namespace travexplorer::sim {
 
 /// A navigable pose from which a goal object is visible.
 struct ViewPoint {
-  Vec3 position;        ///< support point (feet), z-up world
-  double yaw_rad = 0;   ///< heading towards the object's centre
-  double iou = 0;       ///< fraction of the object's sample points visible from the camera (proxy for Habitat's iou)
-  int node = -1;        ///< NavGraph node
+  Vec3 position;       ///< support point (feet), z-up world
+  double yaw_rad = 0;  ///< heading towards the object's centre
+  double iou = 0;      ///< fraction of the object's sample points visible from the camera (proxy for Habitat's iou)
+  int node = -1;       ///< NavGraph node
 };
 
 /// One goal object instance with its view points.
 struct ObjectGoal {
   int object_id = -1;
   std::string object_category;
-  Vec3 position;        ///< centre of the object's bounding box
+  Vec3 position;  ///< centre of the object's bounding box
   int floor = 0;
   int room_id = -1;
   std::string room_name;
@@ -40,8 +40,8 @@ struct ObjectGoal {
 /// Navigable graph nodes within `max_distance_m` (horizontal, to the object's
 /// bounding box, standing on the object's storey) from whose camera (0.88 m up)
 /// at least one sample point of the object is seen unoccluded.
-[[nodiscard]] std::vector<ViewPoint> compute_view_points(const NavGraph& graph, const Agent& agent,
-                                                         int instance_id, double max_distance_m = 1.0);
+[[nodiscard]] std::vector<ViewPoint> compute_view_points(const NavGraph& graph, const Agent& agent, int instance_id,
+                                                         double max_distance_m = 1.0);
 
 /// Geodesic distance to the nearest view point of a set of goals (Habitat's
 /// DistanceToGoal with distance_to: VIEW_POINTS).
@@ -73,7 +73,7 @@ struct ObjectNavEpisode {
   double euclidean_distance_m = 0;
   int closest_goal_object_id = -1;
   int start_floor = 0;
-  int goal_floor = 0;       ///< floor of the closest goal
+  int goal_floor = 0;  ///< floor of the closest goal
   uint64_t building_seed = 0;
   [[nodiscard]] bool cross_floor() const { return start_floor != goal_floor; }
 };
@@ -97,9 +97,9 @@ struct ObjectNavDataset {
 /// Settings of generate_episodes().
 struct EpisodeGeneratorConfig {
   int num_episodes = 20;
-  double min_geodesic_m = 1.0;       ///< Habitat's generator also skips trivial episodes
+  double min_geodesic_m = 1.0;  ///< Habitat's generator also skips trivial episodes
   double max_geodesic_m = 40.0;
-  double cross_floor_fraction = 0.5; ///< target share of cross-floor episodes (when the building has stairs)
+  double cross_floor_fraction = 0.5;  ///< target share of cross-floor episodes (when the building has stairs)
   double view_point_distance_m = 1.0;
   std::vector<std::string> categories = hm3d_categories();
   int max_attempts = 20000;
@@ -175,6 +175,7 @@ struct EpisodeMetrics {
 [[nodiscard]] double spt(bool success, double t_s, double timeout_s);
 /// Success = stop called and DistanceToGoal < success_distance; the rest follows INTERFACES.md.
 [[nodiscard]] EpisodeMetrics evaluate_episode(EpisodeEnd end, double distance_to_goal_m, double geodesic_distance_m,
-                                              double path_length_m, int steps, const MetricsConfig& config = MetricsConfig());
+                                              double path_length_m, int steps,
+                                              const MetricsConfig& config = MetricsConfig());
 
 }  // namespace travexplorer::sim

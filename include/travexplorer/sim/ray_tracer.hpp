@@ -34,11 +34,9 @@ class RayTracer {
   RayTracer& operator=(RayTracer&& other) noexcept;
 
   /// Nearest hit of origin + t * direction for t in [t_min, t_max]; `direction` must be unit.
-  [[nodiscard]] std::optional<RayHit> cast(const Vec3& origin, const Vec3& direction, double t_min,
-                                           double t_max) const;
+  [[nodiscard]] std::optional<RayHit> cast(const Vec3& origin, const Vec3& direction, double t_min, double t_max) const;
   /// True when anything is hit for t in [t_min, t_max] (faster than cast()).
-  [[nodiscard]] bool occluded(const Vec3& origin, const Vec3& direction, double t_min,
-                              double t_max) const;
+  [[nodiscard]] bool occluded(const Vec3& origin, const Vec3& direction, double t_min, double t_max) const;
   [[nodiscard]] const Scene& scene() const { return *scene_; }
   /// The committed Embree scene, for packet tracing (rtcIntersect16 etc.).
   [[nodiscard]] RTCScene native() const { return rtc_scene_; }

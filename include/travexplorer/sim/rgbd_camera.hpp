@@ -21,19 +21,19 @@ struct RgbdCameraConfig {
   int width_px = 640;
   int height_px = 480;
   double hfov_deg = 79.0;
-  double min_depth_m = 0.0;   ///< z-depth below this is NaN
-  double max_depth_m = 5.0;   ///< z-depth beyond this is NaN
-  double max_ray_m = 60.0;    ///< RGB and instance images see up to this z-depth
-  int num_threads = 2;        ///< rendering threads including the caller
+  double min_depth_m = 0.0;  ///< z-depth below this is NaN
+  double max_depth_m = 5.0;  ///< z-depth beyond this is NaN
+  double max_ray_m = 60.0;   ///< RGB and instance images see up to this z-depth
+  int num_threads = 2;       ///< rendering threads including the caller
   [[nodiscard]] Validation validate() const;
 };
 
 /// One rendered frame. Images are row-major, width x height.
 struct RgbdFrame {
   int width = 0, height = 0;
-  std::vector<float> depth_m;     ///< z-depth along the optical axis; NaN = no measurement
-  std::vector<int32_t> instance;  ///< Scene instance id, -1 where nothing is hit
-  std::vector<uint8_t> rgb;       ///< 3 bytes per pixel, R G B
+  std::vector<float> depth_m;              ///< z-depth along the optical axis; NaN = no measurement
+  std::vector<int32_t> instance;           ///< Scene instance id, -1 where nothing is hit
+  std::vector<uint8_t> rgb;                ///< 3 bytes per pixel, R G B
   Pose T_world_camera = Pose::Identity();  ///< optical frame (x right, y down, z forward)
   [[nodiscard]] DepthImageView depth_view() const { return {depth_m.data(), width, height}; }
   [[nodiscard]] ImageView<int32_t> instance_view() const { return {instance.data(), width, height}; }
@@ -82,8 +82,8 @@ class RgbdCamera {
   std::condition_variable start_cv_, done_cv_;
   uint64_t generation_ = 0;
   bool quit_ = false;
-  std::atomic<uint64_t> work_{0};    // (generation << 32) | next row pair
-  std::atomic<int> units_done_{0};   // row pairs finished in this frame
+  std::atomic<uint64_t> work_{0};   // (generation << 32) | next row pair
+  std::atomic<int> units_done_{0};  // row pairs finished in this frame
 };
 
 }  // namespace travexplorer::sim

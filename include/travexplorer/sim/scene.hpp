@@ -20,19 +20,19 @@ using Rect2 = Eigen::AlignedBox2d;
 /// A room or region (bedroom, corridor, ...) on one floor.
 struct Room {
   int id = -1;
-  std::string type;     ///< "bedroom", "bathroom", "kitchen", "living_room", "office", "corridor"
-  int floor = 0;        ///< floor index, 0 = ground floor
-  Rect2 bounds_xy;      ///< inner extent (between wall faces)
-  double floor_z_m = 0; ///< height of the walking surface
+  std::string type;      ///< "bedroom", "bathroom", "kitchen", "living_room", "office", "corridor"
+  int floor = 0;         ///< floor index, 0 = ground floor
+  Rect2 bounds_xy;       ///< inner extent (between wall faces)
+  double floor_z_m = 0;  ///< height of the walking surface
 };
 
 /// One labelled object: a chair, a wall segment, a floor patch, a stair.
 struct Instance {
   int id = -1;
-  std::string category; ///< open vocabulary, e.g. "chair", "stairs", "floor"
-  int room_id = -1;     ///< -1 when the object belongs to no single room
-  int floor = 0;        ///< floor index of the storey the object stands on
-  Box3 bounds;          ///< bounding box of its triangles (empty until geometry is added)
+  std::string category;  ///< open vocabulary, e.g. "chair", "stairs", "floor"
+  int room_id = -1;      ///< -1 when the object belongs to no single room
+  int floor = 0;         ///< floor index of the storey the object stands on
+  Box3 bounds;           ///< bounding box of its triangles (empty until geometry is added)
 };
 
 /// Triangle mesh with per-triangle instance ids, rooms and instances.
