@@ -238,6 +238,24 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
     s.blocked = 1;
     endpoints_.push_back({x, y, k_r});
   }
+  obstacle_endpoints_ = endpoints_.size();
+  // Pass 1b (support_rays): seen support-plane cells not yet in M_g. Their
+  // columns are not blocked by this frame's points; the map decides in pass 2.
+  if (config_.support_rays) {
+    for (const Vec3f& p : points_world) {
+      const double dz = double(p.z()) - z_r;
+      if (!(std::abs(dz) <= r)) continue;  // also drops NaN
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y())) continue;
+      const int32_t x = int32_t(std::floor(double(p.x()) * inv));
+      const int32_t y = int32_t(std::floor(double(p.y()) * inv));
+      if (x == robot.x && y == robot.y) continue;
+      if (flags.get({x, y, k_r}) & kGeometric) continue;
+      ColumnStamp& s = columns.at(column_key(x, y));
+      if (s.cast_frame == frame_) continue;
+      s.cast_frame = frame_;
+      endpoints_.push_back({x, y, k_r});
+    }
+  }
 
   const VoxelIndex robot_cell{robot.x, robot.y, k_r};
   add_to_source(robot_cell, flags.at(robot_cell), kGeometric);
@@ -270,7 +288,9 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
   // Pass 2: a 2-D DDA from the robot towards each endpoint cell centre.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const double x0 = robot_support_world.x(), y0 = robot_support_world.y();
-  for (const VoxelIndex& e : endpoints_) {
+  for (size_t n = 0; n < endpoints_.size(); ++n) {
+    const VoxelIndex& e = endpoints_[n];
+    const bool support_point = n >= obstacle_endpoints_;
     double dx = (e.x + 0.5) * r - x0, dy = (e.y + 0.5) * r - y0;
     const double len = std::sqrt(dx * dx + dy * dy);
     if (len < 1e-12) continue;
@@ -294,7 +314,15 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
         t_y += dt_y;
         iy += sy;
       }
-      if (t > t_end || (ix == e.x && iy == e.y)) break;
+      if (t > t_end) break;
+      if (ix == e.x && iy == e.y) {
+        // A seen support cell within reach is itself on the plane.
+        if (support_point && len <= config_.max_ray_length_m && !blocked(ix, iy)) {
+          const VoxelIndex v{ix, iy, k_r};
+          add_to_source(v, flags.at(v), kGeometric);
+        }
+        break;
+      }
       if (blocked(ix, iy)) {
         if (config_.penetrating) continue;
         break;

@@ -139,6 +139,41 @@ TEST(GeometricTraversability, RaysAreClippedToMaxLength) {
   for (int i = 21; i <= 60; ++i) EXPECT_FALSE(layer.in_geometric({i, 0, -1})) << i;
 }
 
+TEST(GeometricTraversability, SupportPointsCastRaysWhereNoObstacleIsSeen) {
+  // A view through a door onto open floor: no point in the obstacle band, only
+  // floor at the support plane (z = 0). The paper's rule adds nothing; with
+  // support_rays the floor up to the farthest seen cell joins M_g.
+  VoxelMap map;
+  map.mark_occupied(std::vector<VoxelIndex>{{10, 0, 8}});  // a column at x = 10 with a voxel in the band
+  const std::vector<Vec3f> floor = {Vec3f(1.025f, 0.025f, 0.0f), Vec3f(2.025f, 0.025f, 0.01f),
+                                    Vec3f(0.525f, 0.025f, 0.2f)};  // the last is a low step: no ray
+  for (const bool support_rays : {false, true}) {
+    SCOPED_TRACE(support_rays ? "support rays" : "paper rule");
+    TraversabilityConfig config;
+    config.support_rays = support_rays;
+    TraversabilityLayer layer(config, map.geometry());
+    const TraversabilityUpdate& up = layer.update_geometric(map, floor, Vec3(0.025, 0.025, 0.0));
+    if (!support_rays) {
+      EXPECT_EQ(up.became_candidate.size(), 1u) << "only the robot's own cell";
+      continue;
+    }
+    for (int i = 0; i <= 40; ++i) EXPECT_EQ(layer.in_geometric({i, 0, -1}), i != 10) << i;
+    EXPECT_FALSE(layer.in_geometric({41, 0, -1})) << "nothing beyond the farthest seen floor";
+    // A second frame of the same view adds nothing (the changes accumulate).
+    const size_t first = up.became_candidate.size();
+    EXPECT_EQ(first, 40u);
+    EXPECT_EQ(layer.update_geometric(map, floor, Vec3(0.025, 0.025, 0.0)).became_candidate.size(), first);
+  }
+  // Beyond max_ray_length_m a seen floor cell is not marked, and the ray is clipped.
+  TraversabilityConfig config;
+  config.max_ray_length_m = 1.0;
+  TraversabilityLayer layer(config, map.geometry());
+  layer.update_geometric(map, std::vector<Vec3f>{Vec3f(2.025f, 0.025f, 0.0f)}, Vec3(0.025, 0.025, 0.0));
+  EXPECT_TRUE(layer.in_geometric({19, 0, -1}));
+  EXPECT_FALSE(layer.in_geometric({21, 0, -1}));
+  EXPECT_FALSE(layer.in_geometric({40, 0, -1}));
+}
+
 TEST(GeometricTraversability, RoomWithTable) {
   const BoxWorld w = testing::room_with_table();
   VoxelMap map;
@@ -301,7 +336,10 @@ TEST(GeometricTraversability, FramesAreDeduplicatedAndSteadyStateAllocatesNothin
 /// Obviously-correct M_g of one frame on an empty layer: a cell is crossed by
 /// a ray when the segment robot -> endpoint-cell centre passes through its
 /// interior (exact slab test over the segment's bounding box), entering it
-/// within max_ray_length_m; cells are taken in order of entry.
+/// within max_ray_length_m; cells are taken in order of entry. With
+/// support_rays, points on the support plane (|z| <= r) are endpoints too,
+/// and their own cell counts when it is within reach, not blocked and (for
+/// non-penetrating rays) no blocked cell lies before it.
 std::set<std::pair<int, int>> reference_geometric(const VoxelMap& map, const std::vector<Vec3f>& points,
                                                   const Vec3& robot, const TraversabilityConfig& c) {
   const double r = map.geometry().resolution_m();
@@ -316,8 +354,17 @@ std::set<std::pair<int, int>> reference_geometric(const VoxelMap& map, const std
     if (e != std::make_pair(rx, ry)) ends.insert(e);
   }
   auto blocked = [&](int i, int j) { return ends.count({i, j}) > 0 || band_occupied(map, i, j); };
+  std::set<std::pair<int, int>> support;
+  if (c.support_rays)
+    for (const Vec3f& p : points) {
+      if (!(std::abs(p.z()) <= r)) continue;
+      const std::pair<int, int> e{int(std::floor(p.x() / r)), int(std::floor(p.y() / r))};
+      if (e != std::make_pair(rx, ry) && ends.count(e) == 0) support.insert(e);
+    }
   std::set<std::pair<int, int>> out{{rx, ry}};
-  for (const auto& [ex, ey] : ends) {
+  std::vector<std::pair<int, int>> all(ends.begin(), ends.end());
+  all.insert(all.end(), support.begin(), support.end());
+  for (const auto& [ex, ey] : all) {
     const Eigen::Vector2d a = robot.head<2>(), b((ex + 0.5) * r, (ey + 0.5) * r);
     const double len = (b - a).norm();
     const Eigen::Vector2d d = (b - a) / len;
@@ -340,13 +387,16 @@ std::set<std::pair<int, int>> reference_geometric(const VoxelMap& map, const std
         if (t1 > t0 && t0 <= t_end && !(i == ex && j == ey) && !(i == rx && j == ry)) crossed.push_back({t0, {i, j}});
       }
     std::sort(crossed.begin(), crossed.end());
+    bool stopped = false;
     for (const auto& [t, cell] : crossed) {
       if (blocked(cell.first, cell.second)) {
         if (c.penetrating) continue;
+        stopped = true;
         break;
       }
       out.insert(cell);
     }
+    if (support.count({ex, ey}) && !stopped && len <= c.max_ray_length_m && !blocked(ex, ey)) out.insert({ex, ey});
   }
   return out;
 }
@@ -366,6 +416,7 @@ TEST(GeometricTraversability, MatchesExactReferenceOnRandomScenes) {
     TraversabilityConfig config;
     config.penetrating = trial % 2 == 0;
     config.max_ray_length_m = trial % 3 == 0 ? 1.0 : 5.0;
+    config.support_rays = trial % 4 < 2;
     TraversabilityLayer layer(config, map.geometry());
     layer.update_geometric(map, points, robot);
     std::set<std::pair<int, int>> got;

@@ -73,6 +73,12 @@ struct TraversabilityConfig {
   double h_max_m = 0.88;          ///< ... < h_max (the robot's height)
   bool penetrating = true;        ///< rays skip occupied cells (paper); false: stop at the first
   double max_ray_length_m = 5.0;  ///< 2-D rays longer than this are clipped at the robot end
+  /// Our extension (docs/algorithms.md): also cast a 2-D ray to every point
+  /// on the support plane (|p_z - z_r| <= resolution), i.e. seen floor, and
+  /// mark that point's cell too. The paper casts only to obstacle points, so
+  /// a view with no obstacle in the band within range (a door onto a
+  /// stairwell, an open hall) adds nothing to M_g. false: the paper's rule.
+  bool support_rays = true;
   // Robot body, shared with the static labelling.
   double robot_height_m = 0.88;      ///< free headroom required above a support voxel
   double max_climb_m = 0.20;         ///< largest step between neighbouring support voxels
@@ -106,7 +112,10 @@ class TraversabilityLayer {
   /// voxel containing robot_support_world - (0, 0, 1e-3)) and casts a 2-D ray
   /// (2-D DDA) from the robot to each projected point, marking the
   /// support-plane voxels it crosses, clipped to max_ray_length_m from the
-  /// robot. The robot's own cell is always marked; the point's own cell never.
+  /// robot. The robot's own cell is always marked; an obstacle point's own
+  /// cell never. With support_rays, points on the support plane
+  /// (|p_z - z_r| <= resolution) also get a ray, and their own cell is marked
+  /// when not blocked; cells already in M_g cast no support ray.
   /// A cell is blocked when its column holds a map-occupied voxel, or a point
   /// of this frame, whose centre is in the band (h_min, h_max) above z_r;
   /// blocked cells are skipped (penetrating) or end the ray (non-penetrating,
@@ -236,6 +245,7 @@ class TraversabilityLayer {
   BlockGrid<ColumnStamp> columns_{ColumnStamp{}};
   uint32_t frame_ = 0;
   std::vector<VoxelIndex> endpoints_;
+  size_t obstacle_endpoints_ = 0;  ///< endpoints_[0, n) are obstacle points, the rest support points
   // label_static scratch (batch operation).
   BlockGrid<uint8_t> static_scratch_{0};
   std::vector<VoxelIndex> queue_;
