@@ -141,6 +141,7 @@ Go2Config parse_go2_config(const std::string& yaml_text, const std::string& sour
       {"dds_interface", field(r, c.dds_interface)},
       {"report_path", field(r, c.report_path)},
       {"marker_period_s", field(r, c.marker_period_s)},
+      {"lockstep", field(r, c.lockstep)},
       {"topics",
        [&](const YAML::Node& n, const std::string& p) {
          r.map(n, p,
@@ -155,7 +156,8 @@ Go2Config parse_go2_config(const std::string& yaml_text, const std::string& sour
                 {"status", field(r, t.status)},
                 {"markers", field(r, t.markers)},
                 {"sim_instance_ids", field(r, t.sim_instance_ids)},
-                {"sim_instances", field(r, t.sim_instances)}});
+                {"sim_instances", field(r, t.sim_instances)},
+                {"sim_lockstep_ack", field(r, t.sim_lockstep_ack)}});
        }},
       {"frames",
        [&](const YAML::Node& n, const std::string& p) {

@@ -26,6 +26,7 @@ struct TopicsConfig {
   std::string markers = "/travexplorer/markers";                  ///< visualization_msgs/MarkerArray out
   std::string sim_instance_ids = "/sim/instance_ids";             ///< SIMULATION: sensor_msgs/Image 32SC1
   std::string sim_instances = "/sim/instances";                   ///< SIMULATION: std_msgs/String JSON (latched)
+  std::string sim_lockstep_ack = "/sim/lockstep_ack";             ///< SIMULATION: std_msgs/String JSON out (lockstep)
 };
 
 /// TF frames and the head's joint names.
@@ -70,6 +71,12 @@ struct Go2Config {
   std::string dds_interface;                      ///< network interface for DDS (empty: Cyclone's default)
   std::string report_path = "go2_results.jsonl";  ///< final report line appended here
   double marker_period_s = 1.0;                   ///< RViz markers this often
+  /// SIMULATION ONLY: step in lock-step with `travexplorer-go2-simbridge
+  /// --lockstep`: one explorer/control tick per bridge frame, every clock
+  /// (watchdogs, executor, mission timeout) on the frame stamps, and the
+  /// command acknowledged on /sim/lockstep_ack before the bridge advances, so
+  /// the machine's load cannot change the run. Never on a robot.
+  bool lockstep = false;
   [[nodiscard]] Validation validate() const;
 };
 

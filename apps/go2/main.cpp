@@ -1,5 +1,5 @@
 // travexplorer-go2 [--config data/configs/go2.yaml] [--target chair] [--output cmd_vel|dds]
-//                  [--perception http|sim|none] [--dry-run] [--report FILE] [ROS remappings]
+//                  [--perception http|sim|none] [--dry-run] [--lockstep] [--report FILE] [ROS remappings]
 // The Explorer on a Unitree Go2 through ROS 1 (docs/go2.md). Exit codes:
 // 0 the explorer reported the target reached, 1 the mission ended otherwise,
 // 2 bad configuration or input, 3 a stop requested by SIGINT / SIGTERM.
@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
 
   CLI::App app{"travexplorer-go2: the cross-floor object search on a Unitree Go2 (ROS 1 / DDS)"};
   std::string config_path, target, output, perception, report, explorer_config;
-  bool dry_run = false;
+  bool dry_run = false, lockstep = false;
   int dds_domain = -1;
   app.add_option("--config", config_path, "go2 YAML (data/configs/go2.yaml layout); default: built-in defaults");
   app.add_option("--target", target, "Object category to find (overrides the config)");
@@ -33,6 +33,8 @@ int main(int argc, char** argv) {
   app.add_option("--report", report, "Append the final report line here (overrides the config)");
   app.add_option("--dds-domain", dds_domain, "DDS domain id (overrides the config)");
   app.add_flag("--dry-run", dry_run, "Compute and publish everything except motion commands");
+  app.add_flag("--lockstep", lockstep,
+               "SIMULATION ONLY: step in lock-step with travexplorer-go2-simbridge --lockstep (overrides the config)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -47,6 +49,7 @@ int main(int argc, char** argv) {
     if (!report.empty()) cfg.report_path = report;
     if (dds_domain >= 0) cfg.dds_domain = dds_domain;
     if (dry_run) cfg.dry_run = true;
+    if (lockstep) cfg.lockstep = true;
     if (Validation v = cfg.validate()) throw ConfigError(*v);
 
     std::signal(SIGINT, on_signal);

@@ -154,6 +154,7 @@ struct Go2Node::Impl {
   double odom_path_m = 0;
   std::optional<double> joint_pitch_down;
   std::optional<std::vector<SimInstance>> sim_instances;
+  double odom_stamp = -1e300, joint_stamp = -1e300;  // newest stamps (lock-step waits for the frame's)
 
   // Control state (ctl_mutex).
   std::mutex ctl_mutex;
@@ -174,6 +175,11 @@ struct Go2Node::Impl {
   std::atomic<bool> quit{false};
 
   explicit Impl(const Config& c) : cfg(c), safety(c.safety), executor(c.executor), limiter(c.limits) {}
+  /// The ROS connections go first: their spinner threads call into the
+  /// members below until the port is gone.
+  ~Impl() { port.reset(); }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 
   // ---------- callbacks ----------
   void drop(const std::string& what) {
@@ -203,7 +209,7 @@ struct Go2Node::Impl {
     if (K && (K->width != f.width || K->height != f.height))
       return drop("depth: size " + std::to_string(f.width) + "x" + std::to_string(f.height) + " != camera_info " +
                   std::to_string(K->width) + "x" + std::to_string(K->height));
-    safety.depth_received(mono_s());
+    safety.depth_received(cfg.lockstep ? f.stamp : mono_s());
     depth_frames.push_back(std::move(f));
     while (depth_frames.size() > 3) depth_frames.pop_front();
   }
@@ -255,10 +261,15 @@ struct Go2Node::Impl {
     const Pose T_new = T * T_body_base;
     if (T_odom_base) odom_path_m += (T_new.translation() - T_odom_base->translation()).norm();
     T_odom_base = T_new;
-    safety.odometry_received(mono_s());
+    odom_stamp = std::max(odom_stamp, m.stamp_s);
+    safety.odometry_received(cfg.lockstep ? m.stamp_s : mono_s());
   }
 
   void on_joint(const PortJointState& m) {
+    {
+      std::lock_guard lock(in_mutex);
+      joint_stamp = std::max(joint_stamp, m.stamp_s);
+    }
     for (size_t i = 0; i < m.names.size() && i < m.positions.size(); ++i)
       if (m.names[i] == cfg.frames.tilt_joint && std::isfinite(m.positions[i])) {
         std::lock_guard lock(in_mutex);
@@ -349,6 +360,103 @@ struct Go2Node::Impl {
     return std::nullopt;
   }
 
+  // ---------- explorer step (planner thread, or the lock-step loop) ----------
+  /// Steps the explorer on `frame` and hands its output to the control side;
+  /// `now` is the control clock (monotonic, or the frame stamp in lock-step).
+  /// Returns null when the explorer rejected the observation.
+  const ExplorerOutput* step_frame(Explorer& explorer, PerceptionWorker* worker, Frame& frame,
+                                   const CameraIntrinsics& K_now, const Pose& T_odom_camera, const Pose& T_odom_body,
+                                   uint64_t frame_id, double now) {
+    Pose T_body_base = Pose::Identity();
+    T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
+    ExplorerObservation obs;
+    obs.rgb = frame.rgb.empty() ? nullptr : &frame.rgb;
+    obs.depth = DepthImageView{frame.depth_m.data(), frame.width, frame.height};
+    if (!frame.instance.empty())
+      obs.instance_ids = ImageView<int32_t>{frame.instance.data(), frame.width, frame.height};
+    obs.K = K_now;
+    obs.T_world_camera = T_odom_camera;
+    obs.T_world_base = T_odom_body * T_body_base;
+    obs.camera_pitch_down_rad = pitch_down(T_odom_camera);
+    obs.time_s = frame.stamp;
+    obs.frame_id = frame_id;
+    const ExplorerOutput* out = nullptr;
+    try {
+      if (worker && obs.rgb) {
+        SegmentationResult seg;
+        ScoreResult score;
+        ExplorerPerception perception;
+        const uint64_t ticket = worker->submit(frame.rgb, explorer.perception_queries(), explorer.value_prompt());
+        if (ticket != 0 && worker->wait(ticket, 3.0, seg, score)) {
+          perception.segmentation = &seg;
+          perception.score = &score;
+        } else {
+          drop("perception: model servers too slow or busy; stepping without semantics");
+        }
+        out = &explorer.step(obs, perception);
+      } else if (worker) {
+        out = &explorer.step(obs, ExplorerPerception{});
+      } else {
+        out = &explorer.step(obs);
+      }
+    } catch (const InputError& e) {
+      drop(std::string("explorer rejected the observation: ") + e.what());
+      return nullptr;
+    }
+    std::lock_guard lock(ctl_mutex);
+    steps = explorer.steps();
+    phase = to_string(out->phase);
+    action = to_string(out->action);
+    goal = explorer.goal_world();
+    goal_kind = goal_kind_name(explorer.goal_kind());
+    if (out->pitch_command_rad) {
+      pitch_target = *out->pitch_command_rad;
+      pitch_dirty = true;
+    }
+    if (out->action == ExplorerAction::Stop || out->phase == ExplorerPhase::Done) {
+      stop_reason = to_string(out->stop_reason);
+      target_reached = out->stop_reason == ExplorerStopReason::TargetReached;
+      mission_done = true;
+    } else if (out->velocity) {
+      continuous = true;
+      continuous_cmd = *out->velocity;
+      continuous_cmd_s = now;
+    } else {
+      // FALLBACK: the discrete action, executed as velocity commands.
+      continuous = false;
+      std::optional<Pose> T;
+      {
+        std::lock_guard in_lock(in_mutex);
+        T = T_odom_base;
+      }
+      executor.start(out->action, planar_state(T.value_or(obs.T_world_base)), obs.camera_pitch_down_rad, now);
+      if (executor.pitch_target_rad()) {
+        pitch_target = *executor.pitch_target_rad();
+        pitch_dirty = true;
+      }
+      if (cfg.dry_run) {
+        executor.abort();
+        action_done_stamp = cfg.lockstep ? frame.stamp : ros_now_s();
+      }
+    }
+    return out;
+  }
+
+  /// The desired velocity of one control period (ctl_mutex held): the
+  /// continuous command while fresh, else the discrete FALLBACK's.
+  VelocityCommand desired_velocity(double now, double period, const std::optional<Pose>& T,
+                                   std::optional<double> joint_pitch) {
+    VelocityCommand desired;
+    if (continuous) {
+      if (now - continuous_cmd_s < 0.5) desired = continuous_cmd;  // a stale plan is not followed
+    } else if (!executor.idle() && T) {
+      const double pitch = joint_pitch.value_or(pitch_target.value_or(0.0));
+      desired = executor.update(planar_state(*T), pitch, now, period, cfg.limits);
+      if (executor.idle()) action_done_stamp = cfg.lockstep ? now : ros_now_s();
+    }
+    return desired;
+  }
+
   // ---------- planner thread ----------
   void planner_loop(Explorer& explorer, PerceptionWorker* worker) {
     double last_frame_stamp = 0;
@@ -393,81 +501,9 @@ struct Go2Node::Impl {
       const auto T_odom_body = lookup(cfg.frames.odom, cfg.frames.body, frame->stamp, 0.2);
       if (!T_odom_camera || !T_odom_body) continue;
       last_frame_stamp = frame->stamp;
-      Pose T_body_base = Pose::Identity();
-      T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
-
-      ExplorerObservation obs;
-      obs.rgb = frame->rgb.empty() ? nullptr : &frame->rgb;
-      obs.depth = DepthImageView{frame->depth_m.data(), frame->width, frame->height};
-      if (!frame->instance.empty())
-        obs.instance_ids = ImageView<int32_t>{frame->instance.data(), frame->width, frame->height};
-      obs.K = *K_now;
-      obs.T_world_camera = *T_odom_camera;
-      obs.T_world_base = *T_odom_body * T_body_base;
-      obs.camera_pitch_down_rad = pitch_down(*T_odom_camera);
-      obs.time_s = frame->stamp;
-      obs.frame_id = frame_id++;
-      const ExplorerOutput* out = nullptr;
-      try {
-        if (worker && obs.rgb) {
-          SegmentationResult seg;
-          ScoreResult score;
-          ExplorerPerception perception;
-          const uint64_t ticket = worker->submit(frame->rgb, explorer.perception_queries(), explorer.value_prompt());
-          if (ticket != 0 && worker->wait(ticket, 3.0, seg, score)) {
-            perception.segmentation = &seg;
-            perception.score = &score;
-          } else {
-            drop("perception: model servers too slow or busy; stepping without semantics");
-          }
-          out = &explorer.step(obs, perception);
-        } else if (worker) {
-          out = &explorer.step(obs, ExplorerPerception{});
-        } else {
-          out = &explorer.step(obs);
-        }
-      } catch (const InputError& e) {
-        drop(std::string("explorer rejected the observation: ") + e.what());
-        continue;
-      }
-      {
-        std::lock_guard lock(ctl_mutex);
-        steps = explorer.steps();
-        phase = to_string(out->phase);
-        action = to_string(out->action);
-        goal = explorer.goal_world();
-        goal_kind = goal_kind_name(explorer.goal_kind());
-        if (out->pitch_command_rad) {
-          pitch_target = *out->pitch_command_rad;
-          pitch_dirty = true;
-        }
-        if (out->action == ExplorerAction::Stop || out->phase == ExplorerPhase::Done) {
-          stop_reason = to_string(out->stop_reason);
-          target_reached = out->stop_reason == ExplorerStopReason::TargetReached;
-          mission_done = true;
-        } else if (out->velocity) {
-          continuous = true;
-          continuous_cmd = *out->velocity;
-          continuous_cmd_s = mono_s();
-        } else {
-          // FALLBACK: the discrete action, executed as velocity commands.
-          continuous = false;
-          std::optional<Pose> T;
-          {
-            std::lock_guard in_lock(in_mutex);
-            T = T_odom_base;
-          }
-          executor.start(out->action, planar_state(T.value_or(obs.T_world_base)), obs.camera_pitch_down_rad, mono_s());
-          if (executor.pitch_target_rad()) {
-            pitch_target = *executor.pitch_target_rad();
-            pitch_dirty = true;
-          }
-          if (cfg.dry_run) {
-            executor.abort();
-            action_done_stamp = ros_now_s();
-          }
-        }
-      }
+      const ExplorerOutput* out =
+          step_frame(explorer, worker, *frame, *K_now, *T_odom_camera, *T_odom_body, frame_id++, mono_s());
+      if (!out) continue;
       const double now = mono_s();
       if (now - last_markers_s >= cfg.marker_period_s || out->phase == ExplorerPhase::Done) {
         last_markers_s = now;
@@ -476,6 +512,174 @@ struct Go2Node::Impl {
       }
     }
   }
+
+  // ---------- lock-step loop (SIMULATION) ----------
+  /// Polls `pred` every millisecond for up to `timeout_s` of wall time (or shutdown).
+  template <class Pred>
+  bool wait_for(Pred pred, double timeout_s) {
+    const double t0 = mono_s();
+    while (!pred()) {
+      if (g_shutdown.load() || !ros_ok() || mono_s() - t0 > timeout_s) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return true;
+  }
+
+  /// One explorer/control tick per bridge frame, all on the frame stamps; the
+  /// bridge advances only after the acknowledgement, so the machine's load
+  /// cannot change the run. Returns the mission time (simulated seconds).
+  double lockstep_loop(Explorer& explorer, PerceptionWorker* worker, MissionResult& result) {
+    const bool need_rgb = cfg.perception == PerceptionSource::Http;
+    const bool need_ids = cfg.perception == PerceptionSource::Sim;
+    const double period = 1.0 / cfg.control_rate_hz;
+    double last_stamp = -1e300, t_start = 0, t = 0;
+    bool started = false;
+    StopCause last_cause = StopCause::NotStarted;
+    double stopped_since = 0, last_status = -1e9, last_markers = -1e9, last_pan = -1e9;
+    uint64_t frame_id = 0;
+    std::vector<PortMarker> markers;
+    auto ack = [&](double stamp, const VelocityCommand& c) {
+      nlohmann::json j;
+      j["stamp"] = stamp;
+      j["v_x"] = c.v_x_mps;
+      j["v_y"] = c.v_y_mps;
+      j["omega_z"] = c.omega_z_radps;
+      std::lock_guard lock(ctl_mutex);
+      j["pitch_down_rad"] = pitch_target && !cfg.dry_run ? nlohmann::json(*pitch_target) : nlohmann::json();
+      port->publish_lockstep_ack(j.dump());
+    };
+    while (true) {
+      const bool shutdown = g_shutdown.load() || !ros_ok();
+      std::optional<Frame> frame;
+      if (!shutdown) frame = take_frame(last_stamp, need_rgb, need_ids);
+      if (!frame && !shutdown) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        continue;
+      }
+      std::optional<Pose> T_cam, T_body;
+      if (frame) {
+        // The bridge published odometry, joints and TF at this stamp: wait until they are here.
+        const double s = frame->stamp;
+        const bool inputs = wait_for(
+            [&] {
+              std::lock_guard lock(in_mutex);
+              return odom_stamp >= s - 1e-6 && joint_stamp >= s - 1e-6 && K.has_value();
+            },
+            2.0);
+        if (inputs) {
+          wait_for(
+              [&] {
+                const PortTransform a = port->lookup(cfg.frames.odom, cfg.frames.camera, s, 0.0);
+                const PortTransform b = port->lookup(cfg.frames.odom, cfg.frames.body, s, 0.0);
+                if (a.ok && b.ok) {
+                  T_cam = to_pose(a.pose);
+                  T_body = to_pose(b.pose);
+                }
+                return a.ok && b.ok;
+              },
+              2.0);
+        }
+        if (!T_cam) {
+          if (!g_shutdown.load()) {
+            drop(
+                "lockstep: odometry, joint state, camera_info or TF missing at a frame stamp; waiting for the bridge "
+                "to repeat it");
+            continue;
+          }
+          frame.reset();
+        }
+      }
+      if (frame) {
+        t = frame->stamp;
+        last_stamp = t;
+        if (!started) {
+          started = true;
+          t_start = t;
+          std::lock_guard lock(in_mutex);
+          safety.start_mission(t);
+        }
+      }
+      StopCause cause;
+      std::optional<Pose> T;
+      std::optional<double> joint_pitch;
+      std::optional<CameraIntrinsics> K_now;
+      {
+        std::lock_guard lock(in_mutex);
+        if (frame) safety.tf_received(t);
+        if (g_shutdown.load() || !ros_ok()) safety.trigger_shutdown();
+        cause = safety.evaluate(t);
+        T = T_odom_base;
+        joint_pitch = joint_pitch_down;
+        K_now = K;
+      }
+      bool done, idle;
+      {
+        std::lock_guard lock(ctl_mutex);
+        done = mission_done;
+        idle = continuous || executor.idle();
+      }
+      if (!done && frame && idle && (cause == StopCause::None || cfg.dry_run)) {
+        const ExplorerOutput* out = step_frame(explorer, worker, *frame, *K_now, *T_cam, *T_body, frame_id++, t);
+        if (out && (t - last_markers >= cfg.marker_period_s || out->phase == ExplorerPhase::Done)) {
+          last_markers = t;
+          build_markers(explorer, markers);
+          port->publish_markers(cfg.frames.odom, t, markers);
+        }
+      }
+      if (done || cause == StopCause::MissionTimeout || cause == StopCause::Shutdown) {
+        for (int i = 0; i < 3; ++i) send_stop();
+        if (frame) ack(t, VelocityCommand{});
+        std::lock_guard lock(ctl_mutex);
+        if (!mission_done) stop_reason = to_string(cause);
+        mission_done = true;
+        port->publish_status(status_json(cause, t - t_start));
+        result.finished = true;
+        result.target_reached = target_reached;
+        result.stop_reason = stop_reason;
+        result.steps = steps;
+        break;
+      }
+      VelocityCommand sent;
+      if (cause != StopCause::None) {
+        if (cause != last_cause) {
+          if (last_cause == StopCause::None) stopped_since = t;
+          ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
+        }
+        send_stop();
+      } else {
+        VelocityCommand desired;
+        {
+          std::lock_guard lock(ctl_mutex);
+          if (last_cause != StopCause::None && last_cause != StopCause::NotStarted) {
+            ros_log_info("travexplorer-go2: fresh data: resuming");
+            executor.pause_for(t - stopped_since);
+          }
+          desired = desired_velocity(t, period, T, joint_pitch);
+        }
+        sent = limiter.limit(desired, period);
+        send_motion(sent);
+        if (cfg.dry_run) sent = VelocityCommand{};
+      }
+      last_cause = cause;
+      {
+        std::lock_guard lock(ctl_mutex);
+        if (pitch_target && (pitch_dirty || t - last_pan > 1.0)) {
+          send_pan_tilt(*pitch_target);
+          pitch_dirty = false;
+          last_pan = t;
+        }
+        if (t - last_status >= 0.5) {
+          port->publish_status(status_json(cause, t - t_start));
+          last_status = t;
+        }
+      }
+      ack(t, sent);
+    }
+    return t - t_start;
+  }
+
+  /// Writes the report line and returns `result` with the path length.
+  MissionResult finish(MissionResult result);
 
   std::string status_json(StopCause cause, double mission_s) {
     nlohmann::json j;
@@ -491,6 +695,7 @@ struct Go2Node::Impl {
     j["output"] = to_string(cfg.output);
     j["perception"] = to_string(cfg.perception);
     j["dry_run"] = cfg.dry_run;
+    j["lockstep"] = cfg.lockstep;
     j["control"] = continuous ? "continuous" : "discrete_fallback";
     j["done"] = mission_done;
     if (dds) {
@@ -524,6 +729,8 @@ Go2Node::Go2Node(const Config& config) {
   t.markers = c.topics.markers;
   t.sim_instance_ids = c.topics.sim_instance_ids;
   t.sim_instances = c.topics.sim_instances;
+  t.sim_lockstep_ack = c.topics.sim_lockstep_ack;
+  t.lockstep = c.lockstep;
   t.sim_inputs = c.perception == PerceptionSource::Sim;
   t.cmd_vel_out = c.output == OutputMode::CmdVel;
   RunnerCallbacks cb;
@@ -546,6 +753,11 @@ MissionResult Go2Node::run() {
   Impl& m = *impl_;
   const Config& c = m.cfg;
   ExplorerConfig ecfg = c.explorer_config.empty() ? ExplorerConfig() : load_explorer_config(c.explorer_config);
+  if (c.lockstep) {
+    // As travexplorer-sim without --realtime: iteration bounds, not the wall clock, end the solvers.
+    ecfg.tour.atsp.time_limit_s = 1.0e6;
+    ecfg.control.continuous.optimizer.time_budget_s = 1.0e6;
+  }
 
   // Perception backends.
   std::unique_ptr<Segmenter> segmenter;
@@ -583,6 +795,20 @@ MissionResult Go2Node::run() {
   ros_log_info("travexplorer-go2: target '" + c.target + "', output " + to_string(c.output) +
                (c.dry_run ? " (DRY RUN: no motion commands)" : "") + ", perception " + to_string(c.perception));
 
+  MissionResult result;
+  if (c.lockstep) {
+    ros_log_warn("travexplorer-go2: LOCK-STEP with the simulator bridge (SIMULATION ONLY)");
+    try {
+      result.time_s = m.lockstep_loop(explorer, worker.get(), result);
+    } catch (const std::exception& e) {
+      ros_log_error(std::string("travexplorer-go2: planner failed: ") + e.what());
+      for (int i = 0; i < 3; ++i) m.send_stop();
+      result.finished = true;
+      result.stop_reason = std::string("error: ") + e.what();
+    }
+    m.quit.store(true);
+    return m.finish(result);
+  }
   const double t_start = mono_s();
   {
     std::lock_guard lock(m.in_mutex);
@@ -604,7 +830,6 @@ MissionResult Go2Node::run() {
   double stopped_since = t_start;
   double last_status = -1e9, last_pan = -1e9, last_dds_stop = -1e9;
   std::optional<double> last_pitch_sent;
-  MissionResult result;
   auto next = Clock::now();
   while (true) {
     next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
@@ -665,13 +890,7 @@ MissionResult Go2Node::run() {
           if (last_cause != StopCause::NotStarted) ros_log_info("travexplorer-go2: fresh data: resuming");
           m.executor.pause_for(now - stopped_since);
         }
-        if (m.continuous) {
-          if (now - m.continuous_cmd_s < 0.5) desired = m.continuous_cmd;  // a stale plan is not followed
-        } else if (!m.executor.idle() && T) {
-          const double pitch = joint_pitch.value_or(m.pitch_target.value_or(0.0));
-          desired = m.executor.update(planar_state(*T), pitch, now, period, c.limits);
-          if (m.executor.idle()) m.action_done_stamp = ros_now_s();
-        }
+        desired = m.desired_velocity(now, period, T, joint_pitch);
       }
       m.send_motion(m.limiter.limit(desired, period));
     }
@@ -694,9 +913,17 @@ MissionResult Go2Node::run() {
   m.quit.store(true);
   planner.join();
   result.time_s = mono_s() - t_start;
+  return m.finish(result);
+}
+
+MissionResult Go2Node::Impl::finish(MissionResult result) {
+  const Config& c = cfg;
+  // ROS and DDS send from their own threads: give the final stops time to
+  // leave the process before the connections close.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   {
-    std::lock_guard lock(m.in_mutex);
-    result.path_length_m = m.odom_path_m;
+    std::lock_guard lock(in_mutex);
+    result.path_length_m = odom_path_m;
   }
   // The final report: one line like the simulator's results.jsonl.
   nlohmann::json r;
@@ -710,6 +937,7 @@ MissionResult Go2Node::run() {
   r["output"] = to_string(c.output);
   r["perception"] = to_string(c.perception);
   r["dry_run"] = c.dry_run;
+  r["lockstep"] = c.lockstep;
   if (!c.report_path.empty()) {
     std::ofstream out(c.report_path, std::ios::app);
     if (out)

@@ -5,6 +5,7 @@
 #include <geometry_msgs/Twist.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
@@ -110,6 +111,7 @@ class RunnerPortImpl final : public RunnerPort {
     pan_tilt_ = nh_.advertise<sensor_msgs::JointState>(t.pan_tilt_command, 10, true);
     status_ = nh_.advertise<std_msgs::String>(t.status, 10, true);
     markers_ = nh_.advertise<visualization_msgs::MarkerArray>(t.markers, 1, true);
+    if (t.lockstep) ack_ = nh_.advertise<std_msgs::String>(t.sim_lockstep_ack, 10);
     spinner_.start();
   }
   ~RunnerPortImpl() override { spinner_.stop(); }
@@ -175,6 +177,11 @@ class RunnerPortImpl final : public RunnerPort {
     }
     markers_.publish(out);
   }
+  void publish_lockstep_ack(const std::string& json) override {
+    std_msgs::String s;
+    s.data = json;
+    ack_.publish(s);
+  }
   PortTransform lookup(const std::string& target, const std::string& source, double stamp_s,
                        double timeout_s) override {
     PortTransform r;
@@ -196,7 +203,7 @@ class RunnerPortImpl final : public RunnerPort {
   tf2_ros::Buffer buffer_;
   tf2_ros::TransformListener listener_;
   std::vector<ros::Subscriber> subs_;
-  ros::Publisher cmd_, pan_tilt_, status_, markers_;
+  ros::Publisher cmd_, pan_tilt_, status_, markers_, ack_;
   ros::AsyncSpinner spinner_{2};
 };
 
@@ -212,6 +219,7 @@ class BridgePortImpl final : public BridgePort {
     ids_ = nh_.advertise<sensor_msgs::Image>("/sim/instance_ids", 2);
     inst_ = nh_.advertise<std_msgs::String>("/sim/instances", 1, true);
     gt_ = nh_.advertise<std_msgs::String>("/sim/ground_truth", 10, true);
+    clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
     subs_.push_back(nh_.subscribe<geometry_msgs::Twist>("/cmd_vel", 10, [this](const geometry_msgs::TwistConstPtr& m) {
       if (cb_.cmd_vel) cb_.cmd_vel(m->linear.x, m->angular.z);
     }));
@@ -222,6 +230,9 @@ class BridgePortImpl final : public BridgePort {
                                                            }));
     subs_.push_back(nh_.subscribe<std_msgs::Bool>("/sim/pause_odometry", 10, [this](const std_msgs::BoolConstPtr& m) {
       if (cb_.pause_odometry) cb_.pause_odometry(m->data);
+    }));
+    subs_.push_back(nh_.subscribe<std_msgs::String>("/sim/lockstep_ack", 10, [this](const std_msgs::StringConstPtr& m) {
+      if (cb_.lockstep_ack) cb_.lockstep_ack(m->data);
     }));
     spinner_.start();
   }
@@ -308,11 +319,16 @@ class BridgePortImpl final : public BridgePort {
     s.data = json;
     gt_.publish(s);
   }
+  void publish_clock(double t_s) override {
+    rosgraph_msgs::Clock c;
+    c.clock = ros::Time(t_s);
+    clock_.publish(c);
+  }
 
  private:
   BridgeCallbacks cb_;
   ros::NodeHandle nh_;
-  ros::Publisher rgb_, depth_, info_, dinfo_, odom_, joint_, ids_, inst_, gt_;
+  ros::Publisher rgb_, depth_, info_, dinfo_, odom_, joint_, ids_, inst_, gt_, clock_;
   std::vector<ros::Subscriber> subs_;
   tf2_ros::TransformBroadcaster tf_;
   tf2_ros::StaticTransformBroadcaster static_tf_;

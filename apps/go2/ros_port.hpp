@@ -78,8 +78,9 @@ void ros_log_error(const std::string& text);
 /// Topics of the runner node.
 struct RunnerTopics {
   std::string color, depth, camera_info, odometry, cmd_vel, pan_tilt_command, pan_tilt_state, estop, status, markers,
-      sim_instance_ids, sim_instances;
+      sim_instance_ids, sim_instances, sim_lockstep_ack;
   bool sim_inputs = false;  ///< subscribe to the SIMULATION topics
+  bool lockstep = false;    ///< SIMULATION: advertise the lock-step acknowledgement
   bool cmd_vel_out = true;  ///< advertise /cmd_vel
 };
 /// Callbacks of the runner node (called on ROS spinner threads).
@@ -103,6 +104,8 @@ class RunnerPort {
                                 double tilt_rad, double rate_radps) = 0;
   virtual void publish_status(const std::string& json) = 0;
   virtual void publish_markers(const std::string& frame, double stamp_s, const std::vector<PortMarker>& markers) = 0;
+  /// SIMULATION (lock-step): the JSON acknowledgement of one bridge frame.
+  virtual void publish_lockstep_ack(const std::string& json) = 0;
   /// TF target <- source at `stamp_s` (0: the latest), waiting up to `timeout_s`.
   [[nodiscard]] virtual PortTransform lookup(const std::string& target, const std::string& source, double stamp_s,
                                              double timeout_s) = 0;
@@ -113,6 +116,7 @@ struct BridgeCallbacks {
   std::function<void(double v_x, double omega_z)> cmd_vel;
   std::function<void(const PortJointState&)> pan_tilt_command;
   std::function<void(bool)> pause_odometry;
+  std::function<void(const std::string&)> lockstep_ack;  ///< /sim/lockstep_ack (JSON)
 };
 /// One rendered frame to publish (all images share `stamp_s`).
 struct BridgeFrame {
@@ -137,6 +141,8 @@ class BridgePort {
   virtual void publish_static_optical() = 0;
   virtual void publish_instances(const std::string& json) = 0;
   virtual void publish_ground_truth(const std::string& json) = 0;
+  /// /clock (rosgraph_msgs/Clock) for nodes with /use_sim_time.
+  virtual void publish_clock(double t_s) = 0;
 };
 
 }  // namespace travexplorer::go2

@@ -12,13 +12,21 @@
 //   /sim/instances (latched JSON instance table), /sim/ground_truth (JSON:
 //   true position, floor, distance to the goal), /sim/pause_odometry
 //   (std_msgs/Bool: true stops publishing odometry and TF, for watchdog tests).
+// --lockstep: simulated time instead of real time. The bridge publishes
+// /clock, renders one frame (odometry, TF and joints at its stamp) and waits
+// for the runner's acknowledgement on /sim/lockstep_ack (JSON: stamp,
+// v_x, v_y, omega_z, pitch_down_rad: the command it sent for that frame)
+// before it integrates that command for one period and advances the clock,
+// so the outcome does not depend on the machine's load (docs/go2.md).
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -65,7 +73,7 @@ int main(int argc, char** argv) {
   std::string scenes_dir, episode_id = "0";
   int width = 640, height = 480;
   double hfov_deg = 79.0, rate_hz = 10.0, odom_rate_hz = 50.0, head_rate_radps = 3.0, cmd_timeout_s = 0.5;
-  bool publish_ids = true;
+  bool publish_ids = true, lockstep = false;
   app.add_option("--episodes", episodes_path, "ObjectNav episode file")->capture_default_str();
   app.add_option("--scenes-dir", scenes_dir, "Scene directory (default: <episodes dir>/scenes)");
   app.add_option("--episode", episode_id, "Episode id")->capture_default_str();
@@ -80,6 +88,8 @@ int main(int argc, char** argv) {
   app.add_option("--cmd-timeout", cmd_timeout_s, "A /cmd_vel older than this is treated as zero (s)")
       ->capture_default_str();
   app.add_flag("!--no-instance-ids", publish_ids, "Do not publish /sim/instance_ids");
+  app.add_flag("--lockstep", lockstep,
+               "Simulated time: publish /clock and advance one period per acknowledged frame (/sim/lockstep_ack)");
   CLI11_PARSE(app, argc, argv);
   if (scenes_dir.empty()) scenes_dir = std::filesystem::path(episodes_path).parent_path() / "scenes";
 
@@ -124,6 +134,7 @@ int main(int argc, char** argv) {
       cmd_s = now_s();
     };
     cb.pan_tilt_command = [&](const go2::PortJointState& m) {
+      if (lockstep) return;  // the acknowledgement carries the head command
       for (size_t i = 0; i < m.names.size() && i < m.positions.size(); ++i)
         if (m.names[i] == "tilt_joint" && std::isfinite(m.positions[i])) {
           std::lock_guard lock(mutex);
@@ -131,6 +142,26 @@ int main(int argc, char** argv) {
         }
     };
     cb.pause_odometry = [&](bool on) { pause_odom.store(on); };
+    // Lock-step acknowledgements (the newest one).
+    std::condition_variable ack_cv;
+    double ack_stamp = -1e300, ack_vx = 0, ack_wz = 0;
+    std::optional<double> ack_pitch;
+    cb.lockstep_ack = [&](const std::string& text) {
+      try {
+        const auto j = nlohmann::json::parse(text);
+        std::lock_guard lock(mutex);
+        ack_stamp = j.at("stamp").get<double>();
+        ack_vx = j.at("v_x").get<double>();
+        ack_wz = j.at("omega_z").get<double>();
+        ack_pitch.reset();
+        if (j.contains("pitch_down_rad") && j.at("pitch_down_rad").is_number())
+          ack_pitch = j.at("pitch_down_rad").get<double>();
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "travexplorer-go2-simbridge: bad lockstep ack: %s\n", e.what());
+        return;
+      }
+      ack_cv.notify_all();
+    };
     std::unique_ptr<go2::BridgePort> port = go2::BridgePort::create(std::move(cb));
     port->publish_static_optical();
     std::signal(SIGINT, on_signal);
@@ -166,7 +197,7 @@ int main(int argc, char** argv) {
     };
     std::thread odom_thread([&] {
       auto next = Clock::now();
-      while (!g_quit.load() && go2::ros_ok()) {
+      while (!lockstep && !g_quit.load() && go2::ros_ok()) {
         next += std::chrono::microseconds(int64_t(1e6 / odom_rate_hz));
         if (!pause_odom.load()) publish_odometry(go2::ros_now_s());
         std::this_thread::sleep_until(next);
@@ -176,28 +207,12 @@ int main(int argc, char** argv) {
     sim::RgbdFrame frame;
     std::vector<uint16_t> depth_mm;
     const double period = 1.0 / rate_hz;
-    auto next = Clock::now();
     int tick = 0;
-    while (!g_quit.load() && go2::ros_ok()) {
-      next += std::chrono::microseconds(int64_t(1e6 * period));
-      double vx = 0, wz = 0;
-      {
-        std::lock_guard lock(mutex);
-        if (now_s() - cmd_s < cmd_timeout_s) {
-          vx = cmd_vx;
-          wz = cmd_wz;
-        }
-        const double dp = head_target - head_pitch;
-        head_pitch += std::clamp(dp, -head_rate_radps * period, head_rate_radps * period);
-      }
-      agent.step_velocity(vx, wz);
-      const Pose T_ob = T_world_start.inverse() * agent.T_world_base();
+    // Renders the current state and publishes odometry, TF, joints, the images and the ground truth at `stamp`.
+    auto publish_all = [&](double stamp, bool ground_truth) {
       double pitch;
       {
         std::lock_guard lock(mutex);
-        T_odom_base = T_ob;
-        v_body = Vec3(vx, 0, 0);
-        omega = wz;
         pitch = head_pitch;
       }
       Pose T_base_tilt = Pose::Identity();
@@ -205,7 +220,7 @@ int main(int argc, char** argv) {
       T_base_tilt.linear() = Eigen::AngleAxisd(pitch, Vec3::UnitY()).toRotationMatrix();
       const Pose T_world_camera = agent.T_world_base() * T_base_tilt * T_link_optical();
       camera.render(T_world_camera, frame);
-      const double stamp = go2::ros_now_s();
+      if (lockstep) port->publish_clock(stamp);
       if (!pause_odom.load()) publish_odometry(stamp);  // TF exactly at the image stamp
       depth_mm.resize(frame.depth_m.size());
       for (size_t i = 0; i < frame.depth_m.size(); ++i) {
@@ -221,8 +236,7 @@ int main(int argc, char** argv) {
       f.instance = publish_ids ? frame.instance.data() : nullptr;
       f.fx_fy_cx_cy = {K.fx, K.fy, K.cx - 0.5, K.cy - 0.5};  // ROS: pixel centres at integers
       port->publish_frame(f);
-
-      if (tick++ % 2 == 0) {
+      if (ground_truth) {
         const Vec3 p = agent.state().position;
         double d = field.distance(p);
         nlohmann::json j;
@@ -236,8 +250,67 @@ int main(int argc, char** argv) {
         j["distance_to_goal_m"] = std::isfinite(d) ? nlohmann::json(d) : nlohmann::json();
         j["path_length_m"] = agent.path_length_m();
         j["time_s"] = stamp;
+        j["lockstep"] = lockstep;
         port->publish_ground_truth(j.dump());
       }
+    };
+    // Integrates one period of (vx, wz) and moves the head towards its target.
+    auto advance = [&](double vx, double wz) {
+      {
+        std::lock_guard lock(mutex);
+        const double dp = head_target - head_pitch;
+        head_pitch += std::clamp(dp, -head_rate_radps * period, head_rate_radps * period);
+      }
+      agent.step_velocity(vx, wz);
+      const Pose T_ob = T_world_start.inverse() * agent.T_world_base();
+      std::lock_guard lock(mutex);
+      T_odom_base = T_ob;
+      v_body = Vec3(vx, 0, 0);
+      omega = wz;
+    };
+
+    if (lockstep) {
+      // Simulated time from 100 s (any positive start; /clock carries it).
+      double sim_t = 100.0;
+      while (!g_quit.load() && go2::ros_ok()) {
+        publish_all(sim_t, true);
+        // Wait for the runner's command for this frame; repeat the frame every second meanwhile
+        // (the runner may subscribe late or have missed a message).
+        auto repeat_at = Clock::now() + std::chrono::seconds(1);
+        double vx = 0, wz = 0;
+        bool acked = false;
+        while (!acked && !g_quit.load() && go2::ros_ok()) {
+          std::unique_lock lock(mutex);
+          acked =
+              ack_cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return std::abs(ack_stamp - sim_t) < 1e-6; });
+          if (acked) {
+            vx = ack_vx;
+            wz = ack_wz;
+            if (ack_pitch) head_target = std::clamp(*ack_pitch, -M_PI / 6, M_PI / 3);
+          } else if (Clock::now() > repeat_at) {
+            lock.unlock();
+            publish_all(sim_t, false);
+            repeat_at = Clock::now() + std::chrono::seconds(1);
+          }
+        }
+        if (!acked) break;
+        advance(std::isfinite(vx) ? vx : 0.0, std::isfinite(wz) ? wz : 0.0);
+        sim_t += period;
+      }
+    }
+    auto next = Clock::now();
+    while (!lockstep && !g_quit.load() && go2::ros_ok()) {
+      next += std::chrono::microseconds(int64_t(1e6 * period));
+      double vx = 0, wz = 0;
+      {
+        std::lock_guard lock(mutex);
+        if (now_s() - cmd_s < cmd_timeout_s) {
+          vx = cmd_vx;
+          wz = cmd_wz;
+        }
+      }
+      advance(vx, wz);
+      publish_all(go2::ros_now_s(), tick++ % 2 == 0);
       std::this_thread::sleep_until(next);
     }
     odom_thread.join();

@@ -13,6 +13,7 @@ dds_domain: 0                 # the Go2 uses domain 0
 dds_interface: ""             # e.g. eth0 (the robot's wired network); "" = Cyclone's default
 report_path: go2_results.jsonl  # one JSON line appended per mission
 marker_period_s: 1.0          # RViz markers this often
+lockstep: false               # SIMULATION ONLY: step in lock-step with travexplorer-go2-simbridge --lockstep
 
 topics:
   color: camera/color/image_raw                      # sensor_msgs/Image rgb8 (bgr8 accepted)
@@ -27,6 +28,7 @@ topics:
   markers: /travexplorer/markers                     # visualization_msgs/MarkerArray (out)
   sim_instance_ids: /sim/instance_ids                # SIMULATION ONLY: sensor_msgs/Image 32SC1
   sim_instances: /sim/instances                      # SIMULATION ONLY: std_msgs/String JSON, latched
+  sim_lockstep_ack: /sim/lockstep_ack                # SIMULATION ONLY: std_msgs/String JSON (out, lockstep)
 
 frames:
   odom: camera_init           # FAST-LIO2 world frame (the explorer's world)

@@ -5,6 +5,7 @@ if(NOT TARGET travexplorer_go2)
   return()  # apps/go2 was skipped (no ROS 1 or Cyclone DDS)
 endif()
 find_package(nlohmann_json REQUIRED)
+find_package(CycloneDDS REQUIRED)  # imported targets are directory-scoped
 
 foreach(name safety dds)
   add_executable(test_go2_${name} ${name}_tests.cpp)
@@ -21,8 +22,9 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-
   add_executable(test_go2_ros ros_tests.cpp)
   # C++17 like ros_port.cpp: ROS 1 message headers do not compile as C++20.
   set_target_properties(test_go2_ros PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
-  target_link_libraries(test_go2_ros PRIVATE travexplorer_go2_rosport travexplorer_warnings
-                        nlohmann_json::nlohmann_json GTest::gtest)
+  # The DDS peer of DdsThroughTheNode uses the idlc-generated C types directly.
+  target_link_libraries(test_go2_ros PRIVATE travexplorer_go2_rosport travexplorer_go2_idl CycloneDDS::ddsc
+                        travexplorer_warnings nlohmann_json::nlohmann_json GTest::gtest)
   target_compile_definitions(test_go2_ros PRIVATE
     TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     GO2_NODE_EXE="$<TARGET_FILE:travexplorer-go2>"
@@ -31,12 +33,13 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ros_tests.cpp AND TARGET travexplorer-go2-
     GO2_TEST_SET_DIR="${CMAKE_CURRENT_BINARY_DIR}/go2_set")
   add_dependencies(test_go2_ros travexplorer-go2 travexplorer-go2-simbridge travexplorer-simdata)
   set_target_properties(test_go2_ros PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
-  # The closed loop passed 3 of 5 runs (docs/go2.md): it stays out of the
-  # default suite until it is reliable; -DTRAVEXPLORER_TEST_GO2_CLOSED_LOOP=ON runs it.
-  option(TRAVEXPLORER_TEST_GO2_CLOSED_LOOP "Run the (flaky) go2 closed-loop test through ROS" OFF)
-  set(go2_ros_filter "-*ClosedLoop*")
-  if(TRAVEXPLORER_TEST_GO2_CLOSED_LOOP)
-    set(go2_ros_filter "*")
+  # Every test runs by default (the closed loop runs in lock-step on
+  # simulated time, docs/go2.md); -DTRAVEXPLORER_SKIP_GO2_CLOSED_LOOP=ON
+  # leaves the closed loop out.
+  option(TRAVEXPLORER_SKIP_GO2_CLOSED_LOOP "Leave the go2 closed-loop test through ROS out" OFF)
+  set(go2_ros_filter "*")
+  if(TRAVEXPLORER_SKIP_GO2_CLOSED_LOOP)
+    set(go2_ros_filter "-*ClosedLoop*")
   endif()
   gtest_discover_tests(test_go2_ros DISCOVERY_MODE PRE_TEST TEST_FILTER ${go2_ros_filter}
                        TEST_PREFIX "go2." WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)

@@ -4,12 +4,21 @@
 // and kills everything at the end.
 //  - ClosedLoop: a target on the other floor of a two-floor generated
 //    building is found and the robot stops near it (ground truth from the
-//    bridge), every /cmd_vel within the limits, bounded wall time.
+//    bridge), every /cmd_vel within the limits, bounded wall time. Bridge
+//    and runner run in lock-step on simulated time (/clock, /use_sim_time),
+//    so the outcome does not depend on the machine's load.
 //  - Watchdog: odometry stops mid-run -> zero /cmd_vel within 0.3 s, no
 //    motion while it is missing, motion resumes after it returns.
 //  - MalformedInputs: wrong encodings, mismatched sizes, NaN odometry ->
 //    each logged once, dropped, no crash, no motion.
+//  - DdsThroughTheNode: the runner with --output dds against the bridge; a
+//    Unitree-side DDS peer on loopback checks every Move / StopMove request,
+//    forwards the Moves to the bridge as the robot would execute them,
+//    publishes rt/sportmodestate (which the status must show), and e-stops.
+//  - Rosbag: `rosbag record` of a bridge run, `rosbag play --clock` into
+//    the runner with --dry-run: frames consumed, markers, no motion.
 #include <arpa/inet.h>
+#include <dds/dds.h>
 #include <fcntl.h>
 #include <geometry_msgs/Twist.h>
 #include <gtest/gtest.h>
@@ -26,6 +35,7 @@
 #include <sys/wait.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 #include <unistd.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include <chrono>
 #include <cmath>
@@ -39,6 +49,9 @@
 #include <thread>
 #include <vector>
 #include <nlohmann/json.hpp>
+
+#include "unitree_api.h"
+#include "unitree_go.h"
 
 namespace {
 
@@ -189,8 +202,9 @@ struct Observer {
   std::optional<nlohmann::json> ground_truth, status;
   double last_odom_s = -1;
   std::map<std::string, int> node_log;  // warnings from travexplorer_go2 -> count
+  int marker_arrays = 0, markers = 0;   // /travexplorer/markers messages and markers in them
   ros::NodeHandle nh;
-  ros::Subscriber s_cmd, s_gt, s_status, s_odom, s_log;
+  ros::Subscriber s_cmd, s_gt, s_status, s_odom, s_log, s_markers;
   ros::AsyncSpinner spinner{2};
   Observer() {
     s_cmd = nh.subscribe<geometry_msgs::Twist>("/cmd_vel", 100, [this](const geometry_msgs::TwistConstPtr& m) {
@@ -214,9 +228,19 @@ struct Observer {
       std::lock_guard lock(mutex);
       ++node_log[m->msg];
     });
+    s_markers = nh.subscribe<visualization_msgs::MarkerArray>("/travexplorer/markers", 10,
+                                                              [this](const visualization_msgs::MarkerArrayConstPtr& m) {
+                                                                std::lock_guard lock(mutex);
+                                                                ++marker_arrays;
+                                                                markers += int(m->markers.size());
+                                                              });
     spinner.start();
   }
   ~Observer() { spinner.stop(); }
+  std::optional<nlohmann::json> last_status() {
+    std::lock_guard lock(mutex);
+    return status;
+  }
   std::optional<nlohmann::json> gt() {
     std::lock_guard lock(mutex);
     return ground_truth;
@@ -260,27 +284,46 @@ std::string wait_category(Observer& obs, double timeout_s) {
   return "";
 }
 
+/// Sets /use_sim_time for the children started while it lives (this test
+/// process keeps the wall clock: it read the parameter at ros::init).
+class SimTime {
+ public:
+  SimTime() { ros::param::set("/use_sim_time", true); }
+  ~SimTime() { ros::param::del("/use_sim_time"); }
+  SimTime(const SimTime&) = delete;
+  SimTime& operator=(const SimTime&) = delete;
+};
+
 TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
   Observer obs;
-  Child bridge(bridge_args(kTestEpisode), (g_dir / "bridge.log").string());
+  const SimTime sim_time;
+  std::vector<std::string> bargs = bridge_args(kTestEpisode);
+  bargs.push_back("--lockstep");
+  Child bridge(bargs, (g_dir / "bridge.log").string());
   const std::string category = wait_category(obs, 60.0);
   ASSERT_FALSE(category.empty()) << "bridge did not start; see " << (g_dir / "bridge.log");
   const auto gt0 = *obs.gt();
   ASSERT_NE(gt0.at("start_floor").get<int>(), gt0.at("goal_floor").get<int>()) << "episode must be cross-floor";
+  ASSERT_TRUE(gt0.at("lockstep").get<bool>());
   const std::string report = (g_dir / "report.jsonl").string();
   const std::string cfg = write_config("closed_loop.yaml", kFastLimits);
   const double t0 = now_s();
-  Child node({GO2_NODE_EXE, "--config", cfg, "--perception", "sim", "--target", category, "--report", report},
-             (g_dir / "node.log").string());
+  Child node(
+      {GO2_NODE_EXE, "--config", cfg, "--perception", "sim", "--target", category, "--report", report, "--lockstep"},
+      (g_dir / "node.log").string());
   const std::optional<int> code = node.wait_exit(170.0);
   const double wall_s = now_s() - t0;
-  ASSERT_TRUE(code) << "runner did not finish in 170 s; see " << (g_dir / "node.log");
   std::this_thread::sleep_for(std::chrono::milliseconds(400));  // the last ground truth
-  EXPECT_EQ(*code, 0) << "the explorer did not report the target reached; see " << (g_dir / "node.log");
   const auto gt = *obs.gt();
-  EXPECT_EQ(gt.at("floor").get<int>(), gt.at("goal_floor").get<int>()) << gt.dump();
-  ASSERT_FALSE(gt.at("distance_to_goal_m").is_null()) << gt.dump();
-  EXPECT_LE(gt.at("distance_to_goal_m").get<double>(), 0.5) << gt.dump();  // stopped near the target
+  const auto status = obs.last_status();
+  // Where the robot was and why the runner stopped, for any failure below.
+  const std::string where = "ground truth " + gt.dump() + "; status " + (status ? status->dump() : "none") + "; see " +
+                            (g_dir / "node.log").string();
+  ASSERT_TRUE(code) << "runner did not finish in 170 s; " << where;
+  EXPECT_EQ(*code, 0) << "the explorer did not report the target reached; " << where;
+  EXPECT_EQ(gt.at("floor").get<int>(), gt.at("goal_floor").get<int>()) << where;
+  ASSERT_FALSE(gt.at("distance_to_goal_m").is_null()) << where;
+  EXPECT_LE(gt.at("distance_to_goal_m").get<double>(), 0.5) << where;  // stopped near the target
   EXPECT_LT(wall_s, 180.0);
   {
     std::lock_guard lock(obs.mutex);
@@ -300,10 +343,12 @@ TEST(Go2Ros, ClosedLoopFindsTargetOnTheOtherFloor) {
   const auto r = nlohmann::json::parse(line);
   EXPECT_TRUE(r.at("success").get<bool>());
   EXPECT_EQ(r.at("stop_reason").get<std::string>(), "target_reached");
+  EXPECT_TRUE(r.at("lockstep").get<bool>());
   EXPECT_GT(r.at("path_length_m").get<double>(), 2.0);
   RecordProperty("wall_s", std::to_string(wall_s));
-  std::printf("closed loop: %.1f s wall, %d steps, path %.2f m, DTG %.2f m\n", wall_s, r.at("steps").get<int>(),
-              r.at("path_length_m").get<double>(), gt.at("distance_to_goal_m").get<double>());
+  std::printf("closed loop: %.1f s wall, %.1f s simulated, %d steps, path %.2f m, DTG %.2f m\n", wall_s,
+              r.at("time_s").get<double>(), r.at("steps").get<int>(), r.at("path_length_m").get<double>(),
+              gt.at("distance_to_goal_m").get<double>());
 }
 
 TEST(Go2Ros, WatchdogStopsOnMissingOdometryAndResumes) {
@@ -443,6 +488,259 @@ TEST(Go2Ros, MalformedInputsAreLoggedOnceDroppedAndNeverMove) {
   ASSERT_TRUE(obs.status);
   EXPECT_NE(obs.status->at("stop_cause").get<std::string>(), "none");
   EXPECT_EQ(obs.status->at("steps").get<int>(), 0);
+}
+
+// ---------- DDS through the full node ----------
+
+/// Loopback only, unicast discovery: no DDS traffic leaves the machine (the
+/// children inherit it).
+void use_dds_loopback() {
+  setenv("CYCLONEDDS_URI",
+         "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
+         "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+         "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>",
+         1);
+}
+
+/// The Unitree side: reads rt/api/sport/request, writes rt/sportmodestate.
+class SportPeer {
+ public:
+  struct Request {
+    double t;
+    int64_t id, api_id;
+    bool noreply;
+    std::string parameter;
+  };
+  explicit SportPeer(int domain) {
+    pp_ = dds_create_participant(dds_domainid_t(domain), nullptr, nullptr);
+    if (pp_ <= 0) return;
+    const dds_entity_t req =
+        dds_create_topic(pp_, &unitree_api_msg_dds__Request__desc, "rt/api/sport/request", nullptr, nullptr);
+    const dds_entity_t st =
+        dds_create_topic(pp_, &unitree_go_msg_dds__SportModeState__desc, "rt/sportmodestate", nullptr, nullptr);
+    dds_qos_t* qos = dds_create_qos();
+    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100));
+    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
+    reader_ = dds_create_reader(pp_, req, qos, nullptr);
+    dds_delete_qos(qos);
+    writer_ = dds_create_writer(pp_, st, nullptr, nullptr);
+  }
+  ~SportPeer() {
+    if (pp_ > 0) dds_delete(pp_);
+  }
+  SportPeer(const SportPeer&) = delete;
+  SportPeer& operator=(const SportPeer&) = delete;
+  [[nodiscard]] bool ok() const { return pp_ > 0 && reader_ > 0 && writer_ > 0; }
+  /// Appends every pending request to `out`; returns how many.
+  int take(std::vector<Request>& out) {
+    int total = 0;
+    while (true) {
+      void* samples[16] = {};
+      dds_sample_info_t infos[16];
+      const int n = dds_take(reader_, samples, infos, 16, 16);
+      if (n <= 0) break;
+      for (int i = 0; i < n; ++i) {
+        if (!infos[i].valid_data) continue;
+        const auto* r = static_cast<const unitree_api_msg_dds__Request_*>(samples[i]);
+        out.push_back({now_s(), r->header.identity.id, r->header.identity.api_id, r->header.policy.noreply,
+                       r->parameter ? r->parameter : ""});
+        ++total;
+      }
+      dds_return_loan(reader_, samples, n);
+    }
+    return total;
+  }
+  void write_state(uint32_t sequence) {
+    unitree_go_msg_dds__SportModeState_ s{};
+    s.stamp.nanosec = sequence;
+    s.mode = 1;
+    s.position[0] = 1.25f;
+    s.position[1] = -0.5f;
+    s.position[2] = 0.3f;
+    s.yaw_speed = 0.125f;
+    dds_write(writer_, &s);
+  }
+
+ private:
+  dds_entity_t pp_ = 0, reader_ = 0, writer_ = 0;
+};
+
+TEST(Go2Ros, DdsThroughTheNodeMoveStopMoveAndSportState) {
+  use_dds_loopback();
+  const int domain = 101 + int(getpid() % 120);  // unique to this run (test_go2_dds uses its own)
+  SportPeer peer(domain);
+  ASSERT_TRUE(peer.ok()) << "DDS peer could not be created";
+  Observer obs;
+  ros::Publisher cmd_vel = obs.nh.advertise<geometry_msgs::Twist>("/cmd_vel", 10);
+  ros::Publisher estop = obs.nh.advertise<std_msgs::Bool>("/travexplorer/estop", 10, true);
+  Child bridge(bridge_args(kTestEpisode), (g_dir / "bridge.log").string());
+  const std::string category = wait_category(obs, 60.0);
+  ASSERT_FALSE(category.empty()) << "bridge did not start";
+  // The robot's default limits (v 1.0 m/s, a 0.25 m/s^2, yaw 1.0 rad/s).
+  const std::string cfg = write_config("dds.yaml", "perception: sim\noutput: dds\n");
+  Child node(
+      {GO2_NODE_EXE, "--config", cfg, "--target", category, "--report", "", "--dds-domain", std::to_string(domain)},
+      (g_dir / "node.log").string());
+  std::vector<SportPeer::Request> reqs;
+  size_t forwarded = 0;
+  uint32_t sequence = 0;
+  bool saw_state = false;
+  std::optional<double> t_estop;
+  auto nonzero_moves = [&] {
+    int n = 0;
+    for (const auto& r : reqs)
+      if (r.api_id == 1008 && r.parameter.find_first_of("123456789") != std::string::npos) ++n;
+    return n;
+  };
+  const double t0 = now_s();
+  while (now_s() - t0 < 90.0) {
+    peer.take(reqs);
+    // The robot executes each Move: forward it to the bridge as the body velocity.
+    for (; forwarded < reqs.size(); ++forwarded) {
+      const auto& r = reqs[forwarded];
+      geometry_msgs::Twist tw;
+      if (r.api_id == 1008) {
+        const auto j = nlohmann::json::parse(r.parameter, nullptr, false);
+        if (j.is_object() && j.contains("x") && j.contains("z")) {
+          tw.linear.x = j.at("x").get<double>();
+          tw.angular.z = j.at("z").get<double>();
+        }
+      }
+      cmd_vel.publish(tw);
+    }
+    peer.write_state(++sequence);
+    if (!saw_state) {
+      if (auto st = obs.last_status(); st && st->contains("sport_state")) {
+        const auto& s = st->at("sport_state");
+        saw_state = s.at("mode").get<int>() == 1 && std::abs(s.at("position")[0].get<double>() - 1.25) < 1e-5 &&
+                    std::abs(s.at("position")[1].get<double>() + 0.5) < 1e-5 && s.at("samples").get<int>() > 0;
+      }
+    }
+    if (!t_estop && saw_state && nonzero_moves() >= 10) {
+      std_msgs::Bool b;
+      b.data = true;
+      estop.publish(b);
+      t_estop = now_s();
+    }
+    if (t_estop && now_s() > *t_estop + 2.0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  node.stop();  // SIGINT: the runner sends StopMove before exit
+  const std::optional<int> code = node.wait_exit(5.0);
+  const double t_drain = now_s();
+  while (now_s() - t_drain < 1.0) {
+    peer.take(reqs);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(saw_state) << "the status never showed the peer's rt/sportmodestate; see " << (g_dir / "node.log");
+  ASSERT_TRUE(t_estop) << "fewer than 10 non-zero Move requests (" << nonzero_moves() << ")";
+  ASSERT_TRUE(code);
+  EXPECT_EQ(*code, 3) << "SIGINT must end the runner with exit code 3";
+  ASSERT_GT(reqs.size(), 20u);
+  const double period = 0.1, v_max = 1.0, a_max = 0.25, yaw_max = 1.0;
+  double prev_x = 0, prev_y = 0;
+  std::optional<double> t_first_stop_after_estop;
+  int moves_after_estop_stop = 0;
+  for (size_t i = 0; i < reqs.size(); ++i) {
+    const auto& r = reqs[i];
+    EXPECT_TRUE(r.noreply) << "request " << r.id;
+    if (i > 0) EXPECT_EQ(r.id, reqs[i - 1].id + 1) << "ids count up by one";
+    if (r.api_id == 1003) {
+      EXPECT_EQ(r.parameter, "{}");
+      prev_x = prev_y = 0;  // the limiter ramps up from rest after a stop
+      if (t_estop && r.t >= *t_estop && !t_first_stop_after_estop) t_first_stop_after_estop = r.t;
+      continue;
+    }
+    ASSERT_EQ(r.api_id, 1008) << "only Move and StopMove are sent";
+    if (t_first_stop_after_estop) ++moves_after_estop_stop;
+    const auto j = nlohmann::json::parse(r.parameter);
+    ASSERT_EQ(j.size(), 3u) << r.parameter;
+    const double x = j.at("x").get<double>(), y = j.at("y").get<double>(), z = j.at("z").get<double>();
+    EXPECT_LE(std::hypot(x, y), v_max + 1e-4) << r.parameter;
+    EXPECT_LE(std::abs(z), yaw_max + 1e-4) << r.parameter;
+    EXPECT_LE(std::hypot(x - prev_x, y - prev_y), a_max * period + 2e-4) << r.parameter;  // a_max over 0.1 s
+    prev_x = x;
+    prev_y = y;
+  }
+  ASSERT_TRUE(t_first_stop_after_estop) << "no StopMove after the e-stop";
+  EXPECT_LE(*t_first_stop_after_estop - *t_estop, 0.3) << "StopMove must follow the e-stop at once";
+  EXPECT_EQ(moves_after_estop_stop, 0) << "Move requests after the e-stop";
+  EXPECT_EQ(reqs.back().api_id, 1003) << "the last request must be StopMove";
+  const auto st = obs.last_status();
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->at("output").get<std::string>(), "dds");
+  const std::string cause = st->at("stop_cause").get<std::string>();
+  EXPECT_TRUE(cause == "estop" || cause == "shutdown") << st->dump();
+  std::printf("dds: %zu requests (%d non-zero Moves), StopMove %.3f s after the e-stop\n", reqs.size(), nonzero_moves(),
+              *t_first_stop_after_estop - *t_estop);
+}
+
+// ---------- rosbag record / replay ----------
+
+TEST(Go2Ros, RosbagRecordAndReplayIntoDryRun) {
+  Observer obs;
+  const fs::path bag = g_dir / "go2_run.bag";
+  {
+    std::vector<std::string> bargs = bridge_args(kTestEpisode);
+    Child bridge(bargs, (g_dir / "bridge.log").string());
+    ASSERT_FALSE(wait_category(obs, 60.0).empty()) << "bridge did not start";
+    // What the runner reads (docs/go2.md), plus the simulation topics --perception sim needs.
+    Child record({"rosbag", "record", "-O", bag.string(), "--duration=6", "/camera/aligned_depth_to_color/image_raw",
+                  "/camera/color/camera_info", "/Odometry", "/tf", "/tf_static", "/pan_tilt/joint_states",
+                  "/sim/instance_ids", "/sim/instances"},
+                 (g_dir / "record.log").string());
+    const auto rc = record.wait_exit(60.0);
+    ASSERT_TRUE(rc) << "rosbag record did not finish; see " << (g_dir / "record.log");
+    ASSERT_EQ(*rc, 0) << "see " << (g_dir / "record.log");
+  }
+  ASSERT_TRUE(fs::exists(bag)) << "no bag written; see " << (g_dir / "record.log");
+  std::string category;
+  {
+    const auto gt = obs.gt();
+    ASSERT_TRUE(gt);
+    category = gt->at("category").get<std::string>();
+  }
+  {
+    std::lock_guard lock(obs.mutex);
+    obs.cmds.clear();
+    obs.status.reset();
+  }
+  const SimTime sim_time;  // the runner follows the bag's /clock
+  const std::string report = (g_dir / "replay.jsonl").string();
+  const std::string cfg = write_config("replay.yaml", "perception: sim\n");
+  Child node({GO2_NODE_EXE, "--config", cfg, "--target", category, "--dry-run", "--report", report},
+             (g_dir / "node.log").string());
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));  // the runner is up and subscribed
+  ASSERT_TRUE(node.running()) << "see " << (g_dir / "node.log");
+  Child play({"rosbag", "play", "--clock", "-d", "1", bag.string()}, (g_dir / "play.log").string());
+  const auto prc = play.wait_exit(60.0);
+  ASSERT_TRUE(prc) << "rosbag play did not finish; see " << (g_dir / "play.log");
+  EXPECT_EQ(*prc, 0) << "see " << (g_dir / "play.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  EXPECT_TRUE(node.running()) << "the runner must keep running after the bag ends";
+  node.stop();
+  const auto code = node.wait_exit(5.0);
+  ASSERT_TRUE(code);
+  EXPECT_EQ(*code, 3);
+  const auto st = obs.last_status();
+  ASSERT_TRUE(st) << "no status; see " << (g_dir / "node.log");
+  EXPECT_TRUE(st->at("dry_run").get<bool>());
+  const int steps = st->at("steps").get<int>();
+  // 6 s of 10 Hz frames: the runner steps on the replayed frames (more than
+  // one step proves it follows the bag's clock, not the wall clock).
+  EXPECT_GE(steps, 10) << st->dump();
+  std::lock_guard lock(obs.mutex);
+  EXPECT_GT(obs.marker_arrays, 0) << "no markers published";
+  EXPECT_GT(obs.markers, 0);
+  for (const auto& c : obs.cmds) EXPECT_FALSE(moving(c)) << "a motion command in a dry run";
+  EXPECT_TRUE(obs.cmds.empty()) << "--dry-run publishes no /cmd_vel at all";
+  std::ifstream in(report);
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line)) << "no report";
+  const auto r = nlohmann::json::parse(line);
+  EXPECT_TRUE(r.at("dry_run").get<bool>());
+  EXPECT_EQ(r.at("steps").get<int>(), steps);
+  std::printf("rosbag replay: %d steps, %d marker arrays, %zu /cmd_vel\n", steps, obs.marker_arrays, obs.cmds.size());
 }
 
 }  // namespace

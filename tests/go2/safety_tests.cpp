@@ -262,6 +262,9 @@ TEST(Go2Config, DefaultsValidAndBundledFileParses) {
   EXPECT_DOUBLE_EQ(c.safety.odometry_timeout_s, 0.2);
   EXPECT_DOUBLE_EQ(c.safety.mission_timeout_s, 300.0);
   EXPECT_EQ(c.output, OutputMode::CmdVel);
+  EXPECT_FALSE(c.lockstep);  // SIMULATION only, never the default
+  EXPECT_EQ(c.topics.sim_lockstep_ack, "/sim/lockstep_ack");
+  EXPECT_TRUE(parse_go2_config("lockstep: true\n", "x.yaml").lockstep);
 }
 
 TEST(Go2Config, BadFilesNameTheField) {
