@@ -226,6 +226,37 @@ RunDescription description_from_run_json(const nlohmann::json& run, size_t expec
   return d;
 }
 
+/// Loads the scenes of the selected episodes on up to `jobs` threads (the
+/// cache keeps them for the episodes). Rethrows the first failure in episode
+/// order, so the message does not depend on thread timing.
+void preload_scenes(sim::SceneCache& cache, const sim::ObjectNavDataset& dataset, const std::vector<int64_t>& selected,
+                    int jobs) {
+  std::vector<std::string> scene_ids;
+  std::set<std::string> seen;
+  for (int64_t i : selected) {
+    const std::string& id = dataset.episodes[size_t(i)].scene_id;
+    if (seen.insert(id).second) scene_ids.push_back(id);
+  }
+  std::vector<std::exception_ptr> errors(scene_ids.size());
+  std::atomic<size_t> next{0};
+  auto load = [&] {
+    for (size_t s = next.fetch_add(1); s < scene_ids.size(); s = next.fetch_add(1)) {
+      try {
+        (void)cache.get(scene_ids[s]);
+      } catch (...) {
+        errors[s] = std::current_exception();
+      }
+    }
+  };
+  const size_t n_threads = std::min(scene_ids.size(), size_t(std::max(1, jobs)));
+  std::vector<std::thread> threads;
+  for (size_t t = 1; t < n_threads; ++t) threads.emplace_back(load);
+  load();
+  for (std::thread& th : threads) th.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
 void write_summary_files(const fs::path& dir, const ojson& summary) {
   write_file_atomic(dir / "summary.json", summary.dump(2) + "\n");
   write_file_atomic(dir / "summary.md", summary_markdown(summary));
@@ -359,6 +390,12 @@ RunReport run_benchmark(const RunOptions& opt) {
     if (int(i % size_t(opt.shard_count)) == opt.shard_index) selected.push_back(int64_t(i));
   if (opt.limit >= 0 && size_t(opt.limit) < selected.size()) selected.resize(size_t(opt.limit));
 
+  // ---- Scenes: every selected one is loaded before --out is touched, so a
+  // corrupt mesh or semantic table is an InputError with nothing written. ----
+  const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
+  sim::SceneCache cache(&dataset, cache_config);
+  preload_scenes(cache, dataset, selected, opt.jobs > 0 ? opt.jobs : hw);
+
   // ---- Output directory. ----
   const fs::path out = opt.out_dir.empty() ? default_out_dir(continuous ? label + "-continuous" : label, opt.perception)
                                            : fs::path(opt.out_dir);
@@ -474,9 +511,7 @@ RunReport run_benchmark(const RunOptions& opt) {
   settings.out_dir = out;
   settings.agent = cache_config.agent;  // the body the episodes were generated for
   settings.floor_to_floor_m = cache_config.import.floor_to_floor_m;
-  sim::SceneCache cache(&dataset, cache_config);
 
-  const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = std::max(1, std::min(opt.jobs > 0 ? opt.jobs : hw, int(std::max<size_t>(1, tasks.size()))));
   std::atomic<size_t> next{0};
   std::atomic<bool> stop_picking{false}, cancel{false};

@@ -487,10 +487,11 @@ TEST_F(SimBadInput, MalformedEpisodeFilesExitTwoNamingFileAndField) {
   expect_rejected(kSim, args(dir_), 2, {dir_.filename().string()}, out_);
 }
 
-// DISABLED: travexplorer-sim loads scenes lazily, after it has created --out
-// and written run.json / config.yaml, so a corrupt scene leaves a partial
-// output directory (found by this test; open, see docs/reliability.md).
-TEST_F(SimBadInput, DISABLED_MissingOrCorruptScenesExitTwoNamingTheSceneFile) {
+// Found by this test: travexplorer-sim used to load scenes lazily, after it
+// had created --out and written run.json / config.yaml, so a corrupt scene
+// left a partial output directory. The runner now loads every selected scene
+// first; out_ must not exist afterwards.
+TEST_F(SimBadInput, MissingOrCorruptScenesExitTwoNamingTheSceneFile) {
   // A scene id that resolves to nothing.
   nlohmann::json j = episodes_;
   const std::string scene = j["episodes"][0]["scene_id"];
