@@ -258,6 +258,7 @@ struct Go2Node::Impl {
     Pose T_body_base = Pose::Identity();
     T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
     std::lock_guard lock(in_mutex);
+    if (cfg.lockstep && m.stamp_s < odom_stamp) return;  // a repeated old frame's odometry
     const Pose T_new = T * T_body_base;
     if (T_odom_base) odom_path_m += (T_new.translation() - T_odom_base->translation()).norm();
     T_odom_base = T_new;
@@ -266,15 +267,11 @@ struct Go2Node::Impl {
   }
 
   void on_joint(const PortJointState& m) {
-    {
-      std::lock_guard lock(in_mutex);
-      joint_stamp = std::max(joint_stamp, m.stamp_s);
-    }
+    std::lock_guard lock(in_mutex);
+    if (cfg.lockstep && m.stamp_s < joint_stamp) return;  // a repeated old frame's joints
+    joint_stamp = std::max(joint_stamp, m.stamp_s);
     for (size_t i = 0; i < m.names.size() && i < m.positions.size(); ++i)
-      if (m.names[i] == cfg.frames.tilt_joint && std::isfinite(m.positions[i])) {
-        std::lock_guard lock(in_mutex);
-        joint_pitch_down = m.positions[i];
-      }
+      if (m.names[i] == cfg.frames.tilt_joint && std::isfinite(m.positions[i])) joint_pitch_down = m.positions[i];
   }
 
   void on_estop(bool on) {
