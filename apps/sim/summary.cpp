@@ -227,11 +227,17 @@ std::string summary_markdown(const ojson& s) {
 }
 
 std::string compare_markdown(const std::vector<CompareRow>& rows) {
+  // AT and SPT only exist for continuous runs; a discrete-only table keeps its columns.
+  bool any_continuous = false;
+  for (const CompareRow& r : rows)
+    any_continuous |= text_or(at_path(r.summary, {"control"}), "discrete") == "continuous";
   std::string md;
   md +=
       "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
-      "SR cross (%) | Mean steps | Step p50 / p95 (ms) |\n";
-  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+      "SR cross (%) | Mean steps | Step p50 / p95 (ms) |";
+  md += any_continuous ? " Control | AT (s) | SPT (%) |\n" : "\n";
+  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+  md += any_continuous ? "---|---:|---:|\n" : "\n";
   for (const CompareRow& r : rows) {
     const nlohmann::json& s = r.summary;
     md += "| " + r.name + " | " + text_or(at_path(s, {"run", "method"}), "?") + " | " +
@@ -241,7 +247,11 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
           fixed(at_path(s, {"distance_to_goal"}), 2) + " | " + pct(at_path(s, {"by_floor", "single", "success_rate"})) +
           " | " + pct(at_path(s, {"by_floor", "cross", "success_rate"})) + " | " +
           fixed(at_path(s, {"mean_steps"}), 1) + " | " + fixed(at_path(s, {"step_ms", "p50"}), 1) + " / " +
-          fixed(at_path(s, {"step_ms", "p95"}), 1) + " |\n";
+          fixed(at_path(s, {"step_ms", "p95"}), 1) + " |";
+    if (any_continuous)
+      md += " " + text_or(at_path(s, {"control"}), "discrete") + " | " + fixed(at_path(s, {"average_time_s"}), 1) +
+            " | " + pct(at_path(s, {"spt"})) + " |";
+    md += "\n";
   }
   bool any_incomplete = false;
   for (const CompareRow& r : rows) any_incomplete |= !r.summary.value("complete", true);

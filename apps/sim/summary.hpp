@@ -51,7 +51,10 @@ struct CompareRow {
   nlohmann::json summary;
 };
 /// Markdown table: run, method, perception, episodes, SR, SPL, SoftSPL, DTG,
-/// single-floor SR, cross-floor SR, mean steps, step latency p50/p95.
+/// single-floor SR, cross-floor SR, mean steps, step latency p50/p95. When
+/// any row's summary has control "continuous", three columns follow: control,
+/// AT (s) and SPT (%) ("-" for a discrete row); otherwise the table is the
+/// discrete one, unchanged.
 [[nodiscard]] std::string compare_markdown(const std::vector<CompareRow>& rows);
 
 /// A summary.json's fields that do not depend on the machine (everything but

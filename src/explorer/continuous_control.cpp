@@ -12,6 +12,7 @@ namespace travexplorer {
 
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kGuardMarginM = 0.05;  // safety stop: look this far past the period's move
 using internal::format_number;
 ConfigIssue prefixed(const ConfigIssue& issue) { return {"ContinuousControl." + issue.field, issue.message}; }
 }  // namespace
@@ -101,6 +102,32 @@ void ContinuousController::replan(std::span<const Vec3> path_world, const Distan
   stats_.max_optimize_ms = std::max(stats_.max_optimize_ms, stats_.last_optimize_ms);
 }
 
+BodyVelocityCommand ContinuousController::brake(std::span<const Vec3> path_world, const PlanarPose& pose,
+                                                const SupportCheck* support) {
+  const BodyVelocityCommand& last = tracker_.last_command();
+  if (path_world.size() < 2 || std::hypot(last.v_x_mps, last.v_y_mps) < 1e-3) return tracker_.brake();
+  return guard(tracker_.track_path(path_world, pose, support, 0.0), pose, support);
+}
+
+BodyVelocityCommand ContinuousController::guard(const BodyVelocityCommand& v, const PlanarPose& pose,
+                                                const SupportCheck* support) {
+  if (support == nullptr || (v.v_x_mps == 0.0 && v.v_y_mps == 0.0)) return v;
+  // Where this period's move ends (the agent integrates the heading at the
+  // middle of the period), one voxel-ish margin further.
+  const double dt = config_.tracker.period_s;
+  const double heading = pose.yaw_rad + 0.5 * v.omega_z_radps * dt;
+  const double c = std::cos(heading), s = std::sin(heading);
+  Vec3 d(c * v.v_x_mps - s * v.v_y_mps, s * v.v_x_mps + c * v.v_y_mps, 0.0);
+  d *= dt;
+  const double len = d.norm();
+  if (len < 1e-9) return v;
+  const Vec3 end = pose.position + d * ((len + kGuardMarginM) / len);
+  if (!(*support)(pose.position) || (*support)(end)) return v;
+  ++stats_.safety_stops;
+  (void)tracker_.stop_translation();
+  return BodyVelocityCommand{0.0, 0.0, v.omega_z_radps};
+}
+
 const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, std::span<const Vec3> path_world,
                                                           const DistanceField& field, const PlanarPose& pose,
                                                           double pitch_down_rad, double time_s,
@@ -127,7 +154,7 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
   switch (intent) {
     case ControlIntent::Hold:
       trajectory_ = BSplineTrajectory{};
-      o.velocity = tracker_.brake();
+      o.velocity = brake(path_world, pose, support);
       return o;
     case ControlIntent::TurnLeft:
     case ControlIntent::TurnRight: {
@@ -135,6 +162,7 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
       trajectory_ = BSplineTrajectory{};
       o.velocity = tracker_.brake();
       o.velocity.omega_z_radps = intent == ControlIntent::TurnLeft ? w_max : -w_max;
+      o.velocity = guard(o.velocity, pose, support);
       return o;
     }
     case ControlIntent::LookUp:
@@ -142,14 +170,14 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
       const double step = (intent == ControlIntent::LookDown ? 1.0 : -1.0) * config_.tilt_step_deg * kDeg;
       o.pitch_command_rad =
           std::clamp(pitch_down_rad + step, config_.min_pitch_down_deg * kDeg, config_.max_pitch_down_deg * kDeg);
-      o.velocity = tracker_.brake();
+      o.velocity = brake(path_world, pose, support);
       return o;
     }
     case ControlIntent::FollowPath: break;
   }
   if (path_world.size() < 2) {
     trajectory_ = BSplineTrajectory{};
-    o.velocity = path_world.empty() ? tracker_.brake() : tracker_.track_path(path_world, pose);
+    o.velocity = path_world.empty() ? tracker_.brake() : guard(tracker_.track_path(path_world, pose), pose, support);
     return o;
   }
   bool due = !last_plan_time_s_ || time_s - *last_plan_time_s_ >= config_.replan_period_s - 1e-9 ||
@@ -162,11 +190,13 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
   }
   if (due) replan(path_world, field, pose, time_s, support);
   if (!trajectory_.empty()) {
-    o.velocity = config_.track_time ? tracker_.track(trajectory_, pose, time_s) : tracker_.track_path(curve_, pose);
+    o.velocity =
+        config_.track_time ? tracker_.track(trajectory_, pose, time_s) : tracker_.track_path(curve_, pose, support);
     o.trajectory = true;
   } else {
-    o.velocity = tracker_.track_path(path_world, pose);
+    o.velocity = tracker_.track_path(path_world, pose, support);
   }
+  o.velocity = guard(o.velocity, pose, support);
   return o;
 }
 

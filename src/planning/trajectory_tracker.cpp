@@ -123,7 +123,16 @@ BodyVelocityCommand TrajectoryTracker::track(const BSplineTrajectory& trajectory
   return command(v_world, heading, omega_ff, pose);
 }
 
-BodyVelocityCommand TrajectoryTracker::track_path(std::span<const Vec3> path_world, const PlanarPose& pose) {
+bool segment_supported(const Vec3& a, const Vec3& b, const StandingCheck& standing, double step_m) {
+  const double len = std::hypot(b.x() - a.x(), b.y() - a.y());
+  const int n = std::max(1, int(std::ceil(len / step_m)));
+  for (int k = 1; k <= n; ++k)
+    if (!standing(a + (b - a) * (double(k) / n))) return false;
+  return true;
+}
+
+BodyVelocityCommand TrajectoryTracker::track_path(std::span<const Vec3> path_world, const PlanarPose& pose,
+                                                  const StandingCheck* standing, double speed_mps) {
   if (!pose.position.allFinite() || !std::isfinite(pose.yaw_rad))
     throw InputError("TrajectoryTracker.track_path: pose: not finite");
   if (path_world.empty()) return brake();
@@ -144,6 +153,9 @@ BodyVelocityCommand TrajectoryTracker::track_path(std::span<const Vec3> path_wor
   size_t carrot = nearest;
   double arc = 0;
   while (carrot + 1 < path_world.size() && arc < config_.path_lookahead_m) {
+    // The chord to a point past the next one must stay on standing ground.
+    if (standing != nullptr && carrot > nearest && !segment_supported(pose.position, path_world[carrot + 1], *standing))
+      break;
     arc += hdist(path_world[carrot], path_world[carrot + 1]);
     ++carrot;
   }
@@ -151,8 +163,15 @@ BodyVelocityCommand TrajectoryTracker::track_path(std::span<const Vec3> path_wor
   dir.z() = 0;
   if (dir.norm() < 1e-6) return brake();
   dir.normalize();
-  const double speed = std::min(config_.path_speed_mps, std::sqrt(2.0 * config_.a_max_mps2 * to_end));
+  const double cruise = speed_mps < 0 ? config_.path_speed_mps : std::min(speed_mps, config_.path_speed_mps);
+  const double speed = std::min(cruise, std::sqrt(2.0 * config_.a_max_mps2 * to_end));
   return command(speed * dir, std::atan2(dir.y(), dir.x()), 0.0, pose);
+}
+
+BodyVelocityCommand TrajectoryTracker::stop_translation() {
+  last_.v_x_mps = 0.0;
+  last_.v_y_mps = 0.0;
+  return last_;
 }
 
 BodyVelocityCommand TrajectoryTracker::brake() {

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -126,6 +127,64 @@ TEST(ContinuousController, ReportsABlockedBodyOnce) {
   }
   EXPECT_EQ(blocked, 1);
   EXPECT_FALSE(cc.take_blocked()) << "taken once";
+}
+
+TEST(ContinuousController, StopsTheTranslationBeforeLeavingTheTraversableSurface) {
+  // The traversable surface ends at x = 0.6 m (a drop), the path runs on to 4 m.
+  ContinuousControlConfig c;
+  c.tracker.holonomic = false;
+  ContinuousController cc(c, 0.05);
+  const Free f;
+  const std::vector<Vec3> path = straight(4.0);
+  const SupportCheck ledge = [](const Vec3& p) { return p.x() < 0.6 && std::abs(p.y()) < 1.0; };
+  PlanarPose pose;
+  double max_x = 0;
+  for (int k = 0; k < 100; ++k) {
+    const auto& o = cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k, &ledge);
+    move(pose, o.velocity, 0.1);
+    max_x = std::max(max_x, pose.position.x());
+    ASSERT_TRUE(ledge(pose.position)) << "period " << k << " at x " << pose.position.x();
+  }
+  EXPECT_GT(max_x, 0.45) << "went up to the edge";
+  EXPECT_GT(cc.stats().safety_stops, 0);
+  EXPECT_FALSE(cc.take_blocked()) << "a safety stop is not a blocked body";
+  // A robot already off the surface is not held (it may only get back).
+  ContinuousController off(c, 0.05);
+  const auto& o = off.step(ControlIntent::FollowPath, path, f, PlanarPose{Vec3(1.0, 0, 0), 0.0}, 0.0, 0.0, &ledge);
+  EXPECT_GT(o.velocity.v_x_mps, 0.0);
+  EXPECT_EQ(off.stats().safety_stops, 0);
+}
+
+TEST(ContinuousController, HoldAndLookBrakeAlongThePath) {
+  // Moving at cruise along +x, the path turns left; a look intent brakes
+  // within a_max while steering toward the path instead of coasting straight.
+  ContinuousControlConfig c;
+  c.tracker.holonomic = false;
+  ContinuousController cc(c, 0.05);
+  const Free f;
+  const std::vector<Vec3> path = straight(4.0);
+  PlanarPose pose;
+  for (int k = 0; k < 30; ++k)
+    move(pose, cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k).velocity, 0.1);
+  const double v0 = cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 3.0).velocity.v_x_mps;
+  ASSERT_GT(v0, 0.4);
+  std::vector<Vec3> left;  // from the robot's position, a quarter circle of radius 1 m to the left
+  for (int i = 0; i <= 30; ++i) {
+    const double a = 0.05 * i;
+    left.push_back(pose.position + Vec3(std::sin(a), 1.0 - std::cos(a), 0.0));
+  }
+  pose.yaw_rad = -0.2;  // heading right of the path
+  const auto& o = cc.step(ControlIntent::LookDown, left, f, pose, 0.0, 3.1);
+  ASSERT_TRUE(o.pitch_command_rad.has_value());
+  EXPECT_NEAR(o.velocity.v_x_mps, v0 - c.tracker.a_max_mps2 * c.tracker.period_s, 1e-9);
+  EXPECT_GT(o.velocity.omega_z_radps, 0.0) << "steers back toward the path";
+  const double v1 = o.velocity.v_x_mps;  // o is the controller's output, rewritten by the next step
+  const auto& h = cc.step(ControlIntent::Hold, left, f, pose, 0.0, 3.2);
+  EXPECT_NEAR(h.velocity.v_x_mps, v1 - c.tracker.a_max_mps2 * c.tracker.period_s, 1e-9);
+  EXPECT_GT(h.velocity.omega_z_radps, 0.0);
+  // At rest, Hold does not turn.
+  ContinuousController rest(c, 0.05);
+  EXPECT_EQ(rest.step(ControlIntent::Hold, left, f, pose, 0.0, 0.0).velocity.omega_z_radps, 0.0);
 }
 
 }  // namespace

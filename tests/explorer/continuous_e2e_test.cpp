@@ -105,15 +105,25 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
       ++r.pitch_commands;
       agent.command_pitch(*out.pitch_command_rad);
     }
+    const sim::AgentState before = agent.state();
     const sim::StepOutcome step = agent.step_velocity(out.velocity->v_x_mps, out.velocity->omega_z_radps);
     if (step.blocked) ++r.blocked;
-    if (trace && step.blocked && r.blocked % 10 == 1) {
-      const auto& st = agent.state();
-      const Vec3 ahead = st.position + 0.1 * Vec3(std::cos(st.yaw_rad), std::sin(st.yaw_rad), 0);
-      const auto h = agent.support_height(ahead.x(), ahead.y(), st.position.z());
-      std::printf("  blocked at (%.2f %.2f %.2f) yaw %.2f: support ahead %s%.2f, body collides ahead %d\n",
-                  st.position.x(), st.position.y(), st.position.z(), st.yaw_rad, h ? "" : "none ", h ? *h : 0.0,
-                  int(h && agent.body_collides(Vec3(ahead.x(), ahead.y(), *h))));
+    if (trace && step.blocked) {
+      // Which of the agent's rules refused the move (Agent::try_move: support
+      // at the midpoint, support at the end, climb, body, sweep).
+      const double heading = before.yaw_rad + 0.5 * out.velocity->omega_z_radps * period;
+      const Vec3 d = out.velocity->v_x_mps * period * Vec3(std::cos(heading), std::sin(heading), 0);
+      const Vec3 from = before.position, mid = from + 0.5 * d, to = from + d;
+      const auto z_mid = agent.support_height(mid.x(), mid.y(), from.z());
+      const auto z_to = z_mid ? agent.support_height(to.x(), to.y(), *z_mid) : std::nullopt;
+      const char* why = !z_mid                                             ? "no support at the midpoint"
+                        : !z_to                                            ? "no support at the end"
+                        : std::abs(*z_to - from.z()) > 0.2                 ? "climb"
+                        : agent.body_collides(Vec3(to.x(), to.y(), *z_to)) ? "body collides"
+                                                                           : "sweep";
+      std::printf("  blocked %d at (%.3f %.3f %.3f) heading %.2f v %.2f: %s (support mid %.3f end %.3f)\n", r.blocked,
+                  from.x(), from.y(), from.z(), heading, out.velocity->v_x_mps, why, z_mid ? *z_mid : -99.0,
+                  z_to ? *z_to : -99.0);
     }
   }
   r.time_s = r.periods * period;
@@ -152,6 +162,19 @@ class ContinuousEndToEnd : public ::testing::Test {
     return nullptr;
   }
   static ContinuousResult run(const sim::ObjectNavEpisode& ep) {
+    if (std::getenv("TRAVEXPLORER_TRACE") != nullptr) {
+      for (const sim::StairInfo& st : building_->stairs) {
+        std::printf(
+            "stair kind %d open %d risers %d x %.3f m, tread %.2f m, width %.2f m, footprint (%.2f %.2f)-(%.2f %.2f); "
+            "path",
+            int(st.kind), int(st.open), st.num_risers, st.riser_m, st.tread_m, st.width_m, st.footprint.min().x(),
+            st.footprint.min().y(), st.footprint.max().x(), st.footprint.max().y());
+        for (const Vec3& q : st.path) std::printf(" (%.2f %.2f %.2f)", q.x(), q.y(), q.z());
+        std::printf("\n");
+      }
+      std::printf("episode %s start (%.2f %.2f %.2f) yaw %.2f\n", ep.episode_id.c_str(), ep.start_position.x(),
+                  ep.start_position.y(), ep.start_position.z(), ep.start_yaw_rad);
+    }
     const auto& goals = dataset_->goals_by_category.at(sim::goals_key(ep.scene_id, ep.object_category));
     const sim::GoalDistanceField field(*graph_, goals);
     return run_continuous(building_->scene, *tracer_, field, ep);
@@ -164,23 +187,16 @@ class ContinuousEndToEnd : public ::testing::Test {
   static inline sim::ObjectNavDataset* dataset_ = nullptr;
 };
 
-// DISABLED: does not pass yet (2026-12-14). Measured runs of this episode
-// (episode 1, start on the upper floor): the robot descends the stair to the
-// ground floor in ~45 s at 0.5 m/s but then either stalls at the foot of the
-// stair (agent body against the stair's side, v_front marking did not clear
-// the corner) or, in another run (the tour's 5 ms ATSP budget makes the
-// goal sequence load-dependent), explores the upper floor until the 300 s
-// timeout. Run with --gtest_also_run_disabled_tests and TRAVEXPLORER_TRACE=1.
-// Re-measured 2026-12-15 00:00 (before the solver budgets above were lifted,
-// load average 10): one run stopped `stuck` after 99.6 s, 18.1 m from the
-// goal, having gone more than 2 m down the stair; a traced run went down to
-// z = 1.24 m, was refused there 4 times (twice with a support surface 0.1 m
-// ahead at 1.41 m and no body collision, once with none), turned back to the
-// upper floor and was still exploring it at 190 s, where its paths led 9
-// more times onto edges without support ahead (the stair's open side). A
-// fix needs the explorer (src/explorer/explorer.cpp) to drop a refused edge
-// from M_trav, not only mark v_front occupied.
-TEST_F(ContinuousEndToEnd, DISABLED_ClimbsTheStairsAndReachesTheTargetOnTheOtherFloor) {
+// Episode 1 starts on the upper floor next to an open U stair (no side
+// walls, a 0.16 m well between the flights) and ends on the ground floor. It
+// used to stall on the stair (2026-12-14/15): the pursuit's chord to a carrot
+// 0.3 m ahead cut the hairpin round the well and the edge of the slab
+// opening, and braking for a look or turn intent coasted straight, so the
+// agent refused the moves (no support ahead, or the body against the other
+// flight). The controller now keeps the chord on M_trav, stops a move that
+// would step off it and brakes along the path (continuous_control.hpp).
+// Run with TRAVEXPLORER_TRACE=1 for a trace with the reason of each refusal.
+TEST_F(ContinuousEndToEnd, ClimbsTheStairsAndReachesTheTargetOnTheOtherFloor) {
   const sim::ObjectNavEpisode* ep = find_episode(true);
   ASSERT_NE(ep, nullptr);
   const ContinuousResult r = run(*ep);

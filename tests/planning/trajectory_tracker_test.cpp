@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -18,6 +19,13 @@ void integrate(PlanarPose& pose, const BodyVelocityCommand& c, double dt) {
   pose.position.x() += (std::cos(yaw_mid) * c.v_x_mps - std::sin(yaw_mid) * c.v_y_mps) * dt;
   pose.position.y() += (std::sin(yaw_mid) * c.v_x_mps + std::cos(yaw_mid) * c.v_y_mps) * dt;
   pose.yaw_rad += c.omega_z_radps * dt;
+}
+
+/// A straight path along +x, 2 m, every 5 cm.
+std::vector<Vec3> straight_path() {
+  std::vector<Vec3> p;
+  for (int i = 0; i <= 40; ++i) p.emplace_back(0.05 * i, 0, 0);
+  return p;
 }
 
 /// A smooth S-curve optimised from a path (within the look-ahead: it ends at
@@ -118,6 +126,60 @@ TEST(TrajectoryTracker, PathFallbackReachesTheEndAndStops) {
   check_limits(cmds, c);
   EXPECT_LT((path.back() - pose.position).head<2>().norm(), c.goal_tolerance_m + 0.05);
   EXPECT_EQ(cmds.back().v_x_mps, 0.0);
+}
+
+TEST(TrajectoryTracker, PathPursuitKeepsItsChordOnStandingGround) {
+  // An L-shaped strip 10 cm wide: along y = 0 to the corner (0.3, 0), then up
+  // x = 0.3. The carrot 0.3 m ahead is round the corner; the straight chord to
+  // it crosses the void inside the corner (an open stair side), the chord to
+  // the corner does not.
+  std::vector<Vec3> path;
+  for (int i = 0; i <= 6; ++i) path.emplace_back(0.05 * i, 0, 0);
+  for (int i = 1; i <= 8; ++i) path.emplace_back(0.3, 0.05 * i, 0);
+  // Depth of a point in the void inside the corner (0 on the strip).
+  auto void_depth = [](const Vec3& p) {
+    if (p.x() >= 0.25 || p.y() <= 0.05) return 0.0;
+    return std::min(0.25 - p.x(), p.y() - 0.05);
+  };
+  const StandingCheck strip = [&](const Vec3& p) { return void_depth(p) == 0.0 && p.y() >= -0.05 && p.x() <= 0.35; };
+  const PlanarPose pose{Vec3(0.15, 0, 0), 0.0};
+  EXPECT_TRUE(segment_supported(pose.position, Vec3(0.3, 0, 0), strip));
+  EXPECT_FALSE(segment_supported(pose.position, Vec3(0.3, 0.15, 0), strip));
+  TrajectoryTrackerConfig c;
+  c.holonomic = true;  // the command's direction is the carrot's
+  TrajectoryTracker cut(c), kept(c);
+  const BodyVelocityCommand a = cut.track_path(path, pose);
+  EXPECT_NEAR(a.v_y_mps / a.v_x_mps, 1.0, 1e-9) << "without the check: toward (0.3, 0.15), across the void";
+  const BodyVelocityCommand b = kept.track_path(path, pose, &strip);
+  EXPECT_GT(b.v_x_mps, 0.01);
+  // (0.3, 0.1): its chord's samples every 5 cm, (0.2, 0.033), (0.25, 0.067), stay on the strip.
+  EXPECT_NEAR(b.v_y_mps / b.v_x_mps, 2.0 / 3.0, 1e-9) << "toward the farthest point whose chord is on the strip";
+  // Driven from x = 0 (slowly: at a_max the velocity turns in 0.4 s per
+  // 0.1 m/s), the body cuts the corner by less than 1 cm with the check and
+  // by more than 2 cm without.
+  c.path_speed_mps = 0.1;
+  auto drive = [&](const StandingCheck* standing) {
+    TrajectoryTracker t(c);
+    PlanarPose p;
+    double depth = 0;
+    for (int k = 0; k < 80; ++k) {
+      integrate(p, t.track_path(path, p, standing), c.period_s);
+      depth = std::max(depth, void_depth(p.position));
+    }
+    EXPECT_GT(p.position.y(), 0.2) << "round the corner";
+    return depth;
+  };
+  EXPECT_LT(drive(&strip), 0.01);
+  EXPECT_GT(drive(nullptr), 0.02);
+  // Speed 0 brakes but still steers toward the carrot.
+  TrajectoryTracker moving(c);
+  for (int k = 0; k < 10; ++k) (void)moving.track_path(straight_path(), PlanarPose{});
+  const double v0 = moving.last_command().v_x_mps;
+  const BodyVelocityCommand br = moving.track_path(path, PlanarPose{Vec3(0.05, 0, 0), -0.3}, &strip, 0.0);
+  EXPECT_LT(std::hypot(br.v_x_mps, br.v_y_mps), v0);
+  EXPECT_GT(br.omega_z_radps, 0.0) << "turns back toward the path";
+  EXPECT_NEAR(moving.stop_translation().v_x_mps, 0.0, 0.0);
+  EXPECT_NEAR(moving.last_command().v_x_mps, 0.0, 0.0);
 }
 
 TEST(TrajectoryTracker, BadPoseIsNamedAndEmptyInputsBrake) {

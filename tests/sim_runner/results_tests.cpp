@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -173,6 +174,45 @@ TEST(SimRunnerResults, CompareTableHasOneRowPerDirectory) {
   EXPECT_NE(md.find("| 100.0 | 0.0 |"), std::string::npos) << md;  // SR single, SR cross of "full"
   EXPECT_NE(md.find("| vlfm | frontier2d-value | paper | 1* | 0.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("incomplete"), std::string::npos);
+}
+
+TEST(SimRunnerResults, CompareShowsAverageTimeAndSptWhenAnyRunIsContinuous) {
+  RunDescription run;
+  run.method_label = "travexplorer";
+  run.perception = "perfect";
+  run.episodes_expected = 2;
+  // Discrete: success at 50 steps, a step-out.
+  const auto discrete = make_summary(
+      {record(0, true, 0.8, 0.8, 0.1, 50, "none", 0, 0), record(1, false, 0, 0.1, 4, 500, "step_out", 0, 1)}, {}, run);
+  // Continuous, T_timeout 300 s: successes at 60 s and 150 s: AT 105 s, SPT (0.8 + 0.5) / 2 = 65 %.
+  std::vector<EpisodeRecord> rs{record(0, true, 0.5, 0.6, 0.1, 600, "none", 0, 0),
+                                record(1, true, 0.4, 0.5, 0.1, 1500, "none", 0, 1)};
+  rs[0].time_s = 60.0;
+  rs[1].time_s = 150.0;
+  RunDescription crun = run;
+  crun.control = "continuous";
+  crun.max_time_s = 300.0;
+  const auto continuous = make_summary(rs, {}, crun);
+
+  const std::string mixed = compare_markdown({{"disc", discrete}, {"cont", continuous}});
+  EXPECT_NE(mixed.find("| Step p50 / p95 (ms) | Control | AT (s) | SPT (%) |\n"), std::string::npos) << mixed;
+  EXPECT_NE(mixed.find("|---:|---|---:|---:|\n"), std::string::npos) << mixed;
+  EXPECT_NE(mixed.find(" | continuous | 105.0 | 65.0 |\n"), std::string::npos) << mixed;
+  EXPECT_NE(mixed.find(" | discrete | - | - |\n"), std::string::npos) << mixed;
+  EXPECT_NE(mixed.find("| cont | travexplorer | perfect | 2 | 100.0 | 45.0 |"), std::string::npos) << mixed;
+
+  // A discrete-only table has exactly the discrete columns (byte for byte: 12 cells).
+  const std::string only = compare_markdown({{"disc", discrete}});
+  EXPECT_EQ(only.find("AT (s)"), std::string::npos) << only;
+  EXPECT_EQ(only.find("Control"), std::string::npos) << only;
+  const std::string header =
+      "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
+      "SR cross (%) | Mean steps | Step p50 / p95 (ms) |\n"
+      "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  EXPECT_EQ(only.substr(0, header.size()), header);
+  const std::string row = only.substr(header.size());
+  EXPECT_EQ(std::count(row.begin(), row.end(), '|'), 13) << row;
+  EXPECT_EQ(row.back(), '\n');
 }
 
 TEST(SimRunnerResults, ShardParsing) {

@@ -65,7 +65,7 @@ struct ExplorerControlConfig {
 
 /// True when a support-surface point stands on traversable ground (e.g. a
 /// traversable voxel within a few voxels below or above it).
-using SupportCheck = std::function<bool(const Vec3&)>;
+using SupportCheck = StandingCheck;
 
 /// What the explorer wants this control period.
 enum class ControlIntent : uint8_t { Hold = 0, FollowPath = 1, TurnLeft = 2, TurnRight = 3, LookUp = 4, LookDown = 5 };
@@ -84,6 +84,7 @@ struct ContinuousControlStats {
   int rejected_infeasible = 0;  ///< status != Ok
   int rejected_collision = 0;   ///< the body box hit an occupied voxel
   int rejected_support = 0;     ///< the curve left the traversable surface
+  int safety_stops = 0;         ///< forward commands zeroed: this period's move would leave the traversable surface
   double last_optimize_ms = 0;
   double max_optimize_ms = 0;
 };
@@ -106,7 +107,13 @@ class ContinuousController {
   /// tilted `pitch_down_rad`. `path_world` is Γ (support-surface points);
   /// `field` is d(Q) of J_o; `support` (may be null) rejects curves that
   /// leave the traversable surface (J_o only sees obstacles, not drop-offs
-  /// such as an open stair side). Throws InputError for a non-finite pose or time.
+  /// such as an open stair side), keeps the pursuit's chord on it (see
+  /// TrajectoryTracker::track_path) and stops the translation of a command
+  /// whose move this period would step from supported onto unsupported
+  /// ground (the turn continues; the robot accelerates again from rest).
+  /// Hold and look intents brake while still steering along the path, so a
+  /// moving body does not coast straight off it. Throws InputError for a
+  /// non-finite pose or time.
   const ContinuousControlOutput& step(ControlIntent intent, std::span<const Vec3> path_world,
                                       const DistanceField& field, const PlanarPose& pose, double pitch_down_rad,
                                       double time_s, const SupportCheck* support = nullptr);
@@ -131,6 +138,10 @@ class ContinuousController {
  private:
   void replan(std::span<const Vec3> path_world, const DistanceField& field, const PlanarPose& pose, double time_s,
               const SupportCheck* support);
+  /// Braking: along the path (steering) while moving, else in place.
+  BodyVelocityCommand brake(std::span<const Vec3> path_world, const PlanarPose& pose, const SupportCheck* support);
+  /// The safety stop of step() applied to `v`.
+  BodyVelocityCommand guard(const BodyVelocityCommand& v, const PlanarPose& pose, const SupportCheck* support);
 
   Config config_;
   BSplineOptimizer optimizer_;

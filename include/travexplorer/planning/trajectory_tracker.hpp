@@ -5,6 +5,7 @@
 /// velocity plus proportional position and heading feedback, clamped to the
 /// velocity, acceleration and yaw-rate limits (Sec. V-D, continuous control).
 
+#include <functional>
 #include <span>
 
 #include "travexplorer/core/error.hpp"
@@ -13,6 +14,14 @@
 #include "travexplorer/planning/execute_review.hpp"
 
 namespace travexplorer {
+
+/// True when the robot can stand at a support-surface point (e.g. a
+/// traversable voxel of the map just below or above it).
+using StandingCheck = std::function<bool(const Vec3&)>;
+
+/// True when every point of the straight segment a-b (sampled every
+/// `step_m`, z interpolated, `a` excluded) passes `standing`.
+[[nodiscard]] bool segment_supported(const Vec3& a, const Vec3& b, const StandingCheck& standing, double step_m = 0.05);
 
 /// Body-frame velocity command: forward, left, yaw rate.
 struct BodyVelocityCommand {
@@ -56,7 +65,17 @@ class TrajectoryTracker {
   BodyVelocityCommand track(const BSplineTrajectory& trajectory, const PlanarPose& pose, double time_s);
   /// Fallback: pursue the point `path_lookahead_m` ahead on `path_world`
   /// at path_speed_mps, braking with a_max before its end. Zero at the end.
-  BodyVelocityCommand track_path(std::span<const Vec3> path_world, const PlanarPose& pose);
+  /// With `standing`, the carrot is the farthest point within the look-ahead
+  /// whose straight chord from the robot stays on standing ground (at least
+  /// the next path point), so the pursuit does not cut a corner of the path
+  /// over a drop or through an inflated obstacle (the open side of a stair,
+  /// the well between the flights of a U stair). `speed_mps` < 0: cruise
+  /// at path_speed_mps; 0 brakes (a_max) while steering along the path.
+  BodyVelocityCommand track_path(std::span<const Vec3> path_world, const PlanarPose& pose,
+                                 const StandingCheck* standing = nullptr, double speed_mps = -1.0);
+  /// Safety stop: zeroes the translation of the last command (the next
+  /// command accelerates from rest), keeps its yaw rate, and returns it.
+  BodyVelocityCommand stop_translation();
   /// A zero command through the acceleration clamp (braking).
   BodyVelocityCommand brake();
 
