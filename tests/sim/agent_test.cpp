@@ -246,6 +246,90 @@ TEST_P(AgentOnStairs, ClimbsAndDescendsEveryGeneratedStair) {
   EXPECT_EQ(driven, 6);  // 3 buildings x 2 stairs (floor 0-1 and 1-2)
 }
 
+/// drive() with 10 Hz velocity commands: turn in place in one period, then
+/// 0.5 m/s (5 cm per period, a shorter last period); every move must succeed.
+void drive_velocity(Agent& agent, const std::vector<Vec3>& path, const std::string& what) {
+  const Vec3 d0 = path[1] - path[0];
+  agent.reset(path[0], std::atan2(d0.y(), d0.x()));
+  const double dt = agent.config().control_period_s;
+  for (size_t i = 1; i < path.size(); ++i) {
+    const Vec3 seg = path[i] - path[i - 1];
+    const double yaw = std::atan2(seg.y(), seg.x());
+    (void)agent.step_velocity(0.0, wrap(yaw - agent.state().yaw_rad) / dt);
+    ASSERT_NEAR(wrap(agent.state().yaw_rad - yaw), 0.0, 1e-9);
+    const Vec3 dir(std::cos(yaw), std::sin(yaw), 0);
+    for (int k = 0;; ++k) {
+      const double remaining = (path[i] - agent.state().position).dot(dir);
+      if (remaining < 1e-6) break;
+      const double z_before = agent.state().position.z();
+      const StepOutcome out = agent.step_velocity(std::min(0.5, remaining / dt), 0.0);
+      ASSERT_TRUE(out.moved && !out.blocked) << what << ": refused at segment " << i << " period " << k << " at ("
+                                             << agent.state().position.transpose() << ")";
+      ASSERT_LE(std::abs(agent.state().position.z() - z_before), 0.2 + 1e-6);
+    }
+  }
+}
+
+TEST_P(AgentOnStairs, ClimbsAndDescendsEveryGeneratedStairWithVelocityCommands) {
+  int driven = 0;
+  for (uint64_t seed : {1ull, 2ull, 3ull}) {
+    BuildingConfig cfg;
+    cfg.num_floors = 3;
+    cfg.stair_kinds = {GetParam().kind, GetParam().kind};
+    cfg.open_stair = GetParam().open ? 0 : -2;
+    cfg.all_stairs_open = GetParam().open;
+    const Building b = generate_building(cfg, seed);
+    const RayTracer tracer(b.scene);
+    for (const StairInfo& st : b.stairs) {
+      if (st.open != GetParam().open) continue;
+      const std::string what = std::string(to_string(st.kind)) + (st.open ? " open" : " closed") + " seed " +
+                               std::to_string(seed) + " from floor " + std::to_string(st.lower_floor);
+      Agent agent(tracer);
+      drive_velocity(agent, st.path, what + " up");
+      EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor + 1), 1e-4) << what;
+      std::vector<Vec3> down(st.path.rbegin(), st.path.rend());
+      drive_velocity(agent, down, what + " down");
+      EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor), 1e-4) << what;
+      ++driven;
+    }
+  }
+  EXPECT_EQ(driven, 6);
+}
+
+TEST(Agent, RefusesTheStepIntoTheWellOfAnOpenUStairButNotAlongTheFlight) {
+  // The continuous e2e building's case: on the last tread of flight 1, at its
+  // inner edge, a 5 cm move across the edge (into the well between the
+  // flights) has no support and one toward the landing corner puts the body
+  // against the underside of flight 2; along the flight the same move is fine.
+  BuildingConfig cfg;
+  cfg.num_floors = 2;
+  const Building b = generate_building(cfg, 11);  // as tests/explorer/continuous_e2e_test.cpp
+  ASSERT_EQ(b.stairs.size(), 1u);
+  const StairInfo& st = b.stairs[0];
+  ASSERT_EQ(st.kind, StairKind::kUShaped);
+  ASSERT_TRUE(st.open);
+  const RayTracer tracer(b.scene);
+  Agent agent(tracer);
+  // Flight 1 runs +x at y in [ys, ys + w] (path[0].y is its centre line); its
+  // last tread ends at the landing, path[1].x - w / 2.
+  const double y_edge = st.path[0].y() + 0.5 * st.width_m;
+  const double x_landing = st.path[1].x() - 0.5 * st.width_m;
+  const double z_tread = st.path[1].z() - st.riser_m;
+  const Vec3 edge(x_landing - 0.5 * st.tread_m, y_edge - 0.03, z_tread);
+  agent.reset(edge, 0.0);
+  ASSERT_NEAR(agent.state().position.z(), z_tread, 1e-4);
+  EXPECT_TRUE(agent.try_move(agent.state().position, Vec3(0.05, 0, 0)).has_value()) << "along the flight";
+  EXPECT_TRUE(agent.try_move(agent.state().position, Vec3(-0.05, 0, 0)).has_value()) << "back down the flight";
+  EXPECT_FALSE(agent.try_move(agent.state().position, Vec3(0, 0.05, 0)).has_value()) << "into the well";
+  EXPECT_FALSE(agent.support_height(edge.x(), edge.y() + 0.05, z_tread).has_value()) << "no support in the well";
+  // 0.3 m inside the edge the body clears flight 2; 3 cm inside it does not
+  // once it turns toward the corner.
+  const Vec3 corner_move = 0.05 * Vec3(std::cos(0.5), std::sin(0.5), 0);
+  EXPECT_FALSE(agent.try_move(agent.state().position, corner_move).has_value()) << "toward the landing corner";
+  agent.reset(Vec3(edge.x(), y_edge - 0.3, z_tread), 0.0);
+  EXPECT_TRUE(agent.try_move(agent.state().position, corner_move).has_value()) << "the same move 0.3 m from the edge";
+}
+
 INSTANTIATE_TEST_SUITE_P(Kinds, AgentOnStairs,
                          ::testing::Values(StairCase{StairKind::kStraight, false},
                                            StairCase{StairKind::kStraight, true}, StairCase{StairKind::kLShaped, false},
