@@ -15,6 +15,7 @@ traversability:
   h_max_m: 0.88
   penetrating: true
   max_ray_length_m: 5
+  support_rays: true
   robot_height_m: 0.88
   max_climb_m: 0.2
   max_slope_deg: 45
@@ -22,6 +23,7 @@ traversability:
   n_enter: 3
   n_exit: 10
   stair_far_m: 1.5
+  semantic_keeps_geometric: true
 inflation:
   radius_xy_m: 0.18
   min_height_m: 0.25

@@ -62,6 +62,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("traversability.n_enter", &t.n_enter);
   add("traversability.n_exit", &t.n_exit);
   add("traversability.stair_far_m", &t.stair_far_m);
+  add("traversability.semantic_keeps_geometric", &t.semantic_keeps_geometric);
   // inflation
   add("inflation.radius_xy_m", &c.inflation.radius_xy_m);
   add("inflation.min_height_m", &c.inflation.min_height_m);

@@ -106,7 +106,7 @@ size_t TraversabilityLayer::memory_bytes() const {
 uint8_t TraversabilityLayer::mode_bit() const {
   switch (mode_) {
     case TraversabilityMode::Geometric: return kGeometric;
-    case TraversabilityMode::Semantic: return kSemantic;
+    case TraversabilityMode::Semantic: return config_.semantic_keeps_geometric ? kSemantic | kGeometric : kSemantic;
     case TraversabilityMode::Static: return kStatic;
   }
   return kGeometric;
@@ -127,7 +127,7 @@ void TraversabilityLayer::set_candidate(const VoxelIndex& v, uint8_t& flags, boo
 void TraversabilityLayer::add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit) {
   if (flags & bit) return;
   flags |= bit;
-  if (bit == mode_bit()) set_candidate(v, flags, true);
+  if (bit & mode_bit()) set_candidate(v, flags, true);
 }
 
 const TraversabilityUpdate& TraversabilityLayer::mark_footprint(const Vec3& robot_support_world, double radius_m) {

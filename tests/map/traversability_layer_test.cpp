@@ -537,12 +537,21 @@ TEST(SemanticTraversability, BadInputsAreInputErrors) {
 // ---------------------------------------------------------------- mode hysteresis
 
 /// A layer with one voxel only in M_g (`g`) and one only in M_s (`s`).
+/// The mode tests use the paper's exclusive Eq. 1 (M_s alone in m = s) unless
+/// they ask for the union.
+TraversabilityConfig mode_config(bool semantic_keeps_geometric) {
+  TraversabilityConfig c;
+  c.semantic_keeps_geometric = semantic_keeps_geometric;
+  return c;
+}
+
 struct TwoSourceLayer {
   VoxelMap map;
-  TraversabilityLayer layer{TraversabilityConfig{}, map.geometry()};
+  TraversabilityLayer layer;
   VoxelIndex g{70, 60, -1};
   VoxelIndex s{0, 0, -1};
-  TwoSourceLayer() {
+  explicit TwoSourceLayer(bool semantic_keeps_geometric = false)
+      : layer(mode_config(semantic_keeps_geometric), map.geometry()) {
     const BoxWorld w = testing::cliff(0.0);                                           // flat floor at z = 0
     const SemanticView view = semantic_view(w, {0.0, 0.0, 1.0}, 0.0, M_PI / 2, 5.0);  // looking down
     const DepthImageView depth{view.depth.data(), view.K.width, view.K.height};
@@ -624,6 +633,29 @@ TEST(TraversabilityMode, ExitNeedsNExitConsecutiveFarFrames) {
   l.update_mode(true, far, false);
   l.update_mode(true, far, false);
   EXPECT_EQ(l.mode(), TraversabilityMode::Semantic);
+}
+
+TEST(TraversabilityMode, SemanticModeKeepsGeometricWhenAsked) {
+  // semantic_keeps_geometric: m = s adds M_s to M_g, and the way back to g
+  // drops only the voxels that are in M_s alone.
+  TwoSourceLayer t(true);
+  TraversabilityLayer& l = t.layer;
+  EXPECT_TRUE(l.is_candidate(t.g));
+  EXPECT_FALSE(l.is_candidate(t.s));
+  const TraversabilityUpdate& up = l.update_mode(false, 1.0, true);  // g -> s
+  ASSERT_EQ(l.mode(), TraversabilityMode::Semantic);
+  EXPECT_TRUE(l.is_candidate(t.g)) << "the floor of M_g stays";
+  EXPECT_TRUE(l.is_candidate(t.s));
+  EXPECT_FALSE(listed(up.lost_candidate, t.g));
+  EXPECT_TRUE(listed(up.became_candidate, t.s));
+  // New M_g voxels join the candidates in m = s too.
+  l.update_geometric(t.map, std::vector<Vec3f>{Vec3f(-2.0f, -3.025f, 0.5f)}, Vec3(-3.025, -3.025, 0.0));
+  EXPECT_TRUE(l.in_geometric({-50, -61, -1}));
+  EXPECT_TRUE(l.is_candidate({-50, -61, -1}));
+  for (int i = 0; i < l.config().n_exit; ++i) l.update_mode(false, 100.0, false);
+  ASSERT_EQ(l.mode(), TraversabilityMode::Geometric);
+  EXPECT_TRUE(l.is_candidate(t.g));
+  EXPECT_FALSE(l.is_candidate(t.s));
 }
 
 TEST(TraversabilityMode, StaticModeIgnoresHysteresisUntilSetMode) {

@@ -88,6 +88,11 @@ struct TraversabilityConfig {
   int n_enter = 3;           ///< consecutive stair frames to switch to m = s
   int n_exit = 10;           ///< consecutive frames far from stairs to switch back to g
   double stair_far_m = 1.5;  ///< "far from the stair region"
+  /// Our reading of Eq. 1 (docs/algorithms.md): in m = s the candidates are
+  /// M_s united with M_g, so switching to s adds the stairs to the floor
+  /// instead of replacing it (the frontiers then stay put across a switch).
+  /// false: M_s alone.
+  bool semantic_keeps_geometric = true;
   /// Names the first bad field, e.g. "TraversabilityLayer.h_max_m: must be > h_min_m ...".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
@@ -227,7 +232,7 @@ class TraversabilityLayer {
     uint8_t blocked = 0;
   };
 
-  [[nodiscard]] uint8_t mode_bit() const;
+  [[nodiscard]] uint8_t mode_bit() const;  ///< the source bits M_m selects (one or two)
   void add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit);
   void set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate);
   void switch_mode(TraversabilityMode mode);
