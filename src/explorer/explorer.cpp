@@ -270,18 +270,29 @@ struct Explorer::Impl {
   std::vector<std::pair<int, int>> stair_uses;  // (cluster id, uses)
   // Steps spent pursuing each frontier (accumulated across goal switches) and
   // the budget set when it was first pursued; over budget it goes dormant.
+  // A pursuit is also matched by place (goal within 1 m on the same storey):
+  // a mode switch removes clusters and re-creates them with new ids.
   struct Pursuit {
     uint64_t id;
+    Vec3 place;
     int steps;
     int budget;
   };
   std::vector<Pursuit> pursuits;
-  /// The pursuit of `id`; a new one gets budget(), evaluated only then.
+  /// The pursuit of `id` (or of a frontier pursued at `place`); a new one gets
+  /// budget(), evaluated only then.
   template <class Budget>
-  Pursuit& pursuit_of(uint64_t id, const Budget& budget) {
+  Pursuit& pursuit_of(uint64_t id, const Vec3& place, const Budget& budget) {
     for (Pursuit& p : pursuits)
       if (p.id == id) return p;
-    pursuits.push_back({id, 0, budget()});
+    for (Pursuit& p : pursuits)
+      if (std::hypot(p.place.x() - place.x(), p.place.y() - place.y()) < 1.0 &&
+          std::abs(p.place.z() - place.z()) < 0.6) {
+        p.id = id;
+        p.place = place;
+        return p;
+      }
+    pursuits.push_back({id, place, 0, budget()});
     return pursuits.back();
   }
   std::vector<std::pair<int, int>> failed_targets;  // (target cluster id, step given up)
@@ -1090,7 +1101,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // e.g. a mode switch that swaps the best frontier each time the robot
   // turns back towards the other one.
   if (is_frontier(role_of(pool[*next])) && b.frontier_pursuit_base_steps > 0) {
-    auto& p = s.pursuit_of(pool[*next].id, [&] {
+    auto& p = s.pursuit_of(pool[*next].id, grid.center_of(pool[*next].goal), [&] {
       double length_m = 0;
       for (size_t i = 1; i < path_world_.size(); ++i) length_m += (path_world_[i] - path_world_[i - 1]).norm();
       return b.frontier_pursuit_base_steps + int(b.frontier_pursuit_steps_per_m * length_m);
