@@ -55,6 +55,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("traversability.penetrating", &t.penetrating);
   add("traversability.max_ray_length_m", &t.max_ray_length_m);
   add("traversability.support_rays", &t.support_rays);
+  add("traversability.skip_known_air", &t.skip_known_air);
   add("traversability.robot_height_m", &t.robot_height_m);
   add("traversability.max_climb_m", &t.max_climb_m);
   add("traversability.max_slope_deg", &t.max_slope_deg);

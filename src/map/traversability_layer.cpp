@@ -285,6 +285,18 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
     return s.blocked != 0;
   };
 
+  // skip_known_air: a cell whose support voxel and the voxel below it are both
+  // observed free is air (a stairwell, the void beside a flight); a ray
+  // crosses it without marking it.
+  auto mark = [&](const VoxelIndex& v) {
+    uint8_t& f = flags.at(v);
+    if (f & kGeometric) return;
+    if (config_.skip_known_air && map.state(v) == VoxelState::Free &&
+        map.state({v.x, v.y, v.z - 1}) == VoxelState::Free)
+      return;
+    add_to_source(v, f, kGeometric);
+  };
+
   // Pass 2: a 2-D DDA from the robot towards each endpoint cell centre.
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const double x0 = robot_support_world.x(), y0 = robot_support_world.y();
@@ -317,18 +329,14 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
       if (t > t_end) break;
       if (ix == e.x && iy == e.y) {
         // A seen support cell within reach is itself on the plane.
-        if (support_point && len <= config_.max_ray_length_m && !blocked(ix, iy)) {
-          const VoxelIndex v{ix, iy, k_r};
-          add_to_source(v, flags.at(v), kGeometric);
-        }
+        if (support_point && len <= config_.max_ray_length_m && !blocked(ix, iy)) mark({ix, iy, k_r});
         break;
       }
       if (blocked(ix, iy)) {
         if (config_.penetrating) continue;
         break;
       }
-      const VoxelIndex v{ix, iy, k_r};
-      add_to_source(v, flags.at(v), kGeometric);
+      mark({ix, iy, k_r});
     }
   }
   return candidate_update_;
