@@ -260,7 +260,6 @@ struct Explorer::Impl {
   VoxelIndex goal_voxel;
   CandidateKind goal_kind = CandidateKind::GeometricFrontier;
   ExplorerAction last_action = ExplorerAction::Stop;
-  std::vector<VoxelIndex> refused_column;  ///< continuous mode: v_front of a refused step (review block)
 
   // Cross-floor transition (Sec. V-A: O_stair starts it).
   bool transition = false;
@@ -542,30 +541,11 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     }
     timings_.graph_ms += ms_since(t_graph);
   };
-  // Continuous mode: when the controller finds the body blocked, whatever the
-  // last discrete decision was (the body follows the path also under a turn
-  // decision); the flag is read every period so it never goes stale. After a
-  // forward decision x_hat is 0.25 m ahead of the unmoved odometry and the
-  // review marks v_front; after a turn decision x_hat is the robot itself, so
-  // v_front is marked here. Either way the refused step leaves M_trav: the
-  // inflation of the marked column removes the support voxels ahead (an open
-  // stair side, the foot of the other flight) and propagate() takes them out
-  // of the path graph, so the replanned path does not ask for the step again.
-  const bool refused = s.control != nullptr && s.control->take_blocked();
-  if (s.goal_id && (s.control != nullptr ? refused : s.last_action == ExplorerAction::MoveForward)) {
+  // Continuous mode: only when the controller finds the body blocked (x_hat
+  // of the last next_action is then 0.25 m ahead of the unmoved odometry).
+  if (s.last_action == ExplorerAction::MoveForward && s.goal_id && (!s.control || s.control->take_blocked())) {
     const ReviewResult& r = s.exec.review(pose, s.map, s.goal_voxel);
-    if (r.stuck && r.occupancy != nullptr) {
-      propagate(*r.occupancy);
-    } else if (s.control != nullptr) {
-      const ExecuteReviewConfig& e = c.execute;
-      const GridGeometry& g = s.map.geometry();
-      const Vec3 ahead = x_r + e.front_distance_m * Vec3(std::cos(yaw), std::sin(yaw), 0.0);
-      const VoxelIndex lo = g.index_of(Vec3(ahead + Vec3(0, 0, e.front_min_height_m)));
-      const VoxelIndex hi = g.index_of(Vec3(ahead + Vec3(0, 0, e.front_max_height_m)));
-      s.refused_column.clear();
-      for (int32_t z = lo.z; z <= hi.z; ++z) s.refused_column.push_back({lo.x, lo.y, z});
-      propagate(s.map.mark_occupied(s.refused_column));
-    }
+    if (r.stuck && r.occupancy != nullptr) propagate(*r.occupancy);
     if (r.dormant_goal) {
       if (s.goal_kind == CandidateKind::GeometricFrontier || s.goal_kind == CandidateKind::SemanticFrontier)
         s.frontiers.set_dormant(uint32_t(*s.goal_id));
