@@ -84,11 +84,12 @@ InflationKernel InflationKernel::from(const InflatorConfig& config, double resol
   k.radius = int32_t(std::floor(rho + kEps));
   k.dz_min = int32_t(std::ceil(config.min_height_m / resolution_m - kEps));
   k.dz_max = int32_t(std::floor(config.max_height_m / resolution_m + kEps));
-  k.half_width.resize(size_t(2 * k.radius + 1));
+  k.half_width.resize(2 * size_t(k.radius) + 1);
   for (int32_t dy = -k.radius; dy <= k.radius; ++dy) {
     int32_t w = 0;
     while (double((w + 1) * (w + 1) + dy * dy) <= rho2) ++w;
-    k.half_width[size_t(dy + k.radius)] = w;
+    const int32_t row = dy + k.radius;  // >= 0
+    k.half_width[size_t(row)] = w;
   }
   return k;
 }
@@ -198,7 +199,7 @@ void IncrementalInflator::remove_source(const VoxelIndex& s) {
 // resolved once per disc and block column (lazily, so removals never
 // allocate and additions allocate only blocks the disc touches).
 namespace {
-typedef uint16_t Lanes __attribute__((vector_size(16)));  // one block row: 8 voxels along x
+using Lanes = uint16_t __attribute__((vector_size(16)));  // one block row: 8 voxels along x
 
 struct LaneMasks {
   Lanes mask[64];  // [lo * 8 + hi]: lanes lo..hi set to 1
@@ -247,7 +248,8 @@ void IncrementalInflator::build_disc_plans() {
         return uint16_t(disc_plan_blocks_.size() - 1 - plan.first_block);
       };
       for (int32_t dy = -R; dy <= R; ++dy) {
-        const int32_t yy = cy + dy, w = kernel_.half_width[size_t(dy + R)];
+        const int32_t row = dy + R;  // >= 0
+        const int32_t yy = cy + dy, w = kernel_.half_width[size_t(row)];
         const int32_t dby = floor_div8(yy);
         const int32_t xl = cx - w, xh = cx + w;
         for (int32_t b = floor_div8(xl); b <= floor_div8(xh); ++b) {

@@ -130,8 +130,8 @@ class StreamCheck {
       if (lo || hi) ++nodes_;
       if ((lo != hi) && !leaf(depth + 1)) return false;
     }
-    for (int i = 0; i < 8; ++i) {
-      if (!inner[i]) continue;
+    for (const bool is_inner : inner) {
+      if (!is_inner) continue;
       if (depth + 1 >= kTreeDepth) return fail("inner node below the maximum depth");
       if (!binary_node(depth + 1)) return false;
     }
@@ -238,7 +238,7 @@ VoxelMap load_octomap(const std::filesystem::path& path, const VoxelMapConfig& b
     std::unique_ptr<octomap::AbstractOcTree> any(octomap::AbstractOcTree::read(in));
     auto* as_octree = dynamic_cast<octomap::OcTree*>(any.get());
     if (!as_octree) corrupt(path, "OctoMap's reader did not return an OcTree");
-    any.release();
+    (void)any.release();  // ownership moves to `tree` (as_octree is the same object)
     tree.reset(as_octree);
   }
 

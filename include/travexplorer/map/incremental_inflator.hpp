@@ -61,7 +61,8 @@ struct InflationKernel {
   /// True when source + (dx, dy, -dz) is in N_inf(source).
   [[nodiscard]] bool contains(int32_t dx, int32_t dy, int32_t dz) const {
     if (dz < dz_min || dz > dz_max || dy < -radius || dy > radius) return false;
-    const int32_t w = half_width[size_t(dy + radius)];
+    const int32_t row = dy + radius;  // >= 0 after the range check
+    const int32_t w = half_width[size_t(row)];
     return dx >= -w && dx <= w;
   }
 };
