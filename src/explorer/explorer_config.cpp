@@ -212,7 +212,7 @@ void read_field(const std::string& source, const std::string& path, const YAML::
           *p = std::move(out);
         } else {
           if (!node.IsScalar()) fail(source, node, path, "expected a single value");
-          const std::string text = node.Scalar();
+          const std::string& text = node.Scalar();
           if constexpr (std::is_same_v<T, std::string>) {
             *p = text;
           } else if constexpr (std::is_same_v<T, FrontierMode>) {
@@ -307,7 +307,8 @@ ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::st
     if (!section.second.IsMap()) fail(source_name, section.second, sname, "expected a mapping of keys");
     for (const auto& kv : section.second) {
       const std::string key = key_of(kv.first, sname);
-      std::string path = sname + "." + key;
+      std::string path = sname;
+      path.append(".").append(key);
       // tour.atsp is a nested mapping.
       if (kv.second.IsMap() && path == "tour.atsp") {
         for (const auto& a : kv.second) {
