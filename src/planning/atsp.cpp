@@ -504,8 +504,7 @@ struct AtspWorkspace {
         b = p;
       }
       mark[b] = a;
-      for (int oi = 0; oi < int(prim_order.size()); ++oi) {
-        const int v = prim_order[oi];
+      for (const int v : prim_order) {
         if (v == a) continue;
         if (mark[v] != a) beta[v] = std::max(beta[parent[v]], parent_w[v]);
         if ((a < n) == (v < n) || fixed(a, v)) continue;  // forbidden or fixed
@@ -633,8 +632,7 @@ apply:
 /// stays positive; keeps the chain only if it closes with a gain.
 bool improve_from(AtspWorkspace& ws, int t1, int max_depth) {
   const int nb[2] = {ws.succ(t1), ws.pred(t1)};
-  for (int side = 0; side < 2; ++side) {
-    int t2 = nb[side];
+  for (int t2 : nb) {
     if (ws.fixed(t1, t2)) continue;
     ws.moves.clear();
     ws.begin_chain();

@@ -303,7 +303,7 @@ void PathSearch::compute_edges(int32_t node) {
   // bridges a gap; elsewhere the two short steps stand for it.
   const VoxelIndex v = voxels_[size_t(node)];
   const int32_t climb = climb_voxels_;
-  const size_t span = size_t(2 * climb + 1);
+  const size_t span = 2 * size_t(climb) + 1;
   gather_window(v.x, v.y);
   scratch_edges_.clear();
   for (size_t o = 0; o < offsets_.size(); ++o) {
@@ -470,12 +470,14 @@ void PathSearch::gather_window(int32_t x, int32_t y) {
   const int32_t R = reach_voxels_;
   const int32_t tx0 = (x - R) >> kTileBits, ty0 = (y - R) >> kTileBits;
   const int32_t nx = ((x + R) >> kTileBits) - tx0 + 1, ny = ((y + R) >> kTileBits) - ty0 + 1;
-  window_tiles_.resize(size_t(nx * ny));
+  window_tiles_.resize(size_t(nx) * size_t(ny));
   for (int32_t ty = 0; ty < ny; ++ty)
-    for (int32_t tx = 0; tx < nx; ++tx) window_tiles_[size_t(ty * nx + tx)] = tile_of(tx0 + tx, ty0 + ty);
+    for (int32_t tx = 0; tx < nx; ++tx)
+      window_tiles_[size_t(ty) * size_t(nx) + size_t(tx)] = tile_of(tx0 + tx, ty0 + ty);
   for (size_t o = 0; o < offsets_.size(); ++o) {
     const int32_t cx = x + offsets_[o].dx, cy = y + offsets_[o].dy;
-    const int32_t t = window_tiles_[size_t(((cy >> kTileBits) - ty0) * nx + ((cx >> kTileBits) - tx0))];
+    const int32_t wy = (cy >> kTileBits) - ty0, wx = (cx >> kTileBits) - tx0;  // inside the window
+    const int32_t t = window_tiles_[size_t(wy) * size_t(nx) + size_t(wx)];
     window_heads_[o] = t < 0 ? -1 : tiles_[size_t(t)].heads[size_t(((cy & kTileMask) << kTileBits) | (cx & kTileMask))];
   }
 }
@@ -675,7 +677,8 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
   const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
   const bool all_nodes = targets.empty();
   using Entry = std::pair<uint32_t, uint32_t>;  // (distance, node)
-  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> queue(std::greater<Entry>{}, std::move(heap_));
+  using MinHeap = std::priority_queue<Entry, std::vector<Entry>, std::greater<>>;
+  MinHeap queue(std::greater<>{}, std::move(heap_));
   if (source >= 0 && (remaining > 0 || all_nodes)) {
     state_[size_t(source)].dist = 0;
     state_[size_t(source)].parent = uint32_t(source);
@@ -707,10 +710,8 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
   }
   // Keep the heap's buffer for the next call.
   while (!queue.empty()) queue.pop();
-  struct Access : std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> {
-    static std::vector<Entry>& container(std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>>& q) {
-      return q.*(&Access::c);
-    }
+  struct Access : MinHeap {
+    static std::vector<Entry>& container(MinHeap& q) { return q.*(&Access::c); }
   };
   heap_ = std::move(Access::container(queue));
   for (size_t i = 0; i < targets.size(); ++i) costs_mm[i] = settled_cost(targets[i]);
