@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <limits>
 
 #include "travexplorer/map/traversability_layer.hpp"
@@ -62,8 +63,10 @@ InstanceMap::InstanceMap(const Config& config, std::vector<std::string> object_q
   if (object_queries.empty() && landmark_queries.empty())
     throw ConfigError({"InstanceMap.queries", "the query set Q = Q_obj u Q_land must not be empty"});
   num_object_queries_ = int(object_queries.size());
-  for (auto& q : object_queries) queries_.push_back(normalize_label(q));
-  for (auto& q : landmark_queries) queries_.push_back(normalize_label(q));
+  queries_ = std::move(object_queries);  // Q_obj first, then Q_land
+  queries_.insert(queries_.end(), std::make_move_iterator(landmark_queries.begin()),
+                  std::make_move_iterator(landmark_queries.end()));
+  for (std::string& q : queries_) q = normalize_label(q);
   for (size_t i = 0; i < queries_.size(); ++i)
     for (size_t j = 0; j < i; ++j)
       if (queries_[i] == queries_[j])
