@@ -54,6 +54,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("traversability.h_max_m", &t.h_max_m);
   add("traversability.penetrating", &t.penetrating);
   add("traversability.max_ray_length_m", &t.max_ray_length_m);
+  add("traversability.support_rays", &t.support_rays);
   add("traversability.robot_height_m", &t.robot_height_m);
   add("traversability.max_climb_m", &t.max_climb_m);
   add("traversability.max_slope_deg", &t.max_slope_deg);
@@ -61,6 +62,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("traversability.n_enter", &t.n_enter);
   add("traversability.n_exit", &t.n_exit);
   add("traversability.stair_far_m", &t.stair_far_m);
+  add("traversability.semantic_keeps_geometric", &t.semantic_keeps_geometric);
   // inflation
   add("inflation.radius_xy_m", &c.inflation.radius_xy_m);
   add("inflation.min_height_m", &c.inflation.min_height_m);

@@ -73,6 +73,12 @@ struct TraversabilityConfig {
   double h_max_m = 0.88;          ///< ... < h_max (the robot's height)
   bool penetrating = true;        ///< rays skip occupied cells (paper); false: stop at the first
   double max_ray_length_m = 5.0;  ///< 2-D rays longer than this are clipped at the robot end
+  /// Our extension (docs/algorithms.md): also cast a 2-D ray to every point
+  /// on the support plane (|p_z - z_r| <= resolution), i.e. seen floor, and
+  /// mark that point's cell too. The paper casts only to obstacle points, so
+  /// a view with no obstacle in the band within range (a door onto a
+  /// stairwell, an open hall) adds nothing to M_g. false: the paper's rule.
+  bool support_rays = true;
   // Robot body, shared with the static labelling.
   double robot_height_m = 0.88;      ///< free headroom required above a support voxel
   double max_climb_m = 0.20;         ///< largest step between neighbouring support voxels
@@ -82,6 +88,11 @@ struct TraversabilityConfig {
   int n_enter = 3;           ///< consecutive stair frames to switch to m = s
   int n_exit = 10;           ///< consecutive frames far from stairs to switch back to g
   double stair_far_m = 1.5;  ///< "far from the stair region"
+  /// Our reading of Eq. 1 (docs/algorithms.md): in m = s the candidates are
+  /// M_s united with M_g, so switching to s adds the stairs to the floor
+  /// instead of replacing it (the frontiers then stay put across a switch).
+  /// false: M_s alone.
+  bool semantic_keeps_geometric = true;
   /// Names the first bad field, e.g. "TraversabilityLayer.h_max_m: must be > h_min_m ...".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
@@ -106,7 +117,10 @@ class TraversabilityLayer {
   /// voxel containing robot_support_world - (0, 0, 1e-3)) and casts a 2-D ray
   /// (2-D DDA) from the robot to each projected point, marking the
   /// support-plane voxels it crosses, clipped to max_ray_length_m from the
-  /// robot. The robot's own cell is always marked; the point's own cell never.
+  /// robot. The robot's own cell is always marked; an obstacle point's own
+  /// cell never. With support_rays, points on the support plane
+  /// (|p_z - z_r| <= resolution) also get a ray, and their own cell is marked
+  /// when not blocked; cells already in M_g cast no support ray.
   /// A cell is blocked when its column holds a map-occupied voxel, or a point
   /// of this frame, whose centre is in the band (h_min, h_max) above z_r;
   /// blocked cells are skipped (penetrating) or end the ray (non-penetrating,
@@ -218,7 +232,7 @@ class TraversabilityLayer {
     uint8_t blocked = 0;
   };
 
-  [[nodiscard]] uint8_t mode_bit() const;
+  [[nodiscard]] uint8_t mode_bit() const;  ///< the source bits M_m selects (one or two)
   void add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit);
   void set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate);
   void switch_mode(TraversabilityMode mode);
@@ -236,6 +250,7 @@ class TraversabilityLayer {
   BlockGrid<ColumnStamp> columns_{ColumnStamp{}};
   uint32_t frame_ = 0;
   std::vector<VoxelIndex> endpoints_;
+  size_t obstacle_endpoints_ = 0;  ///< endpoints_[0, n) are obstacle points, the rest support points
   // label_static scratch (batch operation).
   BlockGrid<uint8_t> static_scratch_{0};
   std::vector<VoxelIndex> queue_;
