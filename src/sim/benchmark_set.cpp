@@ -94,7 +94,7 @@ Validation BenchmarkSetConfig::validate() const {
   if (building_seeds.empty()) return ConfigIssue{"BenchmarkSetConfig.building_seeds", "must not be empty"};
   if (std::set<uint64_t>(building_seeds.begin(), building_seeds.end()).size() != building_seeds.size())
     return ConfigIssue{"BenchmarkSetConfig.building_seeds", "must be distinct"};
-  if (const auto v = building.validate()) return v;
+  if (auto v = building.validate()) return v;
   if (episodes_per_building < 1)
     return ConfigIssue{"BenchmarkSetConfig.episodes_per_building",
                        "must be >= 1 (got " + std::to_string(episodes_per_building) + ")"};
@@ -110,8 +110,8 @@ Validation BenchmarkSetConfig::validate() const {
   if (!(view_point_distance_m > 0)) return ConfigIssue{"BenchmarkSetConfig.view_point_distance_m", "must be > 0"};
   if (scene_prefix.empty() || scene_prefix.find_first_of("/\\") != std::string::npos)
     return ConfigIssue{"BenchmarkSetConfig.scene_prefix", "must be a non-empty file name part without '/'"};
-  if (const auto v = agent.validate()) return v;
-  if (const auto v = nav_graph.validate()) return v;
+  if (auto v = agent.validate()) return v;
+  if (auto v = nav_graph.validate()) return v;
   return std::nullopt;
 }
 
@@ -139,7 +139,8 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
     fs::create_directories(dir, ec);
     if (ec) throw InputError(dir.string(), 0, "", "cannot create the scene directory: " + ec.message());
     export_hm3d_scene(building.scene, dir.string(), name);
-    const std::string scene_id = name + "/" + name + ".glb";
+    std::string scene_id = name;
+    scene_id.append("/").append(name).append(".glb");
 
     // Ground truth on the scene as a runner loads it.
     MeshImportConfig import_cfg;
@@ -359,9 +360,9 @@ const std::vector<ObjectGoal>& episode_goals(const ObjectNavDataset& dataset, co
 }
 
 Validation SceneCacheConfig::validate() const {
-  if (const auto v = import.validate()) return v;
-  if (const auto v = agent.validate()) return v;
-  if (const auto v = nav_graph.validate()) return v;
+  if (auto v = import.validate()) return v;
+  if (auto v = agent.validate()) return v;
+  if (auto v = nav_graph.validate()) return v;
   return std::nullopt;
 }
 

@@ -224,6 +224,7 @@ Scene import_by_colour(const aiScene* ai, const std::string& path, const std::st
     if (!fresh) it->second = std::min(it->second, z);
   }
   std::vector<const TableEntry*> entries;
+  entries.reserve(table.size());
   for (const auto& [rgb, e] : table) entries.push_back(&e);
   std::sort(entries.begin(), entries.end(), [](auto* a, auto* b) { return a->id < b->id; });
   for (const TableEntry* e : entries) {

@@ -42,7 +42,8 @@ void Scene::add_triangle(int instance_id, const Vec3& a, const Vec3& b, const Ve
 void Scene::add_box(int instance_id, const Box3& box) {
   TRAVEXPLORER_ASSERT(instance_id >= 0 && instance_id < int(instances_.size()), "unknown instance id");
   TRAVEXPLORER_ASSERT(!box.isEmpty(), "empty box");
-  const Vec3 lo = box.min(), hi = box.max();
+  const Vec3& lo = box.min();
+  const Vec3& hi = box.max();
   const auto base = uint32_t(vertices_.size());
   // Corner k has x = bit 0, y = bit 1, z = bit 2.
   for (int k = 0; k < 8; ++k)
