@@ -20,13 +20,12 @@
 /// Exit code 0 when both hold, 1 when one fails, 2 for bad input. The
 /// figures go to stdout (a markdown table) and, with --out, to a JSON file.
 
-#include <time.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <exception>
 #include <filesystem>
 #include <fstream>
