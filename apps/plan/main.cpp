@@ -38,11 +38,11 @@ Vec3 parse_point(const std::string& text, const char* what) {
       v.push_back(std::stod(t, &used));
       if (used != t.size()) throw std::invalid_argument("trailing");
     } catch (...) {
-      throw InputError(std::string(what) + ": expected \"x,y,z\" in metres (got \"" + text + "\")");
+      throw InputError(std::string(what) + R"(: expected "x,y,z" in metres (got ")" + text + "\")");
     }
   }
   if (v.size() != 3 || !Vec3(v[0], v[1], v[2]).allFinite())
-    throw InputError(std::string(what) + ": expected \"x,y,z\" in metres (got \"" + text + "\")");
+    throw InputError(std::string(what) + R"(: expected "x,y,z" in metres (got ")" + text + "\")");
   if (Vec3(v[0], v[1], v[2]).cwiseAbs().maxCoeff() > 1.0e5)  // voxel indices must fit in int32
     throw InputError(std::string(what) + ": expected coordinates within +-100000 m (got \"" + text + "\")");
   return {v[0], v[1], v[2]};

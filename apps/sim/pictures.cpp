@@ -46,7 +46,7 @@ cv::Scalar height_colour(double z, double z0, double z1) {
     return out;
   }();
   const double t = z1 > z0 ? std::clamp((z - z0) / (z1 - z0), 0.0, 1.0) : 0.5;
-  const cv::Vec3b c = lut.at<cv::Vec3b>(0, int(std::lround(t * 255)));
+  const cv::Vec3b& c = lut.at<cv::Vec3b>(0, int(std::lround(t * 255)));
   return {double(c[0]), double(c[1]), double(c[2])};
 }
 
@@ -59,7 +59,7 @@ cv::Scalar value_colour(double s, double r) {
     cv::applyColorMap(ramp, out, cv::COLORMAP_JET);
     return out;
   }();
-  const cv::Vec3b c = lut.at<cv::Vec3b>(0, int(std::lround(std::clamp(s, 0.0, 1.0) * 255)));
+  const cv::Vec3b& c = lut.at<cv::Vec3b>(0, int(std::lround(std::clamp(s, 0.0, 1.0) * 255)));
   const double a = 0.25 + 0.75 * std::clamp(r, 0.0, 1.0);
   return {255 * (1 - a) + c[0] * a, 255 * (1 - a) + c[1] * a, 255 * (1 - a) + c[2] * a};
 }

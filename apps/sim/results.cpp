@@ -200,9 +200,9 @@ std::map<std::string, EpisodeTiming> read_timings(const fs::path& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return out;
   const Lines lines = split_lines(read_file(path));
-  for (size_t i = 0; i < lines.lines.size(); ++i) {
+  for (const auto& line : lines.lines) {
     try {
-      EpisodeTiming t = parse_timing(lines.lines[i], path.string());
+      EpisodeTiming t = parse_timing(line, path.string());
       std::string id = t.episode_id;
       out[id] = std::move(t);
     } catch (const InputError&) {

@@ -195,7 +195,7 @@ fs::path default_out_dir(const std::string& label, const std::string& perception
   const fs::path base = fs::path("results") / (label + "-" + perception);
   std::error_code ec;
   for (int i = 1;; ++i) {
-    const fs::path p = i == 1 ? base : fs::path(base.string() + "-" + std::to_string(i));
+    fs::path p = i == 1 ? base : fs::path(base.string() + "-" + std::to_string(i));
     if (!fs::exists(p / kResults, ec) && !fs::exists(p / kRunJson, ec)) return p;
   }
 }
@@ -250,6 +250,7 @@ void preload_scenes(sim::SceneCache& cache, const sim::ObjectNavDataset& dataset
   };
   const size_t n_threads = std::min(scene_ids.size(), size_t(std::max(1, jobs)));
   std::vector<std::thread> threads;
+  threads.reserve(n_threads);
   for (size_t t = 1; t < n_threads; ++t) threads.emplace_back(load);
   load();
   for (std::thread& th : threads) th.join();
@@ -547,6 +548,7 @@ RunReport run_benchmark(const RunOptions& opt) {
     std::fflush(stdout);
   }
   std::vector<std::thread> threads;
+  threads.reserve(size_t(jobs));
   for (int i = 0; i < jobs; ++i) threads.emplace_back(worker);
   // Ctrl-C once: finish the running episodes; twice: abandon them.
   std::atomic<bool> all_done{false};
@@ -657,7 +659,7 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
   write_file_atomic(out_dir / kRunJson, run.dump(2) + "\n");
   write_file_atomic(out_dir / kResults, results);
   write_file_atomic(out_dir / kTimings, timing_lines);
-  const ojson summary = make_summary(records, timings, description_from_run_json(first_run, expected));
+  ojson summary = make_summary(records, timings, description_from_run_json(first_run, expected));
   write_summary_files(out_dir, summary);
   return summary;
 }
