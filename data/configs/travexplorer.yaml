@@ -16,6 +16,7 @@ traversability:
   penetrating: true
   max_ray_length_m: 5
   support_rays: true
+  skip_known_air: false
   robot_height_m: 0.88
   max_climb_m: 0.2
   max_slope_deg: 45
