@@ -281,11 +281,11 @@ struct Explorer::Impl {
   /// The pursuit of `id` (or of a frontier pursued at `place`); a new one gets
   /// budget(), evaluated only then.
   template <class Budget>
-  Pursuit& pursuit_of(uint64_t id, const Vec3& place, const Budget& budget) {
+  Pursuit& pursuit_of(uint64_t id, const Vec3& place, bool by_place, const Budget& budget) {
     for (Pursuit& p : pursuits)
       if (p.id == id) return p;
     for (Pursuit& p : pursuits)
-      if (std::hypot(p.place.x() - place.x(), p.place.y() - place.y()) < 1.0 &&
+      if (by_place && std::hypot(p.place.x() - place.x(), p.place.y() - place.y()) < 1.0 &&
           std::abs(p.place.z() - place.z()) < 0.6) {
         p.id = id;
         p.place = place;
@@ -1081,7 +1081,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // e.g. a mode switch that swaps the best frontier each time the robot
   // turns back towards the other one.
   if (is_frontier(role_of(pool[*next])) && b.frontier_pursuit_base_steps > 0) {
-    auto& p = s.pursuit_of(pool[*next].id, grid.center_of(pool[*next].goal), [&] {
+    auto& p = s.pursuit_of(pool[*next].id, grid.center_of(pool[*next].goal), b.frontier_pursuit_by_place, [&] {
       double length_m = 0;
       for (size_t i = 1; i < path_world_.size(); ++i) length_m += (path_world_[i] - path_world_[i - 1]).norm();
       return b.frontier_pursuit_base_steps + int(b.frontier_pursuit_steps_per_m * length_m);

@@ -157,6 +157,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.failed_target_retry_steps", &b.failed_target_retry_steps);
   add("explorer.frontier_pursuit_base_steps", &b.frontier_pursuit_base_steps);
   add("explorer.frontier_pursuit_steps_per_m", &b.frontier_pursuit_steps_per_m);
+  add("explorer.frontier_pursuit_by_place", &b.frontier_pursuit_by_place);
   add("explorer.look_around_turns", &b.look_around_turns);
   add("explorer.look_around_down", &b.look_around_down);
   add("explorer.max_renewed_look_arounds", &b.max_renewed_look_arounds);

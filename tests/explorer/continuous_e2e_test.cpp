@@ -60,10 +60,10 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   // the run then does not depend on the machine's load.
   config.tour.atsp.time_limit_s = 1.0e6;
   config.control.continuous.optimizer.time_budget_s = 1.0e6;
-  // The paper's traversability rules (Sec. III-A, Eq. 1). With session 4's
-  // defaults (support_rays, semantic_keeps_geometric) the cross-floor episode
-  // below measured "no frontier" after 126 s on the start floor: an open
-  // problem of continuous mode with those extensions (docs/explorer.md).
+  // The paper's traversability rules (Sec. III-A, Eq. 1), also the defaults.
+  // With the options support_rays and semantic_keeps_geometric the
+  // cross-floor episode below measured "no frontier" after 126 s on the start
+  // floor (docs/explorer.md).
   config.traversability.support_rays = false;
   config.traversability.semantic_keeps_geometric = false;
   Explorer explorer(config, &segmenter, &scorer);

@@ -78,7 +78,7 @@ struct TraversabilityConfig {
   /// mark that point's cell too. The paper casts only to obstacle points, so
   /// a view with no obstacle in the band within range (a door onto a
   /// stairwell, an open hall) adds nothing to M_g. false: the paper's rule.
-  bool support_rays = true;
+  bool support_rays = false;
   /// Our extension: a ray does not mark a cell whose support voxel and the
   /// voxel below are both observed free (air: a stairwell, the void beside a
   /// flight), so standing on a tread never spreads M_g over the floor below.
@@ -98,7 +98,7 @@ struct TraversabilityConfig {
   /// M_s united with M_g, so switching to s adds the stairs to the floor
   /// instead of replacing it (the frontiers then stay put across a switch).
   /// false: M_s alone.
-  bool semantic_keeps_geometric = true;
+  bool semantic_keeps_geometric = false;
   /// Names the first bad field, e.g. "TraversabilityLayer.h_max_m: must be > h_min_m ...".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
