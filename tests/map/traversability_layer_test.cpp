@@ -166,6 +166,7 @@ TEST(GeometricTraversability, SupportPointsCastRaysWhereNoObstacleIsSeen) {
   }
   // Beyond max_ray_length_m a seen floor cell is not marked, and the ray is clipped.
   TraversabilityConfig config;
+  config.support_rays = true;
   config.max_ray_length_m = 1.0;
   TraversabilityLayer layer(config, map.geometry());
   layer.update_geometric(map, std::vector<Vec3f>{Vec3f(2.025f, 0.025f, 0.0f)}, Vec3(0.025, 0.025, 0.0));
