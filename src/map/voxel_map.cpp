@@ -34,26 +34,6 @@ size_t vector_bytes(const std::vector<T>& v) {
   return heap_chunk_bytes(v.capacity() * sizeof(T));
 }
 
-// Applies a clamped log-odds delta (delta relative to 0 when unknown) and
-// records the state flip in `up`.
-inline void apply(VoxelMap::Cell& c, int delta, int l_min, int l_max, int l_occ, const VoxelIndex& v,
-                  OccupancyUpdate& up) {
-  const bool was_unknown = c == VoxelMap::kUnknown;
-  const bool was_occ = !was_unknown && c >= l_occ;
-  const int base = was_unknown ? 0 : int(c);
-  const VoxelMap::Cell next = VoxelMap::Cell(std::clamp(base + delta, l_min, l_max));
-  if (!was_unknown && next == c) return;
-  c = next;
-  up.updated.extend(v);
-  const bool occ = next >= l_occ;
-  if (occ && !was_occ)
-    up.became_occupied.push_back(v);
-  else if (!occ && was_occ)
-    up.became_unoccupied.push_back(v);
-  else if (!occ && was_unknown)
-    up.became_free.push_back(v);
-}
-
 // Sets c to `value` (already clamped) and records the state flip.
 inline void assign(VoxelMap::Cell& c, VoxelMap::Cell value, int l_occ, const VoxelIndex& v, OccupancyUpdate& up) {
   const bool was_unknown = c == VoxelMap::kUnknown;
@@ -68,6 +48,14 @@ inline void assign(VoxelMap::Cell& c, VoxelMap::Cell value, int l_occ, const Vox
     up.became_unoccupied.push_back(v);
   else if (!occ && was_unknown)
     up.became_free.push_back(v);
+}
+
+// Applies a clamped log-odds delta (delta relative to 0 when unknown) and
+// records the state flip in `up`.
+inline void apply(VoxelMap::Cell& c, int delta, int l_min, int l_max, int l_occ, const VoxelIndex& v,
+                  OccupancyUpdate& up) {
+  const int base = c == VoxelMap::kUnknown ? 0 : int(c);
+  assign(c, VoxelMap::Cell(std::clamp(base + delta, l_min, l_max)), l_occ, v, up);
 }
 
 // floor() for finite values in int32 range, without a libm call.
