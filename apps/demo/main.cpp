@@ -40,6 +40,7 @@ std::vector<Frame> plan_walk(const tx::testing::BoxWorld& w) {
   poly.push_back(last + tx::Vec3(dir.x(), dir.y(), 0).normalized() * 0.6 + tx::Vec3(0, 0, tx::testing::kRiser));
   poly.push_back(w.upper);
   std::vector<Frame> frames;
+  frames.reserve(12);
   for (int k = 0; k < 12; ++k) frames.push_back({w.start, k * M_PI / 6, 0.0});
   for (size_t i = 0; i + 1 < poly.size(); ++i) {
     const tx::Vec3 a = poly[i], b = poly[i + 1];

@@ -21,7 +21,9 @@ class Reader {
     if (!node.IsMap()) fail(node, prefix, "expected a map");
     for (const auto& kv : node) {
       const std::string key = kv.first.as<std::string>();
-      const std::string field = prefix.empty() ? key : prefix + "." + key;
+      std::string field = prefix;
+      if (!field.empty()) field += '.';
+      field += key;
       const auto it = handlers.find(key);
       if (it == handlers.end()) fail(kv.first, field, "unknown key");
       it->second(kv.second, field);

@@ -27,6 +27,8 @@ namespace {
 std::atomic<bool> g_shutdown{false};
 
 using Clock = std::chrono::steady_clock;
+/// Period of the input-watchdog poll between control ticks (s).
+constexpr double kWatchdogPollS = 0.02;
 double mono_s() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
 Pose to_pose(const PortPose& t) {
@@ -905,7 +907,26 @@ MissionResult Go2Node::run() {
         last_status = now;
       }
     }
-    std::this_thread::sleep_until(next);
+    // Between control ticks the input watchdogs are polled every
+    // kWatchdogPollS, so a stale input stops the robot within
+    // timeout + poll (not timeout + control period).
+    while (Clock::now() < next) {
+      const auto poll = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kWatchdogPollS));
+      std::this_thread::sleep_until(std::min(next, Clock::now() + poll));
+      if (last_cause != StopCause::None) continue;
+      const double t = mono_s();
+      StopCause fresh;
+      {
+        std::lock_guard lock(m.in_mutex);
+        fresh = m.safety.evaluate(t);
+      }
+      if (fresh == StopCause::None || fresh == StopCause::MissionTimeout || fresh == StopCause::Shutdown) continue;
+      ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(fresh));
+      m.send_stop();
+      last_dds_stop = t;
+      stopped_since = t;
+      last_cause = fresh;
+    }
   }
   m.quit.store(true);
   planner.join();

@@ -513,7 +513,7 @@ const BSplineResult& BSplineOptimizer::optimize(std::span<const Vec3> path, cons
       d.z() = 0;
       if (d.norm() > 1e-6) return Vec3(d.normalized());
     }
-    return first_dir;
+    return Vec3(first_dir);  // an explicit copy: a fixed-size vector has no move
   }();
   Vec3 v_s = start.velocity;
   v_s.z() = 0;
