@@ -15,7 +15,7 @@ traversability:
   h_max_m: 0.88
   penetrating: true
   max_ray_length_m: 5
-  support_rays: false
+  support_rays: true
   skip_known_air: false
   robot_height_m: 0.88
   max_climb_m: 0.2
@@ -24,7 +24,7 @@ traversability:
   n_enter: 3
   n_exit: 10
   stair_far_m: 1.5
-  semantic_keeps_geometric: false
+  semantic_keeps_geometric: true
 inflation:
   radius_xy_m: 0.18
   min_height_m: 0.25
@@ -115,7 +115,7 @@ explorer:
   failed_target_retry_steps: 100
   frontier_pursuit_base_steps: 40
   frontier_pursuit_steps_per_m: 8
-  frontier_pursuit_by_place: false
+  frontier_pursuit_by_place: true
   look_around_turns: 12
   look_around_down: true
   max_renewed_look_arounds: 1

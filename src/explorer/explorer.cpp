@@ -531,6 +531,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // --- 1. Review of the last forward action (Sec. V-C).
   auto t = Clock::now();
   auto propagate = [&](const OccupancyUpdate& occ) {
+    s.trav.update_support(occ);
     auto t_inf = Clock::now();
     const TraversabilityUpdate& cand = s.trav.pending_candidates();
     const InflationUpdate& inf = s.inflator.update(s.map, s.trav, occ, cand);

@@ -124,10 +124,33 @@ void TraversabilityLayer::set_candidate(const VoxelIndex& v, uint8_t& flags, boo
   candidate_update_.updated.extend(v);
 }
 
+bool TraversabilityLayer::wants_candidate(uint8_t flags) const {
+  const uint8_t bits = mode_bit();
+  if (flags & bits & uint8_t(~kGeometric)) return true;  // M_s or the static set
+  if (!(flags & bits & kGeometric)) return false;
+  // The union of m = s admits an M_g cell only over a support voxel that is
+  // not observed free: a ray cast at a tread or landing height marks cells
+  // over the stairwell and beside the flight, and in m = s those are air.
+  return mode_ != TraversabilityMode::Semantic || !(flags & kAir);
+}
+
 void TraversabilityLayer::add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit) {
   if (flags & bit) return;
   flags |= bit;
-  if (bit & mode_bit()) set_candidate(v, flags, true);
+  if (bit & mode_bit()) set_candidate(v, flags, wants_candidate(flags));
+}
+
+void TraversabilityLayer::update_support(const OccupancyUpdate& occupancy) {
+  if (!config_.semantic_keeps_geometric) return;
+  auto note = [&](const VoxelIndex& v, bool air) {
+    uint8_t* f = flags_.find(v);
+    if (f == nullptr || *f == 0 || bool(*f & kAir) == air) return;
+    *f = air ? uint8_t(*f | kAir) : uint8_t(*f & ~kAir);
+    if (*f & kGeometric) set_candidate(v, *f, wants_candidate(*f));
+  };
+  for (const VoxelIndex& v : occupancy.became_free) note(v, true);
+  for (const VoxelIndex& v : occupancy.became_unoccupied) note(v, true);
+  for (const VoxelIndex& v : occupancy.became_occupied) note(v, false);
 }
 
 const TraversabilityUpdate& TraversabilityLayer::mark_footprint(const Vec3& robot_support_world, double radius_m) {
@@ -153,11 +176,10 @@ const TraversabilityUpdate& TraversabilityLayer::mark_footprint(const Vec3& robo
 void TraversabilityLayer::switch_mode(TraversabilityMode mode) {
   if (mode == mode_) return;
   mode_ = mode;
-  const uint8_t bit = mode_bit();
   // Only voxels whose old and new source bits differ change; the test below
   // is exact for every voxel, so the whole grid is scanned once per switch.
   flags_.for_each([&](const VoxelIndex& v, uint8_t& f) {
-    if (f) set_candidate(v, f, (f & bit) != 0);
+    if (f) set_candidate(v, f, wants_candidate(f));
   });
 }
 
@@ -258,7 +280,7 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
   }
 
   const VoxelIndex robot_cell{robot.x, robot.y, k_r};
-  add_to_source(robot_cell, flags.at(robot_cell), kGeometric);
+  add_to_source(robot_cell, flags.at(robot_cell), kGeometric);  // the robot stands on it: never air
 
   // Column test straight on the map's blocks: one lookup per 8 voxels of the band.
   using MapGrid = BlockGrid<VoxelMap::Cell>;
@@ -291,9 +313,9 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
   auto mark = [&](const VoxelIndex& v) {
     uint8_t& f = flags.at(v);
     if (f & kGeometric) return;
-    if (config_.skip_known_air && map.state(v) == VoxelState::Free &&
-        map.state({v.x, v.y, v.z - 1}) == VoxelState::Free)
-      return;
+    const bool air = map.state(v) == VoxelState::Free;
+    if (config_.skip_known_air && air && map.state({v.x, v.y, v.z - 1}) == VoxelState::Free) return;
+    if (config_.semantic_keeps_geometric && air) f |= kAir;
     add_to_source(v, f, kGeometric);
   };
 

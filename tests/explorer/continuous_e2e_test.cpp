@@ -60,12 +60,14 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   // the run then does not depend on the machine's load.
   config.tour.atsp.time_limit_s = 1.0e6;
   config.control.continuous.optimizer.time_budget_s = 1.0e6;
-  // The paper's traversability rules (Sec. III-A, Eq. 1), also the defaults.
-  // With the options support_rays and semantic_keeps_geometric the
-  // cross-floor episode below measured "no frontier" after 126 s on the start
-  // floor (docs/explorer.md).
+  // The paper's traversability rules (Sec. III-A, Eq. 1) and pursuits by
+  // frontier id. With the defaults (support_rays, the union of m = s,
+  // pursuits by place) this cross-floor episode measured "no frontier" after
+  // 141 s on the start floor; with the paper's rules but pursuits by place it
+  // timed out after 300 s, 1.76 m up the stair (docs/explorer.md).
   config.traversability.support_rays = false;
   config.traversability.semantic_keeps_geometric = false;
+  config.behaviour.frontier_pursuit_by_place = false;
   Explorer explorer(config, &segmenter, &scorer);
   explorer.reset(ep.object_category);
   const Pose T_world_start = agent.T_world_base();

@@ -40,7 +40,7 @@ class ExplorerEndToEnd : public ::testing::Test {
   static LoopResult run(const sim::ObjectNavEpisode& ep) {
     const auto& goals = dataset_->goals_by_category.at(sim::goals_key(ep.scene_id, ep.object_category));
     const sim::GoalDistanceField field(*graph_, goals);
-    return run_episode(building_->scene, *tracer_, field, ep, ExplorerConfig{}, SimulatedSegmenterConfig::perfect(1),
+    return run_episode(building_->scene, *tracer_, field, ep, config_from_env(), SimulatedSegmenterConfig::perfect(1),
                        500);
   }
   static const sim::ObjectNavEpisode* find_episode(bool cross) {
@@ -92,7 +92,7 @@ TEST(ExplorerBundled, TraceOneEpisode) {
   for (const auto& ep : ds.episodes) {
     if (ep.episode_id != id) continue;
     const sim::LoadedScene& sc = cache.get(ep.scene_id);
-    const LoopResult r = run_episode(sc.scene, *sc.tracer, sc.goal_field(ep.object_category), ep, ExplorerConfig{},
+    const LoopResult r = run_episode(sc.scene, *sc.tracer, sc.goal_field(ep.object_category), ep, config_from_env(),
                                      SimulatedSegmenterConfig::perfect(1), 500);
     std::printf("result: %s steps %d dtg %.2f success %d\n", to_string(r.reason), r.steps, r.distance_to_goal_m,
                 int(r.metrics.success));

@@ -25,6 +25,13 @@ struct LoopResult {
   sim::EpisodeMetrics metrics;
 };
 
+/// The defaults, or (debugging aid) the YAML file named by
+/// TRAVEXPLORER_E2E_CONFIG, loaded like `travexplorer-sim run --config`.
+inline ExplorerConfig config_from_env() {
+  const char* path = std::getenv("TRAVEXPLORER_E2E_CONFIG");
+  return path == nullptr ? ExplorerConfig{} : load_explorer_config(path);
+}
+
 /// Runs one episode; TRAVEXPLORER_TRACE=1 prints a line per step.
 inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tracer,
                               const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep,

@@ -16,8 +16,17 @@
 namespace travexplorer {
 namespace {
 
+/// The paper's exclusive Eq. 1 (M_s alone in m = s): the traversable
+/// frontiers are then on seen surfaces only, which these comparisons use.
+TraversabilityConfig paper_rule() {
+  TraversabilityConfig c;
+  c.semantic_keeps_geometric = false;
+  return c;
+}
+
 struct StairScene {
-  StairScene() : trav(TraversabilityConfig{}, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {
+  explicit StairScene(const TraversabilityConfig& config = paper_rule())
+      : trav(config, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {
     trav.set_mode(TraversabilityMode::Semantic);
     const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);
     for (double x : {-1.5, -1.0, -0.6})
@@ -32,6 +41,7 @@ struct StairScene {
         const OccupancyUpdate& occ = map.integrate_depth(dv, K, T);
         trav.update_geometric(map, map.last_points_world(), support);
         trav.update_semantic(map, dv, ImageView<uint8_t>{mask.data(), K.width, K.height}, K, T);
+        trav.update_support(occ);
         const InflationUpdate& inf = inflator.update(map, trav, occ, trav.pending_candidates());
         trav.apply_inflation(inflator, trav.pending_candidates(), inf);
       }

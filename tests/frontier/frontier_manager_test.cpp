@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <set>
@@ -24,8 +25,8 @@ using testing::BoxWorld;
 /// VoxelMap -> TraversabilityLayer -> IncrementalInflator -> apply_inflation,
 /// as apps/demo does; the mask marks floor, stairs and balcony pixels.
 struct Pipeline {
-  explicit Pipeline(const BoxWorld& w, TraversabilityMode mode)
-      : world(w), trav(TraversabilityConfig{}, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {
+  explicit Pipeline(const BoxWorld& w, TraversabilityMode mode, const TraversabilityConfig& config = {})
+      : world(w), trav(config, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {
     trav.set_mode(mode);
   }
   const TraversableUpdate& frame(const CameraIntrinsics& K, const Pose& T, const Vec3& support) {
@@ -41,6 +42,7 @@ struct Pipeline {
     const OccupancyUpdate& occ = map.integrate_depth(dv, K, T);
     trav.update_geometric(map, map.last_points_world(), support);
     trav.update_semantic(map, dv, ImageView<uint8_t>{mask.data(), K.width, K.height}, K, T);
+    trav.update_support(occ);
     const InflationUpdate& inf = inflator.update(map, trav, occ, trav.pending_candidates());
     return trav.apply_inflation(inflator, trav.pending_candidates(), inf);
   }
@@ -190,9 +192,18 @@ TEST(FrontierManager, SplitClustersRespectTheLimits) {
   }
 }
 
+/// The paper's exclusive Eq. 1: in m = s the candidates are M_s alone.
+TraversabilityConfig paper_rule() {
+  TraversabilityConfig c;
+  c.semantic_keeps_geometric = false;
+  return c;
+}
+
 TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
+  // With the paper's rule every frontier cell is on a seen surface (strict
+  // check below). The default union of m = s is checked in the next test.
   const BoxWorld w = testing::straight_stair(4);  // upper floor 0.68 m, below the camera
-  Pipeline p(w, TraversabilityMode::Semantic);
+  Pipeline p(w, TraversabilityMode::Semantic, paper_rule());
   const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);
   FrontierManager f(FrontierConfig{}, p.map.geometry());
   for (double x : {-1.5, -1.0, -0.6})
@@ -211,6 +222,48 @@ TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
       }
   EXPECT_TRUE(upper_frontier);
   expect_on_support(f, w, p.trav, 0.2, false);
+  FrontierManager full(FrontierConfig{}, p.map.geometry());
+  full.extract_full(p.trav);
+  EXPECT_EQ(cell_sets(f), cell_sets(full));
+}
+
+TEST(FrontierManager, SemanticUnionFrontiersNeverLieOverObservedAir) {
+  // The default m = s also keeps M_g (semantic_keeps_geometric): frontier
+  // cells may then lie on floor that no camera ray has reached yet, as in
+  // m = g, but never on a voxel observed free, and the upper floor's frontier
+  // is still there and still semantic.
+  const BoxWorld w = testing::straight_stair(4);
+  Pipeline p(w, TraversabilityMode::Semantic);
+  ASSERT_TRUE(p.trav.config().semantic_keeps_geometric);
+  const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);
+  FrontierManager f(FrontierConfig{}, p.map.geometry());
+  for (double x : {-1.5, -1.0, -0.6})
+    for (double pitch : {0.3, 0.0, -0.2}) {
+      const Vec3 support(x, 0, 0);
+      f.update(p.trav, p.frame(K, camera_pose(support + Vec3(0, 0, 0.88), 0.0, pitch), support));
+    }
+  const double L = 4 * testing::kTread, H = 4 * testing::kRiser;
+  const int upper_k = p.map.geometry().index_of(Vec3(0, 0, H - 1e-3)).z;
+  bool upper_frontier = false;
+  size_t cells = 0, unseen = 0;
+  for (const FrontierCluster& c : f.clusters())
+    for (const VoxelIndex& v : c.cells) {
+      ++cells;
+      ASSERT_TRUE(p.trav.is_traversable(v));
+      ASSERT_NE(p.map.state(v), VoxelState::Free)
+          << "frontier over observed air at " << p.map.geometry().center_of(v).transpose();
+      if (p.map.state(v) == VoxelState::Unknown) {
+        ++unseen;
+        EXPECT_TRUE(p.trav.in_geometric(v));  // only M_g reaches unseen floor
+      }
+      if (v.z == upper_k && p.map.geometry().center_of(v).x() > L) {
+        upper_frontier = true;
+        EXPECT_EQ(c.source, FrontierSource::Semantic);
+      }
+    }
+  EXPECT_TRUE(upper_frontier);
+  EXPECT_GT(cells, 0u);
+  std::printf("union frontiers: %zu cells, %zu on unseen floor\n", cells, unseen);
   FrontierManager full(FrontierConfig{}, p.map.geometry());
   full.extract_full(p.trav);
   EXPECT_EQ(cell_sets(f), cell_sets(full));

@@ -685,6 +685,49 @@ TEST(TraversabilityMode, SemanticModeKeepsGeometricWhenAsked) {
   EXPECT_FALSE(l.is_candidate(t.s));
 }
 
+TEST(TraversabilityMode, SemanticUnionLeavesOutGeometricVoxelsObservedFree) {
+  // A ray cast on a tread's plane (robot at z = 0.5, support layer k = 9)
+  // crosses a stairwell: cells 5..14 along +x are observed free. In m = g they
+  // are in M_g like the paper's rule has it; the union of m = s leaves them
+  // out, follows later observations both ways, and m = g takes them back.
+  VoxelMap map;
+  std::vector<VoxelIndex> air;
+  for (int i = 5; i <= 14; ++i) air.push_back({i, 0, 9});
+  map.mark_free(air);
+  TraversabilityLayer l(mode_config(true), map.geometry());
+  l.update_geometric(map, std::vector<Vec3f>{Vec3f(1.025f, 0.025f, 1.0f)}, Vec3(0.025, 0.025, 0.5));
+  for (int i = 0; i <= 19; ++i) {
+    ASSERT_TRUE(l.in_geometric({i, 0, 9})) << i;
+    EXPECT_TRUE(l.is_candidate({i, 0, 9})) << i;
+  }
+  const TraversabilityUpdate& up = l.update_mode(false, 1.0, true);  // g -> s
+  ASSERT_EQ(l.mode(), TraversabilityMode::Semantic);
+  for (int i = 0; i <= 19; ++i) {
+    const bool in_air = i >= 5 && i <= 14;
+    EXPECT_EQ(l.is_candidate({i, 0, 9}), !in_air) << i;
+    EXPECT_EQ(listed(up.lost_candidate, {i, 0, 9}), in_air) << i;
+  }
+  // A voxel of the well observed occupied (a landing) comes back; a voxel
+  // beyond the well observed free (the far edge of the well) goes.
+  l.update_support(map.mark_occupied(std::vector<VoxelIndex>{{7, 0, 9}}));
+  EXPECT_TRUE(l.is_candidate({7, 0, 9}));
+  EXPECT_TRUE(listed(l.pending_candidates().became_candidate, {7, 0, 9}));
+  l.update_support(map.mark_free(std::vector<VoxelIndex>{{17, 0, 9}}));
+  EXPECT_FALSE(l.is_candidate({17, 0, 9}));
+  EXPECT_TRUE(listed(l.pending_candidates().lost_candidate, {17, 0, 9}));
+  EXPECT_TRUE(l.is_candidate({16, 0, 9}));
+  // The robot's own cell and M_s voxels never count as air.
+  EXPECT_TRUE(l.is_candidate({0, 0, 9}));
+  for (int i = 0; i < l.config().n_exit; ++i) l.update_mode(false, 100.0, false);
+  ASSERT_EQ(l.mode(), TraversabilityMode::Geometric);
+  for (int i = 0; i <= 19; ++i) EXPECT_TRUE(l.is_candidate({i, 0, 9})) << i;
+  // The paper's exclusive rule ignores occupancy: update_support does nothing.
+  TraversabilityLayer paper(mode_config(false), map.geometry());
+  paper.update_geometric(map, std::vector<Vec3f>{Vec3f(1.025f, 0.025f, 1.0f)}, Vec3(0.025, 0.025, 0.5));
+  paper.update_support(map.mark_free(std::vector<VoxelIndex>{{18, 0, 9}}));
+  EXPECT_TRUE(paper.is_candidate({18, 0, 9}));
+}
+
 TEST(TraversabilityMode, StaticModeIgnoresHysteresisUntilSetMode) {
   TwoSourceLayer t;
   TraversabilityLayer& l = t.layer;

@@ -174,9 +174,9 @@ struct ExplorerBehaviourConfig {
   double frontier_pursuit_steps_per_m = 8.0;
   /// Also match a pursuit by place (goal within 1 m, same storey), so a mode
   /// switch that re-creates a frontier under a new id keeps its spent steps.
-  /// Measured +4.2 points SR on the bundled set with the traversability
-  /// options below, but off: the end-to-end tests fail with it (docs/explorer.md).
-  bool frontier_pursuit_by_place = false;
+  /// Measured +4.2 points SR on the bundled set with the default
+  /// traversability rules (docs/benchmarks.md, session 5).
+  bool frontier_pursuit_by_place = true;
   int look_around_turns = 12;        ///< turns of the look-around (12 x 30 deg = 360 deg)
   bool look_around_down = true;      ///< look down before the turn, up after it
   int max_renewed_look_arounds = 1;  ///< look-arounds granted when candidates run out

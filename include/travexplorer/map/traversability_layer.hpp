@@ -78,12 +78,16 @@ struct TraversabilityConfig {
   /// mark that point's cell too. The paper casts only to obstacle points, so
   /// a view with no obstacle in the band within range (a door onto a
   /// stairwell, an open hall) adds nothing to M_g. false: the paper's rule.
-  bool support_rays = false;
+  /// On by default with semantic_keeps_geometric: together with
+  /// ExplorerBehaviourConfig::frontier_pursuit_by_place they measured SR
+  /// 70.8% against 54.2% with the paper's rules on the bundled benchmark
+  /// (perfect perception, docs/benchmarks.md, session 5).
+  bool support_rays = true;
   /// Our extension: a ray does not mark a cell whose support voxel and the
   /// voxel below are both observed free (air: a stairwell, the void beside a
   /// flight), so standing on a tread never spreads M_g over the floor below.
-  /// Off by default: on the bundled benchmark it measured SR 70.8% against
-  /// 75.0% without it (docs/benchmarks.md, session 4).
+  /// Off by default: on the bundled benchmark it measured SR 66.7% against
+  /// 70.8% without it (docs/benchmarks.md, session 5).
   bool skip_known_air = false;
   // Robot body, shared with the static labelling.
   double robot_height_m = 0.88;      ///< free headroom required above a support voxel
@@ -95,10 +99,11 @@ struct TraversabilityConfig {
   int n_exit = 10;           ///< consecutive frames far from stairs to switch back to g
   double stair_far_m = 1.5;  ///< "far from the stair region"
   /// Our reading of Eq. 1 (docs/algorithms.md): in m = s the candidates are
-  /// M_s united with M_g, so switching to s adds the stairs to the floor
-  /// instead of replacing it (the frontiers then stay put across a switch).
-  /// false: M_s alone.
-  bool semantic_keeps_geometric = false;
+  /// M_s united with the voxels of M_g that are not observed free, so
+  /// switching to s adds the stairs to the floor instead of replacing it (the
+  /// frontiers then stay put across a switch), while M_g cells that a ray at
+  /// a tread height marked over the stairwell stay out. false: M_s alone.
+  bool semantic_keeps_geometric = true;
   /// Names the first bad field, e.g. "TraversabilityLayer.h_max_m: must be > h_min_m ...".
   [[nodiscard]] Validation validate(double resolution_m) const;
 };
@@ -154,6 +159,11 @@ class TraversabilityLayer {
   /// robot, so without this M_s would not contain the robot's own voxel.
   /// Returns the accumulated candidate changes.
   const TraversabilityUpdate& mark_footprint(const Vec3& robot_support_world, double radius_m);
+  /// With semantic_keeps_geometric: follows the map's occupancy changes, so
+  /// the union of m = s drops an M_g voxel once it is observed free (air)
+  /// and takes it back when it is observed occupied. Call with every
+  /// OccupancyUpdate of `map` before apply_inflation. Does nothing otherwise.
+  void update_support(const OccupancyUpdate& occupancy);
   /// Mode hysteresis of Sec. III-A. Call once per frame. Switches to m = s
   /// after n_enter consecutive frames with `stairs_detected`, or at once when
   /// `planner_requests_stairs`; back to g after n_exit consecutive frames with
@@ -228,6 +238,8 @@ class TraversabilityLayer {
   static constexpr uint8_t kStatic = 1 << 2;       ///< in the static set
   static constexpr uint8_t kCandidate = 1 << 3;    ///< in M_m
   static constexpr uint8_t kTraversable = 1 << 4;  ///< in M_trav
+  /// The voxel is observed free (kept only with semantic_keeps_geometric).
+  static constexpr uint8_t kAir = 1 << 5;
   [[nodiscard]] const BlockGrid<uint8_t>& flags() const { return flags_; }
 
  private:
@@ -240,6 +252,8 @@ class TraversabilityLayer {
 
   [[nodiscard]] uint8_t mode_bit() const;  ///< the source bits M_m selects (one or two)
   void add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit);
+  /// v in M_m for the current mode, from its flag byte.
+  [[nodiscard]] bool wants_candidate(uint8_t flags) const;
   void set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate);
   void switch_mode(TraversabilityMode mode);
   [[nodiscard]] bool footprint_ok(const VoxelIndex& v);
