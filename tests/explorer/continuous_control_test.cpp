@@ -27,6 +27,13 @@ std::vector<Vec3> straight(double length_m) {
   return p;
 }
 
+/// The simulator agent's kinematics: no lateral motion (5 cm voxels).
+ContinuousControlConfig unicycle() {
+  ContinuousControlConfig c;
+  c.tracker.holonomic = false;
+  return c;
+}
+
 void move(PlanarPose& pose, const BodyVelocityCommand& c, double dt) {
   pose.yaw_rad += c.omega_z_radps * dt;
   pose.position += dt * Vec3(std::cos(pose.yaw_rad) * c.v_x_mps - std::sin(pose.yaw_rad) * c.v_y_mps,
@@ -64,8 +71,7 @@ TEST(ContinuousController, TurnAndTiltIntents) {
 }
 
 TEST(ContinuousController, FollowsAnOptimisedCurveOnFreeGround) {
-  ContinuousControlConfig c;
-  c.tracker.holonomic = false;
+  const ContinuousControlConfig c = unicycle();
   ContinuousController cc(c, 0.05);
   const Free f;
   const std::vector<Vec3> path = straight(4.0);
@@ -73,7 +79,9 @@ TEST(ContinuousController, FollowsAnOptimisedCurveOnFreeGround) {
   PlanarPose pose;
   for (int k = 0; k < 150; ++k) {
     const auto& o = cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k, &flat);
-    if (k < 60) EXPECT_TRUE(o.trajectory) << k;  // then Γ's end comes closer than a control spacing
+    if (k < 60) {
+      EXPECT_TRUE(o.trajectory) << k;  // then Γ's end comes closer than a control spacing
+    }
     EXPECT_LE(o.velocity.v_x_mps, c.tracker.v_max_mps + 1e-9);
     move(pose, o.velocity, 0.1);
   }
@@ -109,8 +117,7 @@ TEST(ContinuousController, CurvesOffTheSurfaceOrThroughObstaclesFallBackToThePat
 }
 
 TEST(ContinuousController, ReportsABlockedBodyOnce) {
-  ContinuousControlConfig c;
-  c.tracker.holonomic = false;
+  const ContinuousControlConfig c = unicycle();
   ContinuousController cc(c, 0.05);
   const Free f;
   const std::vector<Vec3> path = straight(4.0);
@@ -131,8 +138,7 @@ TEST(ContinuousController, ReportsABlockedBodyOnce) {
 
 TEST(ContinuousController, StopsTheTranslationBeforeLeavingTheTraversableSurface) {
   // The traversable surface ends at x = 0.6 m (a drop), the path runs on to 4 m.
-  ContinuousControlConfig c;
-  c.tracker.holonomic = false;
+  const ContinuousControlConfig c = unicycle();
   ContinuousController cc(c, 0.05);
   const Free f;
   const std::vector<Vec3> path = straight(4.0);
@@ -158,8 +164,7 @@ TEST(ContinuousController, StopsTheTranslationBeforeLeavingTheTraversableSurface
 TEST(ContinuousController, HoldAndLookBrakeAlongThePath) {
   // Moving at cruise along +x, the path turns left; a look intent brakes
   // within a_max while steering toward the path instead of coasting straight.
-  ContinuousControlConfig c;
-  c.tracker.holonomic = false;
+  const ContinuousControlConfig c = unicycle();
   ContinuousController cc(c, 0.05);
   const Free f;
   const std::vector<Vec3> path = straight(4.0);

@@ -215,35 +215,46 @@ struct StairCase {
   bool open;
 };
 
-class AgentOnStairs : public ::testing::TestWithParam<StairCase> {};
+class AgentOnStairs : public ::testing::TestWithParam<StairCase> {
+ protected:
+  /// Calls drive_one(agent, stair, building, what) for each stair of the
+  /// parameter's kind and openness in three generated 3-floor buildings and
+  /// checks that all six (floor 0-1 and 1-2 of each) were driven.
+  template <typename F>
+  void for_each_stair(F&& drive_one) {
+    int driven = 0;
+    for (uint64_t seed : {1ull, 2ull, 3ull}) {
+      BuildingConfig cfg;
+      cfg.num_floors = 3;
+      cfg.stair_kinds = {GetParam().kind, GetParam().kind};
+      cfg.open_stair = GetParam().open ? 0 : -2;
+      cfg.all_stairs_open = GetParam().open;
+      const Building b = generate_building(cfg, seed);
+      const RayTracer tracer(b.scene);
+      for (const StairInfo& st : b.stairs) {
+        if (st.open != GetParam().open) continue;
+        const std::string what = std::string(to_string(st.kind)) + (st.open ? " open" : " closed") + " seed " +
+                                 std::to_string(seed) + " from floor " + std::to_string(st.lower_floor);
+        Agent agent(tracer);
+        drive_one(agent, st, b, what);
+        ++driven;
+      }
+    }
+    EXPECT_EQ(driven, 6);  // 3 buildings x 2 stairs (floor 0-1 and 1-2)
+  }
+};
 
 TEST_P(AgentOnStairs, ClimbsAndDescendsEveryGeneratedStair) {
-  int driven = 0;
-  for (uint64_t seed : {1ull, 2ull, 3ull}) {
-    BuildingConfig cfg;
-    cfg.num_floors = 3;
-    cfg.stair_kinds = {GetParam().kind, GetParam().kind};
-    cfg.open_stair = GetParam().open ? 0 : -2;
-    cfg.all_stairs_open = GetParam().open;
-    const Building b = generate_building(cfg, seed);
-    const RayTracer tracer(b.scene);
-    for (const StairInfo& st : b.stairs) {
-      if (st.open != GetParam().open) continue;
-      const std::string what = std::string(to_string(st.kind)) + (st.open ? " open" : " closed") + " seed " +
-                               std::to_string(seed) + " from floor " + std::to_string(st.lower_floor);
-      Agent agent(tracer);
-      drive(agent, st.path, what + " up");
-      EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor + 1), 1e-4) << what;
-      EXPECT_EQ(b.floor_of(agent.state().position.z()), st.lower_floor + 1);
-      EXPECT_LT((agent.state().position - st.path.back()).head<2>().norm(), 0.2) << what;
-      std::vector<Vec3> down(st.path.rbegin(), st.path.rend());
-      drive(agent, down, what + " down");
-      EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor), 1e-4) << what;
-      EXPECT_LT((agent.state().position - st.path.front()).head<2>().norm(), 0.2) << what;
-      ++driven;
-    }
-  }
-  EXPECT_EQ(driven, 6);  // 3 buildings x 2 stairs (floor 0-1 and 1-2)
+  for_each_stair([](Agent& agent, const StairInfo& st, const Building& b, const std::string& what) {
+    drive(agent, st.path, what + " up");
+    EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor + 1), 1e-4) << what;
+    EXPECT_EQ(b.floor_of(agent.state().position.z()), st.lower_floor + 1);
+    EXPECT_LT((agent.state().position - st.path.back()).head<2>().norm(), 0.2) << what;
+    const std::vector<Vec3> down(st.path.rbegin(), st.path.rend());
+    drive(agent, down, what + " down");
+    EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor), 1e-4) << what;
+    EXPECT_LT((agent.state().position - st.path.front()).head<2>().norm(), 0.2) << what;
+  });
 }
 
 /// drive() with 10 Hz velocity commands: turn in place in one period, then
@@ -271,29 +282,13 @@ void drive_velocity(Agent& agent, const std::vector<Vec3>& path, const std::stri
 }
 
 TEST_P(AgentOnStairs, ClimbsAndDescendsEveryGeneratedStairWithVelocityCommands) {
-  int driven = 0;
-  for (uint64_t seed : {1ull, 2ull, 3ull}) {
-    BuildingConfig cfg;
-    cfg.num_floors = 3;
-    cfg.stair_kinds = {GetParam().kind, GetParam().kind};
-    cfg.open_stair = GetParam().open ? 0 : -2;
-    cfg.all_stairs_open = GetParam().open;
-    const Building b = generate_building(cfg, seed);
-    const RayTracer tracer(b.scene);
-    for (const StairInfo& st : b.stairs) {
-      if (st.open != GetParam().open) continue;
-      const std::string what = std::string(to_string(st.kind)) + (st.open ? " open" : " closed") + " seed " +
-                               std::to_string(seed) + " from floor " + std::to_string(st.lower_floor);
-      Agent agent(tracer);
-      drive_velocity(agent, st.path, what + " up");
-      EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor + 1), 1e-4) << what;
-      std::vector<Vec3> down(st.path.rbegin(), st.path.rend());
-      drive_velocity(agent, down, what + " down");
-      EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor), 1e-4) << what;
-      ++driven;
-    }
-  }
-  EXPECT_EQ(driven, 6);
+  for_each_stair([](Agent& agent, const StairInfo& st, const Building& b, const std::string& what) {
+    drive_velocity(agent, st.path, what + " up");
+    EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor + 1), 1e-4) << what;
+    const std::vector<Vec3> down(st.path.rbegin(), st.path.rend());
+    drive_velocity(agent, down, what + " down");
+    EXPECT_NEAR(agent.state().position.z(), b.floor_z(st.lower_floor), 1e-4) << what;
+  });
 }
 
 TEST(Agent, RefusesTheStepIntoTheWellOfAnOpenUStairButNotAlongTheFlight) {
