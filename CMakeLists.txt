@@ -61,6 +61,11 @@ target_link_libraries(travexplorer
 target_include_directories(travexplorer SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS} /usr/include/suitesparse)
 target_compile_features(travexplorer PUBLIC cxx_std_20)
 set_target_properties(travexplorer PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
+if(TRAVEXPLORER_SANITIZE)
+  # An instrumented library needs the sanitizer runtimes in whatever links it,
+  # also a find_package(travexplorer) consumer of the installed package.
+  target_link_options(travexplorer INTERFACE -fsanitize=address,undefined)
+endif()
 
 if(TRAVEXPLORER_BUILD_SIM AND EXISTS ${PROJECT_SOURCE_DIR}/src/sim)
   add_subdirectory(src/sim)

@@ -2,6 +2,11 @@
 # the simulator bridge node the CI closed loop runs against. ROS and DDS stay
 # here: the core library never sees them. Without ROS 1 or Cyclone DDS the
 # rest of the project builds and this folder is skipped.
+# We are not a catkin workspace: without this, finding the ROS packages makes
+# catkin install its workspace files (setup.bash, _setup_util.py, ...) into
+# the configure-time CMAKE_INSTALL_PREFIX, whatever `cmake --install --prefix`
+# says (tests/find_package/run.cmake checks the install manifest).
+set(CATKIN_INSTALL_INTO_PREFIX_ROOT FALSE)
 set(TRAVEXPLORER_GO2_ROS_PACKAGES roscpp std_msgs sensor_msgs nav_msgs geometry_msgs
     visualization_msgs tf2 tf2_ros tf2_msgs)
 set(_go2_missing "")
