@@ -199,18 +199,24 @@ TraversabilityConfig paper_rule() {
   return c;
 }
 
-TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
-  // With the paper's rule every frontier cell is on a seen surface (strict
-  // check below). The default union of m = s is checked in the next test.
-  const BoxWorld w = testing::straight_stair(4);  // upper floor 0.68 m, below the camera
-  Pipeline p(w, TraversabilityMode::Semantic, paper_rule());
+/// Nine frames from the foot of a straight stair: three positions walking up
+/// to its first step, each looking down, level and up.
+void look_up_the_staircase(Pipeline& p, FrontierManager& f) {
   const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);
-  FrontierManager f(FrontierConfig{}, p.map.geometry());
   for (double x : {-1.5, -1.0, -0.6})
     for (double pitch : {0.3, 0.0, -0.2}) {
       const Vec3 support(x, 0, 0);
       f.update(p.trav, p.frame(K, camera_pose(support + Vec3(0, 0, 0.88), 0.0, pitch), support));
     }
+}
+
+TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
+  // With the paper's rule every frontier cell is on a seen surface (strict
+  // check below). The default union of m = s is checked in the next test.
+  const BoxWorld w = testing::straight_stair(4);  // upper floor 0.68 m, below the camera
+  Pipeline p(w, TraversabilityMode::Semantic, paper_rule());
+  FrontierManager f(FrontierConfig{}, p.map.geometry());
+  look_up_the_staircase(p, f);
   const double L = 4 * testing::kTread, H = 4 * testing::kRiser;
   const int upper_k = p.map.geometry().index_of(Vec3(0, 0, H - 1e-3)).z;
   bool upper_frontier = false;
@@ -235,13 +241,8 @@ TEST(FrontierManager, SemanticUnionFrontiersNeverLieOverObservedAir) {
   const BoxWorld w = testing::straight_stair(4);
   Pipeline p(w, TraversabilityMode::Semantic);
   ASSERT_TRUE(p.trav.config().semantic_keeps_geometric);
-  const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);
   FrontierManager f(FrontierConfig{}, p.map.geometry());
-  for (double x : {-1.5, -1.0, -0.6})
-    for (double pitch : {0.3, 0.0, -0.2}) {
-      const Vec3 support(x, 0, 0);
-      f.update(p.trav, p.frame(K, camera_pose(support + Vec3(0, 0, 0.88), 0.0, pitch), support));
-    }
+  look_up_the_staircase(p, f);
   const double L = 4 * testing::kTread, H = 4 * testing::kRiser;
   const int upper_k = p.map.geometry().index_of(Vec3(0, 0, H - 1e-3)).z;
   bool upper_frontier = false;
