@@ -829,6 +829,14 @@ MissionResult Go2Node::run() {
   double stopped_since = t_start;
   double last_status = -1e9, last_pan = -1e9, last_dds_stop = -1e9;
   std::optional<double> last_pitch_sent;
+  // A new stop cause: log it and stop at once (also between control ticks).
+  auto begin_stop = [&](StopCause cause, double t) {
+    if (last_cause == StopCause::None) stopped_since = t;
+    ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
+    m.send_stop();
+    last_dds_stop = t;
+  };
+  const auto poll = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kWatchdogPollS));
   auto next = Clock::now();
   while (true) {
     next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
@@ -871,10 +879,7 @@ MissionResult Go2Node::run() {
     }
     if (cause != StopCause::None) {
       if (cause != last_cause) {
-        if (last_cause == StopCause::None) stopped_since = now;
-        ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
-        m.send_stop();
-        last_dds_stop = now;
+        begin_stop(cause, now);
       } else if (c.output == OutputMode::CmdVel) {
         m.send_stop();  // keep the bridge fed with zeros
       } else if (now - last_dds_stop > 1.0) {
@@ -911,7 +916,6 @@ MissionResult Go2Node::run() {
     // kWatchdogPollS, so a stale input stops the robot within
     // timeout + poll (not timeout + control period).
     while (Clock::now() < next) {
-      const auto poll = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kWatchdogPollS));
       std::this_thread::sleep_until(std::min(next, Clock::now() + poll));
       if (last_cause != StopCause::None) continue;
       const double t = mono_s();
@@ -921,10 +925,7 @@ MissionResult Go2Node::run() {
         fresh = m.safety.evaluate(t);
       }
       if (fresh == StopCause::None || fresh == StopCause::MissionTimeout || fresh == StopCause::Shutdown) continue;
-      ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(fresh));
-      m.send_stop();
-      last_dds_stop = t;
-      stopped_since = t;
+      begin_stop(fresh, t);
       last_cause = fresh;
     }
   }
