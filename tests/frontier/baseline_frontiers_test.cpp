@@ -12,20 +12,15 @@
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "support/box_world.hpp"
+#include "support/configs.hpp"
 
 namespace travexplorer {
 namespace {
 
 /// The paper's exclusive Eq. 1 (M_s alone in m = s): the traversable
 /// frontiers are then on seen surfaces only, which these comparisons use.
-TraversabilityConfig paper_rule() {
-  TraversabilityConfig c;
-  c.semantic_keeps_geometric = false;
-  return c;
-}
-
 struct StairScene {
-  explicit StairScene(const TraversabilityConfig& config = paper_rule())
+  explicit StairScene(const TraversabilityConfig& config = testing::paper_rule())
       : trav(config, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {
     trav.set_mode(TraversabilityMode::Semantic);
     const CameraIntrinsics K = CameraIntrinsics::from_hfov(160, 120, 79.0);

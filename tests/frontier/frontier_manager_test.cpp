@@ -16,6 +16,7 @@
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "support/box_world.hpp"
+#include "support/configs.hpp"
 
 namespace travexplorer {
 namespace {
@@ -193,12 +194,6 @@ TEST(FrontierManager, SplitClustersRespectTheLimits) {
 }
 
 /// The paper's exclusive Eq. 1: in m = s the candidates are M_s alone.
-TraversabilityConfig paper_rule() {
-  TraversabilityConfig c;
-  c.semantic_keeps_geometric = false;
-  return c;
-}
-
 /// Nine frames from the foot of a straight stair: three positions walking up
 /// to its first step, each looking down, level and up.
 void look_up_the_staircase(Pipeline& p, FrontierManager& f) {
@@ -214,7 +209,7 @@ TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
   // With the paper's rule every frontier cell is on a seen surface (strict
   // check below). The default union of m = s is checked in the next test.
   const BoxWorld w = testing::straight_stair(4);  // upper floor 0.68 m, below the camera
-  Pipeline p(w, TraversabilityMode::Semantic, paper_rule());
+  Pipeline p(w, TraversabilityMode::Semantic, testing::paper_rule());
   FrontierManager f(FrontierConfig{}, p.map.geometry());
   look_up_the_staircase(p, f);
   const double L = 4 * testing::kTread, H = 4 * testing::kRiser;

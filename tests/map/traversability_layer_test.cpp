@@ -18,6 +18,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "support/box_world.hpp"
+#include "support/configs.hpp"
 
 namespace travexplorer {
 namespace {
@@ -566,19 +567,13 @@ TEST(SemanticTraversability, BadInputsAreInputErrors) {
 /// A layer with one voxel only in M_g (`g`) and one only in M_s (`s`).
 /// The mode tests use the paper's exclusive Eq. 1 (M_s alone in m = s) unless
 /// they ask for the union.
-TraversabilityConfig mode_config(bool semantic_keeps_geometric) {
-  TraversabilityConfig c;
-  c.semantic_keeps_geometric = semantic_keeps_geometric;
-  return c;
-}
-
 struct TwoSourceLayer {
   VoxelMap map;
   TraversabilityLayer layer;
   VoxelIndex g{70, 60, -1};
   VoxelIndex s{0, 0, -1};
   explicit TwoSourceLayer(bool semantic_keeps_geometric = false)
-      : layer(mode_config(semantic_keeps_geometric), map.geometry()) {
+      : layer(testing::with_union(semantic_keeps_geometric), map.geometry()) {
     const BoxWorld w = testing::cliff(0.0);                                           // flat floor at z = 0
     const SemanticView view = semantic_view(w, {0.0, 0.0, 1.0}, 0.0, M_PI / 2, 5.0);  // looking down
     const DepthImageView depth{view.depth.data(), view.K.width, view.K.height};
@@ -694,7 +689,7 @@ TEST(TraversabilityMode, SemanticUnionLeavesOutGeometricVoxelsObservedFree) {
   std::vector<VoxelIndex> air;
   for (int i = 5; i <= 14; ++i) air.push_back({i, 0, 9});
   map.mark_free(air);
-  TraversabilityLayer l(mode_config(true), map.geometry());
+  TraversabilityLayer l(testing::with_union(true), map.geometry());
   l.update_geometric(map, std::vector<Vec3f>{Vec3f(1.025f, 0.025f, 1.0f)}, Vec3(0.025, 0.025, 0.5));
   for (int i = 0; i <= 19; ++i) {
     ASSERT_TRUE(l.in_geometric({i, 0, 9})) << i;
@@ -722,7 +717,7 @@ TEST(TraversabilityMode, SemanticUnionLeavesOutGeometricVoxelsObservedFree) {
   ASSERT_EQ(l.mode(), TraversabilityMode::Geometric);
   for (int i = 0; i <= 19; ++i) EXPECT_TRUE(l.is_candidate({i, 0, 9})) << i;
   // The paper's exclusive rule ignores occupancy: update_support does nothing.
-  TraversabilityLayer paper(mode_config(false), map.geometry());
+  TraversabilityLayer paper(testing::paper_rule(), map.geometry());
   paper.update_geometric(map, std::vector<Vec3f>{Vec3f(1.025f, 0.025f, 1.0f)}, Vec3(0.025, 0.025, 0.5));
   paper.update_support(map.mark_free(std::vector<VoxelIndex>{{18, 0, 9}}));
   EXPECT_TRUE(paper.is_candidate({18, 0, 9}));
