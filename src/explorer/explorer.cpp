@@ -318,6 +318,7 @@ struct Explorer::Impl {
   int last_plan_step = -1000;
   std::vector<int32_t> frontier_nodes;   // scratch: frontier goal nodes
   std::vector<uint32_t> frontier_costs;  // scratch: J_geo(x_r, .) of those
+  std::vector<std::pair<int32_t, bool>> frontier_classes;  // scratch: (node, preferred) for the ranking's stop
   int camera_cooldown = 0;               // steps until active perception may move the camera again
 
   // Goal voxels of reliable instances, refreshed every goal_refresh_steps
@@ -495,6 +496,36 @@ ClusterGeometry cluster_geometry(const SemanticCluster& c, const Vec3& p) {
   }
   return g;
 }
+
+/// Early stop of the frontier ranking search. The ranking keeps the
+/// `limit` nearest reachable frontiers of the preferred class (on the
+/// robot's storey, or off the floor a transition started from) when any is
+/// reachable, else the `limit` nearest of the others. Targets settle in
+/// order of J_geo, so the search may stop once `limit` preferred ones are
+/// settled, or every preferred one is, or (with none preferred) `limit` of
+/// the others: the kept set is the one the full search gives.
+class NearestFrontiersStop final : public SearchStop {
+ public:
+  /// by_node: (goal node, preferred) per frontier, sorted by node.
+  NearestFrontiersStop(std::span<const std::pair<int32_t, bool>> by_node, size_t limit)
+      : by_node_(by_node), limit_(limit) {
+    for (const auto& e : by_node_) preferred_total_ += e.second ? 1 : 0;
+  }
+  void settled(int32_t node, uint32_t /*cost_mm*/) override {
+    auto it = std::lower_bound(by_node_.begin(), by_node_.end(), std::pair<int32_t, bool>(node, false));
+    for (; it != by_node_.end() && it->first == node; ++it) ++(it->second ? preferred_found_ : others_found_);
+  }
+  [[nodiscard]] bool done() const override {
+    if (preferred_found_ >= limit_) return true;
+    if (preferred_total_ > 0) return preferred_found_ == preferred_total_;
+    return others_found_ >= limit_;
+  }
+
+ private:
+  std::span<const std::pair<int32_t, bool>> by_node_;
+  size_t limit_;
+  size_t preferred_total_ = 0, preferred_found_ = 0, others_found_ = 0;
+};
 
 }  // namespace
 
@@ -735,28 +766,45 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       near.push_back({(rep - x_r).squaredNorm(), &f});
       s.frontier_nodes.push_back(node);
     }
+    // Soft storey rule: a frontier off the robot's storey carries
+    // off_floor_penalty_m in J_front (and in the ranking for frontier_limit).
+    const bool soft_storey = !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict;
+    const bool strict_storey = !s.transition && b.floor_first_band_m > 0 && b.floor_first_strict;
+    auto off_storey = [&](const FrontierCluster& f) {
+      return std::abs(f.representative_world.z() - x_r.z()) > b.floor_first_band_m;
+    };
+    // During a cross-floor transition: the frontiers off the floor it started from.
+    auto off_transition_floor = [&](const FrontierCluster& f) {
+      return std::abs(f.representative_world.z() - s.transition_z0) > 0.3;
+    };
     // Rank by J_geo from the robot (one multi-target search), so frontiers
     // that are near but unreachable (the floor below a stairwell, the other
     // side of a wall) do not crowd out reachable ones; unreachable ones drop out.
     if (robot_node_now >= 0 && !near.empty()) {
       s.frontier_costs.assign(s.frontier_nodes.size(), kInfiniteCostMm);
-      s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs);
+      if (soft_storey) {  // the penalty reorders the ranking: every cost is needed
+        s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs);
+      } else {
+        s.frontier_classes.clear();
+        for (size_t i = 0; i < near.size(); ++i) {
+          const FrontierCluster& f = *near[i].f;
+          const bool preferred = strict_storey ? !off_storey(f) : !s.transition || off_transition_floor(f);
+          s.frontier_classes.emplace_back(s.frontier_nodes[i], preferred);
+        }
+        std::sort(s.frontier_classes.begin(), s.frontier_classes.end());
+        NearestFrontiersStop stop(s.frontier_classes, size_t(std::max(b.frontier_limit, 0)));
+        s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs, &stop);
+      }
       size_t kept = 0;
       for (size_t i = 0; i < near.size(); ++i)
         if (s.frontier_costs[i] < kInfiniteCostMm) near[kept++] = {double(s.frontier_costs[i]), near[i].f};
       near.resize(kept);
     }
     s.frontier_nodes.clear();
-    // Soft storey rule: a frontier off the robot's storey carries
-    // off_floor_penalty_m in J_front (and in the ranking for frontier_limit).
-    const bool soft_storey = !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict;
-    auto off_storey = [&](const FrontierCluster& f) {
-      return std::abs(f.representative_world.z() - x_r.z()) > b.floor_first_band_m;
-    };
     if (soft_storey)
       for (Near& n : near)
         if (off_storey(*n.f)) n.d2 += 1000.0 * b.off_floor_penalty_m;
-    if (!s.transition && b.floor_first_band_m > 0 && b.floor_first_strict) {
+    if (strict_storey) {
       // Chain of exploration (Sec. V-A): the current storey is explored
       // before another one. While frontiers within floor_first_band_m of the
       // robot's support height are reachable, the ones beyond (up or down a
@@ -771,13 +819,10 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     if (s.transition) {
       // During a cross-floor transition only frontiers off the floor the
       // transition started from count, while there are any.
-      const bool any_off_floor = std::any_of(near.begin(), near.end(), [&](const Near& n) {
-        return std::abs(n.f->representative_world.z() - s.transition_z0) > 0.3;
-      });
+      const bool any_off_floor =
+          std::any_of(near.begin(), near.end(), [&](const Near& n) { return off_transition_floor(*n.f); });
       if (any_off_floor)
-        near.erase(std::remove_if(
-                       near.begin(), near.end(),
-                       [&](const Near& n) { return std::abs(n.f->representative_world.z() - s.transition_z0) <= 0.3; }),
+        near.erase(std::remove_if(near.begin(), near.end(), [&](const Near& n) { return !off_transition_floor(*n.f); }),
                    near.end());
     }
     std::sort(near.begin(), near.end(), [](const Near& a, const Near& b2) {

@@ -604,7 +604,7 @@ uint32_t PathSearch::begin_search(int32_t source, std::span<const int32_t> targe
 }
 
 const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_t> targets,
-                                          std::span<uint32_t> costs_mm) {
+                                          std::span<uint32_t> costs_mm, SearchStop* stop) {
   TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
   uint32_t remaining = begin_search(source, targets);
   const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
@@ -629,6 +629,7 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
     };
     push(0, uint32_t(source));
     size_t queued = 1;
+    bool ask_stop = false;  // a target was settled since stop->done() was last asked
     for (uint32_t d = 0; queued > 0; ++d) {
       uint32_t& head = bucket_head_[d & bucket_mask_];
       while (head != kNoEntry) {
@@ -647,6 +648,10 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
             queued = 0;
             break;
           }
+          if (stop != nullptr) {
+            stop->settled(int32_t(u), d);
+            ask_stop = true;
+          }
         }
         const Adjacency& a = adj_[u];
         for (const Edge *e = edges_.data() + a.begin, *end = e + a.count; e < end; ++e) {
@@ -662,6 +667,10 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
           }
         }
       }
+      // Every node at cost d is settled now (edges cost > 0 and the ring is
+      // longer than any edge), so a stop here loses no tie at cost d.
+      if (ask_stop && stop->done()) break;
+      ask_stop = false;
       if (d >= kInfiniteCostMm) break;
     }
     std::fill(bucket_head_.begin(), bucket_head_.end(), kNoEntry);

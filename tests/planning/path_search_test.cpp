@@ -309,6 +309,65 @@ TEST(PathSearch, BucketQueueEqualsHeapDijkstraOnRandomGraphs) {
   }
 }
 
+/// Stops after the k-th target is settled (at a complete cost level).
+class StopAfter final : public SearchStop {
+ public:
+  explicit StopAfter(size_t k) : k_(k) {}
+  void settled(int32_t node, uint32_t cost_mm) override {
+    EXPECT_GE(cost_mm, last_cost_) << "targets are reported in order of cost";
+    last_cost_ = cost_mm;
+    reported.push_back(node);
+  }
+  [[nodiscard]] bool done() const override { return reported.size() >= k_; }
+  std::vector<int32_t> reported;
+
+ private:
+  size_t k_;
+  uint32_t last_cost_ = 0;
+};
+
+TEST(PathSearch, StopRuleGivesExactCostsForEveryTargetUpToTheLastCostLevel) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 10; ++trial) {
+    std::vector<VoxelIndex> vox;
+    std::uniform_int_distribution<int> hole(0, 9), dz(-1, 1);
+    for (int x = 0; x < 40; ++x)
+      for (int y = 0; y < 40; ++y)
+        if (hole(rng) >= 2) vox.push_back({x, y, int(std::lround(4.0 * std::sin(x / 5.0))) + dz(rng)});
+    PathSearch s(PathSearchConfig{}, GridGeometry(0.05));
+    s.rebuild(vox);
+    std::uniform_int_distribution<int32_t> pick(0, int32_t(s.num_nodes()) - 1);
+    std::vector<int32_t> targets(40);
+    for (int32_t& t : targets) t = pick(rng);
+    targets.push_back(-1);  // not a node: never reported, M_inf
+    const int32_t src = pick(rng);
+    std::vector<uint32_t> full(targets.size()), part(targets.size());
+    s.search(src, targets, full);
+    const uint32_t settled_full = s.last_stats().settled;
+    StopAfter stop(5);
+    s.search(src, targets, part, &stop);
+    ASSERT_GE(stop.reported.size(), 5u) << "trial " << trial;
+    EXPECT_LT(s.last_stats().settled, settled_full) << "trial " << trial << ": the search stopped early";
+    const uint32_t last = s.settled_cost(stop.reported.back());
+    for (size_t i = 0; i < targets.size(); ++i) {
+      if (full[i] <= last) {
+        EXPECT_EQ(part[i], full[i]) << "trial " << trial << ": a target up to the last cost level is exact";
+      } else {
+        EXPECT_EQ(part[i], kInfiniteCostMm) << "trial " << trial << ": a target beyond it is not reported";
+      }
+    }
+    // The parents are those of the full search: the paths are the same.
+    std::vector<std::optional<VoxelPath>> paths;
+    for (int32_t node : stop.reported) paths.push_back(s.path(node));
+    s.search(src, targets, full);
+    for (size_t k = 0; k < paths.size(); ++k) {
+      const std::optional<VoxelPath> b = s.path(stop.reported[k]);
+      ASSERT_TRUE(paths[k] && b);
+      EXPECT_EQ(paths[k]->voxels, b->voxels) << "trial " << trial;
+    }
+  }
+}
+
 /// The graph and every search of `inc` (after updates) equal those of
 /// `fresh` (rebuilt from the same set): nodes, edge lists in order (target
 /// voxel, J_step), penalties, snapping, all-node costs and recovered paths.

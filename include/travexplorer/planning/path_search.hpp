@@ -75,6 +75,19 @@ struct PathSearchStats {
   uint32_t targets_found = 0;  ///< distinct targets settled
 };
 
+/// When a multi-target search may stop before every target is settled
+/// (PathSearch::search with a stop rule). settled() is called once per
+/// distinct target node, in order of J_geo; done() is asked only when a cost
+/// level is complete, so by then every target that costs the same as the last
+/// one reported has been reported too. Targets not reported keep
+/// kInfiniteCostMm.
+class SearchStop {
+ public:
+  virtual ~SearchStop() = default;
+  virtual void settled(int32_t node, uint32_t cost_mm) = 0;
+  [[nodiscard]] virtual bool done() const = 0;
+};
+
 /// A recovered path: support voxels from the source to the target.
 struct VoxelPath {
   std::vector<VoxelIndex> voxels;  ///< source first, target last
@@ -155,7 +168,14 @@ class PathSearch {
   /// targets[i] is not a node (-1 or a freed id). `source`: -1 or a live node. Stops when every target is settled or
   /// the queue is empty; with no targets it settles every reachable node. The parents stay valid for path() until the
   /// next search or map change.
-  const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
+  const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm) {
+    return search(source, targets, costs_mm, nullptr);
+  }
+  /// The same search, which also stops as soon as `stop` (when given) is done
+  /// at a complete cost level. Settling order and parents are those of the
+  /// plain search, so every reported cost is exact.
+  const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm,
+                                SearchStop* stop);
   /// Baseline: the same search with a std::priority_queue (lazy deletion).
   /// Same costs; used by the tests and bench_path. Invalidates path().
   const PathSearchStats& search_heap(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
