@@ -316,10 +316,10 @@ struct Explorer::Impl {
   // Stop handling.
   int align_attempts = 0;
   int last_plan_step = -1000;
-  std::vector<int32_t> frontier_nodes;   // scratch: frontier goal nodes
-  std::vector<uint32_t> frontier_costs;  // scratch: J_geo(x_r, .) of those
+  std::vector<int32_t> frontier_nodes;                     // scratch: frontier goal nodes
+  std::vector<uint32_t> frontier_costs;                    // scratch: J_geo(x_r, .) of those
   std::vector<std::pair<int32_t, bool>> frontier_classes;  // scratch: (node, preferred) for the ranking's stop
-  int camera_cooldown = 0;               // steps until active perception may move the camera again
+  int camera_cooldown = 0;                                 // steps until active perception may move the camera again
 
   // Goal voxels of reliable instances, refreshed every goal_refresh_steps
   // (InstanceMap::goal_voxel scans the footprint's columns: too slow per step).
