@@ -147,12 +147,7 @@ bool PathSearch::update(const TraversabilityLayer& trav, const TraversableUpdate
       box.extend(v);
       mark_dependents(v);
     }
-  if (box.empty()) return false;
-  for (int32_t n : dirty_)
-    if (adj_[size_t(n)].live) compute_edges(n);  // a dirty node may have been removed later
-  dirty_.clear();
-  record_change(box.expanded(1, 1, climb_voxels_));
-  return true;
+  return finish_update(box);
 }
 
 bool PathSearch::update(std::span<const VoxelIndex> added, std::span<const VoxelIndex> removed, const Esdf* esdf) {
@@ -170,6 +165,10 @@ bool PathSearch::update(std::span<const VoxelIndex> added, std::span<const Voxel
     box.extend(v);
     mark_dependents(v);
   }
+  return finish_update(box);
+}
+
+bool PathSearch::finish_update(const IndexBox& box) {
   if (box.empty()) return false;
   for (int32_t n : dirty_)
     if (adj_[size_t(n)].live) compute_edges(n);  // a dirty node may have been removed later

@@ -64,30 +64,6 @@ void check_same_labels(const Scene& generated, const Scene& loaded, const std::s
     throw InputError(path, 0, "", "reloaded scene has a different triangle count");
 }
 
-/// Start candidates as generate_episodes takes them: nodes of the largest
-/// connected component standing on a floor or rug surface.
-std::vector<int> start_nodes(const NavGraph& graph, const Agent& agent) {
-  std::map<int, int> sizes;
-  for (int c : graph.components()) ++sizes[c];
-  int main_component = -1, best = 0;
-  for (const auto& [c, n] : sizes)
-    if (n > best) {
-      best = n;
-      main_component = c;
-    }
-  const Scene& scene = agent.tracer().scene();
-  std::vector<int> starts;
-  for (size_t n = 0; n < graph.num_nodes(); ++n) {
-    if (graph.components()[n] != main_component) continue;
-    const Vec3& p = graph.position(int(n));
-    const auto hit = agent.tracer().cast(p + Vec3(0, 0, 0.05), Vec3(0, 0, -1), 0.0, 0.1);
-    if (!hit) continue;
-    const std::string& c = scene.instance(hit->instance_id).category;
-    if (c == "floor" || c == "rug") starts.push_back(int(n));
-  }
-  return starts;
-}
-
 }  // namespace
 
 Validation BenchmarkSetConfig::validate() const {
@@ -175,7 +151,7 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
       cats.push_back(cat);
       fields.emplace_back(graph, it->second);
     }
-    const std::vector<int> starts = start_nodes(graph, agent);
+    const std::vector<int> starts = start_candidates(graph, agent, main_component(graph));
     enum Class { kUp = 0, kDown = 1, kSingle = 2 };
     // candidates[class][category] = start nodes
     std::vector<std::vector<std::vector<int>>> candidates(3, std::vector<std::vector<int>>(cats.size()));

@@ -189,6 +189,32 @@ Validation EpisodeGeneratorConfig::validate() const {
   return std::nullopt;
 }
 
+int main_component(const NavGraph& graph) {
+  std::map<int, int> sizes;
+  for (int c : graph.components()) ++sizes[c];
+  int component = -1, best = 0;
+  for (const auto& [c, n] : sizes)
+    if (n > best) {
+      best = n;
+      component = c;
+    }
+  return component;
+}
+
+std::vector<int> start_candidates(const NavGraph& graph, const Agent& agent, int component) {
+  const Scene& scene = agent.tracer().scene();
+  std::vector<int> starts;
+  for (size_t n = 0; n < graph.num_nodes(); ++n) {
+    if (graph.components()[n] != component) continue;
+    const Vec3& p = graph.position(int(n));
+    const auto hit = agent.tracer().cast(p + Vec3(0, 0, 0.05), Vec3(0, 0, -1), 0.0, 0.1);
+    if (!hit) continue;
+    const std::string& c = scene.instance(hit->instance_id).category;
+    if (c == "floor" || c == "rug") starts.push_back(int(n));
+  }
+  return starts;
+}
+
 ObjectNavDataset generate_episodes(const Building& building, const std::string& scene_id, const NavGraph& graph,
                                    const Agent& agent, const EpisodeGeneratorConfig& config, uint64_t seed) {
   ensure_valid(config);
@@ -198,15 +224,7 @@ ObjectNavDataset generate_episodes(const Building& building, const std::string& 
     ds.category_to_task_category_id[config.categories[i]] = int(i);
     ds.category_to_scene_annotation_category_id[config.categories[i]] = int(i);
   }
-  // Largest connected component: the building's walkable space.
-  std::map<int, int> sizes;
-  for (int c : graph.components()) ++sizes[c];
-  int main_component = -1, best = 0;
-  for (const auto& [c, n] : sizes)
-    if (n > best) {
-      best = n;
-      main_component = c;
-    }
+  const int component = main_component(graph);
   // Goals and distance fields per category.
   std::vector<std::string> cats;
   std::vector<GoalDistanceField> fields;
@@ -222,7 +240,7 @@ ObjectNavDataset generate_episodes(const Building& building, const std::string& 
       g.room_id = inst.room_id;
       g.room_name = inst.room_id >= 0 ? scene.room(inst.room_id).type : "";
       g.view_points = compute_view_points(graph, agent, id, config.view_point_distance_m);
-      std::erase_if(g.view_points, [&](const ViewPoint& vp) { return graph.components()[vp.node] != main_component; });
+      std::erase_if(g.view_points, [&](const ViewPoint& vp) { return graph.components()[vp.node] != component; });
       if (!g.view_points.empty()) goals.push_back(std::move(g));
     }
     if (goals.empty()) continue;
@@ -230,16 +248,7 @@ ObjectNavDataset generate_episodes(const Building& building, const std::string& 
     cats.push_back(cat);
     ds.goals_by_category[goals_key(scene_id, cat)] = std::move(goals);
   }
-  // Start candidates: nodes of the main component standing on a floor or rug.
-  std::vector<int> starts;
-  for (size_t n = 0; n < graph.num_nodes(); ++n) {
-    if (graph.components()[n] != main_component) continue;
-    const Vec3& p = graph.position(int(n));
-    const auto hit = agent.tracer().cast(p + Vec3(0, 0, 0.05), Vec3(0, 0, -1), 0.0, 0.1);
-    if (!hit) continue;
-    const std::string& c = scene.instance(hit->instance_id).category;
-    if (c == "floor" || c == "rug") starts.push_back(int(n));
-  }
+  const std::vector<int> starts = start_candidates(graph, agent, component);
   if (cats.empty() || starts.empty()) return ds;
   Rng rng(seed);
   const bool has_stairs = !building.stairs.empty();

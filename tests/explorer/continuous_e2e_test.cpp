@@ -10,14 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "travexplorer/explorer/explorer.hpp"
-#include "travexplorer/semantics/simulated_perception.hpp"
-#include "travexplorer/sim/agent.hpp"
-#include "travexplorer/sim/building_generator.hpp"
-#include "travexplorer/sim/explorer_bridge.hpp"
-#include "travexplorer/sim/nav_graph.hpp"
-#include "travexplorer/sim/objectnav.hpp"
-#include "travexplorer/sim/rgbd_camera.hpp"
+#include "sim_loop.hpp"
 
 namespace travexplorer::testing {
 namespace {
@@ -41,18 +34,8 @@ struct ContinuousResult {
 ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& tracer,
                                 const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep) {
   const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
-  const std::vector<SimInstance> instances = sim::sim_instances(scene);
-  const SimulatedSegmenterConfig seg_config = SimulatedSegmenterConfig::perfect(1);
-  SimulatedSegmenter segmenter(seg_config, instances);
-  SimulatedScorerConfig sc;
-  sc.seed = seg_config.seed;
-  SimulatedImageTextScorer scorer(sc, instances);
-  sim::Agent agent(tracer);
-  agent.reset(ep.start_position, ep.start_yaw_rad);
-  sim::RgbdCameraConfig cc;
-  cc.num_threads = 1;
-  sim::RgbdCamera camera(tracer, cc);
-  sim::RgbdFrame frame;
+  EpisodeRig rig(scene, tracer, ep, SimulatedSegmenterConfig::perfect(1));
+  sim::Agent& agent = rig.agent;
   ExplorerConfig config;
   config.control.mode = ExplorerControlMode::Continuous;
   config.control.continuous.tracker.holonomic = false;  // the agent has no lateral motion
@@ -68,25 +51,16 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   config.traversability.support_rays = false;
   config.traversability.semantic_keeps_geometric = false;
   config.behaviour.frontier_pursuit_by_place = false;
-  Explorer explorer(config, &segmenter, &scorer);
+  Explorer explorer(config, &rig.segmenter, &rig.scorer);
   explorer.reset(ep.object_category);
-  const Pose T_world_start = agent.T_world_base();
   const double period = agent.config().control_period_s;
   const int max_periods = int(kTimeoutS / period);
   const double l = ep.geodesic_distance_m > 0 ? ep.geodesic_distance_m : field.distance(ep.start_position);
   ContinuousResult r;
   sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
   for (int k = 0; k < max_periods; ++k) {
-    camera.render(agent.T_world_camera(), frame);
-    ExplorerObservation obs;
-    obs.depth = frame.depth_view();
-    obs.instance_ids = frame.instance_view();
-    obs.K = camera.intrinsics();
-    obs.T_world_base = T_world_start * agent.T_start_base_odometry();
-    obs.T_world_camera = obs.T_world_base * (agent.T_world_base().inverse() * agent.T_world_camera());
-    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
+    ExplorerObservation obs = rig.observe(uint64_t(k));
     obs.time_s = k * period;
-    obs.frame_id = uint64_t(k);
     const ExplorerOutput& out = explorer.step(obs);
     r.periods = k + 1;
     const Vec3 p = agent.state().position;
@@ -99,9 +73,7 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
                   out.velocity ? out.velocity->omega_z_radps : 0.0, explorer.path_world().size());
     if (out.action == ExplorerAction::Stop) {
       r.reason = out.stop_reason;
-      end = out.stop_reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
-            : out.stop_reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
-                                                                 : sim::EpisodeEnd::kStuck;
+      end = episode_end(out.stop_reason);
       break;
     }
     EXPECT_TRUE(out.velocity.has_value()) << "continuous mode fills the velocity, period " << k;
@@ -140,35 +112,8 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   return r;
 }
 
-class ContinuousEndToEnd : public ::testing::Test {
+class ContinuousEndToEnd : public TwoFloorBuildingTest {
  protected:
-  static void SetUpTestSuite() {
-    sim::BuildingConfig cfg;
-    cfg.num_floors = 2;
-    building_ = new sim::Building(sim::generate_building(cfg, 11));
-    tracer_ = new sim::RayTracer(building_->scene);
-    agent_ = new sim::Agent(*tracer_);
-    sim::NavGraphConfig gc;
-    gc.resolution_m = 0.1;
-    graph_ = new sim::NavGraph(*agent_, gc);
-    sim::EpisodeGeneratorConfig ec;
-    ec.num_episodes = 12;
-    ec.cross_floor_fraction = 0.5;
-    ec.max_geodesic_m = 18.0;
-    dataset_ = new sim::ObjectNavDataset(sim::generate_episodes(*building_, "gen-11.glb", *graph_, *agent_, ec, 3));
-  }
-  static void TearDownTestSuite() {
-    delete dataset_;
-    delete graph_;
-    delete agent_;
-    delete tracer_;
-    delete building_;
-  }
-  static const sim::ObjectNavEpisode* find_episode(bool cross) {
-    for (const auto& ep : dataset_->episodes)
-      if (ep.cross_floor() == cross) return &ep;
-    return nullptr;
-  }
   static ContinuousResult run(const sim::ObjectNavEpisode& ep) {
     if (std::getenv("TRAVEXPLORER_TRACE") != nullptr) {
       for (const sim::StairInfo& st : building_->stairs) {
@@ -183,16 +128,8 @@ class ContinuousEndToEnd : public ::testing::Test {
       std::printf("episode %s start (%.2f %.2f %.2f) yaw %.2f\n", ep.episode_id.c_str(), ep.start_position.x(),
                   ep.start_position.y(), ep.start_position.z(), ep.start_yaw_rad);
     }
-    const auto& goals = dataset_->goals_by_category.at(sim::goals_key(ep.scene_id, ep.object_category));
-    const sim::GoalDistanceField field(*graph_, goals);
-    return run_continuous(building_->scene, *tracer_, field, ep);
+    return run_continuous(building_->scene, *tracer_, goal_field(ep), ep);
   }
-
-  static inline sim::Building* building_ = nullptr;
-  static inline sim::RayTracer* tracer_ = nullptr;
-  static inline sim::Agent* agent_ = nullptr;
-  static inline sim::NavGraph* graph_ = nullptr;
-  static inline sim::ObjectNavDataset* dataset_ = nullptr;
 };
 
 // Episode 1 starts on the upper floor next to an open U stair (no side

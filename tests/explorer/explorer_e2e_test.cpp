@@ -5,55 +5,17 @@
 
 #include <algorithm>
 
-#include "travexplorer/sim/building_generator.hpp"
-#include "travexplorer/sim/nav_graph.hpp"
 #include "sim_loop.hpp"
 
 namespace travexplorer::testing {
 namespace {
 
-class ExplorerEndToEnd : public ::testing::Test {
+class ExplorerEndToEnd : public TwoFloorBuildingTest {
  protected:
-  static void SetUpTestSuite() {
-    sim::BuildingConfig cfg;
-    cfg.num_floors = 2;
-    building_ = new sim::Building(sim::generate_building(cfg, 11));
-    tracer_ = new sim::RayTracer(building_->scene);
-    agent_ = new sim::Agent(*tracer_);
-    sim::NavGraphConfig gc;
-    gc.resolution_m = 0.1;
-    graph_ = new sim::NavGraph(*agent_, gc);
-    sim::EpisodeGeneratorConfig ec;
-    ec.num_episodes = 12;
-    ec.cross_floor_fraction = 0.5;
-    ec.max_geodesic_m = 18.0;
-    dataset_ = new sim::ObjectNavDataset(sim::generate_episodes(*building_, "gen-11.glb", *graph_, *agent_, ec, 3));
-  }
-  static void TearDownTestSuite() {
-    delete dataset_;
-    delete graph_;
-    delete agent_;
-    delete tracer_;
-    delete building_;
-  }
-
   static LoopResult run(const sim::ObjectNavEpisode& ep) {
-    const auto& goals = dataset_->goals_by_category.at(sim::goals_key(ep.scene_id, ep.object_category));
-    const sim::GoalDistanceField field(*graph_, goals);
-    return run_episode(building_->scene, *tracer_, field, ep, config_from_env(), SimulatedSegmenterConfig::perfect(1),
-                       500);
+    return run_episode(building_->scene, *tracer_, goal_field(ep), ep, config_from_env(),
+                       SimulatedSegmenterConfig::perfect(1), 500);
   }
-  static const sim::ObjectNavEpisode* find_episode(bool cross) {
-    for (const auto& ep : dataset_->episodes)
-      if (ep.cross_floor() == cross) return &ep;
-    return nullptr;
-  }
-
-  static inline sim::Building* building_ = nullptr;
-  static inline sim::RayTracer* tracer_ = nullptr;
-  static inline sim::Agent* agent_ = nullptr;
-  static inline sim::NavGraph* graph_ = nullptr;
-  static inline sim::ObjectNavDataset* dataset_ = nullptr;
 };
 
 TEST_F(ExplorerEndToEnd, FindsTargetOnStartFloor) {

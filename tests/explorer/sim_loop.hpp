@@ -6,10 +6,14 @@
 #include <cstdlib>
 #include <memory>
 
+#include <gtest/gtest.h>
+
 #include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
 #include "travexplorer/sim/agent.hpp"
+#include "travexplorer/sim/building_generator.hpp"
 #include "travexplorer/sim/explorer_bridge.hpp"
+#include "travexplorer/sim/nav_graph.hpp"
 #include "travexplorer/sim/objectnav.hpp"
 #include "travexplorer/sim/rgbd_camera.hpp"
 
@@ -32,25 +36,114 @@ inline ExplorerConfig config_from_env() {
   return path == nullptr ? ExplorerConfig{} : load_explorer_config(path);
 }
 
+/// The generated two-floor building (seed 11) and its 12 episodes (half
+/// cross-floor) that the end-to-end suites share.
+class TwoFloorBuildingTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    sim::BuildingConfig cfg;
+    cfg.num_floors = 2;
+    building_ = new sim::Building(sim::generate_building(cfg, 11));
+    tracer_ = new sim::RayTracer(building_->scene);
+    agent_ = new sim::Agent(*tracer_);
+    sim::NavGraphConfig gc;
+    gc.resolution_m = 0.1;
+    graph_ = new sim::NavGraph(*agent_, gc);
+    sim::EpisodeGeneratorConfig ec;
+    ec.num_episodes = 12;
+    ec.cross_floor_fraction = 0.5;
+    ec.max_geodesic_m = 18.0;
+    dataset_ = new sim::ObjectNavDataset(sim::generate_episodes(*building_, "gen-11.glb", *graph_, *agent_, ec, 3));
+  }
+  static void TearDownTestSuite() {
+    delete dataset_;
+    delete graph_;
+    delete agent_;
+    delete tracer_;
+    delete building_;
+  }
+  /// The first episode that is (or is not) cross-floor.
+  static const sim::ObjectNavEpisode* find_episode(bool cross) {
+    for (const auto& ep : dataset_->episodes)
+      if (ep.cross_floor() == cross) return &ep;
+    return nullptr;
+  }
+  static sim::GoalDistanceField goal_field(const sim::ObjectNavEpisode& ep) {
+    return sim::GoalDistanceField(*graph_,
+                                  dataset_->goals_by_category.at(sim::goals_key(ep.scene_id, ep.object_category)));
+  }
+
+  static inline sim::Building* building_ = nullptr;
+  static inline sim::RayTracer* tracer_ = nullptr;
+  static inline sim::Agent* agent_ = nullptr;
+  static inline sim::NavGraph* graph_ = nullptr;
+  static inline sim::ObjectNavDataset* dataset_ = nullptr;
+};
+
+/// What one episode of a test loop needs beside the explorer: simulated
+/// perception, the agent at the episode's start and its camera.
+struct EpisodeRig {
+  EpisodeRig(const sim::Scene& scene, const sim::RayTracer& tracer, const sim::ObjectNavEpisode& ep,
+             const SimulatedSegmenterConfig& seg_config)
+      : instances(sim::sim_instances(scene)),
+        segmenter(seg_config, instances),
+        scorer(scorer_config(seg_config), instances),
+        agent(tracer),
+        camera(tracer, camera_config()) {
+    agent.reset(ep.start_position, ep.start_yaw_rad);
+    T_world_start = agent.T_world_base();
+  }
+  /// Renders the agent's view into an observation (odometry pose, as the runner gives it).
+  ExplorerObservation observe(uint64_t frame_id) {
+    camera.render(agent.T_world_camera(), frame);
+    ExplorerObservation obs;
+    obs.depth = frame.depth_view();
+    obs.instance_ids = frame.instance_view();
+    obs.K = camera.intrinsics();
+    obs.T_world_base = T_world_start * agent.T_start_base_odometry();
+    obs.T_world_camera = obs.T_world_base * (agent.T_world_base().inverse() * agent.T_world_camera());
+    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
+    obs.frame_id = frame_id;
+    return obs;
+  }
+
+  std::vector<SimInstance> instances;
+  SimulatedSegmenter segmenter;
+  SimulatedImageTextScorer scorer;
+  sim::Agent agent;
+  sim::RgbdCamera camera;
+  sim::RgbdFrame frame;
+  Pose T_world_start;
+
+ private:
+  static SimulatedScorerConfig scorer_config(const SimulatedSegmenterConfig& seg_config) {
+    SimulatedScorerConfig sc;
+    sc.seed = seg_config.seed;
+    return sc;
+  }
+  static sim::RgbdCameraConfig camera_config() {
+    sim::RgbdCameraConfig cc;
+    cc.num_threads = 1;
+    return cc;
+  }
+};
+
+/// How the explorer's stop ends the episode.
+inline sim::EpisodeEnd episode_end(ExplorerStopReason reason) {
+  return reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
+         : reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
+                                                     : sim::EpisodeEnd::kStuck;
+}
+
 /// Runs one episode; TRAVEXPLORER_TRACE=1 prints a line per step.
 inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tracer,
                               const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep,
                               const ExplorerConfig& config, const SimulatedSegmenterConfig& seg_config, int max_steps) {
   const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
-  const std::vector<SimInstance> instances = sim::sim_instances(scene);
-  SimulatedSegmenter segmenter(seg_config, instances);
-  SimulatedScorerConfig sc;
-  sc.seed = seg_config.seed;
-  SimulatedImageTextScorer scorer(sc, instances);
-  sim::Agent agent(tracer);
-  agent.reset(ep.start_position, ep.start_yaw_rad);
-  sim::RgbdCameraConfig cc;
-  cc.num_threads = 1;
-  sim::RgbdCamera camera(tracer, cc);
-  sim::RgbdFrame frame;
-  Explorer explorer(config, &segmenter, &scorer);
+  EpisodeRig rig(scene, tracer, ep, seg_config);
+  sim::Agent& agent = rig.agent;
+  Explorer explorer(config, &rig.segmenter, &rig.scorer);
   explorer.reset(ep.object_category);
-  const Pose T_world_start = agent.T_world_base();
   const double l = ep.geodesic_distance_m > 0 ? ep.geodesic_distance_m : field.distance(ep.start_position);
   LoopResult r;
   sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
@@ -64,16 +157,7 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
                     i.bounds.center().z());
   }
   for (int step = 0; step < max_steps; ++step) {
-    camera.render(agent.T_world_camera(), frame);
-    ExplorerObservation obs;
-    obs.depth = frame.depth_view();
-    obs.instance_ids = frame.instance_view();
-    obs.K = camera.intrinsics();
-    obs.T_world_base = T_world_start * agent.T_start_base_odometry();
-    obs.T_world_camera = obs.T_world_base * (agent.T_world_base().inverse() * agent.T_world_camera());
-    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
-    obs.frame_id = uint64_t(step);
-    const ExplorerOutput& out = explorer.step(obs);
+    const ExplorerOutput& out = explorer.step(rig.observe(uint64_t(step)));
     r.step_ms.push_back(explorer.timings().total_ms);
     r.max_step_ms = std::max(r.max_step_ms, explorer.timings().total_ms);
     if (trace) {
@@ -111,9 +195,7 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
     if (out.action == ExplorerAction::Stop) {
       r.reason = out.stop_reason;
       r.stop_called = out.stop_reason == ExplorerStopReason::TargetReached;
-      end = out.stop_reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
-            : out.stop_reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
-                                                                 : sim::EpisodeEnd::kStuck;
+      end = episode_end(out.stop_reason);
       agent.step(sim::Action::kStop);
       break;
     }

@@ -239,6 +239,8 @@ class PathSearch {
   /// window_heads_[o] = column_head(x + offsets_[o].dx, y + offsets_[o].dy).
   void gather_window(int32_t x, int32_t y);
   void record_change(const IndexBox& box);
+  /// Recomputes the edge lists of the dirty nodes and logs `box` (changed voxels) grown to both ends of their edges.
+  bool finish_update(const IndexBox& box);
   /// Starts a search generation from `source`; stamps the targets and returns how many distinct valid ones there are.
   uint32_t begin_search(int32_t source, std::span<const int32_t> targets);
 

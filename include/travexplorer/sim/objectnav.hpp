@@ -106,6 +106,12 @@ struct EpisodeGeneratorConfig {
   [[nodiscard]] Validation validate() const;
 };
 
+/// The largest connected component of the NavGraph: the building's walkable space.
+[[nodiscard]] int main_component(const NavGraph& graph);
+/// Episode start candidates: the nodes of `component` that stand on a floor
+/// or rug surface.
+[[nodiscard]] std::vector<int> start_candidates(const NavGraph& graph, const Agent& agent, int component);
+
 /// Random start poses on floor surfaces of the largest connected component and
 /// reachable target categories; deterministic from `seed`. Fewer episodes than
 /// requested are returned when the building cannot provide them.
