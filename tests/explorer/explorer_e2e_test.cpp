@@ -40,15 +40,18 @@ TEST_F(ExplorerEndToEnd, FindsTargetOnOtherFloor) {
 }  // namespace travexplorer::testing
 
 // Debugging aid: TRAVEXPLORER_EPISODE=<id> TRAVEXPLORER_TRACE=1 runs one
-// episode of the bundled default benchmark with a per-step trace. Skipped
-// unless the variable is set.
+// episode of the bundled default benchmark (or of the set directory named by
+// TRAVEXPLORER_SET) with a per-step trace and perfect perception. Skipped
+// unless TRAVEXPLORER_EPISODE is set.
 #include "travexplorer/sim/benchmark_set.hpp"
 namespace travexplorer::testing {
 namespace {
 TEST(ExplorerBundled, TraceOneEpisode) {
   const char* id = std::getenv("TRAVEXPLORER_EPISODE");
   if (id == nullptr) GTEST_SKIP() << "set TRAVEXPLORER_EPISODE to run";
-  const std::string dir = std::string(TRAVEXPLORER_SOURCE_DIR) + "/data/benchmark/default";
+  const char* set = std::getenv("TRAVEXPLORER_SET");  // a set directory; default: the bundled one
+  const std::string dir =
+      set != nullptr ? std::string(set) : std::string(TRAVEXPLORER_SOURCE_DIR) + "/data/benchmark/default";
   const sim::ObjectNavDataset ds = sim::read_objectnav_dataset(dir + "/episodes.json.gz");
   sim::SceneCache cache(&ds, sim::scene_cache_config(ds, dir + "/scenes"));
   for (const auto& ep : ds.episodes) {
