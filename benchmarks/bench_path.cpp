@@ -115,6 +115,39 @@ void BM_PathSearchHeap(benchmark::State& state) {
 }
 BENCHMARK(BM_PathSearchHeap)->Unit(benchmark::kMillisecond);
 
+/// Stops once `k` targets are settled (at a complete cost level), as the
+/// explorer's frontier ranking does with its frontier_limit nearest.
+class NearestK final : public SearchStop {
+ public:
+  explicit NearestK(size_t k) : k_(k) {}
+  void settled(int32_t /*node*/, uint32_t /*cost_mm*/) override { ++found_; }
+  [[nodiscard]] bool done() const override { return found_ >= k_; }
+
+ private:
+  size_t k_, found_ = 0;
+};
+
+/// The frontier ranking: J_geo from the robot to 40 frontier goals spread
+/// over the three floors; Arg 0 settles all of them (the baseline), Arg 1
+/// stops at the 10 nearest (frontier_limit). Same costs for those 10.
+void BM_FrontierRanking(benchmark::State& state) {
+  World& w = world();
+  std::vector<int32_t> goals;
+  const size_t n = w.search.num_nodes();
+  for (size_t i = 0; i < 40; ++i) goals.push_back(int32_t((i * 7919 + 13) % n));
+  std::vector<uint32_t> costs(goals.size());
+  const bool stop_early = state.range(0) == 1;
+  for (auto _ : state) {
+    NearestK stop(10);
+    w.search.search(w.source, goals, costs, stop_early ? &stop : nullptr);
+    benchmark::DoNotOptimize(costs.data());
+  }
+  state.counters["settled"] = double(w.search.last_stats().settled);
+  state.counters["reported"] =
+      double(std::count_if(costs.begin(), costs.end(), [](uint32_t c) { return c < kInfiniteCostMm; }));
+}
+BENCHMARK(BM_FrontierRanking)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 void BM_PathGraphRebuild(benchmark::State& state) {
   World& w = world();
   for (auto _ : state) w.search.rebuild(w.trav, &w.esdf);
