@@ -234,9 +234,10 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
   std::string md;
   md +=
       "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
-      "SR cross (%) | Mean steps | Step p50 / p95 (ms) |";
+      "SR cross (%) | SR up (%) | SR down (%) | Mean steps | FP (%) | Step-out (%) | No frontier (%) | Stuck (%) | "
+      "Step p50 / p95 (ms) |";
   md += any_continuous ? " Control | AT (s) | SPT (%) |\n" : "\n";
-  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
   md += any_continuous ? "---|---:|---:|\n" : "\n";
   for (const CompareRow& r : rows) {
     const nlohmann::json& s = r.summary;
@@ -246,8 +247,11 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
           pct(at_path(s, {"spl"})) + " | " + pct(at_path(s, {"soft_spl"})) + " | " +
           fixed(at_path(s, {"distance_to_goal"}), 2) + " | " + pct(at_path(s, {"by_floor", "single", "success_rate"})) +
           " | " + pct(at_path(s, {"by_floor", "cross", "success_rate"})) + " | " +
-          fixed(at_path(s, {"mean_steps"}), 1) + " | " + fixed(at_path(s, {"step_ms", "p50"}), 1) + " / " +
-          fixed(at_path(s, {"step_ms", "p95"}), 1) + " |";
+          pct(at_path(s, {"by_floor", "cross_up", "success_rate"})) + " | " +
+          pct(at_path(s, {"by_floor", "cross_down", "success_rate"})) + " | " + fixed(at_path(s, {"mean_steps"}), 1) +
+          " | " + pct(at_path(s, {"failures", "false_positive"})) + " | " + pct(at_path(s, {"failures", "step_out"})) +
+          " | " + pct(at_path(s, {"failures", "no_frontier"})) + " | " + pct(at_path(s, {"failures", "stuck"})) +
+          " | " + fixed(at_path(s, {"step_ms", "p50"}), 1) + " / " + fixed(at_path(s, {"step_ms", "p95"}), 1) + " |";
     if (any_continuous)
       md += " " + text_or(at_path(s, {"control"}), "discrete") + " | " + fixed(at_path(s, {"average_time_s"}), 1) +
             " | " + pct(at_path(s, {"spt"})) + " |";

@@ -51,7 +51,8 @@ struct CompareRow {
   nlohmann::json summary;
 };
 /// Markdown table: run, method, perception, episodes, SR, SPL, SoftSPL, DTG,
-/// single-floor SR, cross-floor SR, mean steps, step latency p50/p95. When
+/// single-floor SR, cross-floor SR (all, up, down), mean steps, the failure
+/// categories (% of all episodes), step latency p50/p95. When
 /// any row's summary has control "continuous", three columns follow: control,
 /// AT (s) and SPT (%) ("-" for a discrete row); otherwise the table is the
 /// discrete one, unchanged.

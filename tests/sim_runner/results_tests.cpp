@@ -172,6 +172,8 @@ TEST(SimRunnerResults, CompareTableHasOneRowPerDirectory) {
   const std::string md = compare_markdown(rows);
   EXPECT_NE(md.find("| full | travexplorer | paper | 2 | 50.0 | 40.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 100.0 | 0.0 |"), std::string::npos) << md;  // SR single, SR cross of "full"
+  // SR single, cross, up, down (no down episode), mean steps, FP, step-out, no frontier, stuck.
+  EXPECT_NE(md.find("| 100.0 | 0.0 | 0.0 | - | 275.0 | 0.0 | 50.0 | 0.0 | 0.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| vlfm | frontier2d-value | paper | 1* | 0.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("incomplete"), std::string::npos);
 }
@@ -201,17 +203,18 @@ TEST(SimRunnerResults, CompareShowsAverageTimeAndSptWhenAnyRunIsContinuous) {
   EXPECT_NE(mixed.find(" | discrete | - | - |\n"), std::string::npos) << mixed;
   EXPECT_NE(mixed.find("| cont | travexplorer | perfect | 2 | 100.0 | 45.0 |"), std::string::npos) << mixed;
 
-  // A discrete-only table has exactly the discrete columns (byte for byte: 12 cells).
+  // A discrete-only table has exactly the discrete columns (byte for byte: 18 cells).
   const std::string only = compare_markdown({{"disc", discrete}});
   EXPECT_EQ(only.find("AT (s)"), std::string::npos) << only;
   EXPECT_EQ(only.find("Control"), std::string::npos) << only;
   const std::string header =
       "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
-      "SR cross (%) | Mean steps | Step p50 / p95 (ms) |\n"
-      "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+      "SR cross (%) | SR up (%) | SR down (%) | Mean steps | FP (%) | Step-out (%) | No frontier (%) | Stuck (%) | "
+      "Step p50 / p95 (ms) |\n"
+      "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   EXPECT_EQ(only.substr(0, header.size()), header);
   const std::string row = only.substr(header.size());
-  EXPECT_EQ(std::count(row.begin(), row.end(), '|'), 13) << row;
+  EXPECT_EQ(std::count(row.begin(), row.end(), '|'), 19) << row;
   EXPECT_EQ(row.back(), '\n');
 }
 
