@@ -89,21 +89,11 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
     const sim::StepOutcome step = agent.step_velocity(out.velocity->v_x_mps, out.velocity->omega_z_radps);
     if (step.blocked) ++r.blocked;
     if (trace && step.blocked) {
-      // Which of the agent's rules refused the move (Agent::try_move: support
-      // at the midpoint, support at the end, climb, body, sweep).
       const double heading = before.yaw_rad + 0.5 * out.velocity->omega_z_radps * period;
       const Vec3 d = out.velocity->v_x_mps * period * Vec3(std::cos(heading), std::sin(heading), 0);
-      const Vec3 from = before.position, mid = from + 0.5 * d, to = from + d;
-      const auto z_mid = agent.support_height(mid.x(), mid.y(), from.z());
-      const auto z_to = z_mid ? agent.support_height(to.x(), to.y(), *z_mid) : std::nullopt;
-      const char* why = !z_mid                                             ? "no support at the midpoint"
-                        : !z_to                                            ? "no support at the end"
-                        : std::abs(*z_to - from.z()) > 0.2                 ? "climb"
-                        : agent.body_collides(Vec3(to.x(), to.y(), *z_to)) ? "body collides"
-                                                                           : "sweep";
-      std::printf("  blocked %d at (%.3f %.3f %.3f) heading %.2f v %.2f: %s (support mid %.3f end %.3f)\n", r.blocked,
-                  from.x(), from.y(), from.z(), heading, out.velocity->v_x_mps, why, z_mid ? *z_mid : -99.0,
-                  z_to ? *z_to : -99.0);
+      std::printf("  blocked %d at (%.3f %.3f %.3f) heading %.2f v %.2f: %s\n", r.blocked, before.position.x(),
+                  before.position.y(), before.position.z(), heading, out.velocity->v_x_mps,
+                  refusal_reason(agent, before.position, d).c_str());
     }
   }
   r.time_s = r.periods * period;

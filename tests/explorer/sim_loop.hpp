@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -128,6 +129,23 @@ struct EpisodeRig {
   }
 };
 
+/// Which of the agent's rules refused a translation by d from `from`
+/// (Agent::try_move: support at the midpoint, support at the end, climb,
+/// body, sweep), with the support heights found. For traces.
+inline std::string refusal_reason(const sim::Agent& agent, const Vec3& from, const Vec3& d) {
+  const Vec3 mid = from + 0.5 * d, to = from + d;
+  const auto z_mid = agent.support_height(mid.x(), mid.y(), from.z());
+  const auto z_to = z_mid ? agent.support_height(to.x(), to.y(), *z_mid) : std::nullopt;
+  const char* why = !z_mid                                             ? "no support at the midpoint"
+                    : !z_to                                            ? "no support at the end"
+                    : std::abs(*z_to - from.z()) > 0.2                 ? "climb"
+                    : agent.body_collides(Vec3(to.x(), to.y(), *z_to)) ? "body collides"
+                                                                       : "sweep";
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%s (support mid %.3f end %.3f)", why, z_mid ? *z_mid : -99.0, z_to ? *z_to : -99.0);
+  return buf;
+}
+
 /// How the explorer's stop ends the episode.
 inline sim::EpisodeEnd episode_end(ExplorerStopReason reason) {
   return reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
@@ -199,7 +217,14 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
       agent.step(sim::Action::kStop);
       break;
     }
-    agent.step(sim::to_sim_action(out.action));
+    const sim::AgentState before = agent.state();
+    const sim::StepOutcome moved = agent.step(sim::to_sim_action(out.action));
+    if (trace && moved.blocked) {
+      const Vec3 d = agent.config().forward_step_m * Vec3(std::cos(before.yaw_rad), std::sin(before.yaw_rad), 0);
+      std::printf("  refused %s at (%.3f %.3f %.3f) yaw %.2f: %s\n", to_string(out.action), before.position.x(),
+                  before.position.y(), before.position.z(), before.yaw_rad,
+                  refusal_reason(agent, before.position, d).c_str());
+    }
   }
   r.steps = agent.num_steps();
   r.distance_to_goal_m = field.distance(agent.state().position);
