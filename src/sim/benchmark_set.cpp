@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <numbers>
 #include <set>
 #include <nlohmann/json.hpp>
