@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -256,6 +257,29 @@ void preload_scenes(sim::SceneCache& cache, const sim::ObjectNavDataset& dataset
   for (std::thread& th : threads) th.join();
   for (const std::exception_ptr& e : errors)
     if (e) std::rethrow_exception(e);
+}
+
+/// Ids of the episodes whose category also has an instance on the start floor.
+std::set<std::string> start_floor_instance_ids(const sim::ObjectNavDataset& dataset) {
+  std::set<std::string> ids;
+  for (const sim::ObjectNavEpisode& ep : dataset.episodes)
+    if (sim::category_on_start_floor(dataset, ep)) ids.insert(ep.episode_id);
+  return ids;
+}
+
+/// The same, from the episode file a run.json names, when that file is still
+/// there with the bytes the run used; otherwise none (the summary then has no
+/// cross_other_floors_only split).
+std::optional<std::set<std::string>> start_floor_instance_ids(const nlohmann::json& run) {
+  const std::string path = run.value("episodes_file", "");
+  std::error_code ec;
+  if (path.empty() || !fs::is_regular_file(path, ec)) return std::nullopt;
+  try {
+    if (hex64(fnv1a64(read_file(path))) != run.value("episodes_hash", "")) return std::nullopt;
+    return start_floor_instance_ids(sim::read_objectnav_dataset(path));
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
 }
 
 void write_summary_files(const fs::path& dir, const ojson& summary) {
@@ -571,7 +595,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   // ---- Summary from the files (the same whether resumed, merged or not). ----
   const std::vector<EpisodeRecord> records = read_results(out / kResults);
   const auto timings = read_timings(out / kTimings);
-  report.summary = make_summary(records, timings, description_from_run_json(run, selected.size()));
+  const std::set<std::string> alternatives = start_floor_instance_ids(dataset);
+  report.summary = make_summary(records, timings, description_from_run_json(run, selected.size()), &alternatives);
   write_summary_files(out, report.summary);
   if (first_error) std::rethrow_exception(first_error);
   if (report.summary.value("complete", false) && sink.written() == pending.size()) fs::remove(out / kJournal, ec);
@@ -659,7 +684,9 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
   write_file_atomic(out_dir / kRunJson, run.dump(2) + "\n");
   write_file_atomic(out_dir / kResults, results);
   write_file_atomic(out_dir / kTimings, timing_lines);
-  ojson summary = make_summary(records, timings, description_from_run_json(first_run, expected));
+  const std::optional<std::set<std::string>> alternatives = start_floor_instance_ids(first_run);
+  ojson summary = make_summary(records, timings, description_from_run_json(first_run, expected),
+                               alternatives ? &*alternatives : nullptr);
   write_summary_files(out_dir, summary);
   return summary;
 }

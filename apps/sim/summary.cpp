@@ -100,16 +100,18 @@ std::string text_or(const nlohmann::json& v, const std::string& fallback) {
 }  // namespace
 
 ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::string, EpisodeTiming>& timings,
-                   const RunDescription& run) {
+                   const RunDescription& run, const std::set<std::string>* start_floor_instance) {
   std::sort(records.begin(), records.end(), [](const EpisodeRecord& a, const EpisodeRecord& b) {
     return a.index != b.index ? a.index < b.index : a.episode_id < b.episode_id;
   });
-  std::vector<const EpisodeRecord*> all, single, cross, up, down;
+  std::vector<const EpisodeRecord*> all, single, cross, up, down, other_floors_only, with_start_floor_instance;
   for (const EpisodeRecord& r : records) {
     all.push_back(&r);
     (r.cross_floor ? cross : single).push_back(&r);
     if (r.direction == "up") up.push_back(&r);
     if (r.direction == "down") down.push_back(&r);
+    if (r.cross_floor && start_floor_instance)
+      (start_floor_instance->count(r.episode_id) ? with_start_floor_instance : other_floors_only).push_back(&r);
   }
   const bool continuous = run.control == "continuous";
   const double t_max = continuous ? run.max_time_s : 0.0;
@@ -121,6 +123,10 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
   by_floor["cross"] = split_stats(cross, t_max);
   by_floor["cross_up"] = split_stats(up, t_max);
   by_floor["cross_down"] = split_stats(down, t_max);
+  if (start_floor_instance) {
+    by_floor["cross_other_floors_only"] = split_stats(other_floors_only, t_max);
+    by_floor["cross_start_floor_instance"] = split_stats(with_start_floor_instance, t_max);
+  }
   s["by_floor"] = std::move(by_floor);
   s["failures"] = failures;
 
@@ -208,6 +214,10 @@ std::string summary_markdown(const ojson& s) {
   row("cross-floor", at_path(s, {"by_floor", "cross"}));
   row("cross-floor up", at_path(s, {"by_floor", "cross_up"}));
   row("cross-floor down", at_path(s, {"by_floor", "cross_down"}));
+  if (at_path(s, {"by_floor", "cross_other_floors_only"}).is_object()) {
+    row("cross-floor, category only on other floors", at_path(s, {"by_floor", "cross_other_floors_only"}));
+    row("cross-floor, category also on the start floor", at_path(s, {"by_floor", "cross_start_floor_instance"}));
+  }
   md += "\nFailures (% of all episodes): false positive " + pct(at_path(s, {"failures", "false_positive"})) +
         ", step out " + pct(at_path(s, {"failures", "step_out"})) + ", no frontier " +
         pct(at_path(s, {"failures", "no_frontier"})) + ", stuck " + pct(at_path(s, {"failures", "stuck"})) + ".\n";
@@ -234,10 +244,10 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
   std::string md;
   md +=
       "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
-      "SR cross (%) | SR up (%) | SR down (%) | Mean steps | FP (%) | Step-out (%) | No frontier (%) | Stuck (%) | "
-      "Step p50 / p95 (ms) |";
+      "SR cross (%) | SR up (%) | SR down (%) | SR cross, other floors only (%) | Mean steps | FP (%) | "
+      "Step-out (%) | No frontier (%) | Stuck (%) | Step p50 / p95 (ms) |";
   md += any_continuous ? " Control | AT (s) | SPT (%) |\n" : "\n";
-  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
+  md += "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|";
   md += any_continuous ? "---|---:|---:|\n" : "\n";
   for (const CompareRow& r : rows) {
     const nlohmann::json& s = r.summary;
@@ -248,10 +258,12 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
           fixed(at_path(s, {"distance_to_goal"}), 2) + " | " + pct(at_path(s, {"by_floor", "single", "success_rate"})) +
           " | " + pct(at_path(s, {"by_floor", "cross", "success_rate"})) + " | " +
           pct(at_path(s, {"by_floor", "cross_up", "success_rate"})) + " | " +
-          pct(at_path(s, {"by_floor", "cross_down", "success_rate"})) + " | " + fixed(at_path(s, {"mean_steps"}), 1) +
-          " | " + pct(at_path(s, {"failures", "false_positive"})) + " | " + pct(at_path(s, {"failures", "step_out"})) +
-          " | " + pct(at_path(s, {"failures", "no_frontier"})) + " | " + pct(at_path(s, {"failures", "stuck"})) +
-          " | " + fixed(at_path(s, {"step_ms", "p50"}), 1) + " / " + fixed(at_path(s, {"step_ms", "p95"}), 1) + " |";
+          pct(at_path(s, {"by_floor", "cross_down", "success_rate"})) + " | " +
+          pct(at_path(s, {"by_floor", "cross_other_floors_only", "success_rate"})) + " | " +
+          fixed(at_path(s, {"mean_steps"}), 1) + " | " + pct(at_path(s, {"failures", "false_positive"})) + " | " +
+          pct(at_path(s, {"failures", "step_out"})) + " | " + pct(at_path(s, {"failures", "no_frontier"})) + " | " +
+          pct(at_path(s, {"failures", "stuck"})) + " | " + fixed(at_path(s, {"step_ms", "p50"}), 1) + " / " +
+          fixed(at_path(s, {"step_ms", "p95"}), 1) + " |";
     if (any_continuous)
       md += " " + text_or(at_path(s, {"control"}), "discrete") + " | " + fixed(at_path(s, {"average_time_s"}), 1) +
             " | " + pct(at_path(s, {"spt"})) + " |";

@@ -3,6 +3,7 @@
 /// comparison table of several directories (travexplorer-sim compare).
 
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -38,9 +39,15 @@ struct RunDescription {
 /// null when none) and spt (mean of success * (1 - time_s / max_time_s)) to
 /// the top level and to each split. Metrics of an empty split are null.
 /// Latency keys come from `timings` (by episode id).
+/// `start_floor_instance`, when given, holds the ids of the episodes whose
+/// category also has an instance on the start floor
+/// (sim::category_on_start_floor); by_floor then splits the cross-floor
+/// episodes into cross_other_floors_only (the category exists only on other
+/// floors: the robot must change floor) and cross_start_floor_instance.
 [[nodiscard]] nlohmann::ordered_json make_summary(std::vector<EpisodeRecord> records,
                                                   const std::map<std::string, EpisodeTiming>& timings,
-                                                  const RunDescription& run);
+                                                  const RunDescription& run,
+                                                  const std::set<std::string>* start_floor_instance = nullptr);
 
 /// summary.md: the split table, failures and latency.
 [[nodiscard]] std::string summary_markdown(const nlohmann::ordered_json& summary);
@@ -51,7 +58,8 @@ struct CompareRow {
   nlohmann::json summary;
 };
 /// Markdown table: run, method, perception, episodes, SR, SPL, SoftSPL, DTG,
-/// single-floor SR, cross-floor SR (all, up, down), mean steps, the failure
+/// single-floor SR, cross-floor SR (all, up, down, other floors only: "-"
+/// for a summary without that split), mean steps, the failure
 /// categories (% of all episodes), step latency p50/p95. When
 /// any row's summary has control "continuous", three columns follow: control,
 /// AT (s) and SPT (%) ("-" for a discrete row); otherwise the table is the

@@ -176,6 +176,13 @@ std::string goals_key(const std::string& scene_id, const std::string& category) 
   return (slash == std::string::npos ? scene_id : scene_id.substr(slash + 1)) + "_" + category;
 }
 
+bool category_on_start_floor(const ObjectNavDataset& dataset, const ObjectNavEpisode& episode) {
+  const auto it = dataset.goals_by_category.find(goals_key(episode.scene_id, episode.object_category));
+  if (it == dataset.goals_by_category.end()) return false;
+  return std::any_of(it->second.begin(), it->second.end(),
+                     [&](const ObjectGoal& g) { return g.floor == episode.start_floor; });
+}
+
 Validation EpisodeGeneratorConfig::validate() const {
   if (num_episodes < 0) return ConfigIssue{"EpisodeGeneratorConfig.num_episodes", "must be >= 0"};
   if (!(min_geodesic_m >= 0 && max_geodesic_m > min_geodesic_m))

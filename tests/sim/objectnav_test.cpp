@@ -64,6 +64,33 @@ TEST(ObjectNavMetrics, MatchTheHabitatDefinitions) {
   EXPECT_FALSE(evaluate_episode(EpisodeEnd::kStopCalled, 0.15, 6.0, 6.0, 30, habitat).success);
 }
 
+TEST(ObjectNav, CategoryOnStartFloorLooksAtEveryInstanceOfTheCategoryInTheScene) {
+  ObjectNavDataset ds;
+  auto goal = [](int id, const std::string& cat, int floor) {
+    ObjectGoal g;
+    g.object_id = id;
+    g.object_category = cat;
+    g.floor = floor;
+    return g;
+  };
+  ds.goals_by_category[goals_key("a/a.glb", "bed")] = {goal(1, "bed", 1), goal(2, "bed", 0)};
+  ds.goals_by_category[goals_key("a/a.glb", "tv_monitor")] = {goal(3, "tv_monitor", 1)};
+  ds.goals_by_category[goals_key("b/b.glb", "bed")] = {goal(4, "bed", 2)};
+  ObjectNavEpisode e;
+  e.scene_id = "a/a.glb";
+  e.object_category = "bed";
+  e.start_floor = 0;
+  e.goal_floor = 1;  // the nearest bed is upstairs; the farther one is on the start floor
+  EXPECT_TRUE(category_on_start_floor(ds, e));
+  e.object_category = "tv_monitor";
+  EXPECT_FALSE(category_on_start_floor(ds, e));
+  e.scene_id = "b/b.glb";  // another scene's beds do not count
+  e.object_category = "bed";
+  EXPECT_FALSE(category_on_start_floor(ds, e));
+  e.object_category = "toilet";  // no goals at all
+  EXPECT_FALSE(category_on_start_floor(ds, e));
+}
+
 TEST(ObjectNavIo, HabitatFrameConversionRoundTripsAndFacesTheSameWay) {
   const Vec3 p(1.5, -2.0, 3.0);
   const auto h = to_habitat_position(p);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "travexplorer/core/error.hpp"
 #include "common.hpp"
@@ -158,6 +159,41 @@ TEST(SimRunnerResults, SummaryMatchesHandComputedSplits) {
   EXPECT_NE(md.find("| cross-floor up | 1 | 100.0 |"), std::string::npos) << md;
 }
 
+TEST(SimRunnerResults, CrossFloorEpisodesSplitByWhetherTheCategoryIsAlsoOnTheStartFloor) {
+  // Cross-floor 1 (success) and 2 (step out) have the category only on other
+  // floors; cross-floor 3 (success) also has it on the start floor; 0 is single-floor.
+  const std::vector<EpisodeRecord> rs{
+      record(0, true, 0.9, 0.9, 0.1, 100, "none", 0, 0),
+      record(1, true, 0.5, 0.5, 0.1, 300, "none", 0, 1),
+      record(2, false, 0.0, 0.2, 6.0, 500, "step_out", 1, 0),
+      record(3, true, 0.7, 0.7, 0.1, 200, "none", 0, 1),
+  };
+  RunDescription run;
+  run.episodes_expected = 4;
+  const std::set<std::string> start_floor_instance{"0", "3"};  // "0" is single-floor: not in either split
+  const auto s = make_summary(rs, {}, run, &start_floor_instance);
+  const auto& only = s["by_floor"]["cross_other_floors_only"];
+  EXPECT_EQ(only["episodes"], 2);
+  EXPECT_DOUBLE_EQ(only["success_rate"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(only["failures"]["step_out"].get<double>(), 0.5);
+  const auto& with = s["by_floor"]["cross_start_floor_instance"];
+  EXPECT_EQ(with["episodes"], 1);
+  EXPECT_DOUBLE_EQ(with["spl"].get<double>(), 0.7);
+  EXPECT_EQ(s["by_floor"]["cross"]["episodes"], 3);  // the Habitat split is unchanged
+  const std::string md = summary_markdown(s);
+  EXPECT_NE(md.find("| cross-floor, category only on other floors | 2 | 50.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| cross-floor, category also on the start floor | 1 | 100.0 |"), std::string::npos) << md;
+  // compare: SR single, cross, up, down, other floors only.
+  EXPECT_NE(compare_markdown({{"a", s}}).find("| 100.0 | 66.7 | 100.0 | 0.0 | 50.0 | 275.0 |"), std::string::npos)
+      << compare_markdown({{"a", s}});
+
+  // Without the episode facts there is no split, and compare shows "-".
+  const auto plain = make_summary(rs, {}, run);
+  EXPECT_FALSE(plain["by_floor"].contains("cross_other_floors_only"));
+  EXPECT_EQ(summary_markdown(plain).find("other floors"), std::string::npos);
+  EXPECT_NE(compare_markdown({{"a", plain}}).find("| 0.0 | - | 275.0 |"), std::string::npos);
+}
+
 TEST(SimRunnerResults, CompareTableHasOneRowPerDirectory) {
   RunDescription run;
   run.method_label = "travexplorer";
@@ -172,8 +208,9 @@ TEST(SimRunnerResults, CompareTableHasOneRowPerDirectory) {
   const std::string md = compare_markdown(rows);
   EXPECT_NE(md.find("| full | travexplorer | paper | 2 | 50.0 | 40.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| 100.0 | 0.0 |"), std::string::npos) << md;  // SR single, SR cross of "full"
-  // SR single, cross, up, down (no down episode), mean steps, FP, step-out, no frontier, stuck.
-  EXPECT_NE(md.find("| 100.0 | 0.0 | 0.0 | - | 275.0 | 0.0 | 50.0 | 0.0 | 0.0 |"), std::string::npos) << md;
+  // SR single, cross, up, down (no down episode), other floors only (no split), mean steps, FP,
+  // step-out, no frontier, stuck.
+  EXPECT_NE(md.find("| 100.0 | 0.0 | 0.0 | - | - | 275.0 | 0.0 | 50.0 | 0.0 | 0.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| vlfm | frontier2d-value | paper | 1* | 0.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("incomplete"), std::string::npos);
 }
@@ -203,18 +240,18 @@ TEST(SimRunnerResults, CompareShowsAverageTimeAndSptWhenAnyRunIsContinuous) {
   EXPECT_NE(mixed.find(" | discrete | - | - |\n"), std::string::npos) << mixed;
   EXPECT_NE(mixed.find("| cont | travexplorer | perfect | 2 | 100.0 | 45.0 |"), std::string::npos) << mixed;
 
-  // A discrete-only table has exactly the discrete columns (byte for byte: 18 cells).
+  // A discrete-only table has exactly the discrete columns (byte for byte: 19 cells).
   const std::string only = compare_markdown({{"disc", discrete}});
   EXPECT_EQ(only.find("AT (s)"), std::string::npos) << only;
   EXPECT_EQ(only.find("Control"), std::string::npos) << only;
   const std::string header =
       "| Run | Method | Perception | Episodes | SR (%) | SPL (%) | SoftSPL (%) | DTG (m) | SR single (%) | "
-      "SR cross (%) | SR up (%) | SR down (%) | Mean steps | FP (%) | Step-out (%) | No frontier (%) | Stuck (%) | "
-      "Step p50 / p95 (ms) |\n"
-      "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+      "SR cross (%) | SR up (%) | SR down (%) | SR cross, other floors only (%) | Mean steps | FP (%) | Step-out (%) | "
+      "No frontier (%) | Stuck (%) | Step p50 / p95 (ms) |\n"
+      "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   EXPECT_EQ(only.substr(0, header.size()), header);
   const std::string row = only.substr(header.size());
-  EXPECT_EQ(std::count(row.begin(), row.end(), '|'), 19) << row;
+  EXPECT_EQ(std::count(row.begin(), row.end(), '|'), 20) << row;
   EXPECT_EQ(row.back(), '\n');
 }
 

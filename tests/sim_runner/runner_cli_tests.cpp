@@ -181,6 +181,10 @@ void check_summary(const fs::path& out) {
   EXPECT_EQ(s["by_floor"]["cross"]["episodes"].get<size_t>(), cross);
   EXPECT_EQ(s["by_floor"]["single"]["episodes"].get<size_t>(), lines.size() - cross);
   EXPECT_GE(cross, 1u);  // the set has cross-floor episodes
+  // The run knows its episode file: the cross-floor split by a start-floor instance adds up.
+  EXPECT_EQ(s["by_floor"]["cross_other_floors_only"]["episodes"].get<size_t>() +
+                s["by_floor"]["cross_start_floor_instance"]["episodes"].get<size_t>(),
+            cross);
   EXPECT_DOUBLE_EQ(s["success_rate"].get<double>(), double(success) / double(lines.size()));
   EXPECT_DOUBLE_EQ(s["mean_steps"].get<double>(), double(steps) / double(lines.size()));
   double total = s["success_rate"].get<double>();

@@ -94,6 +94,13 @@ struct ObjectNavDataset {
 /// Habitat's goals_key: basename(scene_id) + "_" + category.
 [[nodiscard]] std::string goals_key(const std::string& scene_id, const std::string& category);
 
+/// True when the episode's category has an instance (a goal of its goals key)
+/// on the start floor. A cross-floor episode (nearest instance on another
+/// floor, Habitat's DistanceToGoal) can then still be solved on the start
+/// floor by reaching a farther instance. Uses the goals' "floor" field, which
+/// our generator writes (like the episodes' start_floor / goal_floor).
+[[nodiscard]] bool category_on_start_floor(const ObjectNavDataset& dataset, const ObjectNavEpisode& episode);
+
 /// Settings of generate_episodes().
 struct EpisodeGeneratorConfig {
   int num_episodes = 20;
