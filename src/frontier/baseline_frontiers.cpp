@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "travexplorer/core/voxel_grid.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 
 namespace travexplorer {
@@ -48,15 +49,43 @@ void projected_2d_frontier_cells(const VoxelMap& map, double floor_z_m, double b
 
 void unconstrained_3d_frontier_cells(const VoxelMap& map, std::vector<VoxelIndex>& out) {
   out.clear();
-  static constexpr VoxelIndex kN6[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  map.for_each_known([&](const VoxelIndex& v, float) {
-    if (map.state(v) != VoxelState::Free) return;
-    for (const VoxelIndex& n : kN6)
-      if (map.state(v + n) == VoxelState::Unknown) {
-        out.push_back(v);
-        return;
+  // A free voxel with an unknown 6-neighbour, in the order of for_each_known
+  // (blocks in allocation order, voxels by offset). Block by block: the
+  // neighbours inside the block are read from its array, those across a face
+  // from the six face neighbours' arrays, looked up once per block (a missing
+  // block is unknown space).
+  using Grid = BlockGrid<VoxelMap::Cell>;
+  constexpr int S = Grid::kSide, M = Grid::kMask, B = 3;  // S = 1 << B
+  static_assert(S == 1 << B);
+  constexpr int kStride[3] = {1, S, S * S};
+  static constexpr VoxelIndex kFace[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  const VoxelMap::Cell occupied = map.cell_occupied();
+  const Grid& grid = map.cells();
+  auto unknown = [](const VoxelMap::Cell* data, int offset) {
+    return data == nullptr || data[offset] == VoxelMap::kUnknown;
+  };
+  for (const auto& block : grid.blocks()) {
+    const VoxelMap::Cell* self = block->data.data();
+    const VoxelMap::Cell* face[6];
+    for (int f = 0; f < 6; ++f) {
+      const Grid::Block* n = grid.find_block(block->index + kFace[f]);
+      face[f] = n ? n->data.data() : nullptr;
+    }
+    for (int o = 0; o < Grid::kVoxelsPerBlock; ++o) {
+      const VoxelMap::Cell c = self[o];
+      if (c == VoxelMap::kUnknown || c >= occupied) continue;  // not free
+      const int local[3] = {o & M, (o >> B) & M, o >> (2 * B)};
+      bool frontier = false;
+      for (int axis = 0; axis < 3 && !frontier; ++axis) {
+        const int k = kStride[axis];
+        // +axis: inside the block, or the same row of the + face neighbour's first layer.
+        frontier = local[axis] < M ? self[o + k] == VoxelMap::kUnknown : unknown(face[2 * axis], o - M * k);
+        if (!frontier)
+          frontier = local[axis] > 0 ? self[o - k] == VoxelMap::kUnknown : unknown(face[2 * axis + 1], o + M * k);
       }
-  });
+      if (frontier) out.push_back(Grid::voxel_of(block->index, o));
+    }
+  }
 }
 
 }  // namespace travexplorer

@@ -3,6 +3,7 @@
 // the unconstrained 3-D frontiers float in the air.
 #include <gtest/gtest.h>
 
+#include <random>
 #include <string>
 #include <vector>
 
@@ -127,6 +128,40 @@ TEST(BaselineFrontiers, CellRulesOnAHandMadeMap) {
   projected_2d_frontier_cells(map, 0.0, 0.1, 0.88, cells);
   EXPECT_EQ(cells.size(), 36u);  // the ring of the 10 x 10 free square
   for (const VoxelIndex& v : cells) EXPECT_EQ(v.z, -1);
+}
+
+TEST(BaselineFrontiers, UnconstrainedCellsMatchTheVoxelDefinitionOnARandomMap) {
+  // Scattered free and occupied voxels over blocks with negative and positive
+  // indices, so that many free voxels sit on block faces next to missing or
+  // partly known blocks. The block-wise scan must give exactly the voxels of
+  // the definition (free with an unknown 6-neighbour), in for_each_known order.
+  VoxelMap map;
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> coord(-20, 19), kind(0, 3);
+  std::vector<VoxelIndex> free, occ;
+  for (int i = 0; i < 30000; ++i) {
+    const VoxelIndex v{coord(rng), coord(rng), coord(rng)};
+    const int k = kind(rng);
+    if (k == 0) occ.push_back(v);
+    if (k == 1 || k == 2) free.push_back(v);
+  }
+  map.mark_free(free);
+  map.mark_occupied(occ);
+  std::vector<VoxelIndex> expected;
+  static constexpr VoxelIndex kN6[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  map.for_each_known([&](const VoxelIndex& v, float) {
+    if (map.state(v) != VoxelState::Free) return;
+    for (const VoxelIndex& n : kN6)
+      if (map.state(v + n) == VoxelState::Unknown) {
+        expected.push_back(v);
+        return;
+      }
+  });
+  std::vector<VoxelIndex> cells;
+  unconstrained_3d_frontier_cells(map, cells);
+  ASSERT_GT(expected.size(), 1000u);
+  ASSERT_EQ(cells.size(), expected.size());
+  for (size_t i = 0; i < cells.size(); ++i) ASSERT_EQ(cells[i], expected[i]) << i;
 }
 
 }  // namespace
