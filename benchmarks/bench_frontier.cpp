@@ -13,6 +13,9 @@
 //   sets A -> B and B -> A (the reverse lists on a second layer), applied
 //   alternately, so every iteration is one real incremental update.
 //   BM_FrontierFull: extract_full on map B.
+//   BM_Frontier3dCells / BM_Frontier3dCellsPerVoxel: the frontier3d
+//   baseline's cell scan on map B's occupancy, block-wise (the library) vs
+//   per voxel through VoxelMap::state (the definition, as before session 8).
 // Run: build/benchmarks/bench_frontier --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 
 #include <benchmark/benchmark.h>
@@ -20,6 +23,7 @@
 #include <memory>
 #include <vector>
 
+#include "travexplorer/frontier/baseline_frontiers.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
@@ -113,6 +117,41 @@ void BM_FrontierFull(benchmark::State& state) {
   state.counters["evaluated"] = double(m.last_stats().evaluated);
 }
 BENCHMARK(BM_FrontierFull)->Unit(benchmark::kMicrosecond);
+
+void BM_Frontier3dCells(benchmark::State& state) {
+  Fixture& f = fixture();
+  std::vector<VoxelIndex> cells;
+  for (auto _ : state) {
+    unconstrained_3d_frontier_cells(f.b.map, cells);
+    benchmark::DoNotOptimize(cells.data());
+  }
+  state.counters["cells"] = double(cells.size());
+  state.counters["blocks"] = double(f.b.map.cells().num_blocks());
+}
+BENCHMARK(BM_Frontier3dCells)->Unit(benchmark::kMicrosecond);
+
+/// The baseline: a free voxel with an unknown 6-neighbour, each voxel and
+/// neighbour looked up through VoxelMap::state (a block-table lookup each).
+void BM_Frontier3dCellsPerVoxel(benchmark::State& state) {
+  Fixture& f = fixture();
+  const VoxelMap& map = f.b.map;
+  static constexpr VoxelIndex kN6[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  std::vector<VoxelIndex> cells;
+  for (auto _ : state) {
+    cells.clear();
+    map.for_each_known([&](const VoxelIndex& v, float) {
+      if (map.state(v) != VoxelState::Free) return;
+      for (const VoxelIndex& n : kN6)
+        if (map.state(v + n) == VoxelState::Unknown) {
+          cells.push_back(v);
+          return;
+        }
+    });
+    benchmark::DoNotOptimize(cells.data());
+  }
+  state.counters["cells"] = double(cells.size());
+}
+BENCHMARK(BM_Frontier3dCellsPerVoxel)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace travexplorer
