@@ -644,7 +644,9 @@ TEST(Go2Ros, DdsThroughTheNodeMoveStopMoveAndSportState) {
   for (size_t i = 0; i < reqs.size(); ++i) {
     const auto& r = reqs[i];
     EXPECT_TRUE(r.noreply) << "request " << r.id;
-    if (i > 0) EXPECT_EQ(r.id, reqs[i - 1].id + 1) << "ids count up by one";
+    if (i > 0) {
+      EXPECT_EQ(r.id, reqs[i - 1].id + 1) << "ids count up by one";
+    }
     if (r.api_id == 1003) {
       EXPECT_EQ(r.parameter, "{}");
       prev_x = prev_y = 0;  // the limiter ramps up from rest after a stop

@@ -95,7 +95,9 @@ TEST(TrajectoryTracker, FollowsTheTrajectoryToItsEndWithinTheLimits) {
     for (int k = 0; k < steps; ++k) {
       const double t = 5.0 + k * c.period_s;
       const BodyVelocityCommand cmd = tracker.track(traj, pose, t);
-      if (!holonomic) EXPECT_EQ(cmd.v_y_mps, 0.0);
+      if (!holonomic) {
+        EXPECT_EQ(cmd.v_y_mps, 0.0);
+      }
       cmds.push_back(cmd);
       integrate(pose, cmd, c.period_s);
       if (k > 20 && t < 5.0 + traj.duration_s())
