@@ -29,6 +29,7 @@
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "support/box_world.hpp"
+#include "support/reference_frontiers.hpp"
 
 namespace travexplorer {
 namespace {
@@ -130,23 +131,13 @@ void BM_Frontier3dCells(benchmark::State& state) {
 }
 BENCHMARK(BM_Frontier3dCells)->Unit(benchmark::kMicrosecond);
 
-/// The baseline: a free voxel with an unknown 6-neighbour, each voxel and
-/// neighbour looked up through VoxelMap::state (a block-table lookup each).
+/// The baseline: the voxel definition, one VoxelMap::state lookup per voxel
+/// and neighbour.
 void BM_Frontier3dCellsPerVoxel(benchmark::State& state) {
   Fixture& f = fixture();
-  const VoxelMap& map = f.b.map;
-  static constexpr VoxelIndex kN6[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
   std::vector<VoxelIndex> cells;
   for (auto _ : state) {
-    cells.clear();
-    map.for_each_known([&](const VoxelIndex& v, float) {
-      if (map.state(v) != VoxelState::Free) return;
-      for (const VoxelIndex& n : kN6)
-        if (map.state(v + n) == VoxelState::Unknown) {
-          cells.push_back(v);
-          return;
-        }
-    });
+    testing::unconstrained_3d_frontier_cells_per_voxel(f.b.map, cells);
     benchmark::DoNotOptimize(cells.data());
   }
   state.counters["cells"] = double(cells.size());

@@ -14,6 +14,7 @@
 #include "travexplorer/map/voxel_map.hpp"
 #include "support/box_world.hpp"
 #include "support/configs.hpp"
+#include "support/reference_frontiers.hpp"
 
 namespace travexplorer {
 namespace {
@@ -148,15 +149,7 @@ TEST(BaselineFrontiers, UnconstrainedCellsMatchTheVoxelDefinitionOnARandomMap) {
   map.mark_free(free);
   map.mark_occupied(occ);
   std::vector<VoxelIndex> expected;
-  static constexpr VoxelIndex kN6[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  map.for_each_known([&](const VoxelIndex& v, float) {
-    if (map.state(v) != VoxelState::Free) return;
-    for (const VoxelIndex& n : kN6)
-      if (map.state(v + n) == VoxelState::Unknown) {
-        expected.push_back(v);
-        return;
-      }
-  });
+  testing::unconstrained_3d_frontier_cells_per_voxel(map, expected);
   std::vector<VoxelIndex> cells;
   unconstrained_3d_frontier_cells(map, cells);
   ASSERT_GT(expected.size(), 1000u);
