@@ -55,11 +55,9 @@ void unconstrained_3d_frontier_cells(const VoxelMap& map, std::vector<VoxelIndex
   // from the six face neighbours' arrays, looked up once per block (a missing
   // block is unknown space).
   using Grid = BlockGrid<VoxelMap::Cell>;
-  constexpr int S = Grid::kSide, M = Grid::kMask, B = 3;  // S = 1 << B
-  static_assert(S == 1 << B);
+  constexpr int S = Grid::kSide, M = Grid::kMask, B = Grid::kBits;
   constexpr int kStride[3] = {1, S, S * S};
   static constexpr VoxelIndex kFace[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-  const VoxelMap::Cell occupied = map.cell_occupied();
   const Grid& grid = map.cells();
   auto unknown = [](const VoxelMap::Cell* data, int offset) {
     return data == nullptr || data[offset] == VoxelMap::kUnknown;
@@ -72,8 +70,7 @@ void unconstrained_3d_frontier_cells(const VoxelMap& map, std::vector<VoxelIndex
       face[f] = n ? n->data.data() : nullptr;
     }
     for (int o = 0; o < Grid::kVoxelsPerBlock; ++o) {
-      const VoxelMap::Cell c = self[o];
-      if (c == VoxelMap::kUnknown || c >= occupied) continue;  // not free
+      if (map.state_of(self[o]) != VoxelState::Free) continue;
       const int local[3] = {o & M, (o >> B) & M, o >> (2 * B)};
       bool frontier = false;
       for (int axis = 0; axis < 3 && !frontier; ++axis) {

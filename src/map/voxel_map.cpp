@@ -144,11 +144,7 @@ void VoxelMap::clear() {
   update_.clear();
 }
 
-VoxelState VoxelMap::state(const VoxelIndex& v) const {
-  const Cell c = cells_.get(v);
-  if (c == kUnknown) return VoxelState::Unknown;
-  return c >= l_occ_ ? VoxelState::Occupied : VoxelState::Free;
-}
+VoxelState VoxelMap::state(const VoxelIndex& v) const { return state_of(cells_.get(v)); }
 
 float VoxelMap::log_odds(const VoxelIndex& v) const {
   const Cell c = cells_.get(v);

@@ -46,6 +46,7 @@ class GridGeometry {
 template <typename T, int kBlockBits = 3>
 class BlockGrid {
  public:
+  static constexpr int kBits = kBlockBits;
   static constexpr int kSide = 1 << kBlockBits;
   static constexpr int kVoxelsPerBlock = kSide * kSide * kSide;
   static constexpr int kMask = kSide - 1;

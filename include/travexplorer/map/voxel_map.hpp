@@ -241,6 +241,11 @@ class VoxelMap {
   [[nodiscard]] Cell cell_min() const { return l_min_; }
   [[nodiscard]] Cell cell_max() const { return l_max_; }
   [[nodiscard]] Cell cell_occupied() const { return l_occ_; }
+  /// The state of a stored cell value (what state() returns for its voxel).
+  [[nodiscard]] VoxelState state_of(Cell c) const {
+    if (c == kUnknown) return VoxelState::Unknown;
+    return c >= l_occ_ ? VoxelState::Occupied : VoxelState::Free;
+  }
 
  private:
   // One ray of integrate_points: where its free part ends (included), and
