@@ -16,7 +16,6 @@ traversability:
   penetrating: true
   max_ray_length_m: 5
   support_rays: true
-  skip_known_air: false
   robot_height_m: 0.88
   max_climb_m: 0.2
   max_slope_deg: 45
@@ -79,7 +78,6 @@ tour:
   lambda_g_m: 0
   lambda_s_m: 2
   lambda_value_m: 1
-  front_cost_on_robot_row_only: false
   atsp:
     time_limit_s: 0.005
     seed: 1
@@ -107,11 +105,7 @@ explorer:
   stop_max_rise_m: 0.3
   stop_max_drop_m: 1.6
   stairs_detected_pixels: 2000
-  stairs_near_m: 100
   floor_first_band_m: 0.6
-  floor_first_strict: true
-  off_floor_penalty_m: 6
-  stairs_as_frontiers: false
   failed_target_retry_steps: 100
   frontier_pursuit_base_steps: 40
   frontier_pursuit_steps_per_m: 8
@@ -138,7 +132,6 @@ method:
   value_map: true
   instance_fusion: true
   tour: true
-  semantics: true
 control:
   mode: discrete
   v_max_mps: 1

@@ -85,13 +85,10 @@ Validation ExplorerBehaviourConfig::validate() const {
   if (stairs_detected_pixels < 1) return bad("stairs_detected_pixels", "must be >= 1");
   if (!(floor_first_band_m >= 0) || !std::isfinite(floor_first_band_m))
     return bad("floor_first_band_m", "must be finite and >= 0");
-  if (!(off_floor_penalty_m >= 0) || off_floor_penalty_m > 100.0)
-    return bad("off_floor_penalty_m", "must be in [0, 100] m (got " + std::to_string(off_floor_penalty_m) + ")");
   if (failed_target_retry_steps < 1) return bad("failed_target_retry_steps", "must be >= 1");
   if (frontier_pursuit_base_steps < 0) return bad("frontier_pursuit_base_steps", "must be >= 0 (0: no budget)");
   if (!(frontier_pursuit_steps_per_m >= 0) || frontier_pursuit_steps_per_m > 1000)
     return bad("frontier_pursuit_steps_per_m", "must be in [0, 1000]");
-  if (!(stairs_near_m > 0) || !std::isfinite(stairs_near_m)) return bad("stairs_near_m", "must be finite and > 0");
   if (look_around_turns < 0 || look_around_turns > 100) return bad("look_around_turns", "must be in [0, 100]");
   if (max_renewed_look_arounds < 0) return bad("max_renewed_look_arounds", "must be >= 0");
   if (no_candidate_steps < 1) return bad("no_candidate_steps", "must be >= 1");
@@ -157,7 +154,6 @@ void apply_method(ExplorerConfig& config, std::string_view method) {
     // CoW style: the nearest frontier, no value map, no tour; the detector
     // still decides when to stop.
     m.value_map = false;
-    m.semantics = false;
     m.tour = false;
     return;
   }
@@ -660,11 +656,10 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     // crosses floors (Sec. V-A: O_stair starts the transition).
     const bool request = s.transition || (s.goal_id && s.goal_kind == CandidateKind::StairLandmark && goal_world_ &&
                                           (*goal_world_ - x_r).norm() < 2.5);
-    // Stairs count as detected only when a stair cluster is also near: a
-    // staircase seen across a room must not flip the mode back and forth
-    // while the robot turns (each switch rewrites M_trav and the goals).
-    const bool stairs_near = stair_pixels >= b.stairs_detected_pixels && d_stairs <= b.stairs_near_m;
-    s.trav.update_mode(stairs_near, d_stairs, request);
+    // Stairs are detected when the mask is large enough and the instance map
+    // holds a stair cluster (d_stairs finite).
+    const bool stairs_detected = stair_pixels >= b.stairs_detected_pixels && std::isfinite(d_stairs);
+    s.trav.update_mode(stairs_detected, d_stairs, request);
   }
   timings_.traversability_ms = ms_since(t);
 
@@ -766,10 +761,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       near.push_back({(rep - x_r).squaredNorm(), &f});
       s.frontier_nodes.push_back(node);
     }
-    // Soft storey rule: a frontier off the robot's storey carries
-    // off_floor_penalty_m in J_front (and in the ranking for frontier_limit).
-    const bool soft_storey = !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict;
-    const bool strict_storey = !s.transition && b.floor_first_band_m > 0 && b.floor_first_strict;
+    const bool strict_storey = !s.transition && b.floor_first_band_m > 0;
     auto off_storey = [&](const FrontierCluster& f) {
       return std::abs(f.representative_world.z() - x_r.z()) > b.floor_first_band_m;
     };
@@ -782,28 +774,21 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     // side of a wall) do not crowd out reachable ones; unreachable ones drop out.
     if (robot_node_now >= 0 && !near.empty()) {
       s.frontier_costs.assign(s.frontier_nodes.size(), kInfiniteCostMm);
-      if (soft_storey) {  // the penalty reorders the ranking: every cost is needed
-        s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs);
-      } else {
-        s.frontier_classes.clear();
-        for (size_t i = 0; i < near.size(); ++i) {
-          const FrontierCluster& f = *near[i].f;
-          const bool preferred = strict_storey ? !off_storey(f) : !s.transition || off_transition_floor(f);
-          s.frontier_classes.emplace_back(s.frontier_nodes[i], preferred);
-        }
-        std::sort(s.frontier_classes.begin(), s.frontier_classes.end());
-        NearestFrontiersStop stop(s.frontier_classes, size_t(std::max(b.frontier_limit, 0)));
-        s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs, &stop);
+      s.frontier_classes.clear();
+      for (size_t i = 0; i < near.size(); ++i) {
+        const FrontierCluster& f = *near[i].f;
+        const bool preferred = strict_storey ? !off_storey(f) : !s.transition || off_transition_floor(f);
+        s.frontier_classes.emplace_back(s.frontier_nodes[i], preferred);
       }
+      std::sort(s.frontier_classes.begin(), s.frontier_classes.end());
+      NearestFrontiersStop stop(s.frontier_classes, size_t(std::max(b.frontier_limit, 0)));
+      s.search.search(robot_node_now, s.frontier_nodes, s.frontier_costs, &stop);
       size_t kept = 0;
       for (size_t i = 0; i < near.size(); ++i)
         if (s.frontier_costs[i] < kInfiniteCostMm) near[kept++] = {double(s.frontier_costs[i]), near[i].f};
       near.resize(kept);
     }
     s.frontier_nodes.clear();
-    if (soft_storey)
-      for (Near& n : near)
-        if (off_storey(*n.f)) n.d2 += 1000.0 * b.off_floor_penalty_m;
     if (strict_storey) {
       // Chain of exploration (Sec. V-A): the current storey is explored
       // before another one. While frontiers within floor_first_band_m of the
@@ -834,36 +819,12 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       VoxelIndex goal = n.f->representative;
       if (s.search.node_of(goal) < 0) goal = s.search.voxel_of(s.search.snap(goal));
       double u = 0.0;
-      if (c.method.value_map && c.method.semantics)
-        u = s.utility_of(n.f->id, goal, steps_, b.goal_refresh_steps / 2 + 1);
+      if (c.method.value_map) u = s.utility_of(n.f->id, goal, steps_, b.goal_refresh_steps / 2 + 1);
       pool.push_back(
           {n.f->id,
            n.f->source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier : CandidateKind::GeometricFrontier,
-           goal, u, soft_storey && off_storey(*n.f) ? b.off_floor_penalty_m : 0.0});
+           goal, u});
     }
-  }
-  // Soft storey rule: a reliable staircase not yet taken that leads off the
-  // robot's storey joins F like an off-storey frontier (J_front carries
-  // off_floor_penalty_m). The frontiers a staircase opens exist only in
-  // M_s, so they vanish whenever the mode returns to g; the landmark stays.
-  const bool frontiers_in_pool =
-      std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return is_frontier(cd.kind); });
-  const bool has_targets =
-      std::any_of(pool.begin(), pool.end(), [](const Candidate& cd) { return cd.kind == CandidateKind::TargetObject; });
-  if (frontiers_in_pool && !has_targets && !s.transition && b.floor_first_band_m > 0 && !b.floor_first_strict &&
-      b.stairs_as_frontiers && !c.method.single_floor && (c.method.semantic_traversability || c.method.semantic_only)) {
-    const size_t first_stair = pool.size();
-    for (const SemanticCluster& cl : s.instances.clusters()) {
-      if (!s.instances.is_landmark(cl.query) || !s.instances.is_reliable(cl)) continue;
-      if (s.stair_uses_of(cl.id) > 0) continue;
-      const ClusterGeometry geo = cluster_geometry(cl, x_r);
-      if (geo.z_max < x_r.z() + b.floor_first_band_m && geo.z_min > x_r.z() - b.floor_first_band_m) continue;
-      const std::optional<VoxelIndex> goal = s.cached_goal(cl, steps_, b.goal_refresh_steps);
-      if (!goal) continue;
-      pool.push_back(
-          {kStairIdBase + uint64_t(cl.id), CandidateKind::GeometricFrontier, *goal, 0.0, b.off_floor_penalty_m});
-    }
-    drop_unreachable(first_stair);
   }
   // O_stair: reliable stair landmarks, least used first (Sec. V-A: only when
   // neither O_tar nor F is non-empty, so their goals are computed only then).

@@ -10,6 +10,7 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <string_view>
 #include <variant>
 
 #include "travexplorer/explorer/explorer.hpp"
@@ -55,7 +56,6 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("traversability.penetrating", &t.penetrating);
   add("traversability.max_ray_length_m", &t.max_ray_length_m);
   add("traversability.support_rays", &t.support_rays);
-  add("traversability.skip_known_air", &t.skip_known_air);
   add("traversability.robot_height_m", &t.robot_height_m);
   add("traversability.max_climb_m", &t.max_climb_m);
   add("traversability.max_slope_deg", &t.max_slope_deg);
@@ -120,7 +120,6 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("tour.lambda_g_m", &c.tour.lambda_g_m);
   add("tour.lambda_s_m", &c.tour.lambda_s_m);
   add("tour.lambda_value_m", &c.tour.lambda_value_m);
-  add("tour.front_cost_on_robot_row_only", &c.tour.front_cost_on_robot_row_only);
   add("tour.atsp.time_limit_s", &c.tour.atsp.time_limit_s);
   add("tour.atsp.seed", &c.tour.atsp.seed);
   add("tour.atsp.runs", &c.tour.atsp.runs);
@@ -149,11 +148,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.stop_max_rise_m", &b.stop_max_rise_m);
   add("explorer.stop_max_drop_m", &b.stop_max_drop_m);
   add("explorer.stairs_detected_pixels", &b.stairs_detected_pixels);
-  add("explorer.stairs_near_m", &b.stairs_near_m);
   add("explorer.floor_first_band_m", &b.floor_first_band_m);
-  add("explorer.floor_first_strict", &b.floor_first_strict);
-  add("explorer.off_floor_penalty_m", &b.off_floor_penalty_m);
-  add("explorer.stairs_as_frontiers", &b.stairs_as_frontiers);
   add("explorer.failed_target_retry_steps", &b.failed_target_retry_steps);
   add("explorer.frontier_pursuit_base_steps", &b.frontier_pursuit_base_steps);
   add("explorer.frontier_pursuit_steps_per_m", &b.frontier_pursuit_steps_per_m);
@@ -181,7 +176,6 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("method.value_map", &m.value_map);
   add("method.instance_fusion", &m.instance_fusion);
   add("method.tour", &m.tour);
-  add("method.semantics", &m.semantics);
   // control (Sec. V-D): discrete actions or continuous velocity commands
   auto& ctl = c.control;
   add("control.mode", &ctl.mode);
@@ -200,6 +194,31 @@ std::vector<Field> bind(ExplorerConfig& c) {
                        const std::string& message) {
   const int line = node.IsDefined() ? node.Mark().line + 1 : 0;
   throw InputError(source, line, field, message);
+}
+
+/// Keys that older configs may still hold, with what became of them. They are
+/// refused (never ignored), so a config never silently means something else.
+struct RetiredKey {
+  std::string_view path;
+  std::string_view message;
+};
+constexpr RetiredKey kRetiredKeys[] = {
+    {"traversability.skip_known_air", "was removed (measured worse, docs/benchmarks.md); delete the key"},
+    {"tour.front_cost_on_robot_row_only", "was removed (measured worse, docs/benchmarks.md); delete the key"},
+    {"explorer.floor_first_strict",
+     "was removed: the storey rule is always strict (the soft rule measured no better, docs/benchmarks.md); delete the key"},
+    {"explorer.off_floor_penalty_m", "was removed with the soft storey rule (docs/benchmarks.md); delete the key"},
+    {"explorer.stairs_as_frontiers", "was removed with the soft storey rule (docs/benchmarks.md); delete the key"},
+    {"explorer.stairs_near_m",
+     "was removed (a 2 m gate measured worse, docs/benchmarks.md): stairs count as detected with "
+     "stairs_detected_pixels of stair mask while a stair cluster is mapped; delete the key"},
+    {"method.semantics", "was removed: it was the same switch as method.value_map; use method.value_map: false"},
+};
+
+/// Refuses a retired key with its message; returns for any other path.
+void refuse_retired(const std::string& source, const YAML::Node& key, const std::string& path) {
+  for (const RetiredKey& r : kRetiredKeys)
+    if (r.path == path) fail(source, key, path, std::string(r.message));
 }
 
 void read_field(const std::string& source, const std::string& path, const YAML::Node& node, FieldRef ref) {
@@ -324,6 +343,7 @@ ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::st
         continue;
       }
       auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.path == path; });
+      if (it == fields.end()) refuse_retired(source_name, kv.first, path);
       if (it == fields.end()) fail(source_name, kv.first, path, "unknown key");
       read_field(source_name, path, kv.second, it->ref);
     }

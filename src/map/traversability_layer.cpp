@@ -307,14 +307,10 @@ const TraversabilityUpdate& TraversabilityLayer::update_geometric(const VoxelMap
     return s.blocked != 0;
   };
 
-  // skip_known_air: a cell whose support voxel and the voxel below it are both
-  // observed free is air (a stairwell, the void beside a flight); a ray
-  // crosses it without marking it.
   auto mark = [&](const VoxelIndex& v) {
     uint8_t& f = flags.at(v);
     if (f & kGeometric) return;
     const bool air = map.state(v) == VoxelState::Free;
-    if (config_.skip_known_air && air && map.state({v.x, v.y, v.z - 1}) == VoxelState::Free) return;
     if (config_.semantic_keeps_geometric && air) f |= kAir;
     add_to_source(v, f, kGeometric);
   };

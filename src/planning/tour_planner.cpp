@@ -64,7 +64,6 @@ int64_t TourPlanner::front_cost_mm(const Candidate& c) const {
   if (c.kind == CandidateKind::GeometricFrontier) j = config_.lambda_g_m;
   if (c.kind == CandidateKind::SemanticFrontier) j = config_.lambda_s_m;
   if (is_frontier(c.kind)) j += config_.lambda_value_m * (1.0 - c.utility);
-  j += c.penalty_m;
   return int64_t(std::llround(1000.0 * j));
 }
 
@@ -183,7 +182,6 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
   for (size_t k = 0; k < pool.size(); ++k) {
     const Candidate& c = pool[k];
     TRAVEXPLORER_ASSERT(c.utility >= 0.0 && c.utility <= 1.0, "utility must be in [0, 1]");
-    TRAVEXPLORER_ASSERT(c.penalty_m >= 0.0 && c.penalty_m <= 1000.0, "penalty_m must be in [0, 1000] m");
     const int64_t s = find_slot(c.id);
     pool_slots_[k] = s < 0 ? UINT32_MAX : uint32_t(s);
     if (s < 0) {
@@ -305,7 +303,7 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
       G(int(i) + 1, int(j) + 1) =
           geo >= kInfiniteCostMm
               ? int64_t(kInfiniteCostMm)
-              : int64_t(geo) + (config_.front_cost_on_robot_row_only ? 0 : front_cost_mm(pool[active_[j]]));
+              : int64_t(geo) + front_cost_mm(pool[active_[j]]);
     }
   }
 

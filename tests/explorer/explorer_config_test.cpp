@@ -65,6 +65,17 @@ TEST(ExplorerConfig, BadInputNamesFileLineAndField) {
   EXPECT_THROW((void)load_explorer_config("/nonexistent/x.yaml"), InputError);
 }
 
+TEST(ExplorerConfig, RetiredKeysAreRefusedWithWhatBecameOfThem) {
+  EXPECT_NE(error_of("explorer:\n  floor_first_strict: false\n")
+                .find("test.yaml:2: explorer.floor_first_strict: was removed: the storey rule is always strict"),
+            std::string::npos);
+  EXPECT_NE(error_of("method:\n  semantics: false\n").find("use method.value_map"), std::string::npos);
+  for (const char* key : {"traversability:\n  skip_known_air: true\n", "tour:\n  front_cost_on_robot_row_only: true\n",
+                          "explorer:\n  off_floor_penalty_m: 6\n", "explorer:\n  stairs_as_frontiers: true\n",
+                          "explorer:\n  stairs_near_m: 2\n"})
+    EXPECT_NE(error_of(key).find("was removed"), std::string::npos) << key;
+}
+
 TEST(ExplorerConfig, MethodsAndAblations) {
   for (std::string_view m : explorer_methods()) {
     ExplorerConfig c;

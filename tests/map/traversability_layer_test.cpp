@@ -176,32 +176,6 @@ TEST(GeometricTraversability, SupportPointsCastRaysWhereNoObstacleIsSeen) {
   EXPECT_FALSE(layer.in_geometric({40, 0, -1}));
 }
 
-TEST(GeometricTraversability, KnownAirIsCrossedButNotMarked) {
-  // The robot on a tread at z = 0.5 (support voxel k = 9); cells 5..14 along
-  // +x have their support voxel and the one below observed free (a stairwell),
-  // cell 20 is an obstacle point. skip_known_air leaves the air cells out and
-  // still marks the cells beyond them; without it the ray marks them all.
-  VoxelMap map;
-  std::vector<VoxelIndex> air;
-  for (int i = 5; i <= 14; ++i) air.insert(air.end(), {{i, 0, 9}, {i, 0, 8}});
-  map.mark_free(air);
-  const std::vector<Vec3f> points = {Vec3f(1.025f, 0.025f, 1.0f)};
-  for (const bool skip : {true, false}) {
-    SCOPED_TRACE(skip ? "skip known air" : "mark everything");
-    TraversabilityConfig config;
-    config.skip_known_air = skip;
-    TraversabilityLayer layer(config, map.geometry());
-    layer.update_geometric(map, points, Vec3(0.025, 0.025, 0.5));
-    for (int i = 0; i <= 19; ++i) EXPECT_EQ(layer.in_geometric({i, 0, 9}), !skip || i < 5 || i > 14) << i;
-  }
-  // One free voxel alone (a floor voxel grazed by a ray) is not air.
-  VoxelMap grazed;
-  grazed.mark_free(std::vector<VoxelIndex>{{7, 0, 9}});
-  TraversabilityLayer layer(TraversabilityConfig{}, grazed.geometry());
-  layer.update_geometric(grazed, points, Vec3(0.025, 0.025, 0.5));
-  EXPECT_TRUE(layer.in_geometric({7, 0, 9}));
-}
-
 TEST(GeometricTraversability, RoomWithTable) {
   const BoxWorld w = testing::room_with_table();
   VoxelMap map;

@@ -134,7 +134,7 @@ TEST(TourPlanner, FrontierCostsFollowTheKindAndTheValue) {
   EXPECT_EQ(planner.front_cost_mm(cand(3, K::StairLandmark, {}, 0.0)), 0);
 }
 
-TEST(TourPlanner, FrontCostOnTheRobotRowChoosesTheFirstGoal) {
+TEST(TourPlanner, FrontCostOnEveryArcLeavesTheOrderToGeometry) {
   PathSearch search(PathSearchConfig{}, GridGeometry(0.05));
   search.rebuild(floor_patch(201, 3));
   using K = CandidateKind;
@@ -142,23 +142,13 @@ TEST(TourPlanner, FrontCostOnTheRobotRowChoosesTheFirstGoal) {
   // Geometric 1 m behind with low value, geometric 2 m ahead with high value.
   const std::vector<Candidate> pool = {cand(1, K::GeometricFrontier, {80, 1, 0}, 0.0),
                                        cand(2, K::GeometricFrontier, {140, 1, 0}, 1.0)};
-  TourPlannerConfig paper;
-  TourPlanner all_arcs(paper);
-  // The paper's matrix: J_front is a constant of the tour, geometry decides.
-  EXPECT_EQ(all_arcs.plan(search, robot, pool).next, std::optional<size_t>(0));
-  TourPlannerConfig row = paper;
-  row.front_cost_on_robot_row_only = true;
-  TourPlanner robot_row(row);
-  // Robot row only: 1 m + 1 m (1 - u) + 3 m back = 5 m against 2 m + 0 + 3 m = 5 m,
-  // a tie; a 0.5 m penalty on the first one breaks it towards the second.
-  std::vector<Candidate> penalised = pool;
-  penalised[0].penalty_m = 0.5;
-  const TourPlan& p = robot_row.plan(search, robot, penalised);
-  EXPECT_EQ(p.next, std::optional<size_t>(1));
-  EXPECT_EQ(p.order, (std::vector<size_t>{1, 0}));
-  EXPECT_EQ(p.tour_cost_mm, 2000 + 0 + 3000);  // J_front of the first goal only
-  // The penalty is part of J_front.
-  EXPECT_EQ(robot_row.front_cost_mm(penalised[0]), 1500);
+  TourPlanner planner;
+  // The paper's matrix: J_front(v_j) is on every arc into v_j, so in a
+  // complete open tour it is a constant of the tour and geometry decides.
+  const TourPlan& p = planner.plan(search, robot, pool);
+  EXPECT_EQ(p.next, std::optional<size_t>(0));
+  EXPECT_EQ(p.order, (std::vector<size_t>{0, 1}));
+  EXPECT_EQ(p.tour_cost_mm, (1000 + 1000) + (3000 + 0));
 }
 
 TEST(TourPlanner, UnreachableCandidatesGetMInfAndAreNotTheNextGoal) {

@@ -136,7 +136,6 @@ struct ExplorerMethodConfig {
   bool value_map = true;                ///< ValueMap utility in J_front
   bool instance_fusion = true;          ///< false: single-frame detections (no Eqs. 4-6 fusion)
   bool tour = true;                     ///< ATSP tour; false: nearest candidate (greedy)
-  bool semantics = true;                ///< false: no value guidance at all (nearest-frontier)
 };
 
 /// Explorer settings beyond the components' own configs.
@@ -148,25 +147,15 @@ struct ExplorerBehaviourConfig {
   double stop_distance_m = 0.85;      ///< horizontal distance from the target's points to stop at
   double stop_max_rise_m = 0.3;       ///< target bottom may be this far below the feet ...
   double stop_max_drop_m = 1.6;       ///< ... and its top this far above: same storey
-  int stairs_detected_pixels = 2000;  ///< stair-mask pixels that count as "stairs detected" ...
-  /// ... when a stair cluster is also this close. 100 m (off): with 2 m the
-  /// bundled default lost its best single-floor runs (measured), so the
-  /// paper's plain hysteresis is the default.
-  double stairs_near_m = 100.0;
-  /// Frontiers within this height of the feet are on the robot's storey (0 = no storey rule).
+  /// Stairs count as detected (the mode hysteresis input) with a stair mask
+  /// of at least this many pixels while the instance map holds a stair cluster.
+  int stairs_detected_pixels = 2000;
+  /// Storey rule (the chain of exploration): frontiers more than this far
+  /// above or below the feet are off the robot's storey and wait while one
+  /// on it is reachable (0 = no storey rule).
   double floor_first_band_m = 0.6;
-  /// Storey rule. Strict (default): frontiers off the storey wait while one
-  /// on it is reachable (finish the storey, then change floors). Soft: they
-  /// carry off_floor_penalty_m in J_front, so a staircase next to the robot
-  /// wins over a far corner of the storey (measured worse on the bundled
-  /// default, docs/benchmarks.md).
-  bool floor_first_strict = true;
-  double off_floor_penalty_m = 6.0;
   /// A target given up as a goal (unreachable goal voxel, alignment failed)
   /// is retried after this many steps, with a fresh goal voxel.
-  /// Soft storey rule only: reliable staircases not yet taken that lead off
-  /// the storey are offered with the frontiers, at off_floor_penalty_m.
-  bool stairs_as_frontiers = false;
   int failed_target_retry_steps = 100;
   /// A frontier pursued (over all the steps it was the goal) for more than
   /// base + per_m x (length of its first path) steps goes dormant; 0 = off.
@@ -174,8 +163,6 @@ struct ExplorerBehaviourConfig {
   double frontier_pursuit_steps_per_m = 8.0;
   /// Also match a pursuit by place (goal within 1 m, same storey), so a mode
   /// switch that re-creates a frontier under a new id keeps its spent steps.
-  /// Measured +4.2 points SR on the bundled set with the default
-  /// traversability rules (docs/benchmarks.md, session 5).
   bool frontier_pursuit_by_place = true;
   int look_around_turns = 12;        ///< turns of the look-around (12 x 30 deg = 360 deg)
   bool look_around_down = true;      ///< look down before the turn, up after it
@@ -206,9 +193,7 @@ struct ExplorerConfig {
   ValueMapConfig value_map;
   PathSearchConfig path;
   /// The tour is re-solved every step, so the ATSP gets 5 ms (the per-step
-  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway. The paper's
-  /// matrix (J_front on every arc) is kept: J_front on the robot row only
-  /// measured worse on the bundled default (docs/benchmarks.md).
+  /// budget is 20 ms); Held-Karp solves n <= 12 exactly anyway.
   TourPlannerConfig tour = [] {
     TourPlannerConfig t;
     t.atsp.time_limit_s = 0.005;

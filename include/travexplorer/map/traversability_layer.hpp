@@ -78,17 +78,8 @@ struct TraversabilityConfig {
   /// mark that point's cell too. The paper casts only to obstacle points, so
   /// a view with no obstacle in the band within range (a door onto a
   /// stairwell, an open hall) adds nothing to M_g. false: the paper's rule.
-  /// On by default with semantic_keeps_geometric: together with
-  /// ExplorerBehaviourConfig::frontier_pursuit_by_place they measured SR
-  /// 70.8% against 54.2% with the paper's rules on the bundled benchmark
-  /// (perfect perception, docs/benchmarks.md, session 5).
+  /// On by default (docs/benchmarks.md has the measurements).
   bool support_rays = true;
-  /// Our extension: a ray does not mark a cell whose support voxel and the
-  /// voxel below are both observed free (air: a stairwell, the void beside a
-  /// flight), so standing on a tread never spreads M_g over the floor below.
-  /// Off by default: on the bundled benchmark it measured SR 66.7% against
-  /// 70.8% without it (docs/benchmarks.md, session 5).
-  bool skip_known_air = false;
   // Robot body, shared with the static labelling.
   double robot_height_m = 0.88;      ///< free headroom required above a support voxel
   double max_climb_m = 0.20;         ///< largest step between neighbouring support voxels

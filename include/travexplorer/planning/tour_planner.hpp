@@ -47,9 +47,6 @@ struct Candidate {
   CandidateKind kind = CandidateKind::GeometricFrontier;
   VoxelIndex goal;       ///< goal voxel on M_trav (snapped to the nearest traversable voxel)
   double utility = 0.0;  ///< semantic utility u in [0, 1] (ValueMap); used for frontiers
-  /// Extra J_front of this candidate in metres (>= 0), e.g. the explorer's
-  /// cost for a frontier off the robot's storey. 0 in the paper.
-  double penalty_m = 0.0;
 };
 
 /// The subset A activated by Eq. A.
@@ -61,11 +58,6 @@ struct TourPlannerConfig {
   double lambda_s_m = 2.0;  ///< J_front of a semantic frontier
   /// Value guidance: J_front(v) = lambda_kind + lambda_value (1 - u(v)) for frontiers.
   double lambda_value_m = 1.0;
-  /// false (the paper's matrix): J_front(v_j) is added to every arc into v_j,
-  /// so in a complete open tour it shifts the cost but never the order. true:
-  /// J_front is added on the robot row c_rA only, so it chooses which
-  /// candidate comes first (see docs/planning.md).
-  bool front_cost_on_robot_row_only = false;
   AtspConfig atsp = [] {
     AtspConfig c;
     c.time_limit_s = 0.05;

@@ -102,7 +102,6 @@ explorer:
   stop_max_rise_m: 0.3
   stop_max_drop_m: 1.6
   stairs_detected_pixels: 2000
-  stairs_near_m: 100
   floor_first_band_m: 0.6
   look_around_turns: 12
   look_around_down: true
@@ -126,4 +125,3 @@ method:
   value_map: true
   instance_fusion: true
   tour: true
-  semantics: true
