@@ -18,8 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "travexplorer/map/esdf.hpp"
-#include "travexplorer/map/incremental_inflator.hpp"
+#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/planning/map_loader.hpp"
 #include "travexplorer/planning/path_search.hpp"
@@ -150,21 +149,18 @@ int main(int argc, char** argv) {
     const Vec3 goal = parse_point(goal_text, "GOAL");
     VoxelMapConfig mc;
     mc.resolution_m = resolution;
-    VoxelMap map = load_map(map_file, mc);
-    const GridGeometry& g = map.geometry();
-    TraversabilityLayer trav(TraversabilityConfig{}, g);
+    TraversableMapperConfig config;
+    config.map = mc;
+    TraversableMapper mapper(config, load_map(map_file, mc));
+    const GridGeometry& g = mapper.geometry();
     try {
-      trav.label_static(map, std::vector<Vec3>{start, goal});
+      mapper.build_static(std::vector<Vec3>{start, goal});
     } catch (const InputError&) {
       throw InputError(map_file + ": START " + start_text + " and GOAL " + goal_text +
                        ": expected points on (or up to 0.2 m above) a support surface of the map");
     }
-    IncrementalInflator inflator(InflatorConfig{}, g);
-    trav.apply_inflation(inflator, trav.pending_candidates(), inflator.inflate_full(map, trav));
-    Esdf esdf(EsdfConfig{}, g);
-    IndexBox domain;
-    trav.for_each_traversable([&](const VoxelIndex& v) { domain.extend(v); });
-    esdf.compute_full(inflator, domain.expanded(esdf.cap_voxels(), esdf.cap_voxels(), esdf.cap_voxels()));
+    const TraversabilityLayer& trav = mapper.traversability();
+    const Esdf& esdf = mapper.esdf();
     PathSearch search(PathSearchConfig{}, g);
     search.rebuild(trav, &esdf);
     const int32_t s = search.snap_point(start), t = search.snap_point(goal);
@@ -215,7 +211,7 @@ int main(int argc, char** argv) {
       j["path"] = pts;
       write_atomic(dir / "path.json", j.dump(2) + "\n");
     }
-    write_atomic(dir / "path.png", render_png(map, trav, points));
+    write_atomic(dir / "path.png", render_png(mapper.map(), trav, points));
     std::cout << "path: " << points.size() << " voxels, length " << length << " m, cost " << path->cost_mm / 1000.0
               << " -> " << (dir / "path.png").string() << "\n";
     return 0;

@@ -192,10 +192,10 @@ void apply_ablation(ExplorerConfig& config, std::string_view ablation) {
 
 struct Explorer::Impl {
   Impl(const ExplorerConfig& c, const std::string& target)
-      : map(c.map),
-        trav(c.traversability, map.geometry()),
-        inflator(c.inflation, map.geometry()),
-        esdf(c.esdf, map.geometry()),
+      : mapper(mapper_config(c)),
+        map(mapper.map()),
+        trav(mapper.traversability()),
+        esdf(mapper.esdf()),
         frontiers(frontier_config(c), map.geometry()),
         perception(c.frontier.perception),
         instances(instance_config(c), std::vector<std::string>{target}, c.behaviour.landmark_queries),
@@ -208,6 +208,9 @@ struct Explorer::Impl {
   }
   std::unique_ptr<ContinuousController> control;  ///< continuous mode only
 
+  static TraversableMapperConfig mapper_config(const ExplorerConfig& c) {
+    return TraversableMapperConfig{c.map, c.traversability, c.inflation, c.esdf};
+  }
   static FrontierConfig frontier_config(const ExplorerConfig& c) {
     FrontierConfig f = c.frontier;
     f.mode = c.method.frontier_mode;
@@ -224,10 +227,10 @@ struct Explorer::Impl {
     return i;
   }
 
-  VoxelMap map;
-  TraversabilityLayer trav;
-  IncrementalInflator inflator;
-  Esdf esdf;
+  TraversableMapper mapper;
+  VoxelMap& map;  // the mapper's layers, by their short names
+  const TraversabilityLayer& trav;
+  const Esdf& esdf;
   FrontierManager frontiers;
   ActivePerception perception;
   InstanceMap instances;
@@ -429,7 +432,7 @@ void Explorer::reset(const std::string& target_category) {
   goal_kind_ = GoalKind::None;
   goal_world_.reset();
   trajectory_.clear();
-  if (config_.method.semantic_only) impl_->trav.set_mode(TraversabilityMode::Semantic);
+  if (config_.method.semantic_only) impl_->mapper.set_mode(TraversabilityMode::Semantic);
   // The look-around: look down, a full turn, look up.
   auto& script = impl_->script;
   if (config_.behaviour.look_around_down) script.push_back(ExplorerAction::LookDown);
@@ -438,9 +441,10 @@ void Explorer::reset(const std::string& target_category) {
   std::reverse(script.begin(), script.end());  // popped from the back
 }
 
+const TraversableMapper& Explorer::mapper() const { return impl_->mapper; }
 const VoxelMap& Explorer::map() const { return impl_->map; }
 const TraversabilityLayer& Explorer::traversability() const { return impl_->trav; }
-const IncrementalInflator& Explorer::inflator() const { return impl_->inflator; }
+const IncrementalInflator& Explorer::inflator() const { return impl_->mapper.inflator(); }
 const Esdf& Explorer::esdf() const { return impl_->esdf; }
 const FrontierManager& Explorer::frontiers() const { return impl_->frontiers; }
 const InstanceMap& Explorer::instances() const { return impl_->instances; }
@@ -557,26 +561,21 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
 
   // --- 1. Review of the last forward action (Sec. V-C).
   auto t = Clock::now();
-  auto propagate = [&](const OccupancyUpdate& occ) {
-    s.trav.update_support(occ);
-    auto t_inf = Clock::now();
-    const TraversabilityUpdate& cand = s.trav.pending_candidates();
-    const InflationUpdate& inf = s.inflator.update(s.map, s.trav, occ, cand);
-    const TraversableUpdate& tu = s.trav.apply_inflation(s.inflator, cand, inf);
-    timings_.inflation_ms += ms_since(t_inf);
-    auto t_esdf = Clock::now();
-    const EsdfUpdate& eu = s.esdf.update(s.inflator, inf);
-    timings_.esdf_ms += ms_since(t_esdf);
+  // The path graph and the frontiers consume every map update.
+  auto consume = [&](const MapUpdate& u) {
+    const MapperTimings& mt = s.mapper.timings();
+    timings_.inflation_ms += mt.inflation_ms;
+    timings_.esdf_ms += mt.esdf_ms;
     auto t_fr = Clock::now();
-    if (c.method.frontier_mode == FrontierMode::Traversable) s.frontiers.update(s.trav, tu);
+    if (c.method.frontier_mode == FrontierMode::Traversable) s.frontiers.update(s.trav, *u.traversable);
     timings_.frontier_ms += ms_since(t_fr);
     auto t_graph = Clock::now();
     if (!s.graph_built) {
       s.search.rebuild(s.trav, &s.esdf);
       s.graph_built = true;
     } else {
-      s.search.update(s.trav, tu, &s.esdf);
-      s.search.update_costs(s.esdf, eu);
+      s.search.update(s.trav, *u.traversable, &s.esdf);
+      s.search.update_costs(s.esdf, *u.esdf);
     }
     timings_.graph_ms += ms_since(t_graph);
   };
@@ -584,7 +583,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   // of the last next_action is then 0.25 m ahead of the unmoved odometry).
   if (s.last_action == ExplorerAction::MoveForward && s.goal_id && (!s.control || s.control->take_blocked())) {
     const ReviewResult& r = s.exec.review(pose, s.map, s.goal_voxel);
-    if (r.stuck && r.occupancy != nullptr) propagate(*r.occupancy);
+    if (r.stuck && r.occupancy != nullptr) consume(s.mapper.propagate(*r.occupancy));
     if (r.dormant_goal) {
       if (s.goal_kind == CandidateKind::GeometricFrontier || s.goal_kind == CandidateKind::SemanticFrontier)
         s.frontiers.set_dormant(uint32_t(*s.goal_id));
@@ -597,13 +596,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   }
   timings_.control_ms += ms_since(t);
 
-  // --- 2. Occupancy.
-  t = Clock::now();
-  const OccupancyUpdate& occ = s.map.integrate_depth(obs.depth, obs.K, obs.T_world_camera);
-  if (s.control) s.control->update_obstacles(occ);
-  timings_.mapping_ms = ms_since(t);
-
-  // --- 3. Traversability sources and the mode (Sec. III-A).
+  // --- 2. Traversability sources and the mode (Sec. III-A).
   t = Clock::now();
   const SegmentationResult* seg = perception.segmentation;
   if (seg != nullptr && !seg->ok) seg = nullptr;
@@ -639,13 +632,18 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
       }
     }
   }
+  MapperFrame frame;
+  frame.depth = obs.depth;
+  frame.K = obs.K;
+  frame.T_world_camera = obs.T_world_camera;
+  frame.feet_world = x_r;
   // Proprioception: the robot stands on its footprint. At the start the disc
   // is larger (episodes start on a floor), closing the camera's blind zone
   // (0.49 m ahead at a 30 deg look-down) that M_s would otherwise leave
   // between the robot and the first segmented floor.
-  s.trav.mark_footprint(x_r, steps_ == 1 ? b.start_footprint_m : b.footprint_m);
-  if (!c.method.semantic_only) s.trav.update_geometric(s.map, s.map.last_points_world(), x_r);
-  if (have_mask) s.trav.update_semantic(s.map, obs.depth, s.traversable_mask.view(), obs.K, obs.T_world_camera);
+  frame.footprint_radius_m = steps_ == 1 ? b.start_footprint_m : b.footprint_m;
+  frame.geometric = !c.method.semantic_only;
+  if (have_mask) frame.traversable_mask = s.traversable_mask.view();
   if (c.method.semantic_traversability && !c.method.semantic_only) {
     double d_stairs = std::numeric_limits<double>::infinity();
     for (const SemanticCluster& cl : s.instances.clusters()) {
@@ -659,12 +657,17 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
     // Stairs are detected when the mask is large enough and the instance map
     // holds a stair cluster (d_stairs finite).
     const bool stairs_detected = stair_pixels >= b.stairs_detected_pixels && std::isfinite(d_stairs);
-    s.trav.update_mode(stairs_detected, d_stairs, request);
+    frame.mode = ModeInput{stairs_detected, d_stairs, request};
   }
   timings_.traversability_ms = ms_since(t);
 
-  // --- 4. Inflation, M_trav, ESDF, frontiers, path graph.
-  propagate(occ);
+  // --- 3. The map pipeline (occupancy, M_g/M_s and the mode, inflation,
+  // M_trav, ESDF), then the frontiers and the path graph.
+  const MapUpdate& map_update = s.mapper.integrate(frame);
+  if (s.control) s.control->update_obstacles(*map_update.occupancy);
+  timings_.mapping_ms = s.mapper.timings().mapping_ms;
+  timings_.traversability_ms += s.mapper.timings().traversability_ms;
+  consume(map_update);
   t = Clock::now();
   if (c.method.frontier_mode != FrontierMode::Traversable) s.frontiers.extract_baseline(s.map, x_r);
   timings_.frontier_ms += ms_since(t);

@@ -29,6 +29,7 @@
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
+#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "travexplorer/planning/execute_review.hpp"
 #include "travexplorer/planning/path_search.hpp"
@@ -271,6 +272,7 @@ class Explorer {
   [[nodiscard]] const Config& config() const { return config_; }
 
   // Read access for pictures, markers and tests.
+  [[nodiscard]] const TraversableMapper& mapper() const;
   [[nodiscard]] const VoxelMap& map() const;
   [[nodiscard]] const TraversabilityLayer& traversability() const;
   [[nodiscard]] const IncrementalInflator& inflator() const;
