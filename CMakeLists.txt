@@ -12,6 +12,10 @@ option(TRAVEXPLORER_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${TRA
 option(TRAVEXPLORER_BUILD_APPS "Build the executables in apps/" ${TRAVEXPLORER_IS_TOP_LEVEL})
 option(TRAVEXPLORER_BUILD_SIM "Build the simulator library travexplorer::sim" ${TRAVEXPLORER_IS_TOP_LEVEL})
 option(TRAVEXPLORER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+# Declared before anything defines a library: catkin (apps/go2) declares the
+# same option ON, which would otherwise make the first configure static and
+# every later one shared.
+option(BUILD_SHARED_LIBS "Build travexplorer as shared libraries" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
