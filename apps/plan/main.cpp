@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
+#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/planning/map_loader.hpp"
 #include "travexplorer/planning/path_search.hpp"
 

@@ -101,27 +101,38 @@ explorer:
   traversable_categories: ["floor", "stairs", "rug"]
   landmark_queries: ["stairs"]
   value_prompt: "Seems like there is a {} ahead."
+  stairs_detected_pixels: 2000
+  footprint_m: 0.15
+  start_footprint_m: 0.5
+  frontier_limit: 10
+  floor_first_band_m: 0.6
+  transition_band_m: 0.3
+  failed_target_retry_steps: 100
+  goal_refresh_steps: 10
   stop_distance_m: 0.85
   stop_max_rise_m: 0.3
   stop_max_drop_m: 1.6
-  stairs_detected_pixels: 2000
-  floor_first_band_m: 0.6
-  failed_target_retry_steps: 100
-  frontier_pursuit_base_steps: 40
-  frontier_pursuit_steps_per_m: 8
-  frontier_pursuit_by_place: true
+  max_align_attempts: 16
+  align_yaw_tolerance_rad: 0.3
+  level_pitch_tolerance_rad: 0.1
   look_around_turns: 12
   look_around_down: true
   max_renewed_look_arounds: 1
   no_candidate_steps: 3
   max_stuck_steps: 80
-  frontier_limit: 10
-  goal_switch_margin_m: 1
-  goal_refresh_steps: 10
+  stuck_progress_m: 0.25
+  stuck_spread_m: 0.5
+  frontier_pursuit_base_steps: 40
+  frontier_pursuit_steps_per_m: 8
+  frontier_pursuit_by_place: true
+  pursuit_place_radius_m: 1
+  pursuit_place_height_m: 0.6
   replan_period_steps: 3
+  goal_switch_margin_m: 1
   camera_cooldown_steps: 6
-  footprint_m: 0.15
-  start_footprint_m: 0.5
+  stair_request_distance_m: 2.5
+  transition_floor_change_m: 2
+  transition_max_steps: 250
 method:
   name: "travexplorer"
   frontier_mode: traversable

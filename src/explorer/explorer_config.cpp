@@ -144,27 +144,40 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.traversable_categories", &b.traversable_categories);
   add("explorer.landmark_queries", &b.landmark_queries);
   add("explorer.value_prompt", &b.value_prompt);
-  add("explorer.stop_distance_m", &b.stop_distance_m);
-  add("explorer.stop_max_rise_m", &b.stop_max_rise_m);
-  add("explorer.stop_max_drop_m", &b.stop_max_drop_m);
   add("explorer.stairs_detected_pixels", &b.stairs_detected_pixels);
-  add("explorer.floor_first_band_m", &b.floor_first_band_m);
-  add("explorer.failed_target_retry_steps", &b.failed_target_retry_steps);
-  add("explorer.frontier_pursuit_base_steps", &b.frontier_pursuit_base_steps);
-  add("explorer.frontier_pursuit_steps_per_m", &b.frontier_pursuit_steps_per_m);
-  add("explorer.frontier_pursuit_by_place", &b.frontier_pursuit_by_place);
-  add("explorer.look_around_turns", &b.look_around_turns);
-  add("explorer.look_around_down", &b.look_around_down);
-  add("explorer.max_renewed_look_arounds", &b.max_renewed_look_arounds);
-  add("explorer.no_candidate_steps", &b.no_candidate_steps);
-  add("explorer.max_stuck_steps", &b.max_stuck_steps);
-  add("explorer.frontier_limit", &b.frontier_limit);
-  add("explorer.goal_switch_margin_m", &b.goal_switch_margin_m);
-  add("explorer.goal_refresh_steps", &b.goal_refresh_steps);
-  add("explorer.replan_period_steps", &b.replan_period_steps);
-  add("explorer.camera_cooldown_steps", &b.camera_cooldown_steps);
   add("explorer.footprint_m", &b.footprint_m);
   add("explorer.start_footprint_m", &b.start_footprint_m);
+  auto& pool = b.pool;
+  add("explorer.frontier_limit", &pool.frontier_limit);
+  add("explorer.floor_first_band_m", &pool.floor_first_band_m);
+  add("explorer.transition_band_m", &pool.transition_band_m);
+  add("explorer.failed_target_retry_steps", &pool.failed_target_retry_steps);
+  add("explorer.goal_refresh_steps", &pool.goal_refresh_steps);
+  auto& pol = b.policy;
+  add("explorer.stop_distance_m", &pol.stop_distance_m);
+  add("explorer.stop_max_rise_m", &pol.stop_max_rise_m);
+  add("explorer.stop_max_drop_m", &pol.stop_max_drop_m);
+  add("explorer.max_align_attempts", &pol.max_align_attempts);
+  add("explorer.align_yaw_tolerance_rad", &pol.align_yaw_tolerance_rad);
+  add("explorer.level_pitch_tolerance_rad", &pol.level_pitch_tolerance_rad);
+  add("explorer.look_around_turns", &pol.look_around_turns);
+  add("explorer.look_around_down", &pol.look_around_down);
+  add("explorer.max_renewed_look_arounds", &pol.max_renewed_look_arounds);
+  add("explorer.no_candidate_steps", &pol.no_candidate_steps);
+  add("explorer.max_stuck_steps", &pol.max_stuck_steps);
+  add("explorer.stuck_progress_m", &pol.stuck_progress_m);
+  add("explorer.stuck_spread_m", &pol.stuck_spread_m);
+  add("explorer.frontier_pursuit_base_steps", &pol.frontier_pursuit_base_steps);
+  add("explorer.frontier_pursuit_steps_per_m", &pol.frontier_pursuit_steps_per_m);
+  add("explorer.frontier_pursuit_by_place", &pol.frontier_pursuit_by_place);
+  add("explorer.pursuit_place_radius_m", &pol.pursuit_place_radius_m);
+  add("explorer.pursuit_place_height_m", &pol.pursuit_place_height_m);
+  add("explorer.replan_period_steps", &pol.replan_period_steps);
+  add("explorer.goal_switch_margin_m", &pol.goal_switch_margin_m);
+  add("explorer.camera_cooldown_steps", &pol.camera_cooldown_steps);
+  add("explorer.stair_request_distance_m", &pol.stair_request_distance_m);
+  add("explorer.transition_floor_change_m", &pol.transition_floor_change_m);
+  add("explorer.transition_max_steps", &pol.transition_max_steps);
   // method switches
   auto& m = c.method;
   add("method.name", &m.name);
@@ -206,7 +219,8 @@ constexpr RetiredKey kRetiredKeys[] = {
     {"traversability.skip_known_air", "was removed (measured worse, docs/benchmarks.md); delete the key"},
     {"tour.front_cost_on_robot_row_only", "was removed (measured worse, docs/benchmarks.md); delete the key"},
     {"explorer.floor_first_strict",
-     "was removed: the storey rule is always strict (the soft rule measured no better, docs/benchmarks.md); delete the key"},
+     "was removed: the storey rule is always strict (the soft rule measured no better, docs/benchmarks.md); delete the "
+     "key"},
     {"explorer.off_floor_penalty_m", "was removed with the soft storey rule (docs/benchmarks.md); delete the key"},
     {"explorer.stairs_as_frontiers", "was removed with the soft storey rule (docs/benchmarks.md); delete the key"},
     {"explorer.stairs_near_m",

@@ -50,7 +50,7 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   // timed out after 300 s, 1.76 m up the stair (docs/explorer.md).
   config.traversability.support_rays = false;
   config.traversability.semantic_keeps_geometric = false;
-  config.behaviour.frontier_pursuit_by_place = false;
+  config.behaviour.policy.frontier_pursuit_by_place = false;
   Explorer explorer(config, &rig.segmenter, &rig.scorer);
   explorer.reset(ep.object_category);
   const double period = agent.config().control_period_s;

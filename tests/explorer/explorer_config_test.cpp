@@ -45,6 +45,16 @@ TEST(ExplorerConfig, BundledFileHoldsTheDefaults) {
   EXPECT_EQ(to_yaml(c), to_yaml(ExplorerConfig{}));
 }
 
+TEST(ExplorerConfig, BundledFileListsEveryField) {
+  std::ifstream in(std::string(TRAVEXPLORER_SOURCE_DIR) + "/data/configs/travexplorer.yaml");
+  std::stringstream file;
+  file << in.rdbuf();
+  // Every line of the compiled defaults' YAML (a key with its value) is in the file.
+  std::istringstream defaults(to_yaml(ExplorerConfig{}));
+  for (std::string line; std::getline(defaults, line);)
+    EXPECT_NE(file.str().find(line + "\n"), std::string::npos) << "missing from the bundled config: " << line;
+}
+
 TEST(ExplorerConfig, MethodNameAppliesTheMethodThenKeysOverride) {
   const ExplorerConfig c = parse_explorer_config("method:\n  name: frontier2d-value\n  value_map: false\n", "m.yaml");
   EXPECT_EQ(c.method.frontier_mode, FrontierMode::Projected2D);

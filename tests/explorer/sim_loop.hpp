@@ -191,10 +191,8 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
                       f.representative_world.z());
         }
       for (const Candidate& cd : explorer.candidate_pool())
-        if (cd.id >= (uint64_t(2) << 40))
-          std::printf("    stair candidate %llu kind %d goal (%d %d %d) penalty %.1f\n",
-                      (unsigned long long)(cd.id - (uint64_t(2) << 40)), int(cd.kind), cd.goal.x, cd.goal.y, cd.goal.z,
-                      cd.penalty_m);
+        if (cd.kind == CandidateKind::StairLandmark)
+          std::printf("    stair candidate %u goal (%d %d %d)\n", cd.source, cd.goal.x, cd.goal.y, cd.goal.z);
       const Vec3 gw = explorer.goal_world().value_or(Vec3::Zero());
       std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey,
                   off_z);

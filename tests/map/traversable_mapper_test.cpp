@@ -7,8 +7,8 @@
 #include <cmath>
 #include <vector>
 
-#include "support/box_world.hpp"
 #include "travexplorer/map/traversable_mapper.hpp"
+#include "support/box_world.hpp"
 
 namespace travexplorer {
 namespace {

@@ -43,6 +43,9 @@ struct ContinuousControlConfig {
   double min_pitch_down_deg = -30.0;  ///< camera limits (the pan-tilt head)
   double max_pitch_down_deg = 60.0;
   bool check_body = true;  ///< reject trajectories whose body box hits an occupied voxel
+  /// A curve point stands on the map when a traversable voxel lies within
+  /// this height below or above it (the curve runs just above the support).
+  double support_search_m = 0.3;
   /// true: track the time-parametrised trajectory (TrajectoryTracker::track).
   /// false (default): pursue the optimised curve geometrically at the
   /// tracker's cruise speed (track_path on the dense curve). Uniform time

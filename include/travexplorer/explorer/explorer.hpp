@@ -12,6 +12,7 @@
 /// The explorer's world frame is whatever frame the odometry and the camera
 /// pose are given in; it never sees ground truth.
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -23,7 +24,9 @@
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/core/types.hpp"
+#include "travexplorer/explorer/candidate_pool.hpp"
 #include "travexplorer/explorer/continuous_control.hpp"
+#include "travexplorer/explorer/explorer_policy.hpp"
 #include "travexplorer/frontier/active_perception.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/esdf.hpp"
@@ -40,38 +43,10 @@
 
 namespace travexplorer {
 
-/// What the explorer asks the body to do next (Habitat ObjectNav actions).
-enum class ExplorerAction : uint8_t {
-  Stop = 0,
-  MoveForward = 1,
-  TurnLeft = 2,
-  TurnRight = 3,
-  LookUp = 4,
-  LookDown = 5,
-};
-/// Habitat's spelling ("move_forward", ...).
-[[nodiscard]] const char* to_string(ExplorerAction action);
-
-/// Phase of the explorer's state machine.
-enum class ExplorerPhase : uint8_t {
-  LookAround = 0,  ///< initial (or renewed) look-around
-  Explore = 1,     ///< following the tour to a frontier or a stair landmark
-  Approach = 2,    ///< a reliable target is the goal
-  Done = 3,        ///< stopped; see ExplorerStopReason
-};
-[[nodiscard]] const char* to_string(ExplorerPhase phase);
-
-/// Why the explorer stopped.
-enum class ExplorerStopReason : uint8_t {
-  None = 0,
-  TargetReached = 1,  ///< a reliable target is within stop distance and visible
-  NoFrontier = 2,     ///< no reachable candidate left after a renewed look-around
-  Stuck = 3,          ///< no progress for too long (execute-review gave up)
-};
-[[nodiscard]] const char* to_string(ExplorerStopReason reason);
-
 /// Which set the current goal came from.
 enum class GoalKind : uint8_t { None = 0, Target = 1, Stair = 2, Frontier = 3, SemanticFrontier = 4 };
+/// "none", "target", "stair", "frontier", "semantic_frontier".
+[[nodiscard]] const char* to_string(GoalKind kind);
 
 /// One observation. The images are views: they must stay valid for the call.
 struct ExplorerObservation {
@@ -139,46 +114,20 @@ struct ExplorerMethodConfig {
   bool tour = true;                     ///< ATSP tour; false: nearest candidate (greedy)
 };
 
-/// Explorer settings beyond the components' own configs.
+/// Explorer settings beyond the components' own configs (the YAML section
+/// `explorer`, flat: the pool's and the policy's keys sit beside these).
 struct ExplorerBehaviourConfig {
   /// Objects whose masks make M_s (traversable categories).
   std::vector<std::string> traversable_categories{"floor", "stairs", "rug"};
   std::vector<std::string> landmark_queries{"stairs"};           ///< Q_land
   std::string value_prompt = "Seems like there is a {} ahead.";  ///< {} = target category (VLFM)
-  double stop_distance_m = 0.85;      ///< horizontal distance from the target's points to stop at
-  double stop_max_rise_m = 0.3;       ///< target bottom may be this far below the feet ...
-  double stop_max_drop_m = 1.6;       ///< ... and its top this far above: same storey
   /// Stairs count as detected (the mode hysteresis input) with a stair mask
   /// of at least this many pixels while the instance map holds a stair cluster.
   int stairs_detected_pixels = 2000;
-  /// Storey rule (the chain of exploration): frontiers more than this far
-  /// above or below the feet are off the robot's storey and wait while one
-  /// on it is reachable (0 = no storey rule).
-  double floor_first_band_m = 0.6;
-  /// A target given up as a goal (unreachable goal voxel, alignment failed)
-  /// is retried after this many steps, with a fresh goal voxel.
-  int failed_target_retry_steps = 100;
-  /// A frontier pursued (over all the steps it was the goal) for more than
-  /// base + per_m x (length of its first path) steps goes dormant; 0 = off.
-  int frontier_pursuit_base_steps = 40;
-  double frontier_pursuit_steps_per_m = 8.0;
-  /// Also match a pursuit by place (goal within 1 m, same storey), so a mode
-  /// switch that re-creates a frontier under a new id keeps its spent steps.
-  bool frontier_pursuit_by_place = true;
-  int look_around_turns = 12;        ///< turns of the look-around (12 x 30 deg = 360 deg)
-  bool look_around_down = true;      ///< look down before the turn, up after it
-  int max_renewed_look_arounds = 1;  ///< look-arounds granted when candidates run out
-  int no_candidate_steps = 3;        ///< steps without a reachable candidate before a renewed look-around
-  int max_stuck_steps = 80;          ///< steps without 0.25 m of progress before Stuck
-  /// Most frontiers handed to the tour (nearest first). 10 frontiers plus the
-  /// robot stay within Held-Karp's exact range and bound the J_geo rows per step.
-  int frontier_limit = 10;
-  int replan_period_steps = 3;        ///< the tour is re-solved this often (the path every step)
-  int goal_refresh_steps = 10;        ///< instance goal voxels are recomputed this often
-  int camera_cooldown_steps = 6;      ///< steps between two active-perception camera moves
-  double goal_switch_margin_m = 1.0;  ///< a new goal must be this much cheaper to replace the current one
-  double footprint_m = 0.15;          ///< disc under the feet added to M_g and M_s every step
-  double start_footprint_m = 0.5;     ///< the same at the first step
+  double footprint_m = 0.15;       ///< disc under the feet added to M_g and M_s every step
+  double start_footprint_m = 0.5;  ///< the same at the first step
+  CandidatePoolConfig pool;        ///< what enters the candidate pool
+  ExplorerPolicyConfig policy;     ///< the behaviour rules' thresholds
   [[nodiscard]] Validation validate() const;
 };
 
@@ -301,6 +250,7 @@ class Explorer {
   std::vector<std::string> queries_;
   ExplorerOutput output_;
   ExplorerTimings timings_;
+  std::chrono::steady_clock::time_point t_step_;  ///< start of the current step (timings)
   int steps_ = 0;
   std::vector<Vec3> path_world_;
   GoalKind goal_kind_ = GoalKind::None;

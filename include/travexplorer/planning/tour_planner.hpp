@@ -47,6 +47,7 @@ struct Candidate {
   CandidateKind kind = CandidateKind::GeometricFrontier;
   VoxelIndex goal;       ///< goal voxel on M_trav (snapped to the nearest traversable voxel)
   double utility = 0.0;  ///< semantic utility u in [0, 1] (ValueMap); used for frontiers
+  uint32_t source = 0;   ///< what it stands for in its set: a frontier id or an instance cluster id
 };
 
 /// The subset A activated by Eq. A.
