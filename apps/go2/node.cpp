@@ -7,6 +7,7 @@
 #include <csignal>
 #include <deque>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -60,6 +61,20 @@ struct Frame {
   std::vector<float> depth_m;
   RgbImage rgb;                   ///< empty when no colour matched
   std::vector<int32_t> instance;  ///< SIMULATION: empty unless perception == sim
+};
+
+/// A frame with everything the explorer needs to step on it: the
+/// intrinsics and the camera and body poses from TF at the frame's stamp.
+struct StepInput {
+  Frame frame;
+  CameraIntrinsics K;
+  Pose T_odom_camera, T_odom_body;
+};
+
+/// What one control tick did.
+struct TickResult {
+  bool finished = false;  ///< the mission ended: the final stops are sent, the result is filled
+  VelocityCommand sent;   ///< the motion command sent (zero when stopped or in a dry run)
 };
 
 /// HTTP perception on its own thread: one request at a time; the planner
@@ -176,12 +191,30 @@ struct Go2Node::Impl {
   VelocityLimiter limiter;
   std::atomic<bool> quit{false};
 
+  // Explorer stepping (the planner thread, or the lock-step loop).
+  uint64_t next_frame_id = 0;
+  double last_markers_s = -1e9;
+  std::vector<PortMarker> markers;
+
+  // Control ticks (the control loop or the lock-step loop), on the control
+  // clock: monotonic, or the frame stamps in lock-step.
+  double t_start = 0;  // the mission's start
+  StopCause last_cause = StopCause::NotStarted;
+  double stopped_since = 0, last_status = -1e9, last_pan = -1e9, last_dds_stop = -1e9;
+
   explicit Impl(const Config& c) : cfg(c), safety(c.safety), executor(c.executor), limiter(c.limits) {}
   /// The ROS connections go first: their spinner threads call into the
   /// members below until the port is gone.
   ~Impl() { port.reset(); }
   Impl(const Impl&) = delete;
   Impl& operator=(const Impl&) = delete;
+
+  /// The explorer's base frame (at the feet) in the body frame.
+  Pose T_body_base() const {
+    Pose T = Pose::Identity();
+    T.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
+    return T;
+  }
 
   // ---------- callbacks ----------
   void drop(const std::string& what) {
@@ -257,11 +290,9 @@ struct Go2Node::Impl {
     Pose T = Pose::Identity();
     T.linear() = rot.normalized().toRotationMatrix();
     T.translation() = p;
-    Pose T_body_base = Pose::Identity();
-    T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
     std::lock_guard lock(in_mutex);
     if (cfg.lockstep && m.stamp_s < odom_stamp) return;  // a repeated old frame's odometry
-    const Pose T_new = T * T_body_base;
+    const Pose T_new = T * T_body_base();
     if (T_odom_base) odom_path_m += (T_new.translation() - T_odom_base->translation()).norm();
     T_odom_base = T_new;
     odom_stamp = std::max(odom_stamp, m.stamp_s);
@@ -325,8 +356,11 @@ struct Go2Node::Impl {
     return to_pose(r.pose);
   }
 
-  /// The newest synchronised frame newer than `after` (removes it).
-  std::optional<Frame> take_frame(double after, bool need_rgb, bool need_ids) {
+  /// The newest synchronised frame newer than `after` (removes it), with
+  /// the colour (HTTP perception) or instance image (sim perception) it needs.
+  std::optional<Frame> take_frame(double after) {
+    const bool need_rgb = cfg.perception == PerceptionSource::Http;
+    const bool need_ids = cfg.perception == PerceptionSource::Sim;
     std::lock_guard lock(in_mutex);
     for (auto it = depth_frames.rbegin(); it != depth_frames.rend(); ++it) {
       if (it->stamp <= after) break;
@@ -360,25 +394,22 @@ struct Go2Node::Impl {
   }
 
   // ---------- explorer step (planner thread, or the lock-step loop) ----------
-  /// Steps the explorer on `frame` and hands its output to the control side;
+  /// Steps the explorer on `in` and hands its output to the control side;
   /// `now` is the control clock (monotonic, or the frame stamp in lock-step).
   /// Returns null when the explorer rejected the observation.
-  const ExplorerOutput* step_frame(Explorer& explorer, PerceptionWorker* worker, Frame& frame,
-                                   const CameraIntrinsics& K_now, const Pose& T_odom_camera, const Pose& T_odom_body,
-                                   uint64_t frame_id, double now) {
-    Pose T_body_base = Pose::Identity();
-    T_body_base.translation() = Vec3(0, 0, -cfg.frames.body_height_m);
+  const ExplorerOutput* step_frame(Explorer& explorer, PerceptionWorker* worker, const StepInput& in, double now) {
+    const Frame& frame = in.frame;
     ExplorerObservation obs;
     obs.rgb = frame.rgb.empty() ? nullptr : &frame.rgb;
     obs.depth = DepthImageView{frame.depth_m.data(), frame.width, frame.height};
     if (!frame.instance.empty())
       obs.instance_ids = ImageView<int32_t>{frame.instance.data(), frame.width, frame.height};
-    obs.K = K_now;
-    obs.T_world_camera = T_odom_camera;
-    obs.T_world_base = T_odom_body * T_body_base;
-    obs.camera_pitch_down_rad = pitch_down(T_odom_camera);
+    obs.K = in.K;
+    obs.T_world_camera = in.T_odom_camera;
+    obs.T_world_base = in.T_odom_body * T_body_base();
+    obs.camera_pitch_down_rad = pitch_down(in.T_odom_camera);
     obs.time_s = frame.stamp;
-    obs.frame_id = frame_id;
+    obs.frame_id = next_frame_id++;
     const ExplorerOutput* out = nullptr;
     try {
       if (worker && obs.rgb) {
@@ -456,14 +487,18 @@ struct Go2Node::Impl {
     return desired;
   }
 
+  /// Publishes the markers when `marker_period_s` has passed since the last
+  /// ones (on `now`'s clock), or when the mission is done.
+  void publish_markers_if_due(const Explorer& explorer, const ExplorerOutput& out, double now, double stamp) {
+    if (now - last_markers_s < cfg.marker_period_s && out.phase != ExplorerPhase::Done) return;
+    last_markers_s = now;
+    build_markers(explorer, markers);
+    port->publish_markers(cfg.frames.odom, stamp, markers);
+  }
+
   // ---------- planner thread ----------
   void planner_loop(Explorer& explorer, PerceptionWorker* worker) {
     double last_frame_stamp = 0;
-    double last_markers_s = -1e9;
-    std::vector<PortMarker> markers;
-    const bool need_rgb = cfg.perception == PerceptionSource::Http;
-    const bool need_ids = cfg.perception == PerceptionSource::Sim;
-    uint64_t frame_id = 0;
     while (!quit.load()) {
       double after = last_frame_stamp;
       bool idle;
@@ -482,7 +517,7 @@ struct Go2Node::Impl {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
         continue;
       }
-      std::optional<Frame> frame = take_frame(after, need_rgb, need_ids);
+      std::optional<Frame> frame = take_frame(after);
       if (!frame) {
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
         continue;
@@ -500,14 +535,138 @@ struct Go2Node::Impl {
       const auto T_odom_body = lookup(cfg.frames.odom, cfg.frames.body, frame->stamp, 0.2);
       if (!T_odom_camera || !T_odom_body) continue;
       last_frame_stamp = frame->stamp;
-      const ExplorerOutput* out =
-          step_frame(explorer, worker, *frame, *K_now, *T_odom_camera, *T_odom_body, frame_id++, mono_s());
-      if (!out) continue;
+      StepInput in{std::move(*frame), *K_now, *T_odom_camera, *T_odom_body};
+      if (const ExplorerOutput* out = step_frame(explorer, worker, in, mono_s()))
+        publish_markers_if_due(explorer, *out, mono_s(), in.frame.stamp);
+    }
+  }
+
+  // ---------- the control tick (both loops) ----------
+  /// Starts the mission clock and the control ticks at `now`.
+  void start_mission(double now) {
+    t_start = now;
+    stopped_since = now;
+    std::lock_guard lock(in_mutex);
+    safety.start_mission(now);
+  }
+
+  /// A new stop cause: log it and stop at once (also between control ticks).
+  void begin_stop(StopCause cause, double now) {
+    if (last_cause == StopCause::None) stopped_since = now;
+    ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
+    send_stop();
+    last_dds_stop = now;
+  }
+
+  /// One control tick at `now` (the control clock): the watchdogs and the
+  /// mission timeout; `step_explorer` when one is given (the lock-step loop;
+  /// the live loop's planner thread steps on its own) and the robot is ready
+  /// for a step; then the end of the mission (three stops, the final status,
+  /// `result` filled), or the stop or the limited motion command on the
+  /// output, the head command and the status. The live and the lock-step
+  /// loop differ only in how they wait for and obtain the inputs.
+  TickResult control_tick(double now, MissionResult& result, const std::function<void()>& step_explorer = {}) {
+    const double period = 1.0 / cfg.control_rate_hz;
+    StopCause cause;
+    std::optional<Pose> T;
+    std::optional<double> joint_pitch;
+    {
+      std::lock_guard lock(in_mutex);
+      if (g_shutdown.load() || !ros_ok()) safety.trigger_shutdown();
+      cause = safety.evaluate(now);
+      T = T_odom_base;
+      joint_pitch = joint_pitch_down;
+    }
+    bool done, idle;
+    {
+      std::lock_guard lock(ctl_mutex);
+      done = mission_done;
+      idle = continuous || executor.idle();
+    }
+    if (step_explorer && !done && idle && (cause == StopCause::None || cfg.dry_run)) step_explorer();
+    TickResult r;
+    if (done || cause == StopCause::MissionTimeout || cause == StopCause::Shutdown) {
+      for (int i = 0; i < 3; ++i) send_stop();  // a stop before exit, repeated against loss
+      std::lock_guard lock(ctl_mutex);
+      if (!mission_done) stop_reason = to_string(cause);
+      mission_done = true;
+      port->publish_status(status_json(cause, now - t_start));
+      result.finished = true;
+      result.target_reached = target_reached;
+      result.stop_reason = stop_reason;
+      result.steps = steps;
+      r.finished = true;
+      return r;
+    }
+    if (cause != StopCause::None) {
+      if (cause != last_cause) {
+        begin_stop(cause, now);
+      } else if (cfg.output == OutputMode::CmdVel) {
+        send_stop();  // keep the bridge fed with zeros
+      } else if (now - last_dds_stop > 1.0) {
+        send_stop();
+        last_dds_stop = now;
+      }
+    } else {
+      VelocityCommand desired;
+      {
+        std::lock_guard lock(ctl_mutex);
+        if (last_cause != StopCause::None) {
+          if (last_cause != StopCause::NotStarted) ros_log_info("travexplorer-go2: fresh data: resuming");
+          executor.pause_for(now - stopped_since);
+        }
+        desired = desired_velocity(now, period, T, joint_pitch);
+      }
+      r.sent = limiter.limit(desired, period);
+      send_motion(r.sent);
+      if (cfg.dry_run) r.sent = VelocityCommand{};
+    }
+    last_cause = cause;
+    std::lock_guard lock(ctl_mutex);
+    if (pitch_target && (pitch_dirty || now - last_pan > 1.0)) {
+      send_pan_tilt(*pitch_target);
+      pitch_dirty = false;
+      last_pan = now;
+    }
+    if (now - last_status >= 0.5) {
+      port->publish_status(status_json(cause, now - t_start));
+      last_status = now;
+    }
+    return r;
+  }
+
+  // ---------- live loop ----------
+  /// A control tick every control period on the monotonic clock; between
+  /// ticks the input watchdogs are polled every kWatchdogPollS, so a stale
+  /// input stops the robot within timeout + poll (not timeout + control
+  /// period). The planner thread steps the explorer meanwhile.
+  void live_loop(MissionResult& result) {
+    const auto period =
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / cfg.control_rate_hz));
+    const auto poll = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kWatchdogPollS));
+    auto next = Clock::now();
+    while (true) {
+      next += period;
       const double now = mono_s();
-      if (now - last_markers_s >= cfg.marker_period_s || out->phase == ExplorerPhase::Done) {
-        last_markers_s = now;
-        build_markers(explorer, markers);
-        port->publish_markers(cfg.frames.odom, frame->stamp, markers);
+      // TF watchdog: the camera chain must be fresh.
+      if (const PortTransform tf = port->lookup(cfg.frames.odom, cfg.frames.camera, 0.0, 0.0);
+          tf.ok && ros_now_s() - tf.pose.stamp_s <= cfg.safety.tf_timeout_s) {
+        std::lock_guard lock(in_mutex);
+        safety.tf_received(now);
+      }
+      if (control_tick(now, result).finished) return;
+      while (Clock::now() < next) {
+        std::this_thread::sleep_until(std::min(next, Clock::now() + poll));
+        if (last_cause != StopCause::None) continue;
+        const double t = mono_s();
+        StopCause fresh;
+        {
+          std::lock_guard lock(in_mutex);
+          fresh = safety.evaluate(t);
+        }
+        if (fresh == StopCause::None || fresh == StopCause::MissionTimeout || fresh == StopCause::Shutdown) continue;
+        begin_stop(fresh, t);
+        last_cause = fresh;
       }
     }
   }
@@ -524,19 +683,41 @@ struct Go2Node::Impl {
     return true;
   }
 
-  /// One explorer/control tick per bridge frame, all on the frame stamps; the
+  /// Waits (wall clock, 2 s each) until the odometry, the joint state and
+  /// the TF of `frame`'s stamp are here (the bridge published them with it).
+  std::optional<StepInput> wait_lockstep_inputs(Frame& frame) {
+    const double s = frame.stamp;
+    std::optional<CameraIntrinsics> K_now;
+    const bool inputs = wait_for(
+        [&] {
+          std::lock_guard lock(in_mutex);
+          K_now = K;
+          return odom_stamp >= s - 1e-6 && joint_stamp >= s - 1e-6 && K.has_value();
+        },
+        2.0);
+    if (!inputs) return std::nullopt;
+    std::optional<Pose> T_cam, T_body;
+    wait_for(
+        [&] {
+          const PortTransform a = port->lookup(cfg.frames.odom, cfg.frames.camera, s, 0.0);
+          const PortTransform b = port->lookup(cfg.frames.odom, cfg.frames.body, s, 0.0);
+          if (a.ok && b.ok) {
+            T_cam = to_pose(a.pose);
+            T_body = to_pose(b.pose);
+          }
+          return a.ok && b.ok;
+        },
+        2.0);
+    if (!T_cam) return std::nullopt;
+    return StepInput{std::move(frame), *K_now, *T_cam, *T_body};
+  }
+
+  /// One control tick per bridge frame, all on the frame stamps; the
   /// bridge advances only after the acknowledgement, so the machine's load
   /// cannot change the run. Returns the mission time (simulated seconds).
   double lockstep_loop(Explorer& explorer, PerceptionWorker* worker, MissionResult& result) {
-    const bool need_rgb = cfg.perception == PerceptionSource::Http;
-    const bool need_ids = cfg.perception == PerceptionSource::Sim;
-    const double period = 1.0 / cfg.control_rate_hz;
-    double last_stamp = -1e300, t_start = 0, t = 0;
+    double last_stamp = -1e300, t = 0;
     bool started = false;
-    StopCause last_cause = StopCause::NotStarted;
-    double stopped_since = 0, last_status = -1e9, last_markers = -1e9, last_pan = -1e9;
-    uint64_t frame_id = 0;
-    std::vector<PortMarker> markers;
     auto ack = [&](double stamp, const VelocityCommand& c) {
       nlohmann::json j;
       j["stamp"] = stamp;
@@ -550,133 +731,40 @@ struct Go2Node::Impl {
     while (true) {
       const bool shutdown = g_shutdown.load() || !ros_ok();
       std::optional<Frame> frame;
-      if (!shutdown) frame = take_frame(last_stamp, need_rgb, need_ids);
+      if (!shutdown) frame = take_frame(last_stamp);
       if (!frame && !shutdown) {
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
         continue;
       }
-      std::optional<Pose> T_cam, T_body;
+      std::optional<StepInput> in;
       if (frame) {
-        // The bridge published odometry, joints and TF at this stamp: wait until they are here.
-        const double s = frame->stamp;
-        const bool inputs = wait_for(
-            [&] {
-              std::lock_guard lock(in_mutex);
-              return odom_stamp >= s - 1e-6 && joint_stamp >= s - 1e-6 && K.has_value();
-            },
-            2.0);
-        if (inputs) {
-          wait_for(
-              [&] {
-                const PortTransform a = port->lookup(cfg.frames.odom, cfg.frames.camera, s, 0.0);
-                const PortTransform b = port->lookup(cfg.frames.odom, cfg.frames.body, s, 0.0);
-                if (a.ok && b.ok) {
-                  T_cam = to_pose(a.pose);
-                  T_body = to_pose(b.pose);
-                }
-                return a.ok && b.ok;
-              },
-              2.0);
-        }
-        if (!T_cam) {
-          if (!g_shutdown.load()) {
-            drop(
-                "lockstep: odometry, joint state, camera_info or TF missing at a frame stamp; waiting for the bridge "
-                "to repeat it");
-            continue;
-          }
-          frame.reset();
+        in = wait_lockstep_inputs(*frame);
+        if (!in && !g_shutdown.load()) {
+          drop(
+              "lockstep: odometry, joint state, camera_info or TF missing at a frame stamp; waiting for the bridge "
+              "to repeat it");
+          continue;
         }
       }
-      if (frame) {
-        t = frame->stamp;
+      if (in) {
+        t = in->frame.stamp;
         last_stamp = t;
         if (!started) {
           started = true;
-          t_start = t;
-          std::lock_guard lock(in_mutex);
-          safety.start_mission(t);
+          start_mission(t);
         }
-      }
-      StopCause cause;
-      std::optional<Pose> T;
-      std::optional<double> joint_pitch;
-      std::optional<CameraIntrinsics> K_now;
-      {
         std::lock_guard lock(in_mutex);
-        if (frame) safety.tf_received(t);
-        if (g_shutdown.load() || !ros_ok()) safety.trigger_shutdown();
-        cause = safety.evaluate(t);
-        T = T_odom_base;
-        joint_pitch = joint_pitch_down;
-        K_now = K;
+        safety.tf_received(t);
       }
-      bool done, idle;
-      {
-        std::lock_guard lock(ctl_mutex);
-        done = mission_done;
-        idle = continuous || executor.idle();
-      }
-      if (!done && frame && idle && (cause == StopCause::None || cfg.dry_run)) {
-        const ExplorerOutput* out = step_frame(explorer, worker, *frame, *K_now, *T_cam, *T_body, frame_id++, t);
-        if (out && (t - last_markers >= cfg.marker_period_s || out->phase == ExplorerPhase::Done)) {
-          last_markers = t;
-          build_markers(explorer, markers);
-          port->publish_markers(cfg.frames.odom, t, markers);
-        }
-      }
-      if (done || cause == StopCause::MissionTimeout || cause == StopCause::Shutdown) {
-        for (int i = 0; i < 3; ++i) send_stop();
-        if (frame) ack(t, VelocityCommand{});
-        std::lock_guard lock(ctl_mutex);
-        if (!mission_done) stop_reason = to_string(cause);
-        mission_done = true;
-        port->publish_status(status_json(cause, t - t_start));
-        result.finished = true;
-        result.target_reached = target_reached;
-        result.stop_reason = stop_reason;
-        result.steps = steps;
-        break;
-      }
-      VelocityCommand sent;
-      if (cause != StopCause::None) {
-        if (cause != last_cause) {
-          if (last_cause == StopCause::None) stopped_since = t;
-          ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
-        }
-        send_stop();
-      } else {
-        VelocityCommand desired;
-        {
-          std::lock_guard lock(ctl_mutex);
-          if (last_cause != StopCause::None && last_cause != StopCause::NotStarted) {
-            ros_log_info("travexplorer-go2: fresh data: resuming");
-            executor.pause_for(t - stopped_since);
-          }
-          desired = desired_velocity(t, period, T, joint_pitch);
-        }
-        sent = limiter.limit(desired, period);
-        send_motion(sent);
-        if (cfg.dry_run) sent = VelocityCommand{};
-      }
-      last_cause = cause;
-      {
-        std::lock_guard lock(ctl_mutex);
-        if (pitch_target && (pitch_dirty || t - last_pan > 1.0)) {
-          send_pan_tilt(*pitch_target);
-          pitch_dirty = false;
-          last_pan = t;
-        }
-        if (t - last_status >= 0.5) {
-          port->publish_status(status_json(cause, t - t_start));
-          last_status = t;
-        }
-      }
-      ack(t, sent);
+      const TickResult r = !in ? control_tick(t, result) : control_tick(t, result, [&] {
+        if (const ExplorerOutput* out = step_frame(explorer, worker, *in, t))
+          publish_markers_if_due(explorer, *out, t, t);
+      });
+      if (in) ack(t, r.sent);
+      if (r.finished) break;
     }
     return t - t_start;
   }
-
   /// Writes the report line and returns `result` with the path length.
   MissionResult finish(MissionResult result);
 
@@ -808,11 +896,7 @@ MissionResult Go2Node::run() {
     m.quit.store(true);
     return m.finish(result);
   }
-  const double t_start = mono_s();
-  {
-    std::lock_guard lock(m.in_mutex);
-    m.safety.start_mission(t_start);
-  }
+  m.start_mission(mono_s());
   std::thread planner([&] {
     try {
       m.planner_loop(explorer, worker.get());
@@ -823,115 +907,10 @@ MissionResult Go2Node::run() {
       m.stop_reason = std::string("error: ") + e.what();
     }
   });
-
-  const double period = 1.0 / c.control_rate_hz;
-  StopCause last_cause = StopCause::NotStarted;
-  double stopped_since = t_start;
-  double last_status = -1e9, last_pan = -1e9, last_dds_stop = -1e9;
-  std::optional<double> last_pitch_sent;
-  // A new stop cause: log it and stop at once (also between control ticks).
-  auto begin_stop = [&](StopCause cause, double t) {
-    if (last_cause == StopCause::None) stopped_since = t;
-    ros_log_warn(std::string("travexplorer-go2: stop: ") + to_string(cause));
-    m.send_stop();
-    last_dds_stop = t;
-  };
-  const auto poll = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(kWatchdogPollS));
-  auto next = Clock::now();
-  while (true) {
-    next += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(period));
-    const double now = mono_s();
-    // TF watchdog: the camera chain must be fresh.
-    if (const PortTransform tf = m.port->lookup(c.frames.odom, c.frames.camera, 0.0, 0.0);
-        tf.ok && ros_now_s() - tf.pose.stamp_s <= c.safety.tf_timeout_s) {
-      std::lock_guard lock(m.in_mutex);
-      m.safety.tf_received(now);
-    }
-    if (g_shutdown.load() || !ros_ok()) {
-      std::lock_guard lock(m.in_mutex);
-      m.safety.trigger_shutdown();
-    }
-    StopCause cause;
-    std::optional<Pose> T;
-    std::optional<double> joint_pitch;
-    {
-      std::lock_guard lock(m.in_mutex);
-      cause = m.safety.evaluate(now);
-      T = m.T_odom_base;
-      joint_pitch = m.joint_pitch_down;
-    }
-    bool done;
-    {
-      std::lock_guard lock(m.ctl_mutex);
-      done = m.mission_done;
-    }
-    if (done || cause == StopCause::MissionTimeout || cause == StopCause::Shutdown) {
-      for (int i = 0; i < 3; ++i) m.send_stop();  // a stop before exit, repeated against loss
-      std::lock_guard lock(m.ctl_mutex);
-      if (!m.mission_done) m.stop_reason = to_string(cause);
-      m.mission_done = true;
-      m.port->publish_status(m.status_json(cause, now - t_start));
-      result.finished = true;
-      result.target_reached = m.target_reached;
-      result.stop_reason = m.stop_reason;
-      result.steps = m.steps;
-      break;
-    }
-    if (cause != StopCause::None) {
-      if (cause != last_cause) {
-        begin_stop(cause, now);
-      } else if (c.output == OutputMode::CmdVel) {
-        m.send_stop();  // keep the bridge fed with zeros
-      } else if (now - last_dds_stop > 1.0) {
-        m.send_stop();
-        last_dds_stop = now;
-      }
-    } else {
-      VelocityCommand desired;
-      {
-        std::lock_guard lock(m.ctl_mutex);
-        if (last_cause != StopCause::None) {
-          if (last_cause != StopCause::NotStarted) ros_log_info("travexplorer-go2: fresh data: resuming");
-          m.executor.pause_for(now - stopped_since);
-        }
-        desired = m.desired_velocity(now, period, T, joint_pitch);
-      }
-      m.send_motion(m.limiter.limit(desired, period));
-    }
-    last_cause = cause;
-    {
-      std::lock_guard lock(m.ctl_mutex);
-      if (m.pitch_target && (m.pitch_dirty || now - last_pan > 1.0)) {
-        m.send_pan_tilt(*m.pitch_target);
-        m.pitch_dirty = false;
-        last_pan = now;
-        last_pitch_sent = m.pitch_target;
-      }
-      if (now - last_status >= 0.5) {
-        m.port->publish_status(m.status_json(cause, now - t_start));
-        last_status = now;
-      }
-    }
-    // Between control ticks the input watchdogs are polled every
-    // kWatchdogPollS, so a stale input stops the robot within
-    // timeout + poll (not timeout + control period).
-    while (Clock::now() < next) {
-      std::this_thread::sleep_until(std::min(next, Clock::now() + poll));
-      if (last_cause != StopCause::None) continue;
-      const double t = mono_s();
-      StopCause fresh;
-      {
-        std::lock_guard lock(m.in_mutex);
-        fresh = m.safety.evaluate(t);
-      }
-      if (fresh == StopCause::None || fresh == StopCause::MissionTimeout || fresh == StopCause::Shutdown) continue;
-      begin_stop(fresh, t);
-      last_cause = fresh;
-    }
-  }
+  m.live_loop(result);
   m.quit.store(true);
   planner.join();
-  result.time_s = mono_s() - t_start;
+  result.time_s = mono_s() - m.t_start;
   return m.finish(result);
 }
 
