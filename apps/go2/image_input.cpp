@@ -20,36 +20,32 @@ std::optional<std::string> check_layout(const RawImage& image, uint32_t bytes_pe
   return std::nullopt;
 }
 
+/// Reads every pixel of `image` as a `Pixel` (layout checked, any row
+/// padding skipped) and writes `to_metres(pixel)` into `depth_m`, row-major.
+template <class Pixel, class ToMetres>
+std::optional<std::string> decode_depth_as(const RawImage& image, std::vector<float>& depth_m, ToMetres to_metres) {
+  if (auto e = check_layout(image, uint32_t(sizeof(Pixel)))) return "depth: " + *e;
+  depth_m.resize(size_t(image.width) * image.height);
+  for (uint32_t v = 0; v < image.height; ++v) {
+    const uint8_t* row = image.data.data() + size_t(v) * image.step;
+    for (uint32_t u = 0; u < image.width; ++u) {
+      Pixel x;
+      std::memcpy(&x, row + sizeof(Pixel) * u, sizeof(Pixel));
+      depth_m[size_t(v) * image.width + u] = to_metres(x);
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 std::optional<std::string> decode_depth(const RawImage& image, double mm_scale_m, std::vector<float>& depth_m) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  if (image.encoding == "16UC1" || image.encoding == "mono16") {
-    if (auto e = check_layout(image, 2)) return "depth: " + *e;
-    depth_m.resize(size_t(image.width) * image.height);
-    for (uint32_t v = 0; v < image.height; ++v) {
-      const uint8_t* row = image.data.data() + size_t(v) * image.step;
-      for (uint32_t u = 0; u < image.width; ++u) {
-        uint16_t mm;
-        std::memcpy(&mm, row + 2 * u, 2);
-        depth_m[size_t(v) * image.width + u] = mm == 0 ? nan : float(mm * mm_scale_m);
-      }
-    }
-    return std::nullopt;
-  }
-  if (image.encoding == "32FC1") {
-    if (auto e = check_layout(image, 4)) return "depth: " + *e;
-    depth_m.resize(size_t(image.width) * image.height);
-    for (uint32_t v = 0; v < image.height; ++v) {
-      const uint8_t* row = image.data.data() + size_t(v) * image.step;
-      for (uint32_t u = 0; u < image.width; ++u) {
-        float m;
-        std::memcpy(&m, row + 4 * u, 4);
-        depth_m[size_t(v) * image.width + u] = (std::isfinite(m) && m > 0) ? m : nan;
-      }
-    }
-    return std::nullopt;
-  }
+  if (image.encoding == "16UC1" || image.encoding == "mono16")
+    return decode_depth_as<uint16_t>(image, depth_m,
+                                     [&](uint16_t mm) { return mm == 0 ? nan : float(mm * mm_scale_m); });
+  if (image.encoding == "32FC1")
+    return decode_depth_as<float>(image, depth_m, [&](float m) { return (std::isfinite(m) && m > 0) ? m : nan; });
   return "depth: unsupported encoding '" + std::string(image.encoding) + "' (want 16UC1 or 32FC1)";
 }
 
