@@ -68,14 +68,15 @@ geometry_msgs::TransformStamped stamped(const PortPose& p, const std::string& pa
 class RunnerPortImpl final : public RunnerPort {
  public:
   RunnerPortImpl(const RunnerTopics& t, RunnerCallbacks cb) : cb_(std::move(cb)), listener_(buffer_) {
-    subs_.push_back(nh_.subscribe<sensor_msgs::Image>(t.color, 2, [this](const sensor_msgs::ImageConstPtr& m) {
+    const TopicsConfig& n = t.names;
+    subs_.push_back(nh_.subscribe<sensor_msgs::Image>(n.color, 2, [this](const sensor_msgs::ImageConstPtr& m) {
       if (cb_.color) cb_.color(to_port(*m));
     }));
-    subs_.push_back(nh_.subscribe<sensor_msgs::Image>(t.depth, 2, [this](const sensor_msgs::ImageConstPtr& m) {
+    subs_.push_back(nh_.subscribe<sensor_msgs::Image>(n.depth, 2, [this](const sensor_msgs::ImageConstPtr& m) {
       if (cb_.depth) cb_.depth(to_port(*m));
     }));
     subs_.push_back(
-        nh_.subscribe<sensor_msgs::CameraInfo>(t.camera_info, 2, [this](const sensor_msgs::CameraInfoConstPtr& m) {
+        nh_.subscribe<sensor_msgs::CameraInfo>(n.camera_info, 2, [this](const sensor_msgs::CameraInfoConstPtr& m) {
           PortCameraInfo i;
           i.stamp_s = m->header.stamp.toSec();
           i.width = m->width;
@@ -83,7 +84,7 @@ class RunnerPortImpl final : public RunnerPort {
           for (int k = 0; k < 9; ++k) i.K[size_t(k)] = m->K[size_t(k)];
           if (cb_.camera_info) cb_.camera_info(i);
         }));
-    subs_.push_back(nh_.subscribe<nav_msgs::Odometry>(t.odometry, 20, [this](const nav_msgs::OdometryConstPtr& m) {
+    subs_.push_back(nh_.subscribe<nav_msgs::Odometry>(n.odometry, 20, [this](const nav_msgs::OdometryConstPtr& m) {
       PortPose p;
       p.stamp_s = m->header.stamp.toSec();
       p.p = {m->pose.pose.position.x, m->pose.pose.position.y, m->pose.pose.position.z};
@@ -92,26 +93,26 @@ class RunnerPortImpl final : public RunnerPort {
       if (cb_.odometry) cb_.odometry(p);
     }));
     subs_.push_back(
-        nh_.subscribe<sensor_msgs::JointState>(t.pan_tilt_state, 10, [this](const sensor_msgs::JointStateConstPtr& m) {
+        nh_.subscribe<sensor_msgs::JointState>(n.pan_tilt_state, 10, [this](const sensor_msgs::JointStateConstPtr& m) {
           if (cb_.joints) cb_.joints(to_port(*m));
         }));
-    subs_.push_back(nh_.subscribe<std_msgs::Bool>(t.estop, 10, [this](const std_msgs::BoolConstPtr& m) {
+    subs_.push_back(nh_.subscribe<std_msgs::Bool>(n.estop, 10, [this](const std_msgs::BoolConstPtr& m) {
       if (cb_.estop) cb_.estop(m->data);
     }));
     if (t.sim_inputs) {
       subs_.push_back(
-          nh_.subscribe<sensor_msgs::Image>(t.sim_instance_ids, 2, [this](const sensor_msgs::ImageConstPtr& m) {
+          nh_.subscribe<sensor_msgs::Image>(n.sim_instance_ids, 2, [this](const sensor_msgs::ImageConstPtr& m) {
             if (cb_.instance_ids) cb_.instance_ids(to_port(*m));
           }));
-      subs_.push_back(nh_.subscribe<std_msgs::String>(t.sim_instances, 1, [this](const std_msgs::StringConstPtr& m) {
+      subs_.push_back(nh_.subscribe<std_msgs::String>(n.sim_instances, 1, [this](const std_msgs::StringConstPtr& m) {
         if (cb_.sim_instances) cb_.sim_instances(m->data);
       }));
     }
-    if (t.cmd_vel_out) cmd_ = nh_.advertise<geometry_msgs::Twist>(t.cmd_vel, 10);
-    pan_tilt_ = nh_.advertise<sensor_msgs::JointState>(t.pan_tilt_command, 10, true);
-    status_ = nh_.advertise<std_msgs::String>(t.status, 10, true);
-    markers_ = nh_.advertise<visualization_msgs::MarkerArray>(t.markers, 1, true);
-    if (t.lockstep) ack_ = nh_.advertise<std_msgs::String>(t.sim_lockstep_ack, 10);
+    if (t.cmd_vel_out) cmd_ = nh_.advertise<geometry_msgs::Twist>(n.cmd_vel, 10);
+    pan_tilt_ = nh_.advertise<sensor_msgs::JointState>(n.pan_tilt_command, 10, true);
+    status_ = nh_.advertise<std_msgs::String>(n.status, 10, true);
+    markers_ = nh_.advertise<visualization_msgs::MarkerArray>(n.markers, 1, true);
+    if (t.lockstep) ack_ = nh_.advertise<std_msgs::String>(n.sim_lockstep_ack, 10);
     spinner_.start();
   }
   ~RunnerPortImpl() override { spinner_.stop(); }
@@ -210,20 +211,21 @@ class RunnerPortImpl final : public RunnerPort {
 class BridgePortImpl final : public BridgePort {
  public:
   explicit BridgePortImpl(BridgeCallbacks cb) : cb_(std::move(cb)) {
-    rgb_ = nh_.advertise<sensor_msgs::Image>("camera/color/image_raw", 2);
-    depth_ = nh_.advertise<sensor_msgs::Image>("camera/aligned_depth_to_color/image_raw", 2);
-    info_ = nh_.advertise<sensor_msgs::CameraInfo>("camera/color/camera_info", 2);
+    const TopicsConfig n;  // the robot's topics: the runner's default names
+    rgb_ = nh_.advertise<sensor_msgs::Image>(n.color, 2);
+    depth_ = nh_.advertise<sensor_msgs::Image>(n.depth, 2);
+    info_ = nh_.advertise<sensor_msgs::CameraInfo>(n.camera_info, 2);
     dinfo_ = nh_.advertise<sensor_msgs::CameraInfo>("camera/aligned_depth_to_color/camera_info", 2);
-    odom_ = nh_.advertise<nav_msgs::Odometry>("/Odometry", 20);
-    joint_ = nh_.advertise<sensor_msgs::JointState>("/pan_tilt/joint_states", 20);
-    ids_ = nh_.advertise<sensor_msgs::Image>("/sim/instance_ids", 2);
-    inst_ = nh_.advertise<std_msgs::String>("/sim/instances", 1, true);
+    odom_ = nh_.advertise<nav_msgs::Odometry>(n.odometry, 20);
+    joint_ = nh_.advertise<sensor_msgs::JointState>(n.pan_tilt_state, 20);
+    ids_ = nh_.advertise<sensor_msgs::Image>(n.sim_instance_ids, 2);
+    inst_ = nh_.advertise<std_msgs::String>(n.sim_instances, 1, true);
     gt_ = nh_.advertise<std_msgs::String>("/sim/ground_truth", 10, true);
     clock_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
-    subs_.push_back(nh_.subscribe<geometry_msgs::Twist>("/cmd_vel", 10, [this](const geometry_msgs::TwistConstPtr& m) {
+    subs_.push_back(nh_.subscribe<geometry_msgs::Twist>(n.cmd_vel, 10, [this](const geometry_msgs::TwistConstPtr& m) {
       if (cb_.cmd_vel) cb_.cmd_vel(m->linear.x, m->angular.z);
     }));
-    subs_.push_back(nh_.subscribe<sensor_msgs::JointState>("/pan_tilt/command", 10,
+    subs_.push_back(nh_.subscribe<sensor_msgs::JointState>(n.pan_tilt_command, 10,
                                                            [this](const sensor_msgs::JointStateConstPtr& m) {
                                                              if (cb_.pan_tilt_command)
                                                                cb_.pan_tilt_command(to_port(*m));
@@ -231,7 +233,7 @@ class BridgePortImpl final : public BridgePort {
     subs_.push_back(nh_.subscribe<std_msgs::Bool>("/sim/pause_odometry", 10, [this](const std_msgs::BoolConstPtr& m) {
       if (cb_.pause_odometry) cb_.pause_odometry(m->data);
     }));
-    subs_.push_back(nh_.subscribe<std_msgs::String>("/sim/lockstep_ack", 10, [this](const std_msgs::StringConstPtr& m) {
+    subs_.push_back(nh_.subscribe<std_msgs::String>(n.sim_lockstep_ack, 10, [this](const std_msgs::StringConstPtr& m) {
       if (cb_.lockstep_ack) cb_.lockstep_ack(m->data);
     }));
     spinner_.start();

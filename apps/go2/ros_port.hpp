@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "topics.hpp"
+
 namespace travexplorer::go2 {
 
 /// A received sensor_msgs/Image (data valid during the callback only).
@@ -77,8 +79,7 @@ void ros_log_error(const std::string& text);
 
 /// Topics of the runner node.
 struct RunnerTopics {
-  std::string color, depth, camera_info, odometry, cmd_vel, pan_tilt_command, pan_tilt_state, estop, status, markers,
-      sim_instance_ids, sim_instances, sim_lockstep_ack;
+  TopicsConfig names;
   bool sim_inputs = false;  ///< subscribe to the SIMULATION topics
   bool lockstep = false;    ///< SIMULATION: advertise the lock-step acknowledgement
   bool cmd_vel_out = true;  ///< advertise /cmd_vel
