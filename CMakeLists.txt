@@ -74,7 +74,11 @@ if(TRAVEXPLORER_BUILD_APPS)
   add_subdirectory(apps)
 endif()
 if(TRAVEXPLORER_BUILD_TESTS OR TRAVEXPLORER_BUILD_BENCHMARKS)
-  add_subdirectory(tests/support)  # synthetic worlds shared by tests and benchmarks
+  if(NOT TARGET travexplorer_sim)
+    message(FATAL_ERROR "TRAVEXPLORER_BUILD_TESTS and TRAVEXPLORER_BUILD_BENCHMARKS need "
+                        "TRAVEXPLORER_BUILD_SIM=ON: the tests' and benchmarks' box worlds are in travexplorer::sim")
+  endif()
+  add_subdirectory(tests/support)  # configs and reference definitions shared by tests and benchmarks
 endif()
 if(TRAVEXPLORER_BUILD_TESTS)
   enable_testing()

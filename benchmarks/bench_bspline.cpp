@@ -24,7 +24,7 @@
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/planning/bspline_optimizer.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -49,8 +49,8 @@ struct StairScene {
   Esdf esdf{EsdfConfig{}, grid};
   std::vector<Vec3> path;
   StairScene() {
-    const testing::BoxWorld world = testing::straight_stair(10);
-    testing::BoxWorld walls;
+    const sim::BoxWorld world = sim::straight_stair(10);
+    sim::BoxWorld walls;
     for (const auto& b : world.boxes)
       if (b.label == "wall") walls.boxes.push_back(b);
     esdf.update(inflator, inflator.inflate_full(walls.rasterize(grid)));

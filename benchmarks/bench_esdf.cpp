@@ -3,7 +3,7 @@
 // one run.
 //
 // FROZEN SETTINGS -- do not change; figures in the docs compare against them.
-//   World testing::multi_room(); resolution 0.05 m; VoxelMap,
+//   World sim::multi_room(); resolution 0.05 m; VoxelMap,
 //   Traversability (geometric mode), Inflator and Esdf configs at their
 //   defaults (ESDF cap 1.0 m). Camera from_hfov(640, 480, 79 deg), 5 m range,
 //   0.88 m above the support point, pitch 0. The robot walks the waypoints
@@ -33,7 +33,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -50,7 +50,7 @@ struct FrameFlips {
 
 struct Sequence {
   Sequence() {
-    const testing::BoxWorld w = testing::multi_room();
+    const sim::BoxWorld w = sim::multi_room();
     const CameraIntrinsics K = CameraIntrinsics::from_hfov(640, 480, 79.0);
     VoxelMap map;
     TraversabilityLayer trav(TraversabilityConfig{}, map.geometry());

@@ -3,7 +3,7 @@
 // multi-room map.
 //
 // FROZEN SETTINGS -- do not change; figures in the docs compare against them.
-//   World testing::multi_room(); resolution 0.05 m; VoxelMap, Traversability
+//   World sim::multi_room(); resolution 0.05 m; VoxelMap, Traversability
 //   (geometric mode), Inflator and Frontier configs at their defaults.
 //   Camera from_hfov(640, 480, 79 deg), 5 m range, height 0.88 m above the
 //   support point, pitch 0. Map A: standing points x 1.5, 4.5, 7.5 by
@@ -28,7 +28,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 #include "support/reference_frontiers.hpp"
 
 namespace travexplorer {
@@ -36,8 +36,7 @@ namespace {
 
 struct Mapper {
   Mapper() : trav(TraversabilityConfig{}, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {}
-  const TraversableUpdate& frame(const testing::BoxWorld& w, const CameraIntrinsics& K, const Vec3& support,
-                                 double yaw) {
+  const TraversableUpdate& frame(const sim::BoxWorld& w, const CameraIntrinsics& K, const Vec3& support, double yaw) {
     const Pose T = camera_pose(support + Vec3(0, 0, 0.88), yaw, 0.0);
     const std::vector<float> depth = w.render_depth(K, T, 5.0);
     const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
@@ -60,7 +59,7 @@ std::vector<Vec3> standing_points() {
 
 struct Fixture {
   Fixture() {
-    const testing::BoxWorld w = testing::multi_room();
+    const sim::BoxWorld w = sim::multi_room();
     const CameraIntrinsics K = CameraIntrinsics::from_hfov(640, 480, 79.0);
     for (Mapper* m : {&a, &b})
       for (const Vec3& p : standing_points())

@@ -2,7 +2,7 @@
 /// insertPointCloud on the same points, in the same binary.
 ///
 /// FROZEN SETTINGS — do not change, results are compared across commits:
-/// testing::multi_room(), one 640x480 depth frame, HFOV 79 deg, camera at
+/// sim::multi_room(), one 640x480 depth frame, HFOV 79 deg, camera at
 /// (6.0, 2.0, 0.88) m looking along +y (yaw 90 deg, pitch 0), rendered once
 /// with a 1000 m render range (so walls beyond 5 m give depth that the maps
 /// clip); resolution 0.05 m, max range 5 m, p_hit 0.90, p_miss 0.48, clamping
@@ -34,7 +34,7 @@
 #include <vector>
 
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -51,8 +51,8 @@ struct Scene {
   octomap::point3d origin;
 
   explicit Scene(const Vec3& offset = Vec3::Zero()) {
-    testing::BoxWorld world = testing::multi_room();
-    for (testing::Box& b : world.boxes) {
+    sim::BoxWorld world = sim::multi_room();
+    for (sim::Box& b : world.boxes) {
       b.min += offset;
       b.max += offset;
     }

@@ -28,15 +28,15 @@
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "travexplorer/planning/path_search.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
 
-testing::BoxWorld three_floors() {
-  testing::BoxWorld w;
+sim::BoxWorld three_floors() {
+  sim::BoxWorld w;
   const int n = 18;
-  const double H = n * testing::kRiser, L = n * testing::kTread, X = 10.0, Y = 8.0;
+  const double H = n * sim::kRiser, L = n * sim::kTread, X = 10.0, Y = 8.0;
   for (int f = 0; f < 3; ++f) {
     const double z = f * H;
     // Floor slab with a stair opening above each flight.
@@ -53,8 +53,8 @@ testing::BoxWorld three_floors() {
   for (int f = 0; f < 2; ++f) {
     const double z0 = f * H, y0 = (f == 0) ? 1.0 : 6.0;
     for (int i = 1; i <= n; ++i) {
-      const double xa = 2.0 + (i - 1) * testing::kTread, xb = 2.0 + i * testing::kTread;
-      w.add({xa, y0, z0 - 0.2}, {xb, y0 + 1.2, z0 + i * testing::kRiser}, "stairs");
+      const double xa = 2.0 + (i - 1) * sim::kTread, xb = 2.0 + i * sim::kTread;
+      w.add({xa, y0, z0 - 0.2}, {xb, y0 + 1.2, z0 + i * sim::kRiser}, "stairs");
     }
   }
   w.start = {0.5, 6.0, 0.0};
@@ -71,7 +71,7 @@ struct World {
   int32_t source = -1;
   std::vector<int32_t> targets;
   World() {
-    const testing::BoxWorld w = three_floors();
+    const sim::BoxWorld w = three_floors();
     map.mark_occupied(w.rasterize(map.geometry()));
     trav.label_static(map, std::vector<Vec3>{w.start});
     trav.apply_inflation(inflator, trav.pending_candidates(), inflator.inflate_full(map, trav));

@@ -16,7 +16,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace tx = travexplorer;
 namespace fs = std::filesystem;
@@ -31,13 +31,13 @@ struct Frame {
 
 // Waypoints every 0.25 m along a polyline of support points, with a look-around
 // at the start and the camera pitched down on stairs.
-std::vector<Frame> plan_walk(const tx::testing::BoxWorld& w) {
+std::vector<Frame> plan_walk(const tx::sim::BoxWorld& w) {
   std::vector<tx::Vec3> poly{w.start};
   const tx::Vec3 first = w.tread_tops.front().point, last = w.tread_tops.back().point;
   const tx::Vec3 dir = (last - first).normalized();
   poly.push_back(tx::Vec3(first.x(), first.y(), 0.0) - tx::Vec3(dir.x(), dir.y(), 0).normalized() * 0.6);
   for (const auto& t : w.tread_tops) poly.push_back(t.point);
-  poly.push_back(last + tx::Vec3(dir.x(), dir.y(), 0).normalized() * 0.6 + tx::Vec3(0, 0, tx::testing::kRiser));
+  poly.push_back(last + tx::Vec3(dir.x(), dir.y(), 0).normalized() * 0.6 + tx::Vec3(0, 0, tx::sim::kRiser));
   poly.push_back(w.upper);
   std::vector<Frame> frames;
   frames.reserve(12);
@@ -77,12 +77,12 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const std::map<std::string, tx::testing::BoxWorld (*)()> worlds{
-        {"straight_stair", [] { return tx::testing::straight_stair(); }},
-        {"l_stair", [] { return tx::testing::l_stair(); }},
-        {"u_stair", [] { return tx::testing::u_stair(); }},
-        {"two_floor_balcony", [] { return tx::testing::two_floor_balcony(); }}};
-    const tx::testing::BoxWorld world = worlds.at(world_name)();
+    const std::map<std::string, tx::sim::BoxWorld (*)()> worlds{
+        {"straight_stair", [] { return tx::sim::straight_stair(); }},
+        {"l_stair", [] { return tx::sim::l_stair(); }},
+        {"u_stair", [] { return tx::sim::u_stair(); }},
+        {"two_floor_balcony", [] { return tx::sim::two_floor_balcony(); }}};
+    const tx::sim::BoxWorld world = worlds.at(world_name)();
     fs::create_directories(out_dir);
 
     tx::VoxelMap map{tx::VoxelMapConfig{}};

@@ -29,7 +29,7 @@
 
 #include "travexplorer/core/voxel_grid.hpp"
 #include "travexplorer/map/octomap_io.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace fs = std::filesystem;
 using namespace travexplorer;
@@ -253,7 +253,7 @@ class PlanBadInput : public ::testing::Test {
   fs::path out_ = dir_ / "out";
   std::string start_, goal_, ply_;
   void SetUp() override {
-    const travexplorer::testing::BoxWorld w = travexplorer::testing::straight_stair(4);
+    const travexplorer::sim::BoxWorld w = travexplorer::sim::straight_stair(4);
     const GridGeometry g(0.05);
     std::vector<Vec3> pts;
     for (const VoxelIndex& v : w.rasterize(g)) pts.push_back(g.center_of(v));
@@ -322,7 +322,7 @@ TEST_F(PlanBadInput, MalformedMapFilesExitTwoNamingTheFile) {
   expect_map_rejected("garbage.bt", std::string(300, '\x7f'), {});
   {
     VoxelMap m;
-    m.mark_occupied(travexplorer::testing::straight_stair(4).rasterize(m.geometry()));
+    m.mark_occupied(travexplorer::sim::straight_stair(4).rasterize(m.geometry()));
     save_octomap(m, dir_ / "full.bt");
     const std::string bt = slurp(dir_ / "full.bt");
     expect_map_rejected("truncated.bt", bt.substr(0, bt.size() * 2 / 3), {});

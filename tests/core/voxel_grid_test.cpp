@@ -6,7 +6,7 @@
 #include <unordered_map>
 
 #include "travexplorer/core/camera.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -79,7 +79,7 @@ TEST(Camera, PoseLooksAlongHeadingAndPitchesDown) {
 }
 
 TEST(BoxWorld, RenderedDepthOfAFloorMatchesAnalyticDistance) {
-  testing::BoxWorld w;
+  sim::BoxWorld w;
   w.add({-20, -20, -0.2}, {20, 20, 0}, "floor");
   const CameraIntrinsics K = CameraIntrinsics::from_hfov(64, 48, 79.0);
   const Pose T = camera_pose(Vec3(0, 0, 1.0), 0.0, M_PI / 4);  // 45 deg down
@@ -92,10 +92,10 @@ TEST(BoxWorld, RenderedDepthOfAFloorMatchesAnalyticDistance) {
 }
 
 TEST(BoxWorld, StairWorldsHaveTheirTreads) {
-  EXPECT_EQ(testing::straight_stair(10).tread_tops.size(), 10u);
-  EXPECT_EQ(testing::l_stair(5).tread_tops.size(), 10u);
-  EXPECT_EQ(testing::u_stair(9).tread_tops.size(), 18u);
-  const auto w = testing::two_floor_balcony();
+  EXPECT_EQ(sim::straight_stair(10).tread_tops.size(), 10u);
+  EXPECT_EQ(sim::l_stair(5).tread_tops.size(), 10u);
+  EXPECT_EQ(sim::u_stair(9).tread_tops.size(), 18u);
+  const auto w = sim::two_floor_balcony();
   EXPECT_TRUE(w.inside(w.tread_tops.front().point - Vec3(0, 0, 0.01)));
   EXPECT_FALSE(w.inside(w.start + Vec3(0, 0, 0.5)));
 }

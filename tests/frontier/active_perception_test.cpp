@@ -11,7 +11,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -34,7 +34,7 @@ TEST(ActivePerceptionConfig, DefaultsValidAndBadFieldsNamed) {
 TEST(ActivePerception, IrreducibleBlindSpotFrontierGoesDormantAfterOneLookDown) {
   // Static map of a cliff: the platform edge (0.4 m drop) is a frontier that
   // no observation removes. The robot stands on the platform next to it.
-  const testing::BoxWorld w = testing::cliff(0.4);
+  const sim::BoxWorld w = sim::cliff(0.4);
   VoxelMap map;
   map.mark_occupied(w.rasterize(map.geometry()));
   TraversabilityLayer trav(TraversabilityConfig{}, map.geometry());
@@ -86,7 +86,7 @@ TEST(ActivePerception, IrreducibleBlindSpotFrontierGoesDormantAfterOneLookDown) 
 }
 
 TEST(ActivePerception, ResolvedBlindSpotIsNotMadeDormant) {
-  const testing::BoxWorld w = testing::cliff(0.4);
+  const sim::BoxWorld w = sim::cliff(0.4);
   VoxelMap map;
   map.mark_occupied(w.rasterize(map.geometry()));
   TraversabilityLayer trav(TraversabilityConfig{}, map.geometry());
@@ -110,7 +110,7 @@ TEST(ActivePerception, ResolvedBlindSpotIsNotMadeDormant) {
 }
 
 /// The frame's points from a camera on the upper floor of a straight stair.
-std::vector<Vec3f> frame_points(const testing::BoxWorld& w, const Vec3& support, double yaw) {
+std::vector<Vec3f> frame_points(const sim::BoxWorld& w, const Vec3& support, double yaw) {
   const CameraIntrinsics K = CameraIntrinsics::from_hfov(320, 240, 79.0);
   const Pose T = camera_pose(support + Vec3(0, 0, 0.88), yaw, 0.0);
   const std::vector<float> depth = w.render_depth(K, T, 5.0);
@@ -121,8 +121,8 @@ std::vector<Vec3f> frame_points(const testing::BoxWorld& w, const Vec3& support,
 }
 
 TEST(ActivePerception, DescendingStairAheadTriggersTheDownwardLook) {
-  const testing::BoxWorld w = testing::straight_stair(10);
-  const double L = 10 * testing::kTread, H = 10 * testing::kRiser;
+  const sim::BoxWorld w = sim::straight_stair(10);
+  const double L = 10 * sim::kTread, H = 10 * sim::kRiser;
   const Vec3 support(L + 2.0, 0.0, H);  // 2 m behind the top edge of the flight
   FrontierManager frontiers(FrontierConfig{}, GridGeometry(0.05));
   ActivePerception ap;
@@ -154,8 +154,8 @@ TEST(ActivePerception, DescendingStairAheadTriggersTheDownwardLook) {
   in.pitch_down_rad = ap.config().look_down_pitch_rad;
   in.yaw_rad = M_PI;
   for (int step = 9; step >= 1; --step) {  // the last decision was made on the upper floor (step 10)
-    in.robot_support_z_m = step * testing::kRiser;
-    in.robot_world = Vec3((step - 0.5) * testing::kTread, 0, in.robot_support_z_m);
+    in.robot_support_z_m = step * sim::kRiser;
+    in.robot_world = Vec3((step - 0.5) * sim::kTread, 0, in.robot_support_z_m);
     d = ap.decide(frontiers, in);
     EXPECT_NE(d.action, CameraAction::LookUp) << "step " << step;
     EXPECT_EQ(d.reason, PerceptionReason::Descending) << "step " << step;

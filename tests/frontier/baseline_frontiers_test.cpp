@@ -12,7 +12,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 #include "support/configs.hpp"
 #include "support/reference_frontiers.hpp"
 
@@ -43,11 +43,11 @@ struct StairScene {
         trav.apply_inflation(inflator, trav.pending_candidates(), inf);
       }
   }
-  testing::BoxWorld world = testing::straight_stair(4);  // upper floor at 0.68 m
+  sim::BoxWorld world = sim::straight_stair(4);  // upper floor at 0.68 m
   VoxelMap map;
   TraversabilityLayer trav;
   IncrementalInflator inflator;
-  double L = 4 * testing::kTread, H = 4 * testing::kRiser;
+  double L = 4 * sim::kTread, H = 4 * sim::kRiser;
 };
 
 TEST(BaselineFrontiers, ProjectedTwoDMissesTheUpstairsTransition) {
@@ -68,7 +68,7 @@ TEST(BaselineFrontiers, ProjectedTwoDMissesTheUpstairsTransition) {
     for (const VoxelIndex& v : c.cells) {
       EXPECT_EQ(v.z, -1);
       const Vec3 p = g.center_of(v);
-      const bool over_flight_or_upper = p.x() > testing::kTread && std::abs(p.y()) < 0.5;
+      const bool over_flight_or_upper = p.x() > sim::kTread && std::abs(p.y()) < 0.5;
       EXPECT_FALSE(over_flight_or_upper) << "2-D frontier at " << p.transpose();
     }
   // Traversable frontiers reach the upper floor on the same map.

@@ -15,13 +15,13 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 #include "support/configs.hpp"
 
 namespace travexplorer {
 namespace {
 
-using testing::BoxWorld;
+using sim::BoxWorld;
 
 /// VoxelMap -> TraversabilityLayer -> IncrementalInflator -> apply_inflation,
 /// as apps/demo does; the mask marks floor, stairs and balcony pixels.
@@ -144,8 +144,8 @@ TEST(FrontierConfig, DefaultsValidAndBadFieldsNamed) {
 }
 
 TEST(FrontierManager, StaticWorldsFrontiersOnlyOnSupportSurfaces) {
-  for (const BoxWorld& w : {testing::room_with_table(), testing::u_stair(), testing::two_floor_balcony(),
-                            testing::straight_stair(), testing::cliff()}) {
+  for (const BoxWorld& w :
+       {sim::room_with_table(), sim::u_stair(), sim::two_floor_balcony(), sim::straight_stair(), sim::cliff()}) {
     SCOPED_TRACE(w.name);
     StaticScene s(w);
     FrontierManager f(FrontierConfig{}, s.map.geometry());
@@ -165,7 +165,7 @@ TEST(FrontierManager, StaticWorldsFrontiersOnlyOnSupportSurfaces) {
 }
 
 TEST(FrontierManager, TableTopAndBalconyUndersideCarryNoFrontier) {
-  const BoxWorld w = testing::room_with_table();
+  const BoxWorld w = sim::room_with_table();
   StaticScene s(w);
   FrontierManager f(FrontierConfig{}, s.map.geometry());
   f.extract_full(s.trav);
@@ -178,7 +178,7 @@ TEST(FrontierManager, TableTopAndBalconyUndersideCarryNoFrontier) {
 }
 
 TEST(FrontierManager, SplitClustersRespectTheLimits) {
-  StaticScene s(testing::two_floor_balcony());
+  StaticScene s(sim::two_floor_balcony());
   FrontierConfig cfg;
   cfg.max_cluster_extent_m = 0.5;
   cfg.max_cluster_size = 30;
@@ -208,11 +208,11 @@ void look_up_the_staircase(Pipeline& p, FrontierManager& f) {
 TEST(FrontierManager, LookingUpAStaircaseGivesAFrontierOnTheUpperFloor) {
   // With the paper's rule every frontier cell is on a seen surface (strict
   // check below). The default union of m = s is checked in the next test.
-  const BoxWorld w = testing::straight_stair(4);  // upper floor 0.68 m, below the camera
+  const BoxWorld w = sim::straight_stair(4);  // upper floor 0.68 m, below the camera
   Pipeline p(w, TraversabilityMode::Semantic, testing::paper_rule());
   FrontierManager f(FrontierConfig{}, p.map.geometry());
   look_up_the_staircase(p, f);
-  const double L = 4 * testing::kTread, H = 4 * testing::kRiser;
+  const double L = 4 * sim::kTread, H = 4 * sim::kRiser;
   const int upper_k = p.map.geometry().index_of(Vec3(0, 0, H - 1e-3)).z;
   bool upper_frontier = false;
   for (const FrontierCluster& c : f.clusters())
@@ -233,12 +233,12 @@ TEST(FrontierManager, SemanticUnionFrontiersNeverLieOverObservedAir) {
   // cells may then lie on floor that no camera ray has reached yet, as in
   // m = g, but never on a voxel observed free, and the upper floor's frontier
   // is still there and still semantic.
-  const BoxWorld w = testing::straight_stair(4);
+  const BoxWorld w = sim::straight_stair(4);
   Pipeline p(w, TraversabilityMode::Semantic);
   ASSERT_TRUE(p.trav.config().semantic_keeps_geometric);
   FrontierManager f(FrontierConfig{}, p.map.geometry());
   look_up_the_staircase(p, f);
-  const double L = 4 * testing::kTread, H = 4 * testing::kRiser;
+  const double L = 4 * sim::kTread, H = 4 * sim::kRiser;
   const int upper_k = p.map.geometry().index_of(Vec3(0, 0, H - 1e-3)).z;
   bool upper_frontier = false;
   size_t cells = 0, unseen = 0;
@@ -268,7 +268,7 @@ TEST(FrontierManager, SemanticUnionFrontiersNeverLieOverObservedAir) {
 class IncrementalEqualsFull : public ::testing::TestWithParam<bool> {};
 
 TEST_P(IncrementalEqualsFull, OnRandomIntegrations) {
-  const BoxWorld w = testing::two_floor_balcony();
+  const BoxWorld w = sim::two_floor_balcony();
   Pipeline p(w, TraversabilityMode::Semantic);
   const CameraIntrinsics K = CameraIntrinsics::from_hfov(80, 60, 79.0);
   FrontierConfig cfg;
@@ -325,7 +325,7 @@ INSTANTIATE_TEST_SUITE_P(RemovalRule, IncrementalEqualsFull, ::testing::Values(f
                          [](const auto& info) { return info.param ? "AabbOfBmt" : "ChangedCells"; });
 
 TEST(FrontierManager, DormantSurvivesAnUnrelatedUpdateAndFindWorks) {
-  StaticScene s(testing::cliff());
+  StaticScene s(sim::cliff());
   FrontierManager f(FrontierConfig{}, s.map.geometry());
   f.extract_full(s.trav);
   ASSERT_GE(f.clusters().size(), 2u);

@@ -7,7 +7,7 @@
 #include <unordered_set>
 #include <vector>
 
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -211,7 +211,7 @@ TEST(IncrementalInflator, WallInflatesExactDiscBelowNothingAbove) {
 // front of it; a 0.30 m step does, within r_xy of its edge.
 TEST(IncrementalInflator, RiserDoesNotInflateTreadBelow) {
   for (const double step_m : {0.17, 0.30}) {
-    testing::BoxWorld w;
+    sim::BoxWorld w;
     w.add({-1.0, -0.5, -0.05}, {0.0, 0.5, 0.0}, "floor");
     w.add({0.0, -0.5, -0.05}, {1.0, 0.5, step_m}, "stairs");
     const std::vector<VoxelIndex> occ = w.rasterize(GridGeometry(kRes));
@@ -232,7 +232,7 @@ TEST(IncrementalInflator, RiserDoesNotInflateTreadBelow) {
 // A table top at 0.75 m (< robot height) inflates the floor below it and
 // within r_xy around it; open floor stays free.
 TEST(IncrementalInflator, TableTopInflatesFloorBelow) {
-  const testing::BoxWorld w = testing::room_with_table();
+  const sim::BoxWorld w = sim::room_with_table();
   const GridGeometry g(kRes);
   const std::vector<VoxelIndex> occ = w.rasterize(g);
   const std::vector<VoxelIndex> cand = support_candidates(occ, 17, -1);  // floor level only
@@ -254,12 +254,12 @@ TEST(IncrementalInflator, TableTopInflatesFloorBelow) {
   EXPECT_FALSE(inflator.is_inflated({20, -12, -1}));
   EXPECT_TRUE(inflator.is_inflated(support({2.4, 0.0, 0.0})));  // next to the wall
   EXPECT_FALSE(inflator.is_inflated(support(w.start)));
-  for (const testing::Probe& p : w.not_traversable)
+  for (const sim::Probe& p : w.not_traversable)
     if (p.what != "table top") {
       EXPECT_TRUE(inflator.is_inflated(support(p.point))) << p.what;
     }
   // The same table at 0.95 m (above the robot) leaves the floor free.
-  testing::BoxWorld high;
+  sim::BoxWorld high;
   high.add({-1.0, -1.0, -0.05}, {1.0, 1.0, 0.0}, "floor");
   high.add({-0.5, -0.5, 0.91}, {0.5, 0.5, 0.95}, "table");
   const std::vector<VoxelIndex> occ_high = high.rasterize(g);
@@ -271,7 +271,7 @@ TEST(IncrementalInflator, TableTopInflatesFloorBelow) {
 // the tread tops are candidates: risers (0.17 m) are climbable and the next
 // riser up is a full tread away.
 TEST(IncrementalInflator, StraightStairTreadsStayUninflated) {
-  const testing::BoxWorld w = testing::straight_stair(10);
+  const sim::BoxWorld w = sim::straight_stair(10);
   const GridGeometry g(kRes);
   const std::vector<VoxelIndex> occ = w.rasterize(g);
   const std::vector<VoxelIndex> cand = support_candidates(occ, 17);
@@ -279,7 +279,7 @@ TEST(IncrementalInflator, StraightStairTreadsStayUninflated) {
   std::unordered_set<VoxelIndex> cand_set(cand.begin(), cand.end());
   ASSERT_EQ(w.tread_tops.size(), 10u);
   std::unordered_set<VoxelIndex> occ_set(occ.begin(), occ.end());
-  for (const testing::Probe& t : w.tread_tops) {
+  for (const sim::Probe& t : w.tread_tops) {
     // The tread's support voxel: the top occupied voxel of the probe's column
     // (tread tops at multiples of 0.17 m are not voxel-aligned).
     VoxelIndex v = g.index_of(Vec3(t.point - Vec3(0, 0, 1e-3)));
@@ -291,7 +291,7 @@ TEST(IncrementalInflator, StraightStairTreadsStayUninflated) {
   int checked = 0;
   for (const VoxelIndex& v : cand) {
     const Vec3 c = g.center_of(v);
-    if (c.x() < 0.0 || c.x() > 10 * testing::kTread || std::abs(c.y()) > 0.5 - 0.18 - 0.05) continue;
+    if (c.x() < 0.0 || c.x() > 10 * sim::kTread || std::abs(c.y()) > 0.5 - 0.18 - 0.05) continue;
     EXPECT_FALSE(inflator.is_inflated(v)) << v.x << "," << v.y << "," << v.z;
     ++checked;
   }
@@ -309,7 +309,7 @@ TEST(IncrementalInflator, StraightStairTreadsStayUninflated) {
 // traversable after apply_inflation (M_trav = M_m \ O_inf, Eq. 1); then
 // an obstacle placed on tread 5 and removed again is tracked exactly.
 TEST(IncrementalInflator, PipelineWithTraversabilityLayer) {
-  const testing::BoxWorld w = testing::straight_stair(10);
+  const sim::BoxWorld w = sim::straight_stair(10);
   VoxelMap map;
   const GridGeometry& g = map.geometry();
   OccupancyUpdate occ = map.mark_occupied(w.rasterize(g));  // a copy: the map reuses its buffer
@@ -339,7 +339,7 @@ TEST(IncrementalInflator, PipelineWithTraversabilityLayer) {
     while (!map.is_occupied(v) && v.z > -10) --v.z;
     return v;
   };
-  for (const testing::Probe& t : w.tread_tops) {
+  for (const sim::Probe& t : w.tread_tops) {
     EXPECT_TRUE(trav.is_candidate(support(t.point))) << t.what;
     EXPECT_FALSE(inflator.is_inflated(support(t.point))) << t.what;
     EXPECT_TRUE(trav.is_traversable(support(t.point))) << t.what;

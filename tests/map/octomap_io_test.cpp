@@ -15,7 +15,7 @@
 #include <string>
 #include <unistd.h>
 
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -88,7 +88,7 @@ void octree_sets(const octomap::OcTree& tree, std::set<VoxelIndex>& occupied, st
 // A map with occupied, free and unknown voxels and many distinct log-odds:
 // several depth frames of a room, some voxels seen often, some once.
 VoxelMap sample_map(double resolution_m = 0.05) {
-  const testing::BoxWorld world = testing::room_with_table();
+  const sim::BoxWorld world = sim::room_with_table();
   VoxelMapConfig cfg;
   cfg.resolution_m = resolution_m;
   VoxelMap map(cfg);

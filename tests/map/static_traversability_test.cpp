@@ -8,12 +8,12 @@
 
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
 
-using testing::BoxWorld;
+using sim::BoxWorld;
 
 struct Labelled {
   VoxelMap map;
@@ -61,11 +61,11 @@ void check_world(const BoxWorld& w) {
   SCOPED_TRACE(w.name);
   const Labelled l = label(w, {w.start});
   EXPECT_EQ(l.layer.mode(), TraversabilityMode::Static);
-  for (const testing::Probe& p : w.tread_tops) expect_static(l, p.point, p.what, true);
+  for (const sim::Probe& p : w.tread_tops) expect_static(l, p.point, p.what, true);
   // The landing connects both flights: the flood from the start reaches the top.
   expect_static(l, w.upper, "upper level reached from the start", true);
-  for (const testing::Probe& p : w.traversable) expect_static(l, p.point, p.what, true);
-  for (const testing::Probe& p : w.not_traversable) expect_not_static(l, p.point, p.what);
+  for (const sim::Probe& p : w.traversable) expect_static(l, p.point, p.what, true);
+  for (const sim::Probe& p : w.not_traversable) expect_not_static(l, p.point, p.what);
 
   // Every labelled voxel is an occupied support voxel with robot_height_m of headroom.
   const int headroom = l.map.geometry().voxels_for(l.layer.config().robot_height_m);
@@ -86,17 +86,17 @@ void check_world(const BoxWorld& w) {
   expect_static(all, w.upper, "upper, largest component", true);
 }
 
-TEST(StaticTraversability, StraightStair) { check_world(testing::straight_stair()); }
-TEST(StaticTraversability, LStairLandingConnectsFlights) { check_world(testing::l_stair()); }
-TEST(StaticTraversability, UStairOpenTreadsAndOverhang) { check_world(testing::u_stair()); }
-TEST(StaticTraversability, TwoFloorBalcony) { check_world(testing::two_floor_balcony()); }
-TEST(StaticTraversability, Ramp15Degrees) { check_world(testing::ramp()); }
-TEST(StaticTraversability, Ramp30Degrees) { check_world(testing::ramp(30.0, 0.6)); }
+TEST(StaticTraversability, StraightStair) { check_world(sim::straight_stair()); }
+TEST(StaticTraversability, LStairLandingConnectsFlights) { check_world(sim::l_stair()); }
+TEST(StaticTraversability, UStairOpenTreadsAndOverhang) { check_world(sim::u_stair()); }
+TEST(StaticTraversability, TwoFloorBalcony) { check_world(sim::two_floor_balcony()); }
+TEST(StaticTraversability, Ramp15Degrees) { check_world(sim::ramp()); }
+TEST(StaticTraversability, Ramp30Degrees) { check_world(sim::ramp(30.0, 0.6)); }
 
 TEST(StaticTraversability, SteepRampIsRejectedBySlopeNotClimb) {
   // 60 deg: each 5 cm column rises 8.7 cm (< max climb), but the surface over
   // the footprint is steeper than max_slope_deg.
-  const BoxWorld w = testing::ramp(60.0, 1.0);
+  const BoxWorld w = sim::ramp(60.0, 1.0);
   const Labelled l = label(w, {w.start});
   expect_static(l, w.start, "ground floor", true);
   expect_static(l, w.upper, "platform above the steep ramp", false);
@@ -111,7 +111,7 @@ TEST(StaticTraversability, SteepRampIsRejectedBySlopeNotClimb) {
 
 TEST(StaticTraversability, CliffDropAboveMaxClimbDisconnects) {
   {
-    const BoxWorld w = testing::cliff(0.4);
+    const BoxWorld w = sim::cliff(0.4);
     const Labelled l = label(w, {w.start});
     expect_static(l, w.start, "lower floor", true);
     expect_static(l, w.upper, "platform 0.4 m up", false);
@@ -121,7 +121,7 @@ TEST(StaticTraversability, CliffDropAboveMaxClimbDisconnects) {
     expect_static(up, w.start, "lower floor from the platform", false);
   }
   {
-    const BoxWorld w = testing::cliff(0.15);
+    const BoxWorld w = sim::cliff(0.15);
     const Labelled l = label(w, {w.start});
     expect_static(l, w.start, "lower floor", true);
     expect_static(l, w.upper, "platform 0.15 m up", true);
@@ -129,7 +129,7 @@ TEST(StaticTraversability, CliffDropAboveMaxClimbDisconnects) {
 }
 
 TEST(StaticTraversability, TableTopAndFloorUnderTableNeverTraversable) {
-  const BoxWorld w = testing::room_with_table();
+  const BoxWorld w = sim::room_with_table();
   for (const bool seeded : {true, false}) {
     SCOPED_TRACE(seeded ? "seeded" : "largest component");
     const Labelled l = label(w, seeded ? std::vector<Vec3>{w.start} : std::vector<Vec3>{});
@@ -148,7 +148,7 @@ TEST(StaticTraversability, TableTopAndFloorUnderTableNeverTraversable) {
 TEST(StaticTraversability, HeadroomFollowsRobotHeight) {
   // A 0.8 m high slab over part of the floor: too low for the 0.88 m robot,
   // enough for a 0.6 m one.
-  BoxWorld w = testing::cliff(0.0);
+  BoxWorld w = sim::cliff(0.0);
   w.add({-1.0, -1.5, 0.8}, {-0.5, 1.5, 0.85}, "shelf");
   const Labelled tall = label(w, {w.start});
   expect_static(tall, {-0.75, 0.0, 0.0}, "floor under the shelf, robot 0.88 m", false);
@@ -160,7 +160,7 @@ TEST(StaticTraversability, HeadroomFollowsRobotHeight) {
 }
 
 TEST(StaticTraversability, RelabellingReplacesTheSetAndListsChanges) {
-  const BoxWorld w = testing::cliff(0.4);
+  const BoxWorld w = sim::cliff(0.4);
   VoxelMap map;
   map.mark_occupied(w.rasterize(map.geometry()));
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
@@ -183,7 +183,7 @@ TEST(StaticTraversability, RelabellingReplacesTheSetAndListsChanges) {
 }
 
 TEST(StaticTraversability, SeedWithoutSupportIsAnInputError) {
-  const BoxWorld w = testing::cliff(0.4);
+  const BoxWorld w = sim::cliff(0.4);
   VoxelMap map;
   map.mark_occupied(w.rasterize(map.geometry()));
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());

@@ -17,13 +17,13 @@
 
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 #include "support/configs.hpp"
 
 namespace travexplorer {
 namespace {
 
-using testing::BoxWorld;
+using sim::BoxWorld;
 
 constexpr double kCameraHeight = 0.88;  // m above the support surface
 constexpr double kPitchDown = 0.35;     // rad
@@ -48,7 +48,7 @@ bool band_occupied(const VoxelMap& map, int i, int j) {
 }
 
 BoxWorld without(BoxWorld w, const std::string& label) {
-  std::erase_if(w.boxes, [&](const testing::Box& b) { return b.label == label; });
+  std::erase_if(w.boxes, [&](const sim::Box& b) { return b.label == label; });
   return w;
 }
 
@@ -203,7 +203,7 @@ TEST(GeometricTraversability, KnownAirIsCrossedButNotMarked) {
 }
 
 TEST(GeometricTraversability, RoomWithTable) {
-  const BoxWorld w = testing::room_with_table();
+  const BoxWorld w = sim::room_with_table();
   VoxelMap map;
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
   for (double yaw : {0.0, M_PI / 2, M_PI, -M_PI / 2}) observe_geometric(w, map, layer, w.start, yaw, camera(640, 480));
@@ -262,14 +262,14 @@ TEST(GeometricTraversability, TwoFloorsUseTheRobotsSupportLayer) {
   // A wall through both floors at x = 8.1 m. On the ground floor the balcony
   // (2.86 m up) is above the band, so the floor under it is reached; on the
   // upper floor (3.06 m) the rays mark the upper floor's support layer only.
-  BoxWorld w = testing::two_floor_balcony();
+  BoxWorld w = sim::two_floor_balcony();
   w.add({8.1, -3.0, -0.2}, {8.2, 3.0, 6.0}, "wall");
   VoxelMapConfig map_config;
   map_config.max_range_m = 8.0;
   VoxelMap map(map_config);
   TraversabilityConfig config;
   config.max_ray_length_m = 8.0;
-  const double H = 18 * testing::kRiser;
+  const double H = 18 * sim::kRiser;
   {
     TraversabilityLayer layer(config, map.geometry());
     const Vec3 robot(1.0, 1.0, 0.0);
@@ -301,7 +301,7 @@ TEST(GeometricTraversability, PenetratingPassesALowObstacleNonPenetratingStops) 
   // behind it, so the band points there cast rays across the box's cells.
   // Penetrating rays skip the box and mark the floor behind it (which the
   // robot may reach around the box); non-penetrating rays end at the box.
-  BoxWorld w = without(testing::room_with_table(), "table");
+  BoxWorld w = without(sim::room_with_table(), "table");
   w.add({0.5, -0.25, 0.0}, {1.0, 0.25, 0.5}, "ottoman");
   auto behind = [](int i, int j) { return i >= 22 && i <= 47 && j >= -2 && j <= 1; };    // x 1.1..2.4 m
   auto in_front = [](int i, int j) { return i >= -18 && i <= 8 && j >= -2 && j <= 1; };  // x -0.9..0.45 m
@@ -337,7 +337,7 @@ TEST(GeometricTraversability, PenetratingPassesALowObstacleNonPenetratingStops) 
 }
 
 TEST(GeometricTraversability, FramesAreDeduplicatedAndSteadyStateAllocatesNothing) {
-  const BoxWorld w = testing::room_with_table();
+  const BoxWorld w = sim::room_with_table();
   VoxelMap map;
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
   const CameraIntrinsics K = camera(640, 480);
@@ -489,7 +489,7 @@ SemanticView semantic_view(const BoxWorld& w, const Vec3& camera_position, doubl
 }
 
 TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
-  const BoxWorld w = testing::straight_stair();
+  const BoxWorld w = sim::straight_stair();
   VoxelMap map;
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
   const SemanticView s = semantic_view(w, {-1.0, 0.0, kCameraHeight}, 0.0, kPitchDown, map.config().max_range_m);
@@ -501,7 +501,7 @@ TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
   // tread is in M_s; the centre probes of treads 1-3 are (tread 4 is seen at
   // 6 deg, so its voxels are sampled only every other column).
   for (int t = 0; t < 4; ++t) {
-    const testing::Probe& p = w.tread_tops[size_t(t)];
+    const sim::Probe& p = w.tread_tops[size_t(t)];
     const VoxelIndex v = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
     if (t < 3) {
       EXPECT_TRUE(layer.in_semantic(v)) << p.what;
@@ -530,7 +530,7 @@ TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
     EXPECT_TRUE(map.is_occupied(v));
     EXPECT_FALSE(map.is_occupied({v.x, v.y, v.z + 1}));
     const Vec3 c = map.geometry().center_of(v);
-    for (const testing::Box& b : w.boxes) {
+    for (const sim::Box& b : w.boxes) {
       if (b.label != "wall") continue;
       EXPECT_FALSE(c.x() > b.min.x() && c.x() < b.max.x() && c.y() > b.min.y() && c.y() < b.max.y())
           << "wall voxel in M_s at " << c.transpose();
@@ -545,7 +545,7 @@ TEST(SemanticTraversability, StairTreadsEnterSemanticSet) {
 }
 
 TEST(SemanticTraversability, BadInputsAreInputErrors) {
-  const BoxWorld w = testing::straight_stair();
+  const BoxWorld w = sim::straight_stair();
   VoxelMap map;
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
   const SemanticView s = semantic_view(w, {-1.0, 0.0, kCameraHeight}, 0.0, kPitchDown, 5.0);
@@ -574,7 +574,7 @@ struct TwoSourceLayer {
   VoxelIndex s{0, 0, -1};
   explicit TwoSourceLayer(bool semantic_keeps_geometric = false)
       : layer(testing::with_union(semantic_keeps_geometric), map.geometry()) {
-    const BoxWorld w = testing::cliff(0.0);                                           // flat floor at z = 0
+    const BoxWorld w = sim::cliff(0.0);                                               // flat floor at z = 0
     const SemanticView view = semantic_view(w, {0.0, 0.0, 1.0}, 0.0, M_PI / 2, 5.0);  // looking down
     const DepthImageView depth{view.depth.data(), view.K.width, view.K.height};
     map.integrate_depth(depth, view.K, view.T);
@@ -766,7 +766,7 @@ void expect_matches_reference(const TraversabilityLayer& layer, const Incrementa
 
 TEST(TraversableSet, IncrementalPipelineRemovesInflatedVoxels) {
   // Per frame: occupancy -> M_g -> O_inf (Eqs. 2-3) -> M_trav (Eq. 1).
-  const BoxWorld w = testing::room_with_table();
+  const BoxWorld w = sim::room_with_table();
   VoxelMap map;
   TraversabilityLayer layer(TraversabilityConfig{}, map.geometry());
   IncrementalInflator inflator(InflatorConfig{}, map.geometry());
@@ -788,7 +788,7 @@ TEST(TraversableSet, IncrementalPipelineRemovesInflatedVoxels) {
   // The robot's floor is traversable; the floor under the table and next to
   // the walls are not (the room's not_traversable probes).
   EXPECT_TRUE(layer.is_traversable(map.geometry().index_of(Vec3(w.start - Vec3(0, 0, 1e-3)))));
-  for (const testing::Probe& p : w.not_traversable) {
+  for (const sim::Probe& p : w.not_traversable) {
     const VoxelIndex v = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
     EXPECT_FALSE(layer.is_traversable(v)) << p.what;
   }
@@ -801,7 +801,7 @@ TEST(TraversableSet, StaticLabellingThroughInflation) {
   // Static mode on a rasterised stair: treads stay traversable after
   // inflation (they are candidates, so never sources), the floor by the side
   // walls of the flight is removed.
-  const BoxWorld w = testing::straight_stair();
+  const BoxWorld w = sim::straight_stair();
   VoxelMap map;
   const OccupancyUpdate& occ = map.mark_occupied(w.rasterize(map.geometry()));
   const std::vector<VoxelIndex> occupied(occ.became_occupied.begin(), occ.became_occupied.end());
@@ -814,7 +814,7 @@ TEST(TraversableSet, StaticLabellingThroughInflation) {
   const InflationUpdate& inf = inflator.update(map, layer, all, cand);
   layer.apply_inflation(inflator, cand, inf);
   expect_matches_reference(layer, inflator);
-  for (const testing::Probe& p : w.tread_tops) {
+  for (const sim::Probe& p : w.tread_tops) {
     const VoxelIndex top = map.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
     const VoxelIndex v = map.is_occupied(top) ? top : VoxelIndex{top.x, top.y, top.z - 1};
     EXPECT_TRUE(layer.is_traversable(v)) << p.what;

@@ -17,7 +17,7 @@
 #include <malloc.h>
 #endif
 
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // malloc-backed replacement new
@@ -68,7 +68,7 @@ struct Frame {
   DepthImageView view() const { return {depth.data(), K.width, K.height}; }
 };
 
-Frame render(const testing::BoxWorld& world, const Pose& T, int w = 160, int h = 120) {
+Frame render(const sim::BoxWorld& world, const Pose& T, int w = 160, int h = 120) {
   Frame f;
   f.K = CameraIntrinsics::from_hfov(w, h, 79.0);
   f.T = T;
@@ -92,7 +92,7 @@ std::vector<Vec3f> back_project(const Frame& f, const std::vector<float>& depth)
 // 1e-4 m of z-depth; integrate_points: 1e-4 m), from exact ray casts against
 // the boxes.
 enum class Push { DepthZ, Euclidean };
-std::set<VoxelIndex> surface_voxels(const testing::BoxWorld& world, const Frame& f, const GridGeometry& grid,
+std::set<VoxelIndex> surface_voxels(const sim::BoxWorld& world, const Frame& f, const GridGeometry& grid,
                                     double max_range_m, Push push = Push::DepthZ) {
   std::set<VoxelIndex> out;
   const Vec3 o = f.T.translation();
@@ -116,7 +116,7 @@ std::set<VoxelIndex> occupied_set(const VoxelMap& map) {
 // True when the voxel's centre and 8 corners are all seen by the camera (2 px
 // inside the image), within max range, and at least `margin_m` in front of the
 // first surface along their own rays: the voxel is certainly observed free.
-bool surely_free(const testing::BoxWorld& world, const Frame& f, const GridGeometry& grid, const VoxelIndex& vox,
+bool surely_free(const sim::BoxWorld& world, const Frame& f, const GridGeometry& grid, const VoxelIndex& vox,
                  double max_range_m, double margin_m) {
   const Vec3 o = f.T.translation();
   const Pose T_cw = f.T.inverse();
@@ -197,7 +197,7 @@ TEST(VoxelMapConfig, ValidateNamesTheBadField) {
 }
 
 TEST(VoxelMap, FloorTopAtZeroLandsInVoxelMinusOne) {
-  testing::BoxWorld world;
+  sim::BoxWorld world;
   world.add({-10, -10, -0.2}, {10, 10, 0}, "floor");
   VoxelMap map;
   for (double pitch : {0.4, 0.9, 1.5707963267948966}) {
@@ -214,7 +214,7 @@ TEST(VoxelMap, FloorTopAtZeroLandsInVoxelMinusOne) {
 }
 
 TEST(VoxelMap, DepthOfBoxWorldMarksExactlyTheSurfaceVoxelsAndFreeSpaceInFront) {
-  const testing::BoxWorld world = testing::room_with_table();
+  const sim::BoxWorld world = sim::room_with_table();
   const GridGeometry grid(0.05);
   std::vector<VoxelIndex> solid = world.rasterize(grid);
   const std::set<VoxelIndex> solid_set(solid.begin(), solid.end());
@@ -269,7 +269,7 @@ TEST(VoxelMap, DepthOfBoxWorldMarksExactlyTheSurfaceVoxelsAndFreeSpaceInFront) {
 }
 
 TEST(VoxelMap, IntegratePointsMarksExactlyTheSurfaceVoxelsOfACloud) {
-  const testing::BoxWorld world = testing::room_with_table();
+  const sim::BoxWorld world = sim::room_with_table();
   const GridGeometry grid(0.05);
   for (const Pose& T : {camera_pose({-1.5, -1.0, 0.88}, 0.3, 0.3), camera_pose({2.2, -2.2, 0.60}, 2.3, 0.2)}) {
     const Frame f = render(world, T);
@@ -287,7 +287,7 @@ TEST(VoxelMap, IntegratePointsMarksExactlyTheSurfaceVoxelsOfACloud) {
     for (const VoxelIndex& v : world.rasterize(grid)) {
       const Vec3 lo = grid.center_of(v) - Vec3::Constant(0.025), hi = grid.center_of(v) + Vec3::Constant(0.025);
       bool inside = false;
-      for (const testing::Box& b : world.boxes)
+      for (const sim::Box& b : world.boxes)
         inside |= (lo.array() >= b.min.array() - 1e-9).all() && (hi.array() <= b.max.array() + 1e-9).all();
       if (!inside) continue;
       ++fully_solid;
@@ -347,7 +347,7 @@ std::vector<ValidPixel> valid_pixels(const Frame& f, const std::vector<float>& d
 }
 
 TEST(VoxelMap, IntegrateDepthMatchesABruteForceReference) {
-  const testing::BoxWorld world = testing::multi_room();
+  const sim::BoxWorld world = sim::multi_room();
   const Pose poses[] = {camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.0), camera_pose({2.0, 4.0, 0.88}, 0.3, 0.6),
                         camera_pose({10.0, 8.0, 1.5}, -2.4, -0.4), camera_pose({6.0, 5.0, 0.88}, 0.0, 1.5707963)};
   for (const Pose& T : poses) {
@@ -361,7 +361,7 @@ TEST(VoxelMap, IntegrateDepthMatchesABruteForceReference) {
 }
 
 TEST(VoxelMap, BadDepthPixelsChangeNothing) {
-  const testing::BoxWorld world = testing::multi_room();
+  const sim::BoxWorld world = sim::multi_room();
   const Frame f = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.2), 128, 96);
   std::vector<float> bad = f.depth;
   std::vector<ValidPixel> kept;  // the image without the bad pixels
@@ -402,7 +402,7 @@ TEST(VoxelMap, BadDepthPixelsChangeNothing) {
 }
 
 TEST(VoxelMap, InvalidPoseOrImageIsRejectedAndTheMapUnchanged) {
-  const testing::BoxWorld world = testing::room_with_table();
+  const sim::BoxWorld world = sim::room_with_table();
   const Frame f = render(world, camera_pose({-1.5, -1.0, 0.88}, 0.3, 0.3));
   VoxelMap map;
   map.integrate_depth(f.view(), f.K, f.T);
@@ -432,7 +432,7 @@ TEST(VoxelMap, InvalidPoseOrImageIsRejectedAndTheMapUnchanged) {
 }
 
 TEST(VoxelMap, ChangeSetsMatchAWholeMapDiffOnRandomIntegrations) {
-  const testing::BoxWorld world = testing::room_with_table();
+  const sim::BoxWorld world = sim::room_with_table();
   VoxelMap map;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> ux(-2.2, 2.2), uz(0.3, 1.5), yaw(-3.14, 3.14), pitch(-0.2, 0.9);
@@ -527,7 +527,7 @@ TEST(VoxelMap, EachVoxelGetsOneUpdatePerIntegrationAndHitsWin) {
 
   // On a random scene: after one frame every known voxel changed by exactly one
   // hit or one miss.
-  const testing::BoxWorld world = testing::multi_room();
+  const sim::BoxWorld world = sim::multi_room();
   VoxelMap fresh;
   const Frame f = render(world, camera_pose({6.0, 2.0, 0.88}, 1.2, 0.3));
   fresh.integrate_depth(f.view(), f.K, f.T);
@@ -595,7 +595,7 @@ TEST(VoxelMap, DepthBeyondMaxRangeCarvesFreeSpaceToMaxRangeWithoutAHit) {
   // Through integrate_depth: a wall 7 m ahead gives free space only, and a
   // wall 4 m ahead gives hits.
   for (double wall_x : {7.0, 4.0}) {
-    testing::BoxWorld world;
+    sim::BoxWorld world;
     world.add({wall_x, -20, -20}, {wall_x + 0.5, 20, 20}, "wall");
     const Frame f = render(world, camera_pose({0.0, 0.0, 0.0}, 0.0, 0.0), 40, 30);
     VoxelMap m;
@@ -613,7 +613,7 @@ TEST(VoxelMap, DepthBeyondMaxRangeCarvesFreeSpaceToMaxRangeWithoutAHit) {
 }
 
 TEST(VoxelMap, LastPointsWorldHoldsTheValidHitsOfTheLastCall) {
-  const testing::BoxWorld world = testing::multi_room();
+  const sim::BoxWorld world = sim::multi_room();
   const Frame f = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.0));
   VoxelMap map;
   map.integrate_depth(f.view(), f.K, f.T);
@@ -631,7 +631,7 @@ TEST(VoxelMap, LastPointsWorldHoldsTheValidHitsOfTheLastCall) {
 }
 
 TEST(VoxelMap, IntegrateDepthAllocatesNothingInSteadyState) {
-  const testing::BoxWorld world = testing::multi_room();
+  const sim::BoxWorld world = sim::multi_room();
   const Frame a = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.0), 320, 240);
   const Frame b = render(world, camera_pose({6.2, 2.5, 0.88}, 1.2, 0.3), 320, 240);
   VoxelMap map;
@@ -651,7 +651,7 @@ TEST(VoxelMap, MemoryBytesMatchesTheHeapItUses) {
 #if defined(__SANITIZE_ADDRESS__)
   GTEST_SKIP() << "AddressSanitizer replaces malloc, so glibc's mallinfo2 does not see the heap";
 #endif
-  const testing::BoxWorld world = testing::multi_room();
+  const sim::BoxWorld world = sim::multi_room();
   const Frame a = render(world, camera_pose({6.0, 2.0, 0.88}, 1.5707963, 0.0), 320, 240);
   const Frame b = render(world, camera_pose({2.0, 4.0, 0.88}, 0.3, 0.3), 320, 240);
   // In-use heap bytes: small chunks (uordblks) plus mmap-served large ones (hblkhd).
@@ -677,7 +677,7 @@ TEST(VoxelMap, MemoryBytesMatchesTheHeapItUses) {
 #endif
 
 TEST(VoxelMap, CloneAndClear) {
-  const testing::BoxWorld world = testing::room_with_table();
+  const sim::BoxWorld world = sim::room_with_table();
   const Frame f = render(world, camera_pose({-1.5, -1.0, 0.88}, 0.3, 0.3));
   VoxelMap map;
   map.integrate_depth(f.view(), f.K, f.T);

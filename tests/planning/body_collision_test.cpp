@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -100,7 +100,7 @@ TEST(BodyCollision, ChangeSetsUpdateTheObstacles) {
 }
 
 TEST(BodyCollision, ClimbingAStairWithThePitchedBodyIsFree) {
-  const testing::BoxWorld world = testing::straight_stair(10);
+  const sim::BoxWorld world = sim::straight_stair(10);
   const GridGeometry grid(kRes);
   BodyCollisionChecker checker(BodyCollisionConfig{}, kRes);
   checker.add_occupied(world.rasterize(grid));

@@ -12,7 +12,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/planning/path_search.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -61,7 +61,7 @@ struct Floor {
   Esdf esdf{EsdfConfig{}, map.geometry()};
   PathSearch search{PathSearchConfig{}, map.geometry()};
   Floor() {
-    testing::BoxWorld w;
+    sim::BoxWorld w;
     w.add({-3, -2, -0.2}, {3, 2, 0}, "floor");
     map.mark_occupied(w.rasterize(map.geometry()));
     trav.label_static(map, std::vector<Vec3>{Vec3(0, 0, 0)});

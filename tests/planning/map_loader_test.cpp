@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "travexplorer/map/octomap_io.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
@@ -28,7 +28,7 @@ fs::path work_dir() {
 }
 
 /// Voxel centres of a box world: the points of a synthetic scan.
-std::vector<Vec3> world_points(const testing::BoxWorld& w) {
+std::vector<Vec3> world_points(const sim::BoxWorld& w) {
   const GridGeometry g(0.05);
   std::vector<Vec3> out;
   for (const VoxelIndex& v : w.rasterize(g)) out.push_back(g.center_of(v));
@@ -84,7 +84,7 @@ std::vector<VoxelIndex> occupied(const VoxelMap& m) {
 }
 
 TEST(MapLoader, PlyAndPcdInEveryEncodingGiveTheRasterisedWorld) {
-  const testing::BoxWorld w = testing::straight_stair(4);
+  const sim::BoxWorld w = sim::straight_stair(4);
   const std::vector<Vec3> pts = world_points(w);
   const std::vector<VoxelIndex> expected = w.rasterize(GridGeometry(0.05));
   const fs::path d = work_dir();
@@ -152,7 +152,7 @@ TEST(MapLoader, BadFilesNameTheFileAndWhatWasExpected) {
 }
 
 TEST(MapLoader, OctomapFilesLoadThroughLoadMap) {
-  const testing::BoxWorld w = testing::straight_stair(4);
+  const sim::BoxWorld w = sim::straight_stair(4);
   VoxelMap m;
   m.mark_occupied(w.rasterize(m.geometry()));
   const fs::path p = work_dir() / "stair.bt";
@@ -177,7 +177,7 @@ int run(const std::string& args, std::string* err = nullptr) {
 
 TEST(PlanCli, ExitCodesOnPlyPcdAndBtMaps) {
   if (std::getenv("TRAVEXPLORER_PLAN_EXE") == nullptr) GTEST_SKIP() << "run through ctest (plan_cli)";
-  const testing::BoxWorld w = testing::straight_stair(6);
+  const sim::BoxWorld w = sim::straight_stair(6);
   const fs::path d = work_dir();
   write_ply(d / "stair.ply", world_points(w), true, false);
   write_pcd(d / "stair.pcd", world_points(w), false);
@@ -223,7 +223,7 @@ TEST(PlanCli, ExitCodesOnPlyPcdAndBtMaps) {
   std::string err;
   // No path: a goal on the ground floor behind a cut is not possible here, so
   // use a second, unconnected platform 0.4 m up (a cliff).
-  const testing::BoxWorld c = testing::cliff(0.4);
+  const sim::BoxWorld c = sim::cliff(0.4);
   write_ply(d / "cliff.ply", world_points(c), false, false);
   EXPECT_EQ(run((d / "cliff.ply").string() + " -1.5,0,0 1.5,0,0.4 --out " + (d / "out_cliff").string(), &err), 1)
       << err;

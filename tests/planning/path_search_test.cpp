@@ -16,12 +16,12 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
 
-using testing::BoxWorld;
+using sim::BoxWorld;
 
 /// The static pipeline of the CLI: rasterise, label, inflate, ESDF, graph.
 struct Pipeline {
@@ -101,13 +101,13 @@ void check_stair_world(const BoxWorld& w) {
   // shortest path may cut a landing's corner (the L-stair has no walls), one
   // foothold step from its edge.
   constexpr double kTol = 0.1;
-  std::vector<testing::Probe> probes = w.tread_tops;
-  for (const testing::Probe& pr : w.traversable)
+  std::vector<sim::Probe> probes = w.tread_tops;
+  for (const sim::Probe& pr : w.traversable)
     if (pr.what == "landing") probes.push_back(pr);
   ASSERT_FALSE(probes.empty());
-  for (const testing::Probe& pr : probes) {
-    const testing::Box* box = nullptr;
-    for (const testing::Box& b : w.boxes)
+  for (const sim::Probe& pr : probes) {
+    const sim::Box* box = nullptr;
+    for (const sim::Box& b : w.boxes)
       if (b.label == "stairs" && std::abs(b.max.z() - pr.point.z()) < 1e-9 && pr.point.x() >= b.min.x() &&
           pr.point.x() <= b.max.x() && pr.point.y() >= b.min.y() && pr.point.y() <= b.max.y())
         box = &b;
@@ -143,13 +143,13 @@ TEST(PathSearch, DefaultConfigIsValidAndBadFieldsAreNamed) {
   EXPECT_THROW(PathSearch(c, GridGeometry(0.05)), ConfigError);
 }
 
-TEST(PathSearch, StraightStairGoesOverTheTreads) { check_stair_world(testing::straight_stair()); }
-TEST(PathSearch, LStairGoesOverTheLanding) { check_stair_world(testing::l_stair()); }
-TEST(PathSearch, UStairGoesOverBothFlights) { check_stair_world(testing::u_stair()); }
-TEST(PathSearch, TwoFloorBalconyReachesTheUpperFloor) { check_stair_world(testing::two_floor_balcony()); }
+TEST(PathSearch, StraightStairGoesOverTheTreads) { check_stair_world(sim::straight_stair()); }
+TEST(PathSearch, LStairGoesOverTheLanding) { check_stair_world(sim::l_stair()); }
+TEST(PathSearch, UStairGoesOverBothFlights) { check_stair_world(sim::u_stair()); }
+TEST(PathSearch, TwoFloorBalconyReachesTheUpperFloor) { check_stair_world(sim::two_floor_balcony()); }
 
 TEST(PathSearch, BalconyUndersideIsNeverUsed) {
-  const BoxWorld w = testing::two_floor_balcony();
+  const BoxWorld w = sim::two_floor_balcony();
   Pipeline p(w, {w.start});
   // From the ground under the balcony to the balcony top: must go via the stair.
   const int32_t s = p.search.snap_point({5.04 - 1.2, 1.0, 0.0});
@@ -179,7 +179,7 @@ std::vector<VoxelIndex> with_gap(const Pipeline& p, int32_t x0, int32_t width) {
 }
 
 TEST(PathSearch, OneMissingTreadVoxelIsBridgedAWideGapIsNot) {
-  const BoxWorld w = testing::straight_stair();
+  const BoxWorld w = sim::straight_stair();
   Pipeline p(w, {w.start});
   const GridGeometry& g = p.map.geometry();
   const int32_t x_gap = g.index_of(Vec3(w.tread_tops[4].point)).x;  // middle of tread 5
@@ -209,7 +209,7 @@ TEST(PathSearch, OneMissingTreadVoxelIsBridgedAWideGapIsNot) {
 
 TEST(PathSearch, CliffOf04mIsNotBridgedA02mStepIs) {
   {
-    const BoxWorld w = testing::cliff(0.4);
+    const BoxWorld w = sim::cliff(0.4);
     Pipeline p(w, {w.start, w.upper});
     const int32_t s = p.search.snap_point(w.start), t = p.search.snap_point(w.upper);
     ASSERT_GE(s, 0);
@@ -221,7 +221,7 @@ TEST(PathSearch, CliffOf04mIsNotBridgedA02mStepIs) {
     EXPECT_FALSE(p.search.path(t).has_value());
   }
   {
-    const BoxWorld w = testing::cliff(0.2);
+    const BoxWorld w = sim::cliff(0.2);
     Pipeline p(w, {w.start, w.upper});
     const auto path = p.search.find_path(p.search.snap_point(w.start), p.search.snap_point(w.upper));
     ASSERT_TRUE(path.has_value()) << "a 0.2 m step is within the max climb";
@@ -230,7 +230,7 @@ TEST(PathSearch, CliffOf04mIsNotBridgedA02mStepIs) {
 }
 
 TEST(PathSearch, MultiTargetRowsEqualSinglePairSearches) {
-  const BoxWorld w = testing::two_floor_balcony();
+  const BoxWorld w = sim::two_floor_balcony();
   Pipeline p(w, {w.start});
   std::mt19937 rng(7);
   std::uniform_int_distribution<int32_t> pick(0, int32_t(p.search.num_nodes()) - 1);
@@ -517,7 +517,7 @@ TEST(PathSearch, TraversableUpdatesOfTheRealPipelineEqualARebuild) {
   // The explorer's flow on a stair world: obstacles appear and vanish,
   // incremental inflation and M_trav produce TraversableUpdates, the graph is
   // patched with them (Phi of new nodes from the ESDF).
-  const BoxWorld w = testing::straight_stair();
+  const BoxWorld w = sim::straight_stair();
   Pipeline p(w, {w.start});
   const GridGeometry& g = p.map.geometry();
   PathSearch fresh(PathSearchConfig{}, g);

@@ -10,12 +10,12 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
 
-using testing::BoxWorld;
+using sim::BoxWorld;
 
 // A 4x4x4 block of down-sampling voxel centres starting at `corner` (64 points).
 std::vector<Vec3f> cube_points(const Vec3& corner) {

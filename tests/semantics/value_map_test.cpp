@@ -13,7 +13,7 @@
 #include "travexplorer/map/incremental_inflator.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 // Counts heap allocations so the steady-state test can assert none happen.
 // (GCC 12 falsely flags malloc/free inside replaced operators.)
@@ -52,7 +52,7 @@ TEST(ValueMap, Eq7ClosedForm) {
 }
 
 struct WalledFloor {
-  testing::BoxWorld world;
+  sim::BoxWorld world;
   VoxelMap gt;
   TraversabilityLayer layer{TraversabilityConfig{}, GridGeometry(0.05)};
   WalledFloor() {

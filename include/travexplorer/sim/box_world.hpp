@@ -1,7 +1,8 @@
 #pragma once
 /// Synthetic worlds made of solid axis-aligned boxes, with known answers:
-/// staircases, landings, balconies, ramps, tables. Used by the tests (ground
-/// truth) and the benchmarks (fixed inputs). Floors have their top surface at
+/// staircases, landings, balconies, ramps, tables, ray cast and rendered
+/// analytically (no Embree). Used by the tests (ground truth), the benchmarks
+/// (fixed inputs) and the mapping demo. Floors have their top surface at
 /// z = 0 (ground) and the world is z up, metres.
 
 #include <string>
@@ -11,7 +12,7 @@
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
 
-namespace travexplorer::testing {
+namespace travexplorer::sim {
 
 struct Box {
   Vec3 min, max;
@@ -77,4 +78,4 @@ BoxWorld cliff(double drop_m = 0.4);
 /// A 12 x 10 m floor with several rooms, doors and furniture (benchmarks).
 BoxWorld multi_room();
 
-}  // namespace travexplorer::testing
+}  // namespace travexplorer::sim

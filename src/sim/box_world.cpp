@@ -1,9 +1,10 @@
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace travexplorer::testing {
+namespace travexplorer::sim {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -295,4 +296,4 @@ BoxWorld multi_room() {
   return w;
 }
 
-}  // namespace travexplorer::testing
+}  // namespace travexplorer::sim
