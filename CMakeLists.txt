@@ -89,14 +89,29 @@ if(TRAVEXPLORER_BUILD_BENCHMARKS)
 endif()
 
 # Installation and the exported package, so robot software can
-# find_package(travexplorer) and link travexplorer::travexplorer.
-install(TARGETS travexplorer travexplorer_warnings EXPORT travexplorerTargets
+# find_package(travexplorer) and link travexplorer::travexplorer and, when the
+# simulator was built, travexplorer::sim (component "sim").
+set(TRAVEXPLORER_EXPORTED_TARGETS travexplorer travexplorer_warnings)
+set(TRAVEXPLORER_PACKAGE_HAS_SIM OFF)
+set(TRAVEXPLORER_SIM_STATIC OFF)
+if(TARGET travexplorer_sim)
+  list(APPEND TRAVEXPLORER_EXPORTED_TARGETS travexplorer_sim)
+  set(TRAVEXPLORER_PACKAGE_HAS_SIM ON)
+  get_target_property(sim_type travexplorer_sim TYPE)
+  if(sim_type STREQUAL "STATIC_LIBRARY")
+    set(TRAVEXPLORER_SIM_STATIC ON)  # its private dependencies are link dependencies of consumers
+  endif()
+endif()
+install(TARGETS ${TRAVEXPLORER_EXPORTED_TARGETS} EXPORT travexplorerTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY include/travexplorer DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
-  PATTERN "sim" EXCLUDE)
+if(TRAVEXPLORER_PACKAGE_HAS_SIM)
+  install(DIRECTORY include/travexplorer DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+else()
+  install(DIRECTORY include/travexplorer DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN "sim" EXCLUDE)
+endif()
 install(EXPORT travexplorerTargets NAMESPACE travexplorer::
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/travexplorer)
 configure_package_config_file(cmake/travexplorerConfig.cmake.in

@@ -1,4 +1,5 @@
 find_package(GTest REQUIRED)
+find_package(nlohmann_json REQUIRED)
 include(GoogleTest)
 
 # One test binary per file: tests/<module>/<name>_test.cpp -> test_<name>,
@@ -19,7 +20,7 @@ foreach(dir ${module_dirs})
                           GTest::gtest GTest::gtest_main ${OCTOMAP_LIBRARIES})
     target_include_directories(${target} SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
     if(module STREQUAL "sim")
-      target_link_libraries(${target} PRIVATE travexplorer::sim)
+      target_link_libraries(${target} PRIVATE nlohmann_json::nlohmann_json)  # reads the generator JSON
     endif()
     target_compile_definitions(${target} PRIVATE
       TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -41,6 +42,7 @@ add_test(NAME find_package_consumer
     -DBUILD_DIR=${PROJECT_BINARY_DIR}
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/find_package_work
     -P ${CMAKE_CURRENT_SOURCE_DIR}/find_package/run.cmake)
+set_tests_properties(find_package_consumer PROPERTIES LABELS package)
 
 # The README's main job (the mapping demo) runs and maps every tread.
 if(TARGET travexplorer-demo)

@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
 project(travexplorer_consumer LANGUAGES CXX)
-find_package(travexplorer REQUIRED)
+find_package(travexplorer REQUIRED COMPONENTS sim)
 add_executable(consumer main.cpp)
-target_link_libraries(consumer PRIVATE travexplorer::travexplorer)
+target_link_libraries(consumer PRIVATE travexplorer::travexplorer travexplorer::sim)
