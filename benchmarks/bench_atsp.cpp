@@ -7,7 +7,8 @@
 //                       2 ms wall budget; counter gap_pct = mean gap to the best
 //                       of 20 long runs (0.2 s each), gap_max_pct the worst one.
 //   BM_AtspFrontier50/1 the same with a fixed work budget (load-independent).
-//   BM_AtspTsplib/<name> time to the proven optimum (target = optimum, 1 s cap);
+//   BM_AtspTsplib/<name> time to the proven optimum (target = optimum, 1 s cap)
+//                       on each instance of tests/data/tsplib/optima.csv;
 //                       counter optimal = 1 when reached.
 //   BM_HeldKarp12       the exact DP on a 12-node asymmetric instance, next to
 //   BM_AtspLk12         the heuristic on the same instance (exact path off).
@@ -15,7 +16,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <limits>
 #include <queue>
@@ -25,6 +25,7 @@
 
 #include "travexplorer/planning/atsp.hpp"
 #include "travexplorer/planning/tsplib.hpp"
+#include "support/tsplib_data.hpp"
 
 namespace {
 using namespace travexplorer;
@@ -186,13 +187,8 @@ void BM_AtspFrontier50(benchmark::State& state) {
 }
 BENCHMARK(BM_AtspFrontier50)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
-std::filesystem::path tsplib_dir() {
-  if (const char* env = std::getenv("TRAVEXPLORER_SHARED_DIR")) return std::filesystem::path(env) / "data/tsplib";
-  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "shared/data/tsplib";
-}
-
 void BM_AtspTsplib(benchmark::State& state, const std::string& name, int64_t optimum) {
-  const std::filesystem::path file = tsplib_dir() / (name + ".atsp");
+  const std::filesystem::path file = testing::tsplib_dir() / (name + ".atsp");
   if (!std::filesystem::exists(file)) {
     state.SkipWithError(("missing " + file.string()).c_str());
     return;
@@ -250,11 +246,9 @@ BENCHMARK(BM_AtspLk12)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::pair<const char*, int64_t> instances[] = {
-      {"br17", 39}, {"ftv33", 1286}, {"ftv70", 1950}, {"kro124p", 36230}};
-  for (const auto& [name, optimum] : instances)
-    benchmark::RegisterBenchmark((std::string("BM_AtspTsplib/") + name).c_str(), BM_AtspTsplib, std::string(name),
-                                 optimum)
+  for (const travexplorer::testing::TsplibOptimum& instance : travexplorer::testing::tsplib_optima())
+    benchmark::RegisterBenchmark(("BM_AtspTsplib/" + instance.name).c_str(), BM_AtspTsplib, instance.name,
+                                 instance.optimal_tour_length)
         ->Unit(benchmark::kMillisecond)
         ->Iterations(10);
   benchmark::Initialize(&argc, argv);

@@ -22,9 +22,7 @@ foreach(dir ${module_dirs})
     if(module STREQUAL "sim")
       target_link_libraries(${target} PRIVATE nlohmann_json::nlohmann_json)  # reads the generator JSON
     endif()
-    target_compile_definitions(${target} PRIVATE
-      TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-      TRAVEXPLORER_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+    target_compile_definitions(${target} PRIVATE TRAVEXPLORER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
     gtest_discover_tests(${target} DISCOVERY_MODE PRE_TEST
                          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

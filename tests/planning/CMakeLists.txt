@@ -4,7 +4,7 @@ if(TARGET travexplorer-atsp)
   add_test(NAME atsp_cli
     COMMAND ${CMAKE_COMMAND}
       -DEXE=$<TARGET_FILE:travexplorer-atsp>
-      -DDATA_DIR=${PROJECT_SOURCE_DIR}/../shared/data/tsplib
+      -DDATA_DIR=${PROJECT_SOURCE_DIR}/tests/data/tsplib
       -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/atsp_cli_work
       -P ${CMAKE_CURRENT_SOURCE_DIR}/atsp_cli_test.cmake)
 endif()

@@ -30,11 +30,12 @@ expect_contains("${tour_text}" "TOUR_SECTION\n1\n2\n3\n4\n-1\nEOF")
 expect_run(0 ${good})
 expect_contains("${OUT}" "length: 4")
 
-if(EXISTS ${DATA_DIR}/br17.atsp)
-  expect_run(0 ${DATA_DIR}/br17.atsp --time-limit 1 --seed 3 --json)
-  expect_contains("${OUT}" "\"length\":39")
-  expect_contains("${OUT}" "\"lower_bound\"")
+if(NOT EXISTS ${DATA_DIR}/br17.atsp)
+  message(FATAL_ERROR "missing ${DATA_DIR}/br17.atsp")
 endif()
+expect_run(0 ${DATA_DIR}/br17.atsp --time-limit 1 --seed 3 --json)
+expect_contains("${OUT}" "\"length\":39")
+expect_contains("${OUT}" "\"lower_bound\"")
 
 # Malformed files: exit 2, one message naming the file and line.
 set(header "NAME: bad\nTYPE: ATSP\nDIMENSION: 3\nEDGE_WEIGHT_TYPE: EXPLICIT\nEDGE_WEIGHT_FORMAT: FULL_MATRIX\nEDGE_WEIGHT_SECTION\n")

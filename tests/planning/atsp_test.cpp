@@ -12,6 +12,7 @@
 
 #include "travexplorer/planning/atsp.hpp"
 #include "travexplorer/planning/tsplib.hpp"
+#include "support/tsplib_data.hpp"
 
 namespace travexplorer {
 namespace {
@@ -356,28 +357,25 @@ TEST(AtspOneTree, ContractedPrimEqualsPrimOnTheSymmetricGraph) {
   }
 }
 
-struct TsplibCase {
-  const char* name;
-  int64_t optimum;
-};
-
 TEST(AtspSolver, ReachesTsplibOptimaWithinOneSecond) {
-  const std::filesystem::path dir = std::filesystem::path(TRAVEXPLORER_SHARED_DIR) / "data/tsplib";
-  if (!std::filesystem::is_directory(dir)) GTEST_SKIP() << "no TSPLIB data at " << dir;
-  for (const TsplibCase& c :
-       {TsplibCase{"br17", 39}, TsplibCase{"ftv33", 1286}, TsplibCase{"ftv70", 1950}, TsplibCase{"kro124p", 36230}}) {
-    const TsplibProblem p = read_tsplib((dir / (std::string(c.name) + ".atsp")).string());
+  const std::vector<testing::TsplibOptimum> cases = testing::tsplib_optima();
+  ASSERT_EQ(cases.size(), 4u);  // br17, ftv33, ftv70, kro124p
+  for (const testing::TsplibOptimum& c : cases) {
+    const std::filesystem::path file = testing::tsplib_dir() / (c.name + ".atsp");
+    ASSERT_TRUE(std::filesystem::is_regular_file(file)) << "missing " << file;
+    const TsplibProblem p = read_tsplib(file.string());
+    ASSERT_EQ(p.costs.size(), c.dimension) << c.name;
     AtspConfig config;
     config.time_limit_s = 1.0;
-    config.max_trials = 1000000;       // the time limit binds
-    config.target_length = c.optimum;  // stop once reached, like LKH's OPTIMUM
+    config.max_trials = 1000000;                   // the time limit binds
+    config.target_length = c.optimal_tour_length;  // stop once reached, like LKH's OPTIMUM
     AtspSolver solver(config);
     const AtspResult r = solver.solve(p.costs);
-    EXPECT_EQ(r.length, c.optimum) << c.name << " after " << r.time_s << " s";
+    EXPECT_EQ(r.length, c.optimal_tour_length) << c.name << " after " << r.time_s << " s";
     EXPECT_EQ(r.length, tour_length(p.costs, r.tour));
     EXPECT_LE(r.time_s, 1.05) << c.name;
     ASSERT_TRUE(r.lower_bound.has_value());
-    EXPECT_LE(*r.lower_bound, c.optimum) << c.name;
+    EXPECT_LE(*r.lower_bound, c.optimal_tour_length) << c.name;
   }
 }
 

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "travexplorer/planning/tsplib.hpp"
+#include "support/tsplib_data.hpp"
 
 namespace travexplorer {
 namespace {
@@ -28,11 +29,11 @@ std::string error_of(const std::string& text) {
   return "";
 }
 
-const std::filesystem::path kDir = std::filesystem::path(TRAVEXPLORER_SHARED_DIR) / "data/tsplib";
-
 TEST(Tsplib, ReadsTheBundledAtspFilesAndIgnoresTheDiagonal) {
-  if (!std::filesystem::is_directory(kDir)) GTEST_SKIP() << "no TSPLIB data at " << kDir;
-  const TsplibProblem br17 = read_tsplib((kDir / "br17.atsp").string());
+  const std::filesystem::path dir = testing::tsplib_dir();
+  for (const char* name : {"br17", "ftv33", "ftv70", "kro124p"})
+    ASSERT_TRUE(std::filesystem::is_regular_file(dir / (std::string(name) + ".atsp"))) << "missing " << name;
+  const TsplibProblem br17 = read_tsplib((dir / "br17.atsp").string());
   EXPECT_EQ(br17.name, "br17");
   EXPECT_EQ(br17.type, "ATSP");
   ASSERT_EQ(br17.costs.size(), 17);
@@ -43,7 +44,7 @@ TEST(Tsplib, ReadsTheBundledAtspFilesAndIgnoresTheDiagonal) {
   for (int i = 0; i < 17; ++i) EXPECT_EQ(br17.costs(i, i), 0);
   const std::pair<const char*, int> dims[] = {{"ftv33", 34}, {"ftv70", 71}, {"kro124p", 100}};
   for (const auto& [name, dim] : dims) {
-    const TsplibProblem p = read_tsplib((kDir / (std::string(name) + ".atsp")).string());
+    const TsplibProblem p = read_tsplib((dir / (std::string(name) + ".atsp")).string());
     EXPECT_EQ(p.costs.size(), dim) << name;
     for (int i = 0; i < dim; ++i) EXPECT_EQ(p.costs(i, i), 0) << name;
   }
