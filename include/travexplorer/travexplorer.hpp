@@ -1,12 +1,18 @@
 #pragma once
-/// Umbrella header: the public API of the travexplorer core library.
+/// Umbrella header: the public API of the travexplorer core library, every
+/// header under include/travexplorer/<module>/ except internal/ and sim/ (the
+/// simulator is the separate target travexplorer::sim).
 
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/rng.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/version.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
+#include "travexplorer/explorer/continuous_control.hpp"
+#include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/frontier/active_perception.hpp"
+#include "travexplorer/frontier/baseline_frontiers.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/esdf.hpp"
 #include "travexplorer/map/incremental_inflator.hpp"
@@ -14,8 +20,16 @@
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "travexplorer/planning/atsp.hpp"
+#include "travexplorer/planning/body_collision.hpp"
+#include "travexplorer/planning/bspline_optimizer.hpp"
+#include "travexplorer/planning/execute_review.hpp"
+#include "travexplorer/planning/map_loader.hpp"
+#include "travexplorer/planning/path_search.hpp"
+#include "travexplorer/planning/tour_planner.hpp"
+#include "travexplorer/planning/trajectory_tracker.hpp"
 #include "travexplorer/planning/tsplib.hpp"
 #include "travexplorer/semantics/instance_map.hpp"
 #include "travexplorer/semantics/model_server_clients.hpp"
 #include "travexplorer/semantics/perception.hpp"
+#include "travexplorer/semantics/simulated_perception.hpp"
 #include "travexplorer/semantics/value_map.hpp"
