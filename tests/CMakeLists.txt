@@ -42,6 +42,22 @@ add_test(NAME find_package_consumer
     -P ${CMAKE_CURRENT_SOURCE_DIR}/find_package/run.cmake)
 set_tests_properties(find_package_consumer PROPERTIES LABELS package)
 
+# The library alone (tests, benchmarks, apps and simulator off) configures and
+# builds, and apps without the simulator configure. Recompiles the library:
+# not in the sanitizer and fuzz trees, whose flags it would not carry.
+if(NOT TRAVEXPLORER_SANITIZE AND NOT TRAVEXPLORER_FUZZ)
+  include(ProcessorCount)
+  ProcessorCount(library_only_jobs)
+  add_test(NAME library_only_build
+    COMMAND ${CMAKE_COMMAND}
+      -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+      -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/library_only
+      -DC_COMPILER=${CMAKE_C_COMPILER} -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
+      -DBUILD_TYPE=${CMAKE_BUILD_TYPE} "-DLAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}" -DJOBS=${library_only_jobs}
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/library_only/run.cmake)
+  set_tests_properties(library_only_build PROPERTIES LABELS package TIMEOUT 1800)
+endif()
+
 # The README's main job (the mapping demo) runs and maps every tread.
 if(TARGET travexplorer-demo)
   add_test(NAME demo_maps_every_tread
