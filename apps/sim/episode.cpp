@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "travexplorer/semantics/simulated_perception.hpp"
+#include "travexplorer/sim/episode_rig.hpp"
 #include "common.hpp"
 #include "pictures.hpp"
 
@@ -20,16 +21,6 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 
 const char* failure_name(sim::FailureCategory f) {
   return f == sim::FailureCategory::kNone ? "none" : sim::to_string(f);
-}
-
-const char* stop_reason_name(ExplorerStopReason r) {
-  switch (r) {
-    case ExplorerStopReason::None: return "none";
-    case ExplorerStopReason::TargetReached: return "target_reached";
-    case ExplorerStopReason::NoFrontier: return "no_frontier";
-    case ExplorerStopReason::Stuck: return "stuck";
-  }
-  return "none";
 }
 
 /// DistanceToGoal at `p`; when p is just off the graph (the agent overhangs an
@@ -100,15 +91,15 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
 
   sim::AgentConfig agent_config = settings.agent;
   agent_config.noise_seed = mix_seed(seed, 3);
-  sim::Agent agent(*scene.tracer, agent_config);
+  sim::RgbdCameraConfig camera_config = settings.camera;
+  camera_config.num_threads = 1;
+  sim::EpisodeRig rig(*scene.tracer, agent_config, camera_config);
   try {
-    agent.reset(ep.start_position, ep.start_yaw_rad);
+    rig.reset(ep.start_position, ep.start_yaw_rad);
   } catch (const InputError& e) {
     throw InputError("episode " + ep.episode_id + " (" + ep.scene_id + "): start_position: " + e.what());
   }
-  sim::RgbdCameraConfig camera_config = settings.camera;
-  camera_config.num_threads = 1;
-  sim::RgbdCamera camera(*scene.tracer, camera_config);
+  const sim::Agent& agent = rig.agent();
 
   Explorer explorer(settings.explorer, &segmenter, &scorer);
   explorer.reset(ep.object_category);
@@ -117,9 +108,6 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   const Vec3 start = agent.state().position;
   double l_m = distance_to_goal(field, start).value_or(ep.geodesic_distance_m);
   if (!std::isfinite(l_m)) l_m = ep.geodesic_distance_m;
-
-  // The explorer's world frame: the start pose composed with the odometry.
-  const Pose T_world_start = agent.T_world_base();
 
   const bool want_video = settings.video;
   PictureContext picture;
@@ -138,81 +126,42 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   EpisodeOutcome outcome;
   EpisodeTiming& timing = outcome.timing;
   timing.step_ms.reserve(size_t(std::min(settings.metrics.max_steps, 4096)));
-  sim::RgbdFrame frame;
-  sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
-  ExplorerStopReason stop_reason = ExplorerStopReason::None;
   const bool continuous = settings.explorer.control.mode == ExplorerControlMode::Continuous;
   const double period_s = agent_config.control_period_s;
   int max_steps = settings.metrics.max_steps;
   // T_timeout in control periods (a tolerance so 300 s / 0.1 s is 3000, not 2999).
   if (continuous) max_steps = std::min(max_steps, int(std::floor(settings.max_time_s / period_s + 1e-6)));
-  int periods = 0;
-  for (int step = 0; step < max_steps; ++step) {
-    if (cancel && cancel->load(std::memory_order_relaxed)) {
-      outcome.cancelled = true;
-      return outcome;
-    }
-    const Pose T_world_camera_true = agent.T_world_camera();
-    const auto t_render = Clock::now();
-    camera.render(T_world_camera_true, frame);
-    timing.render_ms += ms_since(t_render);
 
-    const Pose T_world_base_odom = T_world_start * agent.T_start_base_odometry();
-    const Pose T_base_camera = agent.T_world_base().inverse() * T_world_camera_true;
-    ExplorerObservation obs;
-    obs.rgb = nullptr;  // the simulated backends read the instance ids
-    obs.depth = frame.depth_view();
-    obs.instance_ids = frame.instance_view();
-    obs.K = camera.intrinsics();
-    obs.T_world_base = T_world_base_odom;
-    obs.T_world_camera = T_world_base_odom * T_base_camera;
-    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
-    obs.time_s = step * agent_config.control_period_s;
-    obs.frame_id = uint64_t(step);
-    const ExplorerOutput& out = explorer.step(obs);
+  sim::EpisodeHooks hooks;
+  if (cancel) hooks.before_step = [cancel](int) { return !cancel->load(std::memory_order_relaxed); };
+  hooks.after_step = [&](const sim::EpisodeStep& s) {
     const ExplorerTimings& t = explorer.timings();
+    timing.render_ms += s.render_ms;
     timing.step_ms.push_back(t.total_ms);
     timing.explorer_ms += t.total_ms;
     timing.perception_ms += t.perception_ms;
-
     if (video) {
-      const cv::Mat panel = render_floor_panel(explorer, picture, agent.state().position.z());
+      const ExplorerOutput& out = *s.output;
+      const cv::Mat panel = render_floor_panel(explorer, picture, s.before.position.z());
       const std::string status =
-          "step " + std::to_string(step) + "  " + to_string(out.action) + "  " + to_string(out.phase);
+          "step " + std::to_string(s.index) + "  " + to_string(out.action) + "  " + to_string(out.phase);
+      const sim::RgbdFrame& frame = rig.frame();
       video->add(compose_video_frame(frame.rgb.data(), frame.width, frame.height, panel, status));
     }
-
-    periods = step + 1;
-    if (continuous) {
-      // One control period: the head's pitch target, then the body velocity
-      // (the agent has no lateral motion; v_y is zero with holonomic = false).
-      if (out.pitch_command_rad) agent.command_pitch(*out.pitch_command_rad);
-      if (out.action != ExplorerAction::Stop) {
-        const VelocityCommand v = out.velocity.value_or(VelocityCommand{});
-        agent.step_velocity(v.v_x_mps, v.omega_z_radps);
-      }
-    } else {
-      agent.step(sim::to_sim_action(out.action));
-    }
     picture.true_trajectory.push_back(agent.state().position);
-    if (out.action == ExplorerAction::Stop) {
-      stop_reason = out.stop_reason;
-      if (stop_reason == ExplorerStopReason::NoFrontier)
-        end = sim::EpisodeEnd::kNoFrontier;
-      else if (stop_reason == ExplorerStopReason::Stuck)
-        end = sim::EpisodeEnd::kStuck;
-      else
-        end = sim::EpisodeEnd::kStopCalled;
-      break;
-    }
+  };
+  const sim::EpisodeRun run = sim::run_episode(rig, explorer, max_steps, hooks);
+  if (run.cancelled) {
+    outcome.cancelled = true;
+    return outcome;
   }
 
-  const Vec3 end_position = agent.state().position;
+  const Vec3 end_position = run.end_position_world;
   const std::optional<double> d_end = distance_to_goal(field, end_position);
   // Off the graph at the end counts as far away for the metrics (never a success).
   const double d_metric = d_end.value_or(std::numeric_limits<double>::infinity());
-  const sim::EpisodeMetrics m = sim::evaluate_episode(end, d_metric, l_m, agent.path_length_m(),
-                                                      continuous ? periods : agent.num_steps(), settings.metrics);
+  const sim::EpisodeMetrics m =
+      sim::evaluate_episode(run.end, d_metric, l_m, run.path_length_m, run.steps, settings.metrics);
 
   EpisodeRecord& r = outcome.record;
   r.index = task.index;
@@ -229,9 +178,9 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   r.geodesic_distance_m = l_m;
   r.path_length_m = m.path_length_m;
   r.steps = m.steps;
-  if (continuous) r.time_s = periods * period_s;  // t of SPT: until the stop decision or the timeout
+  if (continuous) r.time_s = run.steps * period_s;  // t of SPT: until the stop decision or the timeout
   r.failure = failure_name(m.failure);
-  r.stop_reason = stop_reason_name(stop_reason);
+  r.stop_reason = to_string(run.stop_reason);
   r.cross_floor = ep.cross_floor();
   r.direction = ep.goal_floor > ep.start_floor ? "up" : ep.goal_floor < ep.start_floor ? "down" : "none";
   r.start_floor = ep.start_floor;
