@@ -25,7 +25,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -42,12 +41,11 @@
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
-#include "travexplorer/sim/agent.hpp"
 #include "travexplorer/sim/benchmark_set.hpp"
+#include "travexplorer/sim/episode_rig.hpp"
 #include "travexplorer/sim/explorer_bridge.hpp"
 #include "travexplorer/sim/objectnav.hpp"
 #include "travexplorer/sim/ray_tracer.hpp"
-#include "travexplorer/sim/rgbd_camera.hpp"
 
 namespace fs = std::filesystem;
 
@@ -91,12 +89,6 @@ Memory read_memory() {
   return m;
 }
 
-double thread_cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
-}
-
 /// Nearest-rank percentile (the runner's definition); 0 for an empty set.
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -127,16 +119,6 @@ struct Task {
   double peak_rss_mb = 0;
   size_t known_voxels = 0;
 };
-
-const char* stop_name(ExplorerStopReason r) {
-  switch (r) {
-    case ExplorerStopReason::TargetReached: return "target_reached";
-    case ExplorerStopReason::NoFrontier: return "no_frontier";
-    case ExplorerStopReason::Stuck: return "stuck";
-    case ExplorerStopReason::None: break;
-  }
-  return "none";
-}
 
 /// Least-squares slope of y over x.
 double slope(const std::vector<double>& x, const std::vector<double>& y) {
@@ -230,11 +212,10 @@ int run(const SoakOptions& opt) {
   const SimulatedImageTextScorer scorer(scorer_config, instances);
   sim::AgentConfig agent_config = cache_config.agent;
   agent_config.noise_seed = opt.seed + 2;
-  sim::Agent agent(tracer, agent_config);
-  agent.reset(start->start_position, start->start_yaw_rad);
   sim::RgbdCameraConfig camera_config;
   camera_config.num_threads = 1;
-  sim::RgbdCamera camera(tracer, camera_config);
+  sim::EpisodeRig rig(tracer, agent_config, camera_config);
+  rig.reset(start->start_position, start->start_yaw_rad);
   ExplorerConfig config;
   config.tour.atsp.time_limit_s = 1.0e6;  // as the runner: trials bound the solver, not the clock
   Explorer explorer(config, &segmenter, &scorer);
@@ -253,8 +234,6 @@ int run(const SoakOptions& opt) {
   for (const std::string& c : schedule) std::printf(" %s", c.c_str());
   std::printf("\n%d steps, windows of %d\n\n", opt.steps, opt.window_steps);
 
-  const Pose T_world_start = agent.T_world_base();
-  sim::RgbdFrame frame;
   std::vector<Window> windows;
   std::vector<double> wall_ms, cpu_ms, rss_samples;
   wall_ms.reserve(size_t(opt.window_steps));
@@ -274,33 +253,20 @@ int run(const SoakOptions& opt) {
   std::printf("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int step = 0; step < opt.steps; ++step) {
     const auto t_loop = Clock::now();
-    const Pose T_world_camera_true = agent.T_world_camera();
-    camera.render(T_world_camera_true, frame);
-    ExplorerObservation obs;
-    obs.depth = frame.depth_view();
-    obs.instance_ids = frame.instance_view();
-    obs.K = camera.intrinsics();
-    obs.T_world_base = T_world_start * agent.T_start_base_odometry();
-    obs.T_world_camera = obs.T_world_base * (agent.T_world_base().inverse() * T_world_camera_true);
-    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
-    obs.time_s = step * agent_config.control_period_s;
-    obs.frame_id = uint64_t(step);
-    const double cpu0 = thread_cpu_ms();
-    const ExplorerOutput& out = explorer.step(obs);
-    cpu_ms.push_back(thread_cpu_ms() - cpu0);
+    // The rig steps the agent on every decision; a stop only records itself,
+    // so the robot stays where it is and gets the next target.
+    const sim::EpisodeStep& s = rig.step(explorer, step);
+    cpu_ms.push_back(s.decide_cpu_ms);
     wall_ms.push_back(explorer.timings().total_ms);
     Task& task = tasks.back();
     ++task.steps;
-    if (out.action == ExplorerAction::Stop) {
-      // The robot stays where it is and gets the next target.
-      task.end = stop_name(out.stop_reason);
+    if (s.output->action == ExplorerAction::Stop) {
+      task.end = to_string(s.output->stop_reason);
       task.known_voxels = explorer.map().num_known();
       task.peak_rss_mb = read_memory().hwm_mb;
       if (saturation_step < 0)
         saturation_step = step + 1, saturation_reason = std::string("the first task ended (") + task.end + ")";
       start_task(step + 1);
-    } else {
-      agent.step(sim::to_sim_action(out.action));
     }
     loop_ms_sum += std::chrono::duration<double, std::milli>(Clock::now() - t_loop).count();
     if ((step + 1) % 25 == 0) rss_samples.push_back(read_memory().rss_mb);
