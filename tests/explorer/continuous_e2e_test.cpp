@@ -34,8 +34,8 @@ struct ContinuousResult {
 ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& tracer,
                                 const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep) {
   const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
-  EpisodeRig rig(scene, tracer, ep, SimulatedSegmenterConfig::perfect(1));
-  sim::Agent& agent = rig.agent;
+  EpisodeSetup setup(scene, tracer, ep, SimulatedSegmenterConfig::perfect(1));
+  const sim::Agent& agent = setup.robot.agent();
   ExplorerConfig config;
   config.control.mode = ExplorerControlMode::Continuous;
   config.control.continuous.tracker.holonomic = false;  // the agent has no lateral motion
@@ -51,54 +51,45 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   config.traversability.support_rays = false;
   config.traversability.semantic_keeps_geometric = false;
   config.behaviour.frontier_pursuit_by_place = false;
-  Explorer explorer(config, &rig.segmenter, &rig.scorer);
+  Explorer explorer(config, &setup.segmenter, &setup.scorer);
   explorer.reset(ep.object_category);
   const double period = agent.config().control_period_s;
   const int max_periods = int(kTimeoutS / period);
   const double l = ep.geodesic_distance_m > 0 ? ep.geodesic_distance_m : field.distance(ep.start_position);
   ContinuousResult r;
-  sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
-  for (int k = 0; k < max_periods; ++k) {
-    ExplorerObservation obs = rig.observe(uint64_t(k));
-    obs.time_s = k * period;
-    const ExplorerOutput& out = explorer.step(obs);
-    r.periods = k + 1;
-    const Vec3 p = agent.state().position;
+  sim::EpisodeHooks hooks;
+  hooks.after_step = [&](const sim::EpisodeStep& s) {
+    const ExplorerOutput& out = *s.output;
+    const Vec3 p = s.before.position;
     r.max_z_m = std::max(r.max_z_m, p.z());
     r.min_z_m = std::min(r.min_z_m, p.z());
-    if (trace && k % 10 == 0)
-      std::printf("%4d t=%.1f %-12s %-11s pos=(%.2f %.2f %.2f) yaw=%.2f dtg=%.2f v=(%.2f %.2f) path=%zu\n", k,
-                  obs.time_s, to_string(out.action), to_string(out.phase), p.x(), p.y(), p.z(), agent.state().yaw_rad,
-                  field.distance(p), out.velocity ? out.velocity->v_x_mps : 0.0,
+    if (trace && s.index % 10 == 0)
+      std::printf("%4d t=%.1f %-12s %-11s pos=(%.2f %.2f %.2f) yaw=%.2f dtg=%.2f v=(%.2f %.2f) path=%zu\n", s.index,
+                  s.observation->time_s, to_string(out.action), to_string(out.phase), p.x(), p.y(), p.z(),
+                  s.before.yaw_rad, field.distance(p), out.velocity ? out.velocity->v_x_mps : 0.0,
                   out.velocity ? out.velocity->omega_z_radps : 0.0, explorer.path_world().size());
-    if (out.action == ExplorerAction::Stop) {
-      r.reason = out.stop_reason;
-      end = episode_end(out.stop_reason);
-      break;
-    }
-    EXPECT_TRUE(out.velocity.has_value()) << "continuous mode fills the velocity, period " << k;
-    if (!out.velocity) break;
+    if (out.action == ExplorerAction::Stop) return;
+    EXPECT_TRUE(out.velocity.has_value()) << "continuous mode fills the velocity, period " << s.index;
+    if (!out.velocity) return;
     ++r.commands;
     r.max_speed_mps = std::max(r.max_speed_mps, std::hypot(out.velocity->v_x_mps, out.velocity->v_y_mps));
     r.max_yaw_rate_radps = std::max(r.max_yaw_rate_radps, std::abs(out.velocity->omega_z_radps));
-    if (out.pitch_command_rad) {
-      ++r.pitch_commands;
-      agent.command_pitch(*out.pitch_command_rad);
-    }
-    const sim::AgentState before = agent.state();
-    const sim::StepOutcome step = agent.step_velocity(out.velocity->v_x_mps, out.velocity->omega_z_radps);
-    if (step.blocked) ++r.blocked;
-    if (trace && step.blocked) {
-      const double heading = before.yaw_rad + 0.5 * out.velocity->omega_z_radps * period;
+    if (out.pitch_command_rad) ++r.pitch_commands;
+    if (s.moved.blocked) ++r.blocked;
+    if (trace && s.moved.blocked) {
+      const double heading = s.before.yaw_rad + 0.5 * out.velocity->omega_z_radps * period;
       const Vec3 d = out.velocity->v_x_mps * period * Vec3(std::cos(heading), std::sin(heading), 0);
-      std::printf("  blocked %d at (%.3f %.3f %.3f) heading %.2f v %.2f: %s\n", r.blocked, before.position.x(),
-                  before.position.y(), before.position.z(), heading, out.velocity->v_x_mps,
-                  refusal_reason(agent, before.position, d).c_str());
+      std::printf("  blocked %d at (%.3f %.3f %.3f) heading %.2f v %.2f: %s\n", r.blocked, s.before.position.x(),
+                  s.before.position.y(), s.before.position.z(), heading, out.velocity->v_x_mps,
+                  refusal_reason(agent, s.before.position, d).c_str());
     }
-  }
+  };
+  const sim::EpisodeRun run = sim::run_episode(setup.robot, explorer, max_periods, hooks);
+  r.reason = run.stop_reason;
+  r.periods = run.steps;
   r.time_s = r.periods * period;
-  r.distance_to_goal_m = field.distance(agent.state().position);
-  r.metrics = sim::evaluate_episode(end, r.distance_to_goal_m, l, agent.path_length_m(), r.periods);
+  r.distance_to_goal_m = field.distance(run.end_position_world);
+  r.metrics = sim::evaluate_episode(run.end, r.distance_to_goal_m, l, run.path_length_m, r.periods);
   return r;
 }
 

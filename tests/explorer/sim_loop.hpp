@@ -1,6 +1,6 @@
 #pragma once
-// A minimal episode loop for the explorer tests: the simulator renders, the
-// explorer acts, the agent moves. (The full runner is apps/sim.)
+// The explorer tests' episodes: the two-floor building, simulated perception
+// and sim::run_episode with a per-step trace. (The full runner is apps/sim.)
 
 #include <cstdio>
 #include <cstdlib>
@@ -11,8 +11,8 @@
 
 #include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
-#include "travexplorer/sim/agent.hpp"
 #include "travexplorer/sim/building_generator.hpp"
+#include "travexplorer/sim/episode_rig.hpp"
 #include "travexplorer/sim/explorer_bridge.hpp"
 #include "travexplorer/sim/nav_graph.hpp"
 #include "travexplorer/sim/objectnav.hpp"
@@ -82,39 +82,22 @@ class TwoFloorBuildingTest : public ::testing::Test {
 };
 
 /// What one episode of a test loop needs beside the explorer: simulated
-/// perception, the agent at the episode's start and its camera.
-struct EpisodeRig {
-  EpisodeRig(const sim::Scene& scene, const sim::RayTracer& tracer, const sim::ObjectNavEpisode& ep,
+/// perception (the scorer seeded like the segmenter) and the rig at the
+/// episode's start (Habitat's agent, a one-thread camera).
+struct EpisodeSetup {
+  EpisodeSetup(const sim::Scene& scene, const sim::RayTracer& tracer, const sim::ObjectNavEpisode& ep,
              const SimulatedSegmenterConfig& seg_config)
       : instances(sim::sim_instances(scene)),
         segmenter(seg_config, instances),
         scorer(scorer_config(seg_config), instances),
-        agent(tracer),
-        camera(tracer, camera_config()) {
-    agent.reset(ep.start_position, ep.start_yaw_rad);
-    T_world_start = agent.T_world_base();
-  }
-  /// Renders the agent's view into an observation (odometry pose, as the runner gives it).
-  ExplorerObservation observe(uint64_t frame_id) {
-    camera.render(agent.T_world_camera(), frame);
-    ExplorerObservation obs;
-    obs.depth = frame.depth_view();
-    obs.instance_ids = frame.instance_view();
-    obs.K = camera.intrinsics();
-    obs.T_world_base = T_world_start * agent.T_start_base_odometry();
-    obs.T_world_camera = obs.T_world_base * (agent.T_world_base().inverse() * agent.T_world_camera());
-    obs.camera_pitch_down_rad = agent.state().pitch_down_rad;
-    obs.frame_id = frame_id;
-    return obs;
+        robot(tracer, sim::AgentConfig{}, camera_config()) {
+    robot.reset(ep.start_position, ep.start_yaw_rad);
   }
 
   std::vector<SimInstance> instances;
   SimulatedSegmenter segmenter;
   SimulatedImageTextScorer scorer;
-  sim::Agent agent;
-  sim::RgbdCamera camera;
-  sim::RgbdFrame frame;
-  Pose T_world_start;
+  sim::EpisodeRig robot;
 
  private:
   static SimulatedScorerConfig scorer_config(const SimulatedSegmenterConfig& seg_config) {
@@ -146,25 +129,17 @@ inline std::string refusal_reason(const sim::Agent& agent, const Vec3& from, con
   return buf;
 }
 
-/// How the explorer's stop ends the episode.
-inline sim::EpisodeEnd episode_end(ExplorerStopReason reason) {
-  return reason == ExplorerStopReason::TargetReached ? sim::EpisodeEnd::kStopCalled
-         : reason == ExplorerStopReason::NoFrontier  ? sim::EpisodeEnd::kNoFrontier
-                                                     : sim::EpisodeEnd::kStuck;
-}
-
 /// Runs one episode; TRAVEXPLORER_TRACE=1 prints a line per step.
 inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tracer,
                               const sim::GoalDistanceField& field, const sim::ObjectNavEpisode& ep,
                               const ExplorerConfig& config, const SimulatedSegmenterConfig& seg_config, int max_steps) {
   const bool trace = std::getenv("TRAVEXPLORER_TRACE") != nullptr;
-  EpisodeRig rig(scene, tracer, ep, seg_config);
-  sim::Agent& agent = rig.agent;
-  Explorer explorer(config, &rig.segmenter, &rig.scorer);
+  EpisodeSetup setup(scene, tracer, ep, seg_config);
+  const sim::Agent& agent = setup.robot.agent();
+  Explorer explorer(config, &setup.segmenter, &setup.scorer);
   explorer.reset(ep.object_category);
   const double l = ep.geodesic_distance_m > 0 ? ep.geodesic_distance_m : field.distance(ep.start_position);
   LoopResult r;
-  sim::EpisodeEnd end = sim::EpisodeEnd::kStepLimit;
   if (trace) {
     std::printf("episode %s target %s start (%.2f %.2f %.2f) floor %d -> %d geodesic %.2f\n", ep.episode_id.c_str(),
                 ep.object_category.c_str(), ep.start_position.x(), ep.start_position.y(), ep.start_position.z(),
@@ -174,61 +149,56 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
         std::printf("  instance %d at (%.2f %.2f %.2f)\n", i.id, i.bounds.center().x(), i.bounds.center().y(),
                     i.bounds.center().z());
   }
-  for (int step = 0; step < max_steps; ++step) {
-    const ExplorerOutput& out = explorer.step(rig.observe(uint64_t(step)));
+  sim::EpisodeHooks hooks;
+  hooks.after_step = [&](const sim::EpisodeStep& s) {
+    const ExplorerOutput& out = *s.output;
     r.step_ms.push_back(explorer.timings().total_ms);
     r.max_step_ms = std::max(r.max_step_ms, explorer.timings().total_ms);
-    if (trace) {
-      const auto& tm = explorer.timings();
-      const Vec3 p = agent.state().position;
-      int off_storey = 0;
-      double off_z = 0;
-      for (const FrontierCluster& f : explorer.frontiers().clusters())
-        if (std::abs(f.representative_world.z() - p.z()) > 0.6) {
-          if (!f.dormant) ++off_storey, off_z = f.representative_world.z();
-          std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(),
-                      int(f.dormant), f.representative_world.x(), f.representative_world.y(),
-                      f.representative_world.z());
-        }
-      for (const Candidate& cd : explorer.candidate_pool())
-        if (cd.id >= (uint64_t(2) << 40))
-          std::printf("    stair candidate %llu kind %d goal (%d %d %d) penalty %.1f\n",
-                      (unsigned long long)(cd.id - (uint64_t(2) << 40)), int(cd.kind), cd.goal.x, cd.goal.y, cd.goal.z,
-                      cd.penalty_m);
-      const Vec3 gw = explorer.goal_world().value_or(Vec3::Zero());
-      std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey,
-                  off_z);
-      std::printf(
-          "%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
-          "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f "
-          "plan=%.1f perc=%.1f\n",
-          step, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
-          explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
-          int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused,
-          explorer.instances().clusters().size(),
-          explorer.path_search().snap_point(explorer.trajectory().back().position), explorer.frontiers().num_active(),
-          explorer.frontiers().num_dormant(), tm.total_ms, tm.mapping_ms, tm.traversability_ms, tm.inflation_ms,
-          tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms, tm.perception_ms);
-    }
-    if (out.action == ExplorerAction::Stop) {
-      r.reason = out.stop_reason;
-      r.stop_called = out.stop_reason == ExplorerStopReason::TargetReached;
-      end = episode_end(out.stop_reason);
-      agent.step(sim::Action::kStop);
-      break;
-    }
-    const sim::AgentState before = agent.state();
-    const sim::StepOutcome moved = agent.step(sim::to_sim_action(out.action));
-    if (trace && moved.blocked) {
+    if (!trace) return;
+    const auto& tm = explorer.timings();
+    const Vec3 p = s.before.position;
+    int off_storey = 0;
+    double off_z = 0;
+    for (const FrontierCluster& f : explorer.frontiers().clusters())
+      if (std::abs(f.representative_world.z() - p.z()) > 0.6) {
+        if (!f.dormant) ++off_storey, off_z = f.representative_world.z();
+        std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(),
+                    int(f.dormant), f.representative_world.x(), f.representative_world.y(),
+                    f.representative_world.z());
+      }
+    for (const Candidate& cd : explorer.candidate_pool())
+      if (cd.id >= (uint64_t(2) << 40))
+        std::printf("    stair candidate %llu kind %d goal (%d %d %d) penalty %.1f\n",
+                    (unsigned long long)(cd.id - (uint64_t(2) << 40)), int(cd.kind), cd.goal.x, cd.goal.y, cd.goal.z,
+                    cd.penalty_m);
+    const Vec3 gw = explorer.goal_world().value_or(Vec3::Zero());
+    std::printf("    goal_at=(%.2f %.2f %.2f) off_storey_frontiers=%d (z %.2f)\n", gw.x(), gw.y(), gw.z(), off_storey,
+                off_z);
+    std::printf(
+        "%3d %-12s %-11s goal=%d pool=%zu pos=(%.2f %.2f %.2f) dtg=%.2f mode=%d rows=%zu/%zu "
+        "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f "
+        "plan=%.1f perc=%.1f\n",
+        s.index, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
+        explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
+        int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused,
+        explorer.instances().clusters().size(),
+        explorer.path_search().snap_point(explorer.trajectory().back().position), explorer.frontiers().num_active(),
+        explorer.frontiers().num_dormant(), tm.total_ms, tm.mapping_ms, tm.traversability_ms, tm.inflation_ms,
+        tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms, tm.perception_ms);
+    if (s.moved.blocked) {
+      const sim::AgentState& before = s.before;
       const Vec3 d = agent.config().forward_step_m * Vec3(std::cos(before.yaw_rad), std::sin(before.yaw_rad), 0);
       std::printf("  refused %s at (%.3f %.3f %.3f) yaw %.2f: %s\n", to_string(out.action), before.position.x(),
                   before.position.y(), before.position.z(), before.yaw_rad,
                   refusal_reason(agent, before.position, d).c_str());
     }
-  }
-  r.steps = agent.num_steps();
-  r.distance_to_goal_m = field.distance(agent.state().position);
-  r.metrics = sim::evaluate_episode(end, r.distance_to_goal_m, l, agent.path_length_m(), r.steps);
+  };
+  const sim::EpisodeRun run = sim::run_episode(setup.robot, explorer, max_steps, hooks);
+  r.reason = run.stop_reason;
+  r.stop_called = run.stop_reason == ExplorerStopReason::TargetReached;
+  r.steps = run.steps;
+  r.distance_to_goal_m = field.distance(run.end_position_world);
+  r.metrics = sim::evaluate_episode(run.end, r.distance_to_goal_m, l, run.path_length_m, r.steps);
   return r;
 }
 
