@@ -4,6 +4,23 @@
 
 namespace travexplorer {
 
+const char* to_string(CameraAction action) {
+  switch (action) {
+    case CameraAction::None: return "none";
+    case CameraAction::LookDown: return "look_down";
+    case CameraAction::LookUp: return "look_up";
+  }
+  return "?";
+}
+const char* to_string(PerceptionReason reason) {
+  switch (reason) {
+    case PerceptionReason::None: return "none";
+    case PerceptionReason::BlindSpot: return "blind_spot";
+    case PerceptionReason::VirtualGround: return "virtual_ground";
+    case PerceptionReason::Descending: return "descending";
+  }
+  return "?";
+}
 ActivePerception::ActivePerception(const Config& config) : config_(config) { ensure_valid(config_); }
 
 void ActivePerception::reset() {

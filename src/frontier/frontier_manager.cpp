@@ -93,6 +93,21 @@ uint64_t hash_cells(std::span<const VoxelIndex> cells) {
 
 }  // namespace
 
+const char* to_string(FrontierMode mode) {
+  switch (mode) {
+    case FrontierMode::Traversable: return "traversable";
+    case FrontierMode::Projected2D: return "projected2d";
+    case FrontierMode::Unconstrained3D: return "unconstrained3d";
+  }
+  return "?";
+}
+const char* to_string(FrontierSource source) {
+  switch (source) {
+    case FrontierSource::Geometric: return "geometric";
+    case FrontierSource::Semantic: return "semantic";
+  }
+  return "?";
+}
 /// The cell grid's block cache (see DirectCache).
 struct FrontierManager::BlockCache : DirectCache<uint32_t> {};
 

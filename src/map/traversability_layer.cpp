@@ -69,6 +69,14 @@ int32_t footprint_cells(double radius_m, double resolution_m) {
 
 }  // namespace
 
+const char* to_string(TraversabilityMode mode) {
+  switch (mode) {
+    case TraversabilityMode::Geometric: return "geometric";
+    case TraversabilityMode::Semantic: return "semantic";
+    case TraversabilityMode::Static: return "static";
+  }
+  return "?";
+}
 Validation TraversabilityConfig::validate(double resolution_m) const {
   if (!(resolution_m > 0.0) || !std::isfinite(resolution_m))
     return bad("resolution_m", "must be finite and > 0 " + got(resolution_m));

@@ -103,6 +103,15 @@ inline bool test_and_set(uint64_t* words, int offset) {
 
 }  // namespace
 
+const char* to_string(VoxelState state) {
+  switch (state) {
+    case VoxelState::Unknown: return "unknown";
+    case VoxelState::Free: return "free";
+    case VoxelState::Occupied: return "occupied";
+  }
+  return "?";
+}
+
 Validation VoxelMapConfig::validate() const {
   auto bad = [](const char* f, const std::string& m) { return ConfigIssue{std::string("VoxelMap.") + f, m}; };
   auto num = [](double x) { return std::to_string(x); };

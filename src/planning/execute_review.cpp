@@ -15,6 +15,15 @@ double wrap_angle(double a) {
   return a - M_PI;
 }
 
+const char* to_string(DiscreteAction action) {
+  switch (action) {
+    case DiscreteAction::Stop: return "stop";
+    case DiscreteAction::MoveForward: return "move_forward";
+    case DiscreteAction::TurnLeft: return "turn_left";
+    case DiscreteAction::TurnRight: return "turn_right";
+  }
+  return "?";
+}
 Validation ExecuteReviewConfig::validate() const {
   auto bad = [](const char* field, double v, const char* what) {
     return Validation{

@@ -25,6 +25,24 @@ uint64_t mix_id(uint64_t h) {
 
 }  // namespace
 
+const char* to_string(CandidateKind kind) {
+  switch (kind) {
+    case CandidateKind::TargetObject: return "target_object";
+    case CandidateKind::StairLandmark: return "stair_landmark";
+    case CandidateKind::GeometricFrontier: return "geometric_frontier";
+    case CandidateKind::SemanticFrontier: return "semantic_frontier";
+  }
+  return "?";
+}
+const char* to_string(ActiveSet set) {
+  switch (set) {
+    case ActiveSet::None: return "none";
+    case ActiveSet::TargetObjects: return "target_objects";
+    case ActiveSet::Frontiers: return "frontiers";
+    case ActiveSet::StairLandmarks: return "stair_landmarks";
+  }
+  return "?";
+}
 Validation TourPlannerConfig::validate() const {
   auto bad = [](const char* field, const std::string& msg) {
     return Validation{ConfigIssue{std::string("TourPlanner.") + field, msg}};

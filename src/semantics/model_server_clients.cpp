@@ -18,6 +18,13 @@ namespace travexplorer {
 
 using nlohmann::json;
 
+const char* to_string(BoxDetector detector) {
+  switch (detector) {
+    case BoxDetector::GroundingDino: return "gdino";
+    case BoxDetector::Yolov7: return "yolov7";
+  }
+  return "?";
+}
 Validation ModelServerEndpoint::validate(const std::string& prefix) const {
   if (host.empty()) return ConfigIssue{prefix + ".host", "must not be empty"};
   if (port < 1 || port > 65535)

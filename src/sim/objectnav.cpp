@@ -591,6 +591,15 @@ ObjectNavDataset read_objectnav_dataset(const std::string& path) {
 
 // ---- metrics -----------------------------------------------------------------
 
+const char* to_string(EpisodeEnd end) {
+  switch (end) {
+    case EpisodeEnd::kStopCalled: return "stop_called";
+    case EpisodeEnd::kStepLimit: return "step_limit";
+    case EpisodeEnd::kNoFrontier: return "no_frontier";
+    case EpisodeEnd::kStuck: return "stuck";
+  }
+  return "?";
+}
 const char* to_string(FailureCategory f) {
   switch (f) {
     case FailureCategory::kNone: return "success";

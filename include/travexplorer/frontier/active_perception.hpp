@@ -19,6 +19,8 @@ enum class CameraAction : uint8_t {
   LookDown = 1,  ///< pitch to ActivePerceptionConfig::look_down_pitch_rad
   LookUp = 2,    ///< restore default_pitch_rad
 };
+/// Name of a camera action ("none", "look_down", "look_up").
+[[nodiscard]] const char* to_string(CameraAction action);
 
 /// Why the camera is (or stays) pitched down.
 enum class PerceptionReason : uint8_t {
@@ -27,6 +29,8 @@ enum class PerceptionReason : uint8_t {
   VirtualGround = 2,  ///< more than N_down points below Pi_vg ahead
   Descending = 3,     ///< the robot's support height is decreasing
 };
+/// Name of a perception reason ("none", "blind_spot", ...).
+[[nodiscard]] const char* to_string(PerceptionReason reason);
 
 /// What the robot knows at one decision (after the frame was integrated and
 /// the frontiers updated).

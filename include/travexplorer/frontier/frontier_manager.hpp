@@ -26,10 +26,14 @@ enum class FrontierMode : uint8_t {
   Projected2D = 1,      ///< baseline: known-free cell next to unknown on a single-floor 2-D grid (VLFM/ApexNav)
   Unconstrained3D = 2,  ///< baseline: free voxel with an unknown 6-neighbour (FUEL)
 };
+/// The mode as the explorer's YAML spells it ("traversable", "projected2d", "unconstrained3d").
+[[nodiscard]] const char* to_string(FrontierMode mode);
 
 /// Which traversability source a cluster came from (F_g / F_s; the tour
 /// planner weighs them with lambda_g < lambda_s).
 enum class FrontierSource : uint8_t { Geometric = 0, Semantic = 1 };
+/// Name of a frontier source ("geometric", "semantic").
+[[nodiscard]] const char* to_string(FrontierSource source);
 
 /// Settings of FOV-aware active perception (Sec. III-D).
 struct ActivePerceptionConfig {

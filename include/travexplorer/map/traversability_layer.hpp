@@ -28,6 +28,8 @@ enum class TraversabilityMode : uint8_t {
   Semantic = 1,   ///< m = s: M_s from segmentation (stairs, ramps)
   Static = 2,     ///< pre-built map: support voxels labelled from geometry alone
 };
+/// Name of a traversability mode ("geometric", "semantic", "static").
+[[nodiscard]] const char* to_string(TraversabilityMode mode);
 
 /// Changes of the candidate set M_m (the source selected by the mode, before
 /// inflation is removed). The layer ACCUMULATES its candidate changes across

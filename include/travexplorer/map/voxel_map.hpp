@@ -15,7 +15,10 @@
 
 namespace travexplorer {
 
+/// Occupancy class of a voxel.
 enum class VoxelState : uint8_t { Unknown = 0, Free = 1, Occupied = 2 };
+/// Name of a voxel state ("unknown", "free", "occupied").
+[[nodiscard]] const char* to_string(VoxelState state);
 
 /// What one integration changed. Buffers are reused across calls (no
 /// allocation in steady state); valid until the next call that modifies the map.

@@ -22,6 +22,8 @@ namespace travexplorer {
 
 /// Discrete actions (Habitat ObjectNav).
 enum class DiscreteAction : uint8_t { Stop = 0, MoveForward = 1, TurnLeft = 2, TurnRight = 3 };
+/// Name of an action as Habitat spells it ("move_forward", ...).
+[[nodiscard]] const char* to_string(DiscreteAction action);
 
 /// ExecuteReview settings (action model from INTERFACES.md; the rest ours).
 struct ExecuteReviewConfig {

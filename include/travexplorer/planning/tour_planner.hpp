@@ -35,6 +35,8 @@ enum class CandidateKind : uint8_t {
   GeometricFrontier = 2,  ///< F_g
   SemanticFrontier = 3,   ///< F_s
 };
+/// Name of a candidate kind ("target_object", ...).
+[[nodiscard]] const char* to_string(CandidateKind kind);
 
 /// True for F_g and F_s.
 [[nodiscard]] inline bool is_frontier(CandidateKind k) {
@@ -54,6 +56,8 @@ struct Candidate {
 
 /// The subset A activated by Eq. A.
 enum class ActiveSet : uint8_t { None = 0, TargetObjects = 1, Frontiers = 2, StairLandmarks = 3 };
+/// Name of an active set ("none", "target_objects", ...).
+[[nodiscard]] const char* to_string(ActiveSet set);
 
 /// TourPlanner settings. The paper fixes only 0 <= lambda_g < lambda_s.
 struct TourPlannerConfig {

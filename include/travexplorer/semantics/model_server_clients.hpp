@@ -50,7 +50,10 @@ struct ModelServerEndpoint {
   [[nodiscard]] Validation validate(const std::string& prefix) const;
 };
 
+/// Which box detector answers the open-vocabulary queries.
 enum class BoxDetector : uint8_t { GroundingDino, Yolov7 };
+/// The detector as the model-server configuration spells it ("gdino", "yolov7").
+[[nodiscard]] const char* to_string(BoxDetector detector);
 
 /// Model-server settings (ports and thresholds of VLFM / ApexNav).
 struct ModelServerConfig {

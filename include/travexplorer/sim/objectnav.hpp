@@ -157,6 +157,8 @@ class ShortestPathFollower {
 
 /// Why an episode ended.
 enum class EpisodeEnd { kStopCalled, kStepLimit, kNoFrontier, kStuck };
+/// Name of an episode end ("stop_called", "step_limit", ...).
+[[nodiscard]] const char* to_string(EpisodeEnd end);
 /// Failure category of an unsuccessful episode.
 enum class FailureCategory { kNone, kFalsePositive, kStepOut, kNoFrontier, kStuck };
 [[nodiscard]] const char* to_string(FailureCategory f);
