@@ -128,7 +128,7 @@ Go2Config parse_go2_config(const std::string& yaml_text, const std::string& sour
   TopicsConfig& t = c.topics;
   FramesConfig& f = c.frames;
   ModelServerConfig& ms = c.model_servers;
-  std::string detector = ms.detector == BoxDetector::Yolov7 ? "yolov7" : "gdino";
+  std::string detector = to_string(ms.detector);
   Handlers root_handlers{
       {"target", field(r, c.target)},
       {"explorer_config", field(r, c.explorer_config)},
