@@ -57,7 +57,7 @@ class EpisodeRig {
   StepOutcome apply(const ExplorerOutput& output, ExplorerControlMode mode);
 
   /// observe(index), explorer.step, apply, in the explorer's control mode.
-  /// Allocates nothing once the frame buffer has its size.
+  /// The rig allocates nothing here once the frame buffer has its size.
   const EpisodeStep& step(Explorer& explorer, int index);
 
   [[nodiscard]] Agent& agent() { return agent_; }
