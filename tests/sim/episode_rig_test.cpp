@@ -126,7 +126,8 @@ TEST(EpisodeEnd, OfTheExplorersStopReason) {
 TEST_F(EpisodeRigTest, RunEpisodeStepsCallsTheHooksAndCancels) {
   EpisodeRig rig(tracer_, AgentConfig{}, small_camera());
   rig.reset(Vec3(0, 0, 0), 0.0);
-  Explorer explorer(ExplorerConfig{}, nullptr, nullptr);
+  const ExplorerConfig config;
+  Explorer explorer(config, nullptr, nullptr);
   explorer.reset("chair");
   std::vector<int> before, after;
   EpisodeHooks hooks;
