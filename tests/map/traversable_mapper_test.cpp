@@ -8,12 +8,12 @@
 #include <vector>
 
 #include "travexplorer/map/traversable_mapper.hpp"
-#include "support/box_world.hpp"
+#include "travexplorer/sim/box_world.hpp"
 
 namespace travexplorer {
 namespace {
 
-using testing::BoxWorld;
+using sim::BoxWorld;
 
 CameraIntrinsics camera() {
   CameraIntrinsics K;
@@ -46,7 +46,7 @@ std::vector<std::pair<VoxelIndex, uint8_t>> flags_of(const TraversabilityLayer& 
 }
 
 TEST(TraversableMapper, IntegrateEqualsTheComponentsCalledInTheDocumentedOrder) {
-  const BoxWorld w = testing::straight_stair(6);
+  const BoxWorld w = sim::straight_stair(6);
   const CameraIntrinsics K = camera();
   TraversableMapperConfig config;
   TraversableMapper mapper(config);
@@ -110,7 +110,7 @@ TEST(TraversableMapper, IntegrateEqualsTheComponentsCalledInTheDocumentedOrder) 
 }
 
 TEST(TraversableMapper, PropagateRunsAnOutsideOccupancyChangeThroughInflation) {
-  const BoxWorld w = testing::room_with_table();
+  const BoxWorld w = sim::room_with_table();
   const CameraIntrinsics K = camera();
   TraversableMapper mapper(TraversableMapperConfig{});
   for (int k = 0; k < 8; ++k) {
@@ -138,7 +138,7 @@ TEST(TraversableMapper, PropagateRunsAnOutsideOccupancyChangeThroughInflation) {
 }
 
 TEST(TraversableMapper, BuildStaticEqualsLabelStaticWithFullInflationAndEsdf) {
-  const BoxWorld w = testing::straight_stair(8);
+  const BoxWorld w = sim::straight_stair(8);
   TraversableMapperConfig config;
   VoxelMap source(config.map);
   source.mark_occupied(w.rasterize(source.geometry()));
@@ -169,7 +169,7 @@ TEST(TraversableMapper, BuildStaticEqualsLabelStaticWithFullInflationAndEsdf) {
   EXPECT_GT(compared, 500u);
   // Every tread is labelled (a rasterised tread has its top voxel up to two
   // voxels below the surface point).
-  for (const testing::Probe& p : w.tread_tops) {
+  for (const sim::Probe& p : w.tread_tops) {
     const VoxelIndex top = mapper.geometry().index_of(Vec3(p.point - Vec3(0, 0, 1e-3)));
     bool labelled = false;
     for (int d = 0; d <= 2; ++d) labelled |= mapper.traversability().in_static({top.x, top.y, top.z - d});
