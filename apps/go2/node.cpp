@@ -43,17 +43,6 @@ RawImage raw(const PortImage& m) {
   return {m.encoding, m.width, m.height, m.step, m.big_endian, std::span<const uint8_t>(m.data, m.size)};
 }
 
-const char* goal_kind_name(GoalKind k) {
-  switch (k) {
-    case GoalKind::None: return "none";
-    case GoalKind::Target: return "target";
-    case GoalKind::Stair: return "stair";
-    case GoalKind::Frontier: return "frontier";
-    case GoalKind::SemanticFrontier: return "semantic_frontier";
-  }
-  return "none";
-}
-
 /// One synchronised RGB-D frame (copied out of the callbacks).
 struct Frame {
   double stamp = 0;
@@ -438,7 +427,7 @@ struct Go2Node::Impl {
     phase = to_string(out->phase);
     action = to_string(out->action);
     goal = explorer.goal_world();
-    goal_kind = goal_kind_name(explorer.goal_kind());
+    goal_kind = to_string(explorer.goal_kind());
     if (out->pitch_command_rad) {
       pitch_target = *out->pitch_command_rad;
       pitch_dirty = true;

@@ -10,6 +10,18 @@
 
 namespace travexplorer {
 
+const char* to_string(ControlIntent intent) {
+  switch (intent) {
+    case ControlIntent::Hold: return "hold";
+    case ControlIntent::FollowPath: return "follow_path";
+    case ControlIntent::TurnLeft: return "turn_left";
+    case ControlIntent::TurnRight: return "turn_right";
+    case ControlIntent::LookUp: return "look_up";
+    case ControlIntent::LookDown: return "look_down";
+  }
+  return "?";
+}
+
 namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kGuardMarginM = 0.05;  // safety stop: look this far past the period's move

@@ -19,16 +19,6 @@ namespace travexplorer {
 
 namespace {
 
-/// A frontier mode as its YAML spelling.
-const char* mode_name(FrontierMode m) {
-  switch (m) {
-    case FrontierMode::Traversable: return "traversable";
-    case FrontierMode::Projected2D: return "projected2d";
-    case FrontierMode::Unconstrained3D: return "unconstrained3d";
-  }
-  return "traversable";
-}
-
 using FieldRef = std::variant<double*, int*, bool*, std::string*, std::vector<std::string>*, uint64_t*, FrontierMode*,
                               ExplorerControlMode*>;
 
@@ -413,7 +403,7 @@ std::string to_yaml(const ExplorerConfig& config_in) {
           } else if constexpr (std::is_same_v<T, std::string>) {
             out << '"' << *p << '"';
           } else if constexpr (std::is_same_v<T, FrontierMode>) {
-            out << mode_name(*p);
+            out << to_string(*p);  // the YAML spelling
           } else if constexpr (std::is_same_v<T, ExplorerControlMode>) {
             out << to_string(*p);
           } else if constexpr (std::is_same_v<T, bool>) {

@@ -3,10 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "travexplorer/explorer/candidate_pool.hpp"
+#include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/explorer/explorer_policy.hpp"
 
 namespace travexplorer {
@@ -250,6 +253,31 @@ TEST(CandidatePoolRules, KeysAreUniqueAcrossTheSets) {
   EXPECT_EQ(candidate_key(CandidateKind::SemanticFrontier, 5), 5u);  // one frontier id space
   EXPECT_NE(candidate_key(CandidateKind::TargetObject, 5), candidate_key(CandidateKind::StairLandmark, 5));
   EXPECT_NE(candidate_key(CandidateKind::TargetObject, 5), 5u);
+}
+
+template <typename Enum>
+void expect_distinct_names(std::initializer_list<Enum> all) {
+  std::vector<std::string> seen;
+  for (const Enum e : all) {
+    const std::string name = to_string(e);
+    EXPECT_NE(name, "?") << int(e);
+    EXPECT_EQ(std::count(seen.begin(), seen.end(), name), 0) << name;
+    seen.push_back(name);
+  }
+}
+
+TEST(ExplorerEnums, EveryEnumeratorHasItsOwnName) {
+  using A = ExplorerAction;
+  expect_distinct_names({A::Stop, A::MoveForward, A::TurnLeft, A::TurnRight, A::LookUp, A::LookDown});
+  using P = ExplorerPhase;
+  expect_distinct_names({P::LookAround, P::Explore, P::Approach, P::Done});
+  using R = ExplorerStopReason;
+  expect_distinct_names({R::None, R::TargetReached, R::NoFrontier, R::Stuck});
+  using G = GoalKind;
+  expect_distinct_names({G::None, G::Target, G::Stair, G::Frontier, G::SemanticFrontier});
+  using I = ControlIntent;
+  expect_distinct_names({I::Hold, I::FollowPath, I::TurnLeft, I::TurnRight, I::LookUp, I::LookDown});
+  expect_distinct_names({ExplorerControlMode::Discrete, ExplorerControlMode::Continuous});
 }
 
 TEST(ExplorerPolicyConfig, DefaultsAreValidAndBadValuesNameTheField) {

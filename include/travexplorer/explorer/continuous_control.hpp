@@ -72,6 +72,8 @@ using SupportCheck = StandingCheck;
 
 /// What the explorer wants this control period.
 enum class ControlIntent : uint8_t { Hold = 0, FollowPath = 1, TurnLeft = 2, TurnRight = 3, LookUp = 4, LookDown = 5 };
+/// "hold", "follow_path", "turn_left", "turn_right", "look_up", "look_down".
+[[nodiscard]] const char* to_string(ControlIntent intent);
 
 /// One period's command.
 struct ContinuousControlOutput {
