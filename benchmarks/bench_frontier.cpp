@@ -25,28 +25,28 @@
 
 #include "travexplorer/frontier/baseline_frontiers.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
-#include "travexplorer/map/incremental_inflator.hpp"
-#include "travexplorer/map/traversability_layer.hpp"
-#include "travexplorer/map/voxel_map.hpp"
+#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/sim/box_world.hpp"
 #include "support/reference_frontiers.hpp"
 
 namespace travexplorer {
 namespace {
 
+/// The explorer's map pipeline (TraversableMapper) on box-world frames, m = g.
 struct Mapper {
-  Mapper() : trav(TraversabilityConfig{}, map.geometry()), inflator(InflatorConfig{}, map.geometry()) {}
   const TraversableUpdate& frame(const sim::BoxWorld& w, const CameraIntrinsics& K, const Vec3& support, double yaw) {
     const Pose T = camera_pose(support + Vec3(0, 0, 0.88), yaw, 0.0);
     const std::vector<float> depth = w.render_depth(K, T, 5.0);
-    const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
-    trav.update_geometric(map, map.last_points_world(), support);
-    const InflationUpdate& inf = inflator.update(map, trav, occ, trav.pending_candidates());
-    return trav.apply_inflation(inflator, trav.pending_candidates(), inf);
+    MapperFrame f;
+    f.depth = DepthImageView{depth.data(), K.width, K.height};
+    f.K = K;
+    f.T_world_camera = T;
+    f.feet_world = support;
+    return *mapper.integrate(f).traversable;
   }
-  VoxelMap map;
-  TraversabilityLayer trav;
-  IncrementalInflator inflator;
+  [[nodiscard]] const VoxelMap& map() const { return mapper.map(); }
+  [[nodiscard]] const TraversabilityLayer& trav() const { return mapper.traversability(); }
+  TraversableMapper mapper{TraversableMapperConfig{}};
 };
 
 std::vector<Vec3> standing_points() {
@@ -83,17 +83,17 @@ Fixture& fixture() {
 
 void BM_FrontierIncremental(benchmark::State& state) {
   Fixture& f = fixture();
-  FrontierManager probe(FrontierConfig{}, f.a.map.geometry());  // counters of the A -> B step
-  probe.extract_full(f.a.trav);
-  probe.update(f.b.trav, f.forward);
-  FrontierManager m(FrontierConfig{}, f.a.map.geometry());
-  m.extract_full(f.a.trav);
+  FrontierManager probe(FrontierConfig{}, f.a.map().geometry());  // counters of the A -> B step
+  probe.extract_full(f.a.trav());
+  probe.update(f.b.trav(), f.forward);
+  FrontierManager m(FrontierConfig{}, f.a.map().geometry());
+  m.extract_full(f.a.trav());
   bool on_b = false;
   for (auto _ : state) {
     if (!on_b)
-      m.update(f.b.trav, f.forward);
+      m.update(f.b.trav(), f.forward);
     else
-      m.update(f.a.trav, f.backward);
+      m.update(f.a.trav(), f.backward);
     on_b = !on_b;
     benchmark::DoNotOptimize(m.clusters().data());
   }
@@ -108,9 +108,9 @@ BENCHMARK(BM_FrontierIncremental)->Unit(benchmark::kMicrosecond);
 
 void BM_FrontierFull(benchmark::State& state) {
   Fixture& f = fixture();
-  FrontierManager m(FrontierConfig{}, f.b.map.geometry());
+  FrontierManager m(FrontierConfig{}, f.b.map().geometry());
   for (auto _ : state) {
-    m.extract_full(f.b.trav);
+    m.extract_full(f.b.trav());
     benchmark::DoNotOptimize(m.clusters().data());
   }
   state.counters["clusters_B"] = double(m.clusters().size());
@@ -122,11 +122,11 @@ void BM_Frontier3dCells(benchmark::State& state) {
   Fixture& f = fixture();
   std::vector<VoxelIndex> cells;
   for (auto _ : state) {
-    unconstrained_3d_frontier_cells(f.b.map, cells);
+    unconstrained_3d_frontier_cells(f.b.map(), cells);
     benchmark::DoNotOptimize(cells.data());
   }
   state.counters["cells"] = double(cells.size());
-  state.counters["blocks"] = double(f.b.map.cells().num_blocks());
+  state.counters["blocks"] = double(f.b.map().cells().num_blocks());
 }
 BENCHMARK(BM_Frontier3dCells)->Unit(benchmark::kMicrosecond);
 
@@ -136,7 +136,7 @@ void BM_Frontier3dCellsPerVoxel(benchmark::State& state) {
   Fixture& f = fixture();
   std::vector<VoxelIndex> cells;
   for (auto _ : state) {
-    testing::unconstrained_3d_frontier_cells_per_voxel(f.b.map, cells);
+    testing::unconstrained_3d_frontier_cells_per_voxel(f.b.map(), cells);
     benchmark::DoNotOptimize(cells.data());
   }
   state.counters["cells"] = double(cells.size());

@@ -23,10 +23,7 @@
 #include <random>
 #include <vector>
 
-#include "travexplorer/map/esdf.hpp"
-#include "travexplorer/map/incremental_inflator.hpp"
-#include "travexplorer/map/traversability_layer.hpp"
-#include "travexplorer/map/voxel_map.hpp"
+#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/planning/path_search.hpp"
 #include "travexplorer/sim/box_world.hpp"
 
@@ -63,22 +60,22 @@ sim::BoxWorld three_floors() {
 }
 
 struct World {
-  VoxelMap map;
-  TraversabilityLayer trav{TraversabilityConfig{}, map.geometry()};
-  IncrementalInflator inflator{InflatorConfig{}, map.geometry()};
-  Esdf esdf{EsdfConfig{}, map.geometry()};
-  PathSearch search{PathSearchConfig{}, map.geometry()};
+  TraversableMapper mapper{TraversableMapperConfig{}, rasterized()};
+  const VoxelMap& map = mapper.map();
+  const TraversabilityLayer& trav = mapper.traversability();
+  const Esdf& esdf = mapper.esdf();
+  PathSearch search{PathSearchConfig{}, mapper.geometry()};
   int32_t source = -1;
   std::vector<int32_t> targets;
+  static VoxelMap rasterized() {
+    VoxelMap map;
+    map.mark_occupied(three_floors().rasterize(map.geometry()));
+    return map;
+  }
   World() {
     const sim::BoxWorld w = three_floors();
-    map.mark_occupied(w.rasterize(map.geometry()));
-    trav.label_static(map, std::vector<Vec3>{w.start});
-    trav.apply_inflation(inflator, trav.pending_candidates(), inflator.inflate_full(map, trav));
-    IndexBox domain;
-    map.for_each_occupied([&](const VoxelIndex& v) { domain.extend(v); });
-    esdf.compute_full(inflator, domain.expanded(20, 20, 20));
-    search.rebuild(trav, &esdf);
+    mapper.build_static(std::vector<Vec3>{w.start});
+    search.rebuild(mapper.traversability(), &mapper.esdf());
     source = search.snap_point(w.start);
     targets = {search.snap_point(w.upper), search.snap_point({9.5, 0.5, 3.06})};
   }

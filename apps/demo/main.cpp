@@ -1,6 +1,7 @@
 // travexplorer-demo: a simulated RGB-D camera walks up a stair world; each
-// frame goes through VoxelMap -> TraversabilityLayer -> IncrementalInflator ->
-// Esdf, and the demo writes pictures of the traversable map.
+// frame goes through the explorer's map pipeline (TraversableMapper: VoxelMap
+// -> TraversabilityLayer -> IncrementalInflator -> Esdf), and the demo writes
+// pictures of the traversable map.
 
 #include <chrono>
 #include <cstdio>
@@ -12,10 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "travexplorer/map/esdf.hpp"
-#include "travexplorer/map/incremental_inflator.hpp"
-#include "travexplorer/map/traversability_layer.hpp"
-#include "travexplorer/map/voxel_map.hpp"
+#include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/sim/box_world.hpp"
 
 namespace tx = travexplorer;
@@ -85,20 +83,15 @@ int main(int argc, char** argv) {
     const tx::sim::BoxWorld world = worlds.at(world_name)();
     fs::create_directories(out_dir);
 
-    tx::VoxelMap map{tx::VoxelMapConfig{}};
-    const tx::GridGeometry& grid = map.geometry();
-    tx::TraversabilityLayer trav(tx::TraversabilityConfig{}, grid);
-    tx::IncrementalInflator inflator(tx::InflatorConfig{}, grid);
-    tx::Esdf esdf(tx::EsdfConfig{}, grid);
+    tx::TraversableMapper mapper(tx::TraversableMapperConfig{});
+    const tx::VoxelMap& map = mapper.map();
+    const tx::TraversabilityLayer& trav = mapper.traversability();
+    const tx::IncrementalInflator& inflator = mapper.inflator();
+    const tx::GridGeometry& grid = mapper.geometry();
     const tx::CameraIntrinsics K = tx::CameraIntrinsics::from_hfov(640, 480, 79.0);
 
     std::vector<uint8_t> mask(size_t(K.width) * K.height);
     std::map<std::string, double> ms;
-    auto timed = [&](const char* stage, auto&& f) {
-      const auto t0 = std::chrono::steady_clock::now();
-      f();
-      ms[stage] += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    };
     const std::vector<Frame> frames = plan_walk(world);
     int semantic_frames = 0;
     for (const Frame& f : frames) {
@@ -112,23 +105,24 @@ int main(int argc, char** argv) {
         stair_pixels += stairs;
         mask[i] = label && (stairs || *label == "floor" || *label == "balcony");
       }
-      const tx::DepthImageView dv{depth.data(), K.width, K.height};
-      const tx::ImageView<uint8_t> mv{mask.data(), K.width, K.height};
-      const tx::OccupancyUpdate* occ = nullptr;
-      timed("occupancy", [&] { occ = &map.integrate_depth(dv, K, T); });
-      const tx::TraversabilityUpdate* cand = nullptr;
-      timed("traversability", [&] {
-        trav.update_geometric(map, map.last_points_world(), f.support);
-        trav.update_semantic(map, dv, mv, K, T);
-        double d_stairs = 1e9;
-        for (const auto& t : world.tread_tops) d_stairs = std::min(d_stairs, (t.point - f.support).norm());
-        cand = &trav.update_mode(stair_pixels > 2000, d_stairs, false);
-      });
+      double d_stairs = 1e9;
+      for (const auto& t : world.tread_tops) d_stairs = std::min(d_stairs, (t.point - f.support).norm());
+      // One frame through the explorer's map pipeline (no footprint: the
+      // walk is scripted, not a robot's odometry).
+      tx::MapperFrame frame;
+      frame.depth = tx::DepthImageView{depth.data(), K.width, K.height};
+      frame.K = K;
+      frame.T_world_camera = T;
+      frame.feet_world = f.support;
+      frame.traversable_mask = tx::ImageView<uint8_t>{mask.data(), K.width, K.height};
+      frame.mode = tx::ModeInput{stair_pixels > 2000, d_stairs, false};
+      mapper.integrate(frame);
+      const tx::MapperTimings& t = mapper.timings();
+      ms["occupancy"] += t.mapping_ms;
+      ms["traversability"] += t.traversability_ms;
+      ms["inflation"] += t.inflation_ms;
+      ms["esdf"] += t.esdf_ms;
       semantic_frames += trav.mode() == tx::TraversabilityMode::Semantic;
-      const tx::InflationUpdate* inf = nullptr;
-      timed("inflation", [&] { inf = &inflator.update(map, trav, *occ, *cand); });
-      timed("apply_inflation", [&] { trav.apply_inflation(inflator, *cand, *inf); });
-      timed("esdf", [&] { esdf.update(inflator, *inf); });
     }
 
     // Pictures: top-down (x right, y up) coloured by the height of the highest
