@@ -254,6 +254,8 @@ struct Explorer::Impl {
                                std::optional<size_t> next, CameraAction camera);
   const ExplorerOutput& finish(Explorer& e, const ExplorerObservation& obs, const StepPose& p, ExplorerOutput o,
                                ExplorerAction a, bool follow_path);
+  /// The stop test over the reliable targets (fills stop_targets / stop_clusters).
+  StopDecision test_stop(Explorer& e, const ExplorerObservation& obs, const StepPose& p);
   /// The traversable-category masks OR-ed into traversable_mask (every second
   /// pixel); returns the stair pixels, or -1 when there is no mask.
   int traversable_mask_of(const ExplorerConfig& c, const SegmentationResult& seg, const CameraIntrinsics& K);
@@ -694,6 +696,20 @@ const ExplorerOutput& Explorer::Impl::finish(Explorer& e, const ExplorerObservat
   return e.output_;
 }
 
+StopDecision Explorer::Impl::test_stop(Explorer& e, const ExplorerObservation& obs, const StepPose& p) {
+  stop_targets.clear();
+  stop_clusters.clear();
+  for (const SemanticCluster& cl : instances.clusters()) {
+    if (instances.is_landmark(cl.query) || !instances.is_reliable(cl)) continue;
+    stop_targets.push_back(stop_target_of(cl, p.x_r, pool.target_ever_failed(cl.id)));
+    stop_clusters.push_back(&cl);
+  }
+  return stop_test(stop_targets, p.x_r, p.yaw, obs.camera_pitch_down_rad, e.config_.instances.min_visible_points,
+                   align_attempts, e.config_.behaviour.policy, [&](size_t i) {
+                     return instances.visible_support(*stop_clusters[i], obs.K, obs.T_world_camera, mapper.map());
+                   });
+}
+
 const ExplorerOutput& Explorer::Impl::decide(Explorer& e, const ExplorerObservation& obs, const StepPose& p,
                                              std::optional<size_t> next, CameraAction camera) {
   const ExplorerConfig& c = e.config_;
@@ -716,17 +732,7 @@ const ExplorerOutput& Explorer::Impl::decide(Explorer& e, const ExplorerObservat
   // The stop test: a reliable target within stop distance on this storey, visible now.
   if (pool.best_target() != nullptr) {
     o.phase = ExplorerPhase::Approach;
-    stop_targets.clear();
-    stop_clusters.clear();
-    for (const SemanticCluster& cl : instances.clusters()) {
-      if (instances.is_landmark(cl.query) || !instances.is_reliable(cl)) continue;
-      stop_targets.push_back(stop_target_of(cl, p.x_r, pool.target_ever_failed(cl.id)));
-      stop_clusters.push_back(&cl);
-    }
-    const StopDecision d =
-        stop_test(stop_targets, p.x_r, p.yaw, pitch, c.instances.min_visible_points, align_attempts, pc, [&](size_t i) {
-          return instances.visible_support(*stop_clusters[i], obs.K, obs.T_world_camera, mapper.map());
-        });
+    const StopDecision d = test_stop(e, obs, p);
     if (d.kind == StopDecision::Kind::Stop) return done(ExplorerStopReason::TargetReached);
     if (d.kind == StopDecision::Kind::Align) return finish(e, obs, p, o, d.action, false);
     if (d.kind == StopDecision::Kind::GiveUp) pool.fail_target(stop_clusters[d.target]->id, e.steps_);

@@ -42,10 +42,10 @@ enum class ExplorerAction : uint8_t {
 
 /// Phase of the explorer's state machine.
 enum class ExplorerPhase : uint8_t {
-  LookAround = 0,  ///< initial (or renewed) look-around
-  Explore = 1,     ///< following the tour to a frontier or a stair landmark (also during a stair transition)
-  Approach = 2,    ///< a reliable target is the goal
-  Done = 3,        ///< stopped; see ExplorerStopReason
+  LookAround = 0,       ///< initial (or renewed) look-around
+  Explore = 1,          ///< following the tour to a frontier or a stair landmark
+  Approach = 2,         ///< a reliable target is the goal
+  Done = 3,             ///< stopped; see ExplorerStopReason
 };
 [[nodiscard]] const char* to_string(ExplorerPhase phase);
 
