@@ -754,6 +754,7 @@ const ExplorerOutput& Explorer::Impl::decide(Explorer& e, const ExplorerObservat
 
   // Cross-floor transition bookkeeping: a new floor (or the step limit) ends it.
   if (transition.tick(p.x_r.z())) pool.add_stair_use(transition.stair());
+  if (transition.active() && o.phase == ExplorerPhase::Explore) o.phase = ExplorerPhase::StairTransition;
 
   if (!next) {
     if (++no_candidate_steps >= pc.no_candidate_steps) {

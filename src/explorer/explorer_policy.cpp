@@ -25,6 +25,7 @@ const char* to_string(ExplorerPhase phase) {
     case ExplorerPhase::Explore: return "explore";
     case ExplorerPhase::Approach: return "approach";
     case ExplorerPhase::Done: return "done";
+    case ExplorerPhase::StairTransition: return "stair_transition";
   }
   return "?";
 }

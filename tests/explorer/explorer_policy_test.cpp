@@ -270,7 +270,7 @@ TEST(ExplorerEnums, EveryEnumeratorHasItsOwnName) {
   using A = ExplorerAction;
   expect_distinct_names({A::Stop, A::MoveForward, A::TurnLeft, A::TurnRight, A::LookUp, A::LookDown});
   using P = ExplorerPhase;
-  expect_distinct_names({P::LookAround, P::Explore, P::Approach, P::Done});
+  expect_distinct_names({P::LookAround, P::Explore, P::Approach, P::Done, P::StairTransition});
   using R = ExplorerStopReason;
   expect_distinct_names({R::None, R::TargetReached, R::NoFrontier, R::Stuck});
   using G = GoalKind;

@@ -46,6 +46,7 @@ enum class ExplorerPhase : uint8_t {
   Explore = 1,          ///< following the tour to a frontier or a stair landmark
   Approach = 2,         ///< a reliable target is the goal
   Done = 3,             ///< stopped; see ExplorerStopReason
+  StairTransition = 4,  ///< a stair was reached: m = s is held, frontiers off the old floor lead
 };
 [[nodiscard]] const char* to_string(ExplorerPhase phase);
 
