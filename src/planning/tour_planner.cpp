@@ -319,9 +319,7 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
       const bool known = nodes_[i] >= 0 && nodes_[j] >= 0 && e.valid && e.target == targets_[j];
       const uint32_t geo = known ? e.cost_mm : kInfiniteCostMm;
       G(int(i) + 1, int(j) + 1) =
-          geo >= kInfiniteCostMm
-              ? int64_t(kInfiniteCostMm)
-              : int64_t(geo) + front_cost_mm(pool[active_[j]]);
+          geo >= kInfiniteCostMm ? int64_t(kInfiniteCostMm) : int64_t(geo) + front_cost_mm(pool[active_[j]]);
     }
   }
 

@@ -16,8 +16,7 @@ double thread_cpu_ms() {
 
 }  // namespace
 
-EpisodeRig::EpisodeRig(const RayTracer& tracer, const AgentConfig& agent_config,
-                       const RgbdCameraConfig& camera_config)
+EpisodeRig::EpisodeRig(const RayTracer& tracer, const AgentConfig& agent_config, const RgbdCameraConfig& camera_config)
     : agent_(tracer, agent_config), camera_(tracer, camera_config) {}
 
 void EpisodeRig::reset(const Vec3& position, double yaw_rad) {

@@ -86,7 +86,7 @@ class TwoFloorBuildingTest : public ::testing::Test {
 /// episode's start (Habitat's agent, a one-thread camera).
 struct EpisodeSetup {
   EpisodeSetup(const sim::Scene& scene, const sim::RayTracer& tracer, const sim::ObjectNavEpisode& ep,
-             const SimulatedSegmenterConfig& seg_config)
+               const SimulatedSegmenterConfig& seg_config)
       : instances(sim::sim_instances(scene)),
         segmenter(seg_config, instances),
         scorer(scorer_config(seg_config), instances),
@@ -163,8 +163,7 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
       if (std::abs(f.representative_world.z() - p.z()) > 0.6) {
         if (!f.dormant) ++off_storey, off_z = f.representative_world.z();
         std::printf("    off-storey frontier %u cells %zu dormant %d at (%.2f %.2f %.2f)\n", f.id, f.cells.size(),
-                    int(f.dormant), f.representative_world.x(), f.representative_world.y(),
-                    f.representative_world.z());
+                    int(f.dormant), f.representative_world.x(), f.representative_world.y(), f.representative_world.z());
       }
     for (const Candidate& cd : explorer.candidate_pool())
       if (cd.kind == CandidateKind::StairLandmark)
@@ -177,9 +176,8 @@ inline LoopResult run_episode(const sim::Scene& scene, const sim::RayTracer& tra
         "inst=%zu rn=%d front=%zu/%zu ms tot=%.1f map=%.1f tr=%.1f inf=%.1f esdf=%.1f fr=%.1f sem=%.1f graph=%.1f "
         "plan=%.1f perc=%.1f\n",
         s.index, to_string(out.action), to_string(out.phase), int(explorer.goal_kind()),
-        explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p),
-        int(explorer.traversability().mode()), explorer.tour().rows_computed, explorer.tour().rows_reused,
-        explorer.instances().clusters().size(),
+        explorer.candidate_pool().size(), p.x(), p.y(), p.z(), field.distance(p), int(explorer.traversability().mode()),
+        explorer.tour().rows_computed, explorer.tour().rows_reused, explorer.instances().clusters().size(),
         explorer.path_search().snap_point(explorer.trajectory().back().position), explorer.frontiers().num_active(),
         explorer.frontiers().num_dormant(), tm.total_ms, tm.mapping_ms, tm.traversability_ms, tm.inflation_ms,
         tm.esdf_ms, tm.frontier_ms, tm.semantics_ms, tm.graph_ms, tm.planning_ms, tm.perception_ms);

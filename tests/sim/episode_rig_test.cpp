@@ -96,7 +96,7 @@ TEST_F(EpisodeRigTest, AppliesVelocityAndPitchInTheContinuousMode) {
   out.velocity = VelocityCommand{0.5, 0.0, 0.0};
   out.pitch_command_rad = 0.5;
   for (int k = 0; k < 10; ++k) EXPECT_TRUE(rig.apply(out, ExplorerControlMode::Continuous).moved);
-  EXPECT_NEAR(rig.agent().state().position.x(), 0.5, 1e-9);  // 1 s at 0.5 m/s
+  EXPECT_NEAR(rig.agent().state().position.x(), 0.5, 1e-9);    // 1 s at 0.5 m/s
   EXPECT_NEAR(rig.agent().state().pitch_down_rad, 0.5, 1e-9);  // 60 deg/s reaches 0.5 rad within 1 s
   // No velocity: the agent stands (but time passes).
   out.velocity.reset();

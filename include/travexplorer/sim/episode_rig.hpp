@@ -21,13 +21,13 @@ namespace travexplorer::sim {
 /// valid until the rig's next step (the output until the explorer's next
 /// step or reset).
 struct EpisodeStep {
-  int index = 0;                                    ///< step (discrete) or control period (continuous), from 0
+  int index = 0;                                     ///< step (discrete) or control period (continuous), from 0
   const ExplorerObservation* observation = nullptr;  ///< what the explorer saw
   const ExplorerOutput* output = nullptr;            ///< what it decided
-  AgentState before;                                ///< the agent's true state when observed
-  StepOutcome moved;                                ///< the agent's outcome of the applied decision
-  double render_ms = 0.0;                           ///< wall clock of the RGB-D render
-  double decide_cpu_ms = 0.0;                       ///< this thread's CPU time in Explorer::step
+  AgentState before;                                 ///< the agent's true state when observed
+  StepOutcome moved;                                 ///< the agent's outcome of the applied decision
+  double render_ms = 0.0;                            ///< wall clock of the RGB-D render
+  double decide_cpu_ms = 0.0;                        ///< this thread's CPU time in Explorer::step
 };
 
 /// The simulated robot of one episode: the agent, its camera and the frame
@@ -89,11 +89,11 @@ struct EpisodeHooks {
 struct EpisodeRun {
   EpisodeEnd end = EpisodeEnd::kStepLimit;
   ExplorerStopReason stop_reason = ExplorerStopReason::None;  ///< None unless the explorer stopped
-  bool cancelled = false;  ///< before_step returned false: not a result
+  bool cancelled = false;                                     ///< before_step returned false: not a result
   /// Explorer decisions: discrete actions including the final stop, or
   /// control periods until the stop decision or the limit (SPL's and SPT's steps).
   int steps = 0;
-  double path_length_m = 0.0;                ///< the agent's (SPL's p)
+  double path_length_m = 0.0;              ///< the agent's (SPL's p)
   Vec3 end_position_world = Vec3::Zero();  ///< the agent's true position at the end
 };
 
