@@ -819,8 +819,7 @@ MissionResult Go2Node::run() {
   ExplorerConfig ecfg = c.explorer_config.empty() ? ExplorerConfig() : load_explorer_config(c.explorer_config);
   if (c.lockstep) {
     // As travexplorer-sim without --realtime: iteration bounds, not the wall clock, end the solvers.
-    ecfg.tour.atsp.time_limit_s = 1.0e6;
-    ecfg.control.continuous.optimizer.time_budget_s = 1.0e6;
+    ecfg.behaviour.deterministic = true;
   }
 
   // Perception backends.

@@ -355,12 +355,11 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (!opt.config_path.empty()) config = load_explorer_config(opt.config_path);
   apply_method(config, opt.method);
   for (const std::string& a : ablations) apply_ablation(config, a);
-  if (!opt.realtime) config.tour.atsp.time_limit_s = 1.0e6;  // trials bound the solver, not the clock
+  // Iterations, not the clock, bound the solvers (ATSP, L-BFGS) unless --realtime.
+  if (!opt.realtime) config.behaviour.deterministic = true;
   config.control.mode = continuous ? ExplorerControlMode::Continuous : ExplorerControlMode::Discrete;
   // The simulator's agent moves forward and turns (Agent::step_velocity has no v_y).
   if (continuous) config.control.continuous.tracker.holonomic = false;
-  // Like the ATSP: L-BFGS evaluations bound the local optimiser, not the clock.
-  if (!opt.realtime) config.control.continuous.optimizer.time_budget_s = 1.0e6;
   // The step cap: discrete --max-steps; continuous the time budget unless --max-steps is given.
   const sim::AgentConfig default_agent;
   const int max_steps = continuous && !opt.max_steps_given

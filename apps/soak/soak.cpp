@@ -217,7 +217,7 @@ int run(const SoakOptions& opt) {
   sim::EpisodeRig rig(tracer, agent_config, camera_config);
   rig.reset(start->start_position, start->start_yaw_rad);
   ExplorerConfig config;
-  config.tour.atsp.time_limit_s = 1.0e6;  // as the runner: trials bound the solver, not the clock
+  config.behaviour.deterministic = true;  // as the runner: iterations bound the solvers, not the clock
   Explorer explorer(config, &segmenter, &scorer);
 
   std::vector<Task> tasks;

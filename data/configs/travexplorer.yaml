@@ -104,6 +104,7 @@ explorer:
   stairs_detected_pixels: 2000
   footprint_m: 0.15
   start_footprint_m: 0.5
+  deterministic: false
   frontier_limit: 10
   floor_first_band_m: 0.6
   transition_band_m: 0.3

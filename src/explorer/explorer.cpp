@@ -162,6 +162,13 @@ size_t watchdog_window(const ExplorerConfig& c) {
   return size_t(std::ceil(steps * c.execute.forward_step_m / (t.path_speed_mps * t.period_s)));
 }
 
+/// The tour planner's config; deterministic: the ATSP without a wall clock.
+TourPlannerConfig tour_config(const ExplorerConfig& c) {
+  TourPlannerConfig t = c.tour;
+  if (c.behaviour.deterministic) t.atsp.time_limit_s = std::numeric_limits<double>::infinity();
+  return t;
+}
+
 CandidatePoolMethod pool_method(const ExplorerConfig& c) {
   CandidatePoolMethod m;
   m.value_map = c.method.value_map;
@@ -235,14 +242,17 @@ struct Explorer::Impl {
         instances(instance_config(c), std::vector<std::string>{target}, c.behaviour.landmark_queries),
         value(c.value_map, mapper.geometry()),
         search(c.path, mapper.geometry()),
-        tour(c.tour),
+        tour(tour_config(c)),
         exec(c.execute),
         pool(c.behaviour.pool, pool_method(c)),
         pursuits(c.behaviour.policy),
         transition(c.behaviour.policy),
         watchdog(c.behaviour.policy, watchdog_window(c)) {
-    if (c.control.mode == ExplorerControlMode::Continuous)
-      control = std::make_unique<ContinuousController>(c.control.continuous, mapper.geometry().resolution_m());
+    if (c.control.mode == ExplorerControlMode::Continuous) {
+      ContinuousControlConfig cc = c.control.continuous;
+      if (c.behaviour.deterministic) cc.optimizer.time_budget_s = std::numeric_limits<double>::infinity();
+      control = std::make_unique<ContinuousController>(cc, mapper.geometry().resolution_m());
+    }
   }
 
   void review(Explorer& e, const StepPose& p);

@@ -137,6 +137,7 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("explorer.stairs_detected_pixels", &b.stairs_detected_pixels);
   add("explorer.footprint_m", &b.footprint_m);
   add("explorer.start_footprint_m", &b.start_footprint_m);
+  add("explorer.deterministic", &b.deterministic);
   auto& pool = b.pool;
   add("explorer.frontier_limit", &pool.frontier_limit);
   add("explorer.floor_first_band_m", &pool.floor_first_band_m);

@@ -29,8 +29,8 @@ Validation AtspConfig::validate() const {
     return issue("candidates", "must be in [2, 64] (got " + std::to_string(candidates) + ")");
   if (max_trials < 0) return issue("max_trials", "must be >= 0 (got " + std::to_string(max_trials) + ")");
   if (runs < 1) return issue("runs", "must be >= 1 (got " + std::to_string(runs) + ")");
-  if (!(time_limit_s > 0.0) || !std::isfinite(time_limit_s))
-    return issue("time_limit_s", "must be a finite value > 0 (got " + std::to_string(time_limit_s) + ")");
+  if (!(time_limit_s > 0.0))
+    return issue("time_limit_s", "must be > 0, or +inf for no wall clock (got " + std::to_string(time_limit_s) + ")");
   if (ascent_max_iterations < 0)
     return issue("ascent_max_iterations", "must be >= 0 (got " + std::to_string(ascent_max_iterations) + ")");
   if (max_depth < 1) return issue("max_depth", "must be >= 1 (got " + std::to_string(max_depth) + ")");
@@ -946,10 +946,17 @@ AtspSolver::~AtspSolver() = default;
 AtspSolver::AtspSolver(AtspSolver&&) noexcept = default;
 AtspSolver& AtspSolver::operator=(AtspSolver&&) noexcept = default;
 
+namespace {
+/// t + seconds; no deadline (the clock's maximum) for an infinite budget.
+Clock::time_point deadline_after(Clock::time_point t, double seconds) {
+  if (!std::isfinite(seconds)) return Clock::time_point::max();
+  return t + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+}  // namespace
+
 AtspResult AtspSolver::solve(const CostMatrix& costs) {
   const auto t_start = Clock::now();
-  const auto deadline =
-      t_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(config_.time_limit_s));
+  const auto deadline = deadline_after(t_start, config_.time_limit_s);
   auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t_start).count(); };
   const int n = costs.size();
   TRAVEXPLORER_ASSERT(n >= 1, "AtspSolver::solve needs n >= 1");
@@ -996,8 +1003,7 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
   // Held-Karp ascent: at most 40% of the budget (better candidates and an
   // earlier proof of optimality pay for it on 50-node instances).
   const auto t_ascent = Clock::now();
-  const auto ascent_deadline =
-      t_ascent + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.4 * config_.time_limit_s));
+  const auto ascent_deadline = deadline_after(t_ascent, 0.4 * config_.time_limit_s);
   const int ascent_iters = config_.ascent_max_iterations > 0 ? config_.ascent_max_iterations : 4 * ws.nn;
   const double bound_shifted = ws.ascent(ascent_iters, ascent_deadline);
   ws.build_candidates();
@@ -1042,8 +1048,7 @@ AtspResult AtspSolver::solve(const CostMatrix& costs) {
     if (best_len + shift_total <= stop_at) break;
     // Each run gets an equal share of the remaining time.
     const double run_budget = std::max(0.0, config_.time_limit_s - elapsed()) / double(config_.runs - run);
-    const auto run_deadline =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(run_budget));
+    const auto run_deadline = deadline_after(Clock::now(), run_budget);
     // Kicks from the current tour; after `stall` kicks without a strict
     // improvement the walk restarts from a random tour (tiny instances have
     // too few distinct kicks to leave a deep local optimum otherwise).

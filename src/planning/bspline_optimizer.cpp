@@ -193,7 +193,8 @@ Validation BSplineOptimizerConfig::validate() const {
     if (!(v >= 0.0) || !std::isfinite(v)) return bad(name, "must be >= 0 (got " + format_number(v) + ")");
   }
   if (max_iterations < 1) return bad("max_iterations", "must be >= 1 (got " + std::to_string(max_iterations) + ")");
-  if (auto e = positive("time_budget_s", time_budget_s)) return e;
+  if (!(time_budget_s > 0.0))  // +inf: no wall clock (the iteration limit bounds L-BFGS)
+    return ConfigIssue{"BSplineOptimizer.time_budget_s", "must be > 0, or +inf for no wall clock"};
   if (max_reallocations < 0)
     return bad("max_reallocations", "must be >= 0 (got " + std::to_string(max_reallocations) + ")");
   return std::nullopt;
@@ -584,7 +585,7 @@ const BSplineResult& BSplineOptimizer::optimize(std::span<const Vec3> path, cons
     }
     nlopt_set_min_objective(s.opt, &objective, &s);
     nlopt_set_maxeval(s.opt, config_.max_iterations);
-    nlopt_set_maxtime(s.opt, config_.time_budget_s);
+    if (std::isfinite(config_.time_budget_s)) nlopt_set_maxtime(s.opt, config_.time_budget_s);
     nlopt_set_ftol_rel(s.opt, 1e-6);
     nlopt_set_xtol_abs1(s.opt, 1e-5);
     s.x.resize(dim);

@@ -41,8 +41,7 @@ ContinuousResult run_continuous(const sim::Scene& scene, const sim::RayTracer& t
   config.control.continuous.tracker.holonomic = false;  // the agent has no lateral motion
   // Iteration-bounded solvers, as travexplorer-sim runs them without --realtime:
   // the run then does not depend on the machine's load.
-  config.tour.atsp.time_limit_s = 1.0e6;
-  config.control.continuous.optimizer.time_budget_s = 1.0e6;
+  config.behaviour.deterministic = true;
   // The paper's traversability rules (Sec. III-A, Eq. 1) and pursuits by
   // frontier id. With the defaults (support_rays, the union of m = s,
   // pursuits by place) this cross-floor episode measured "no frontier" after

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <string>
@@ -177,6 +178,29 @@ TEST(AtspSolver, DeterministicForASeed) {
   EXPECT_EQ(ra.trials, rb.trials);
   EXPECT_EQ(*ra.lower_bound, *rb.lower_bound);
   EXPECT_EQ(ra.length, tour_length(m, ra.tour));
+}
+
+TEST(AtspSolver, NoWallClockGivesTheToursOfANeverBindingLimit) {
+  // +inf: the iteration limits alone bound the solve (the explorer's
+  // deterministic mode); the tours equal those of a limit that never binds.
+  AtspConfig timed;
+  timed.time_limit_s = 30.0;
+  timed.max_trials = 200;
+  timed.runs = 2;
+  AtspConfig unbounded = timed;
+  unbounded.time_limit_s = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(unbounded.validate().has_value());
+  unbounded.time_limit_s = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(unbounded.validate().has_value()) << "NaN is not a budget";
+  unbounded.time_limit_s = std::numeric_limits<double>::infinity();
+  for (uint64_t seed : {3u, 11u}) {
+    const CostMatrix m = random_instance(60, Kind::kAsymmetric, seed);
+    const AtspResult a = AtspSolver(timed).solve(m);
+    const AtspResult b = AtspSolver(unbounded).solve(m);
+    EXPECT_EQ(a.tour, b.tour) << seed;
+    EXPECT_EQ(a.trials, b.trials) << seed;
+    EXPECT_EQ(a.length, b.length) << seed;
+  }
 }
 
 TEST(AtspSolver, LargerInstancesGiveValidToursAboveTheBound) {

@@ -126,8 +126,13 @@ struct ExplorerBehaviourConfig {
   int stairs_detected_pixels = 2000;
   double footprint_m = 0.15;       ///< disc under the feet added to M_g and M_s every step
   double start_footprint_m = 0.5;  ///< the same at the first step
-  CandidatePoolConfig pool;        ///< what enters the candidate pool
-  ExplorerPolicyConfig policy;     ///< the behaviour rules' thresholds
+  /// The solvers (ATSP, B-spline optimiser) run without a wall clock, bounded
+  /// by their iteration limits alone, so a run's results depend on its
+  /// inputs only, not on the machine's speed or load (the episode runner's
+  /// default; a robot keeps the time budgets).
+  bool deterministic = false;
+  CandidatePoolConfig pool;     ///< what enters the candidate pool
+  ExplorerPolicyConfig policy;  ///< the behaviour rules' thresholds
   [[nodiscard]] Validation validate() const;
 };
 

@@ -83,7 +83,8 @@ struct AtspConfig {
   int runs = 1;          ///< independent restarts from new initial tours
   /// Wall-time budget of the whole solve, checked between kicks (a kick
   /// starts only while one of the mean kick duration still fits); the ascent
-  /// gets at most 40% of it. Time-limited runs are not reproducible.
+  /// gets at most 40% of it. Time-limited runs are not reproducible; +inf:
+  /// no wall clock, the iteration limits alone bound the solve.
   double time_limit_s = 1.0;
   uint64_t seed = 1;              ///< RNG seed (xoshiro256**); same seed, same tour
   int ascent_max_iterations = 0;  ///< Held-Karp ascent iterations; 0 = auto (4 * 2n)

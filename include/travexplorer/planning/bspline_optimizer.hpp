@@ -103,7 +103,7 @@ struct BSplineOptimizerConfig {
   /// (x, y), heights re-interpolated at each point's arc length afterwards.
   bool lateral_only = true;
   int max_iterations = 200;      ///< L-BFGS evaluations
-  double time_budget_s = 0.005;  ///< L-BFGS wall-clock budget
+  double time_budget_s = 0.005;  ///< L-BFGS wall-clock budget; +inf: none (iterations bound it)
   int max_reallocations = 3;     ///< time re-allocations after optimisation
   [[nodiscard]] Validation validate() const;
 };
