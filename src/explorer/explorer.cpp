@@ -638,16 +638,22 @@ std::optional<size_t> Explorer::Impl::choose_goal(Explorer& e, const StepPose& p
       if (keep_current_goal(cur_cost, new_cost, pc.goal_switch_margin_m)) next = tp.order[*cur_j];
     }
   }
-  std::optional<VoxelPath> path;
+  // The tour's own path when its next goal is taken, else a search (the
+  // tour's path is read in place, not copied).
+  std::optional<VoxelPath> searched;
+  const VoxelPath* path = nullptr;
   if (next) {
     if (!held && next == tp.next && tp.path) {
-      path = tp.path;
+      path = &*tp.path;
     } else {
       const int32_t src = search.snap(robot_voxel);
       const VoxelIndex& goal = candidates[*next].goal;
       const int32_t dst = search.node_of(goal) >= 0 ? search.node_of(goal) : search.snap(goal);
-      path = search.find_path(src, dst);
-      if (!path) next.reset();
+      searched = search.find_path(src, dst);
+      if (searched)
+        path = &*searched;
+      else
+        next.reset();
     }
   }
   // Track the goal.
