@@ -54,6 +54,37 @@ SimulatedScorerConfig scorer_config(PerceptionPreset preset, uint64_t seed) {
 
 int floor_of(double z_m, double floor_to_floor_m) { return int(std::lround(z_m / floor_to_floor_m)); }
 
+/// The results.jsonl line of a finished episode.
+EpisodeRecord make_record(const EpisodeSettings& settings, const EpisodeTask& task, const sim::EpisodeRun& run,
+                          const sim::EpisodeMetrics& m, std::optional<double> d_end, double l_m) {
+  const sim::ObjectNavEpisode& ep = *task.episode;
+  EpisodeRecord r;
+  r.index = task.index;
+  r.episode_id = ep.episode_id;
+  r.scene_id = ep.scene_id;
+  r.object_category = ep.object_category;
+  r.method = settings.method_label;
+  r.perception = to_string(settings.perception);
+  r.seed = settings.seed;
+  r.success = m.success;
+  r.spl = m.spl;
+  r.soft_spl = std::isfinite(m.soft_spl) ? m.soft_spl : 0.0;
+  r.distance_to_goal_m = d_end;
+  r.geodesic_distance_m = l_m;
+  r.path_length_m = m.path_length_m;
+  r.steps = m.steps;
+  if (settings.explorer.control.mode == ExplorerControlMode::Continuous)
+    r.time_s = run.steps * settings.agent.control_period_s;  // t of SPT: until the stop decision or the timeout
+  r.failure = failure_name(m.failure);
+  r.stop_reason = to_string(run.stop_reason);
+  r.cross_floor = ep.cross_floor();
+  r.direction = ep.goal_floor > ep.start_floor ? "up" : ep.goal_floor < ep.start_floor ? "down" : "none";
+  r.start_floor = ep.start_floor;
+  r.goal_floor = ep.goal_floor;
+  r.end_floor = floor_of(run.end_position_world.z(), settings.floor_to_floor_m);
+  return r;
+}
+
 }  // namespace
 
 const char* to_string(PictureMode mode) {
@@ -163,29 +194,8 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   const sim::EpisodeMetrics m =
       sim::evaluate_episode(run.end, d_metric, l_m, run.path_length_m, run.steps, settings.metrics);
 
-  EpisodeRecord& r = outcome.record;
-  r.index = task.index;
-  r.episode_id = ep.episode_id;
-  r.scene_id = ep.scene_id;
-  r.object_category = ep.object_category;
-  r.method = settings.method_label;
-  r.perception = to_string(settings.perception);
-  r.seed = settings.seed;
-  r.success = m.success;
-  r.spl = m.spl;
-  r.soft_spl = std::isfinite(m.soft_spl) ? m.soft_spl : 0.0;
-  r.distance_to_goal_m = d_end;
-  r.geodesic_distance_m = l_m;
-  r.path_length_m = m.path_length_m;
-  r.steps = m.steps;
-  if (continuous) r.time_s = run.steps * period_s;  // t of SPT: until the stop decision or the timeout
-  r.failure = failure_name(m.failure);
-  r.stop_reason = to_string(run.stop_reason);
-  r.cross_floor = ep.cross_floor();
-  r.direction = ep.goal_floor > ep.start_floor ? "up" : ep.goal_floor < ep.start_floor ? "down" : "none";
-  r.start_floor = ep.start_floor;
-  r.goal_floor = ep.goal_floor;
-  r.end_floor = floor_of(end_position.z(), settings.floor_to_floor_m);
+  outcome.record = make_record(settings, task, run, m, d_end, l_m);
+  const EpisodeRecord& r = outcome.record;
 
   if (video) video->close();
   const bool want_picture =
