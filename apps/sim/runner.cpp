@@ -16,6 +16,7 @@
 
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/sim/benchmark_set.hpp"
+#include "travexplorer/sim/explorer_bridge.hpp"
 #include "common.hpp"
 #include "results.hpp"
 #include "summary.hpp"
@@ -407,6 +408,11 @@ RunReport run_benchmark(const RunOptions& opt) {
       throw InputError(episodes_path.string() + ": " + e.what());
     }
   }();
+
+  // The explorer's body is the simulated robot's.
+  if (Validation issue = sim::body_mismatch(config.robot, cache_config.agent.body))
+    throw InputError((opt.config_path.empty() ? std::string("explorer config") : opt.config_path) + ": " +
+                     issue->what() + " (" + episodes_path.string() + ")");
 
   // Episode selection: shard, then limit.
   std::vector<int64_t> selected;

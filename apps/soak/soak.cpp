@@ -218,6 +218,7 @@ int run(const SoakOptions& opt) {
   rig.reset(start->start_position, start->start_yaw_rad);
   ExplorerConfig config;
   config.behaviour.deterministic = true;  // as the runner: iterations bound the solvers, not the clock
+  config.set_robot(agent_config.body);    // the explorer's body is the simulated robot's
   Explorer explorer(config, &segmenter, &scorer);
 
   std::vector<Task> tasks;

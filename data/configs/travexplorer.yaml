@@ -1,6 +1,22 @@
 # travexplorer explorer configuration: every field with its default (the paper's
 # values where it gives them; the choices it leaves open are ours, see docs/).
 # Load with --config; unknown keys and bad values are errors naming the line.
+# The robot's body, declared once: the traversability layer, the inflation,
+# the frontier rule, the path search and the continuous controller's
+# collision box derive their body fields from it (setting one of those keys is
+# an error that names the robot key to set instead).
+robot:
+  height_m: 0.88
+  radius_m: 0.18
+  max_climb_m: 0.2
+  max_slope_deg: 45
+  foothold_radius_m: 0.12
+  camera_height_m: 0.88
+  trunk:
+    length_m: 0.7
+    width_m: 0.31
+    top_m: 0.4
+    bottom_m: 0.25
 map:
   resolution_m: 0.05
   p_hit: 0.9
@@ -12,33 +28,24 @@ map:
   min_range_m: 0
 traversability:
   h_min_m: 0.25
-  h_max_m: 0.88
   penetrating: true
   max_ray_length_m: 5
   support_rays: true
-  robot_height_m: 0.88
-  max_climb_m: 0.2
-  max_slope_deg: 45
-  footprint_radius_m: 0.18
   n_enter: 3
   n_exit: 10
   stair_far_m: 1.5
   semantic_keeps_geometric: true
 inflation:
-  radius_xy_m: 0.18
   min_height_m: 0.25
-  max_height_m: 0.88
 esdf:
   max_distance_m: 1
 frontier:
   headroom_layers: 4
-  column_half_height_m: 0.2
   min_cluster_size: 8
   max_cluster_size: 400
   max_cluster_extent_m: 1
   aabb_removal: false
   band_min_m: 0.1
-  band_max_m: 0.88
 active_perception:
   d_blind_m: 1
   n_down: 100
@@ -69,8 +76,6 @@ value_map:
   depth_tolerance_m: 0.1
   neighbourhood_radius_m: 0.5
 path:
-  foothold_radius_m: 0.12
-  max_climb_m: 0.2
   lambda_esdf_m: 0.05
   d_safe_m: 0.3
   snap_radius_m: 0.3

@@ -6,6 +6,7 @@
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/core/rng.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/version.hpp"
 #include "travexplorer/core/voxel_grid.hpp"

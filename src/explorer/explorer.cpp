@@ -54,23 +54,6 @@ Validation ExplorerBehaviourConfig::validate() const {
   return policy.validate();
 }
 
-Validation ExplorerConfig::validate() const {
-  if (auto v = map.validate()) return v;
-  const double r = map.resolution_m;
-  if (auto v = traversability.validate(r)) return v;
-  if (auto v = inflation.validate(r)) return v;
-  if (auto v = esdf.validate(r)) return v;
-  if (auto v = frontier.validate(r)) return v;
-  if (auto v = instances.validate()) return v;
-  if (auto v = value_map.validate()) return v;
-  if (auto v = path.validate(r)) return v;
-  if (auto v = tour.validate()) return v;
-  if (auto v = execute.validate()) return v;
-  if (auto v = behaviour.validate()) return v;
-  if (auto v = control.validate()) return v;
-  return std::nullopt;
-}
-
 namespace {
 constexpr std::string_view kMethods[] = {"travexplorer", "frontier2d-value", "nearest-frontier", "frontier3d"};
 constexpr std::string_view kAblations[] = {"no-penetration", "semantic-only", "no-active-perception", "no-value-map",

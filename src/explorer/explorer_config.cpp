@@ -3,6 +3,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -11,8 +12,10 @@
 #include <limits>
 #include <sstream>
 #include <string_view>
+#include <type_traits>
 #include <variant>
 
+#include "travexplorer/core/internal/validation_text.hpp"
 #include "travexplorer/explorer/explorer.hpp"
 
 namespace travexplorer {
@@ -30,6 +33,18 @@ struct Field {
 std::vector<Field> bind(ExplorerConfig& c) {
   std::vector<Field> f;
   auto add = [&](const std::string& path, FieldRef r) { f.push_back({path, r}); };
+  // robot (RobotBody): the body, declared once; the components derive from it
+  auto& rb = c.robot;
+  add("robot.height_m", &rb.height_m);
+  add("robot.radius_m", &rb.radius_m);
+  add("robot.max_climb_m", &rb.max_climb_m);
+  add("robot.max_slope_deg", &rb.max_slope_deg);
+  add("robot.foothold_radius_m", &rb.foothold_radius_m);
+  add("robot.camera_height_m", &rb.camera_height_m);
+  add("robot.trunk.length_m", &rb.trunk.length_m);
+  add("robot.trunk.width_m", &rb.trunk.width_m);
+  add("robot.trunk.top_m", &rb.trunk.top_m);
+  add("robot.trunk.bottom_m", &rb.trunk.bottom_m);
   // map (VoxelMap)
   add("map.resolution_m", &c.map.resolution_m);
   add("map.p_hit", &c.map.p_hit);
@@ -42,34 +57,25 @@ std::vector<Field> bind(ExplorerConfig& c) {
   // traversability
   auto& t = c.traversability;
   add("traversability.h_min_m", &t.h_min_m);
-  add("traversability.h_max_m", &t.h_max_m);
   add("traversability.penetrating", &t.penetrating);
   add("traversability.max_ray_length_m", &t.max_ray_length_m);
   add("traversability.support_rays", &t.support_rays);
-  add("traversability.robot_height_m", &t.robot_height_m);
-  add("traversability.max_climb_m", &t.max_climb_m);
-  add("traversability.max_slope_deg", &t.max_slope_deg);
-  add("traversability.footprint_radius_m", &t.footprint_radius_m);
   add("traversability.n_enter", &t.n_enter);
   add("traversability.n_exit", &t.n_exit);
   add("traversability.stair_far_m", &t.stair_far_m);
   add("traversability.semantic_keeps_geometric", &t.semantic_keeps_geometric);
   // inflation
-  add("inflation.radius_xy_m", &c.inflation.radius_xy_m);
   add("inflation.min_height_m", &c.inflation.min_height_m);
-  add("inflation.max_height_m", &c.inflation.max_height_m);
   // esdf
   add("esdf.max_distance_m", &c.esdf.max_distance_m);
   // frontier
   auto& fr = c.frontier;
   add("frontier.headroom_layers", &fr.headroom_layers);
-  add("frontier.column_half_height_m", &fr.column_half_height_m);
   add("frontier.min_cluster_size", &fr.min_cluster_size);
   add("frontier.max_cluster_size", &fr.max_cluster_size);
   add("frontier.max_cluster_extent_m", &fr.max_cluster_extent_m);
   add("frontier.aabb_removal", &fr.aabb_removal);
   add("frontier.band_min_m", &fr.band_min_m);
-  add("frontier.band_max_m", &fr.band_max_m);
   auto& ap = fr.perception;
   add("active_perception.d_blind_m", &ap.d_blind_m);
   add("active_perception.n_down", &ap.n_down);
@@ -101,8 +107,6 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("value_map.depth_tolerance_m", &c.value_map.depth_tolerance_m);
   add("value_map.neighbourhood_radius_m", &c.value_map.neighbourhood_radius_m);
   // path search
-  add("path.foothold_radius_m", &c.path.foothold_radius_m);
-  add("path.max_climb_m", &c.path.max_climb_m);
   add("path.lambda_esdf_m", &c.path.lambda_esdf_m);
   add("path.d_safe_m", &c.path.d_safe_m);
   add("path.snap_radius_m", &c.path.snap_radius_m);
@@ -194,6 +198,76 @@ std::vector<Field> bind(ExplorerConfig& c) {
   return f;
 }
 
+/// The component fields derived from the body, as (field, body value):
+/// one table for set_robot, validate and the YAML's refusal of the keys.
+/// `Config` is ExplorerConfig or const ExplorerConfig.
+template <class Config>
+auto body_fields(Config& c) {
+  using Ref = std::conditional_t<std::is_const_v<Config>, const double*, double*>;
+  struct F {
+    BodyDerivedField name;
+    double (*value)(const RobotBody&);
+    Ref field;
+  };
+  auto& t = c.traversability;
+  auto& box = c.control.continuous.body;
+  return std::array{
+      F{{"traversability.h_max_m", "robot.height_m"}, [](const RobotBody& b) { return b.height_m; }, &t.h_max_m},
+      F{{"traversability.robot_height_m", "robot.height_m"},
+        [](const RobotBody& b) { return b.height_m; },
+        &t.robot_height_m},
+      F{{"traversability.max_climb_m", "robot.max_climb_m"},
+        [](const RobotBody& b) { return b.max_climb_m; },
+        &t.max_climb_m},
+      F{{"traversability.max_slope_deg", "robot.max_slope_deg"},
+        [](const RobotBody& b) { return b.max_slope_deg; },
+        &t.max_slope_deg},
+      F{{"traversability.footprint_radius_m", "robot.radius_m"},
+        [](const RobotBody& b) { return b.radius_m; },
+        &t.footprint_radius_m},
+      F{{"inflation.radius_xy_m", "robot.radius_m"},
+        [](const RobotBody& b) { return b.radius_m; },
+        &c.inflation.radius_xy_m},
+      F{{"inflation.max_height_m", "robot.height_m"},
+        [](const RobotBody& b) { return b.height_m; },
+        &c.inflation.max_height_m},
+      F{{"frontier.column_half_height_m", "robot.max_climb_m"},
+        [](const RobotBody& b) { return b.max_climb_m; },
+        &c.frontier.column_half_height_m},
+      F{{"frontier.band_max_m", "robot.height_m"},
+        [](const RobotBody& b) { return b.height_m; },
+        &c.frontier.band_max_m},
+      F{{"path.foothold_radius_m", "robot.foothold_radius_m"},
+        [](const RobotBody& b) { return b.foothold_radius_m; },
+        &c.path.foothold_radius_m},
+      F{{"path.max_climb_m", "robot.max_climb_m"},
+        [](const RobotBody& b) { return b.max_climb_m; },
+        &c.path.max_climb_m},
+      F{{"control.body.length_m", "robot.trunk.length_m"},
+        [](const RobotBody& b) { return b.trunk.length_m; },
+        &box.length_m},
+      F{{"control.body.width_m", "robot.trunk.width_m"},
+        [](const RobotBody& b) { return b.trunk.width_m; },
+        &box.width_m},
+      F{{"control.body.height_m", "robot.trunk.top_m"},
+        [](const RobotBody& b) { return b.trunk.top_m; },
+        &box.height_m},
+      F{{"control.body.bottom_clearance_m", "robot.trunk.bottom_m"},
+        [](const RobotBody& b) { return b.trunk.bottom_m; },
+        &box.bottom_clearance_m},
+  };
+}
+
+const std::vector<BodyDerivedField>& body_field_names() {
+  static const std::vector<BodyDerivedField> names = [] {
+    const ExplorerConfig c;
+    std::vector<BodyDerivedField> out;
+    for (const auto& f : body_fields(c)) out.push_back(f.name);
+    return out;
+  }();
+  return names;
+}
+
 [[noreturn]] void fail(const std::string& source, const YAML::Node& node, const std::string& field,
                        const std::string& message) {
   const int line = node.IsDefined() ? node.Mark().line + 1 : 0;
@@ -224,6 +298,15 @@ constexpr RetiredKey kRetiredKeys[] = {
 void refuse_retired(const std::string& source, const YAML::Node& key, const std::string& path) {
   for (const RetiredKey& r : kRetiredKeys)
     if (r.path == path) fail(source, key, path, std::string(r.message));
+}
+
+/// Refuses a key that the body now sets, saying where it moved.
+void refuse_derived(const std::string& source, const YAML::Node& key, const std::string& path) {
+  for (const BodyDerivedField& d : body_field_names())
+    if (d.path == path)
+      fail(source, key, path,
+           "is derived from the robot's body since the body is declared once: set " + std::string(d.body_path) +
+               " in the robot: block instead");
 }
 
 void read_field(const std::string& source, const std::string& path, const YAML::Node& node, FieldRef ref) {
@@ -337,8 +420,10 @@ ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::st
       const std::string key = key_of(kv.first, sname);
       std::string path = sname;
       path.append(".").append(key);
-      // tour.atsp is a nested mapping.
-      if (kv.second.IsMap() && path == "tour.atsp") {
+      // tour.atsp and robot.trunk are nested mappings.
+      const bool nested =
+          std::any_of(fields.begin(), fields.end(), [&](const Field& f) { return f.path.rfind(path + ".", 0) == 0; });
+      if (kv.second.IsMap() && nested) {
         for (const auto& a : kv.second) {
           const std::string apath = path + "." + key_of(a.first, path);
           auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.path == apath; });
@@ -348,11 +433,16 @@ ExplorerConfig parse_explorer_config(const std::string& yaml_text, const std::st
         continue;
       }
       auto it = std::find_if(fields.begin(), fields.end(), [&](const Field& f) { return f.path == path; });
-      if (it == fields.end()) refuse_retired(source_name, kv.first, path);
-      if (it == fields.end()) fail(source_name, kv.first, path, "unknown key");
+      if (it == fields.end()) {
+        refuse_retired(source_name, kv.first, path);
+        refuse_derived(source_name, kv.first, path);
+        fail(source_name, kv.first, path, nested ? "expected a mapping of keys" : "unknown key");
+      }
       read_field(source_name, path, kv.second, it->ref);
     }
   }
+  // The components' body fields follow the robot: block.
+  config.set_robot(config.robot);
   if (Validation v = config.validate()) throw InputError(source_name, 0, v->field, v->message);
   return config;
 }
@@ -370,13 +460,55 @@ ExplorerConfig load_explorer_config(const std::string& path) {
   return parse_explorer_config(ss.str(), path);
 }
 
+std::span<const BodyDerivedField> body_derived_fields() { return body_field_names(); }
+
+void ExplorerConfig::set_robot(const RobotBody& body) {
+  robot = body;
+  for (const auto& f : body_fields(*this)) *f.field = f.value(body);
+}
+
+Validation ExplorerConfig::validate() const {
+  using internal::format_number;
+  if (auto v = robot.validate()) return v;
+  for (const auto& f : body_fields(*this))
+    if (*f.field != f.value(robot))
+      return ConfigIssue{std::string(f.name.path),
+                         "is " + format_number(*f.field) + " but the body's " + std::string(f.name.body_path) + " is " +
+                             format_number(f.value(robot)) + ": the body is declared once; set it with set_robot"};
+  if (auto v = map.validate()) return v;
+  const double r = map.resolution_m;
+  if (auto v = traversability.validate(r)) return v;
+  if (auto v = inflation.validate(r)) return v;
+  if (auto v = esdf.validate(r)) return v;
+  if (auto v = frontier.validate(r)) return v;
+  if (auto v = instances.validate()) return v;
+  if (auto v = value_map.validate()) return v;
+  if (auto v = path.validate(r)) return v;
+  if (auto v = tour.validate()) return v;
+  if (auto v = execute.validate()) return v;
+  if (auto v = behaviour.validate()) return v;
+  if (auto v = control.validate()) return v;
+  // Between components.
+  if (!(inflation.min_height_m > robot.max_climb_m))
+    return ConfigIssue{"inflation.min_height_m",
+                       "must exceed robot.max_climb_m (" + format_number(robot.max_climb_m) +
+                           "), or the edge of a climbable step inflates the tread below it (got " +
+                           format_number(inflation.min_height_m) + ")"};
+  if (!(execute.front_min_height_m >= inflation.min_height_m && execute.front_max_height_m <= robot.height_m))
+    return ConfigIssue{"execute.front_min_height_m",
+                       "the v_front band [" + format_number(execute.front_min_height_m) + ", " +
+                           format_number(execute.front_max_height_m) + "] m must lie inside the inflation band [" +
+                           format_number(inflation.min_height_m) + ", " + format_number(robot.height_m) +
+                           "] m (inflation.min_height_m, robot.height_m), so a marked obstacle inflates the path"};
+  return std::nullopt;
+}
+
 std::string to_yaml(const ExplorerConfig& config_in) {
   ExplorerConfig config = config_in;
   std::vector<Field> fields = bind(config);
   std::ostringstream out;
   out.precision(17);
-  std::string section;
-  bool in_atsp = false;
+  std::string section, group;  // "tour" and "atsp" for tour.atsp.seed
   for (const Field& f : fields) {
     const size_t dot = f.path.find('.');
     const std::string sec = f.path.substr(0, dot);
@@ -384,13 +516,13 @@ std::string to_yaml(const ExplorerConfig& config_in) {
     if (sec != section) {
       out << sec << ":\n";
       section = sec;
-      in_atsp = false;
+      group.clear();
     }
     std::string indent = "  ";
-    if (key.rfind("atsp.", 0) == 0) {
-      if (!in_atsp) out << "  atsp:\n";
-      in_atsp = true;
-      key = key.substr(5);
+    if (const size_t inner = key.find('.'); inner != std::string::npos) {
+      if (key.substr(0, inner) != group) out << "  " << key.substr(0, inner) << ":\n";
+      group = key.substr(0, inner);
+      key = key.substr(inner + 1);
       indent = "    ";
     }
     out << indent << key << ": ";

@@ -52,11 +52,7 @@ Validation AgentConfig::validate() const {
     return bad("min_pitch_down_deg", "must be in [-90, 0]", min_pitch_down_deg);
   if (!(max_pitch_down_deg >= 0 && max_pitch_down_deg <= 90))
     return bad("max_pitch_down_deg", "must be in [0, 90]", max_pitch_down_deg);
-  if (!(radius_m > 0.01 && radius_m < 2)) return bad("radius_m", "must be in (0.01, 2)", radius_m);
-  if (!(max_climb_m > 0 && max_climb_m < height_m)) return bad("max_climb_m", "must be in (0, height_m)", max_climb_m);
-  if (!(height_m > max_climb_m + 0.1)) return bad("height_m", "must exceed max_climb_m + 0.1", height_m);
-  if (!(camera_height_m > 0)) return bad("camera_height_m", "must be > 0", camera_height_m);
-  if (!(max_slope_deg > 0 && max_slope_deg < 90)) return bad("max_slope_deg", "must be in (0, 90)", max_slope_deg);
+  if (Validation v = body.validate()) return ConfigIssue{"AgentConfig.body." + v->field.substr(6), v->message};
   if (!(control_period_s > 0 && control_period_s <= 1))
     return bad("control_period_s", "must be in (0, 1]", control_period_s);
   if (!(pitch_rate_deg_s > 0 && std::isfinite(pitch_rate_deg_s)))
@@ -72,22 +68,23 @@ Agent::Agent(const RayTracer& tracer, const Config& config)
 }
 
 std::optional<double> Agent::support_height(double x, double y, double z_from) const {
-  const double top = z_from + config_.max_climb_m + kSupportLift;
-  const auto hit = tracer_->cast(Vec3(x, y, top), Vec3(0, 0, -1), 0.0, 2 * config_.max_climb_m + kSupportLift + 1e-4);
+  const double top = z_from + config_.body.max_climb_m + kSupportLift;
+  const auto hit =
+      tracer_->cast(Vec3(x, y, top), Vec3(0, 0, -1), 0.0, 2 * config_.body.max_climb_m + kSupportLift + 1e-4);
   if (!hit) return std::nullopt;
   const double h = top - hit->distance_m;
-  if (h > z_from + config_.max_climb_m + 1e-5) return std::nullopt;
-  if (hit->normal.z() < std::cos(config_.max_slope_deg * kDeg)) return std::nullopt;
+  if (h > z_from + config_.body.max_climb_m + 1e-5) return std::nullopt;
+  if (hit->normal.z() < std::cos(config_.body.max_slope_deg * kDeg)) return std::nullopt;
   return h;
 }
 
 bool Agent::body_collides(const Vec3& p) const {
-  const double z_lo = p.z() + config_.max_climb_m + 0.02, z_hi = p.z() + config_.height_m - 0.02;
+  const double z_lo = p.z() + config_.body.max_climb_m + 0.02, z_hi = p.z() + config_.body.height_m - 0.02;
   for (int k = 0; k < kHeights; ++k) {
     const double z = z_lo + (z_hi - z_lo) * k / (kHeights - 1);
     for (int i = 0; i < kRingRays; ++i) {
       const double a = 2 * std::numbers::pi * i / kRingRays;
-      if (tracer_->occluded(Vec3(p.x(), p.y(), z), Vec3(std::cos(a), std::sin(a), 0), 0.0, config_.radius_m))
+      if (tracer_->occluded(Vec3(p.x(), p.y(), z), Vec3(std::cos(a), std::sin(a), 0), 0.0, config_.body.radius_m))
         return true;
     }
   }
@@ -95,7 +92,8 @@ bool Agent::body_collides(const Vec3& p) const {
   if (tracer_->occluded(Vec3(p.x(), p.y(), z_lo), Vec3::UnitZ(), 0.0, len)) return true;
   for (int i = 0; i < kClearanceRays; ++i) {
     const double a = 2 * std::numbers::pi * (i + 0.5) / kClearanceRays;
-    const Vec3 o(p.x() + 0.9 * config_.radius_m * std::cos(a), p.y() + 0.9 * config_.radius_m * std::sin(a), z_lo);
+    const Vec3 o(p.x() + 0.9 * config_.body.radius_m * std::cos(a), p.y() + 0.9 * config_.body.radius_m * std::sin(a),
+                 z_lo);
     if (tracer_->occluded(o, Vec3::UnitZ(), 0.0, len)) return true;
   }
   return false;
@@ -108,12 +106,12 @@ bool Agent::sweep_blocked(const Vec3& from, const Vec3& to) const {
   d /= dist;
   const Vec3 side(-d.y(), d.x(), 0);
   const double base = std::max(from.z(), to.z());
-  const double z_lo = base + config_.max_climb_m + 0.02, z_hi = base + config_.height_m - 0.02;
+  const double z_lo = base + config_.body.max_climb_m + 0.02, z_hi = base + config_.body.height_m - 0.02;
   for (int k = 0; k < kHeights; ++k) {
     const double z = z_lo + (z_hi - z_lo) * k / (kHeights - 1);
     for (double s : {-0.95, 0.0, 0.95}) {
-      const Vec3 o(from.x() + s * config_.radius_m * side.x(), from.y() + s * config_.radius_m * side.y(), z);
-      if (tracer_->occluded(o, d, 0.0, dist + (s == 0.0 ? config_.radius_m : 0.0))) return true;
+      const Vec3 o(from.x() + s * config_.body.radius_m * side.x(), from.y() + s * config_.body.radius_m * side.y(), z);
+      if (tracer_->occluded(o, d, 0.0, dist + (s == 0.0 ? config_.body.radius_m : 0.0))) return true;
     }
   }
   return false;
@@ -126,7 +124,7 @@ std::optional<Vec3> Agent::try_move(const Vec3& from, const Vec3& delta_xy) cons
   if (!z_mid) return std::nullopt;
   const Vec3 to_xy = from + Vec3(delta_xy.x(), delta_xy.y(), 0);
   const auto z_to = support_height(to_xy.x(), to_xy.y(), *z_mid);
-  if (!z_to || std::abs(*z_to - from.z()) > config_.max_climb_m + 1e-5) return std::nullopt;
+  if (!z_to || std::abs(*z_to - from.z()) > config_.body.max_climb_m + 1e-5) return std::nullopt;
   const Vec3 to(to_xy.x(), to_xy.y(), *z_to);
   if (body_collides(to) || sweep_blocked(from, to)) return std::nullopt;
   return to;
@@ -158,7 +156,7 @@ Pose Agent::T_world_base() const {
 }
 
 Pose Agent::T_world_camera() const {
-  return camera_pose(state_.position + Vec3(0, 0, config_.camera_height_m), state_.yaw_rad, state_.pitch_down_rad);
+  return camera_pose(state_.position + Vec3(0, 0, config_.body.camera_height_m), state_.yaw_rad, state_.pitch_down_rad);
 }
 
 void Agent::apply_odometry(const Pose& before) {

@@ -290,10 +290,10 @@ ObjectNavDataset generate_benchmark_set(const BenchmarkSetConfig& config, const 
                           {"view_point_distance_m", config.view_point_distance_m},
                           {"scene_prefix", config.scene_prefix},
                           {"agent",
-                           {{"radius_m", config.agent.radius_m},
-                            {"height_m", config.agent.height_m},
-                            {"max_climb_m", config.agent.max_climb_m},
-                            {"max_slope_deg", config.agent.max_slope_deg}}},
+                           {{"radius_m", config.agent.body.radius_m},
+                            {"height_m", config.agent.body.height_m},
+                            {"max_climb_m", config.agent.body.max_climb_m},
+                            {"max_slope_deg", config.agent.body.max_slope_deg}}},
                           {"nav_graph",
                            {{"resolution_m", config.nav_graph.resolution_m},
                             {"max_levels", config.nav_graph.max_levels},
@@ -369,10 +369,10 @@ SceneCacheConfig scene_cache_config(const ObjectNavDataset& dataset, const std::
     }
     if (gen.contains("agent")) {
       const json& ag = gen.at("agent");
-      cfg.agent.radius_m = number(ag, "radius_m", cfg.agent.radius_m);
-      cfg.agent.height_m = number(ag, "height_m", cfg.agent.height_m);
-      cfg.agent.max_climb_m = number(ag, "max_climb_m", cfg.agent.max_climb_m);
-      cfg.agent.max_slope_deg = number(ag, "max_slope_deg", cfg.agent.max_slope_deg);
+      cfg.agent.body.radius_m = number(ag, "radius_m", cfg.agent.body.radius_m);
+      cfg.agent.body.height_m = number(ag, "height_m", cfg.agent.body.height_m);
+      cfg.agent.body.max_climb_m = number(ag, "max_climb_m", cfg.agent.body.max_climb_m);
+      cfg.agent.body.max_slope_deg = number(ag, "max_slope_deg", cfg.agent.body.max_slope_deg);
     }
     if (gen.contains("building")) cfg.import.floor_to_floor_m = number(gen.at("building"), "floor_to_floor_m", 3.0);
   } catch (const json::exception& ex) {

@@ -24,7 +24,7 @@ Validation NavGraphConfig::validate() const {
 NavGraph::NavGraph(const Agent& agent, const Config& config) : config_(config) {
   ensure_valid(config_);
   const double res = config_.resolution_m;
-  max_climb_m_ = agent.config().max_climb_m;
+  max_climb_m_ = agent.config().body.max_climb_m;
   const Box3 bounds = agent.tracer().scene().bounds();
   if (bounds.isEmpty()) {
     column_start_ = {0};
@@ -35,7 +35,7 @@ NavGraph::NavGraph(const Agent& agent, const Config& config) : config_(config) {
   j0_ = int(std::floor(bounds.min().y() / res));
   ni_ = int(std::floor(bounds.max().x() / res)) - i0_ + 1;
   nj_ = int(std::floor(bounds.max().y() / res)) - j0_ + 1;
-  const double cos_slope = std::cos(agent.config().max_slope_deg * std::numbers::pi / 180.0);
+  const double cos_slope = std::cos(agent.config().body.max_slope_deg * std::numbers::pi / 180.0);
   const double z_top = bounds.max().z() + 1.0;
   const RayTracer& tracer = agent.tracer();
   column_start_.assign(size_t(ni_) * nj_ + 1, 0);

@@ -55,7 +55,7 @@ std::vector<ViewPoint> compute_view_points(const NavGraph& graph, const Agent& a
   const Instance& inst = scene.instance(instance_id);
   const Box3& b = inst.bounds;
   const std::vector<Vec3> samples = sample_points(b);
-  const double cam_h = agent.config().camera_height_m;
+  const double cam_h = agent.config().body.camera_height_m;
   std::vector<ViewPoint> out;
   for (size_t n = 0; n < graph.num_nodes(); ++n) {
     const Vec3& p = graph.position(int(n));

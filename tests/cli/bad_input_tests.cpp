@@ -553,6 +553,9 @@ TEST_F(SimBadInput, BadConfigsOptionsAndOutputDirectoriesExitTwo) {
   with_config("bool.yaml", "method:\n  value_map: maybe\n", {"method.value_map"});
   with_config("method.yaml", "method:\n  name: teleport\n", {"method.name"});
   with_config("range.yaml", "map:\n  p_hit: 1.5\n", {"p_hit"});
+  with_config("derived.yaml", "traversability:\n  max_climb_m: 0.25\n", {"derived.yaml:2", "robot.max_climb_m"});
+  // A valid body that is not the simulated agent's (the episodes were generated for a 0.2 m climb).
+  with_config("other_body.yaml", "robot:\n  max_climb_m: 0.15\n", {"robot.max_climb_m", "simulated agent"});
   expect_rejected(kSim, args(one, {"--config", (dir_ / "none.yaml").string()}), 2, {"none.yaml"}, out_);
   expect_rejected(kSim, args(one, {"--config", dir_.string()}), 2, {dir_.filename().string()}, out_);
   // Options.

@@ -57,13 +57,14 @@ TEST(Agent, DefaultsMatchHabitatAndValidate) {
   EXPECT_FALSE(cfg.validate().has_value());
   EXPECT_DOUBLE_EQ(cfg.forward_step_m, 0.25);
   EXPECT_DOUBLE_EQ(cfg.turn_step_deg, 30);
-  EXPECT_DOUBLE_EQ(cfg.radius_m, 0.18);
-  EXPECT_DOUBLE_EQ(cfg.height_m, 0.88);
-  EXPECT_DOUBLE_EQ(cfg.max_climb_m, 0.2);
+  EXPECT_DOUBLE_EQ(cfg.body.radius_m, 0.18);
+  EXPECT_DOUBLE_EQ(cfg.body.height_m, 0.88);
+  EXPECT_DOUBLE_EQ(cfg.body.camera_height_m, 0.88);
+  EXPECT_DOUBLE_EQ(cfg.body.max_climb_m, 0.2);
   AgentConfig bad;
-  bad.radius_m = -1;
+  bad.body.radius_m = -1;
   ASSERT_TRUE(bad.validate().has_value());
-  EXPECT_EQ(bad.validate()->field, "AgentConfig.radius_m");
+  EXPECT_EQ(bad.validate()->field, "AgentConfig.body.radius_m");
 }
 
 TEST(Agent, CannotPassThroughAWallAndDoesNotSlide) {

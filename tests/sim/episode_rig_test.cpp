@@ -112,7 +112,7 @@ TEST_F(EpisodeRigTest, AppliesVelocityAndPitchInTheContinuousMode) {
   // Into the wall: refused.
   out.action = ExplorerAction::MoveForward;
   for (int k = 0; k < 80; ++k) rig.apply(out, ExplorerControlMode::Continuous);
-  EXPECT_LT(rig.agent().state().position.x(), 3.0 - rig.agent().config().radius_m + 1e-9);
+  EXPECT_LT(rig.agent().state().position.x(), 3.0 - rig.agent().config().body.radius_m + 1e-9);
   EXPECT_TRUE(rig.apply(out, ExplorerControlMode::Continuous).blocked);
 }
 
@@ -159,6 +159,28 @@ TEST_F(EpisodeRigTest, RunEpisodeStepsCallsTheHooksAndCancels) {
   const EpisodeRun cancelled = run_episode(rig, explorer, 10, hooks);
   EXPECT_TRUE(cancelled.cancelled);
   EXPECT_EQ(cancelled.steps, 2);
+}
+
+}  // namespace
+}  // namespace travexplorer::sim
+
+namespace travexplorer::sim {
+namespace {
+
+TEST(BodyMismatch, TheExplorersBodyMustBeTheSimulatedAgents) {
+  const AgentConfig agent;
+  const ExplorerConfig defaults;
+  EXPECT_FALSE(body_mismatch(defaults.robot, agent.body).has_value());
+  RobotBody other = agent.body;
+  other.foothold_radius_m = 0.1;  // not simulated: the agent has no footholds
+  other.trunk.top_m = 0.5;
+  EXPECT_FALSE(body_mismatch(other, agent.body).has_value());
+  other.camera_height_m = 1.0;
+  ASSERT_TRUE(body_mismatch(other, agent.body).has_value());
+  EXPECT_EQ(body_mismatch(other, agent.body)->field, "robot.camera_height_m");
+  other = agent.body;
+  other.max_climb_m = 0.15;
+  EXPECT_EQ(body_mismatch(other, agent.body)->field, "robot.max_climb_m");
 }
 
 }  // namespace

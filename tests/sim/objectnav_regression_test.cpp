@@ -98,7 +98,7 @@ TEST(ObjectNavRegression, GeneratorRecordRejectsNonFiniteAndNonIntegerValuesNami
   d.generator_json = R"({"nav_graph": {"max_levels": 3}, "agent": {"radius_m": 0.2}})";
   const SceneCacheConfig c = scene_cache_config(d, ".");
   EXPECT_EQ(c.nav_graph.max_levels, 3);
-  EXPECT_DOUBLE_EQ(c.agent.radius_m, 0.2);
+  EXPECT_DOUBLE_EQ(c.agent.body.radius_m, 0.2);
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/explorer/candidate_pool.hpp"
 #include "travexplorer/explorer/continuous_control.hpp"
@@ -138,7 +139,16 @@ struct ExplorerBehaviourConfig {
 
 /// Everything the explorer is made of, with the paper's defaults; one YAML
 /// file maps onto it (load_explorer_config).
+///
+/// The robot's body is declared once, in `robot`. The component fields that
+/// describe the body (body_derived_fields() lists them: traversability
+/// h_max_m, robot_height_m, max_climb_m, max_slope_deg, footprint_radius_m;
+/// inflation radius_xy_m, max_height_m; frontier column_half_height_m,
+/// band_max_m; path foothold_radius_m, max_climb_m; the continuous
+/// controller's collision box) are written by set_robot, and validate()
+/// refuses a config in which one of them disagrees with the body.
 struct ExplorerConfig {
+  RobotBody robot;
   VoxelMapConfig map;
   TraversabilityConfig traversability;
   InflatorConfig inflation;
@@ -160,9 +170,22 @@ struct ExplorerConfig {
   /// Discrete actions or continuous velocity control (Sec. V-D); in the
   /// continuous mode step() also fills ExplorerOutput::velocity.
   ExplorerControlConfig control;
-  /// Validates every component (field names are prefixed by the component).
+  /// Sets the body and every component field derived from it.
+  void set_robot(const RobotBody& body);
+  /// Validates the body, that every derived field agrees with it, every
+  /// component (field names are prefixed by the component), and the
+  /// invariants between components: the inflation's min height above the
+  /// max climb, the execute-review's front band inside the inflation band.
   [[nodiscard]] Validation validate() const;
 };
+
+/// A component field derived from the body: its YAML path and the body's.
+struct BodyDerivedField {
+  std::string_view path;       ///< e.g. "traversability.max_climb_m"
+  std::string_view body_path;  ///< e.g. "robot.max_climb_m"
+};
+/// Every component field of ExplorerConfig that set_robot writes.
+[[nodiscard]] std::span<const BodyDerivedField> body_derived_fields();
 
 /// Names of the methods apply_method knows: travexplorer, frontier2d-value,
 /// nearest-frontier, frontier3d.

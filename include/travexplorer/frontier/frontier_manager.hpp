@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
@@ -59,7 +60,7 @@ struct FrontierConfig {
   /// Vertical extent of a neighbour's column, +- this around v (the max
   /// climb): a 4-neighbour column is traversable when it has a traversable
   /// voxel within +- ceil(column_half_height_m / r) layers of v.
-  double column_half_height_m = 0.20;
+  double column_half_height_m = RobotBody{}.max_climb_m;
   int min_cluster_size = 8;           ///< components with fewer cells are dropped
   int max_cluster_size = 400;         ///< clusters with more cells are split (principal axis)
   double max_cluster_extent_m = 1.0;  ///< ... and clusters with a cell farther than this (xy) from the centroid
@@ -70,7 +71,7 @@ struct FrontierConfig {
   bool aabb_removal = false;
   /// Projected2D: the height band above the robot's floor that forms the 2-D map.
   double band_min_m = 0.10;
-  double band_max_m = 0.88;
+  double band_max_m = RobotBody{}.height_m;
   ActivePerceptionConfig perception;  ///< d_blind, N_down, Pi_vg (Sec. III-D)
   /// Names the bad field, e.g. "FrontierManager.headroom_layers: must be >= 1 (got 0)".
   [[nodiscard]] Validation validate(double resolution_m) const;

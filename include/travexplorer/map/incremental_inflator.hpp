@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
@@ -34,12 +35,14 @@ struct InflationUpdate {
   [[nodiscard]] bool empty() const { return became_inflated.empty() && became_uninflated.empty(); }
 };
 
-/// Shape of N_inf (Sec. III-B). Defaults: the Habitat agent (INTERFACES.md).
+/// Shape of N_inf (Sec. III-B). Defaults: the robot's body (RobotBody).
 struct InflatorConfig {
-  double radius_xy_m = 0.18;  ///< r_xy: the agent radius (Habitat/INTERFACES.md)
-  double min_height_m =
-      0.25;  ///< sources closer than this above a voxel do not inflate it (climbable: > max climb 0.2 m)
-  double max_height_m = 0.88;  ///< downward range: sources up to the robot's height above a voxel inflate it
+  double radius_xy_m = RobotBody{}.radius_m;  ///< r_xy: the robot's radius
+  /// Sources closer than this above a voxel do not inflate it: they are
+  /// climbable, so it must exceed the max climb (ExplorerConfig checks it).
+  double min_height_m = 0.25;
+  double max_height_m =
+      RobotBody{}.height_m;  ///< downward range: sources up to the robot's height above a voxel inflate it
   /// Names the bad field; also refuses kernels the compact storage cannot hold
   /// (more than 127 z layers or 32767 disc cells at this resolution).
   [[nodiscard]] Validation validate(double resolution_m) const;

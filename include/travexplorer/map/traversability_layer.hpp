@@ -14,6 +14,7 @@
 
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
 #include "travexplorer/map/voxel_map.hpp"
@@ -71,10 +72,10 @@ struct TraversableUpdate {
 /// TraversabilityLayer settings (paper defaults; robot body from INTERFACES.md).
 struct TraversabilityConfig {
   // Geometric source M_g (Sec. III-A).
-  double h_min_m = 0.25;          ///< obstacle band above the support plane: h_min < p_z - z_r
-  double h_max_m = 0.88;          ///< ... < h_max (the robot's height)
-  bool penetrating = true;        ///< rays skip occupied cells (paper); false: stop at the first
-  double max_ray_length_m = 5.0;  ///< 2-D rays longer than this are clipped at the robot end
+  double h_min_m = 0.25;                  ///< obstacle band above the support plane: h_min < p_z - z_r
+  double h_max_m = RobotBody{}.height_m;  ///< ... < h_max (the robot's height)
+  bool penetrating = true;                ///< rays skip occupied cells (paper); false: stop at the first
+  double max_ray_length_m = 5.0;          ///< 2-D rays longer than this are clipped at the robot end
   /// Our extension (docs/algorithms.md): also cast a 2-D ray to every point
   /// on the support plane (|p_z - z_r| <= resolution), i.e. seen floor, and
   /// mark that point's cell too. The paper casts only to obstacle points, so
@@ -83,10 +84,10 @@ struct TraversabilityConfig {
   /// On by default (docs/benchmarks.md has the measurements).
   bool support_rays = true;
   // Robot body, shared with the static labelling.
-  double robot_height_m = 0.88;      ///< free headroom required above a support voxel
-  double max_climb_m = 0.20;         ///< largest step between neighbouring support voxels
-  double max_slope_deg = 45.0;       ///< steepest support surface, over the robot footprint
-  double footprint_radius_m = 0.18;  ///< disc over which the static slope is measured
+  double robot_height_m = RobotBody{}.height_m;      ///< free headroom required above a support voxel
+  double max_climb_m = RobotBody{}.max_climb_m;      ///< largest step between neighbouring support voxels
+  double max_slope_deg = RobotBody{}.max_slope_deg;  ///< steepest support surface, over the robot footprint
+  double footprint_radius_m = RobotBody{}.radius_m;  ///< disc over which the static slope is measured
   // Mode hysteresis.
   int n_enter = 3;           ///< consecutive stair frames to switch to m = s
   int n_exit = 10;           ///< consecutive frames far from stairs to switch back to g

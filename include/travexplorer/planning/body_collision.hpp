@@ -11,6 +11,7 @@
 #include <span>
 
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "travexplorer/planning/bspline_optimizer.hpp"
@@ -21,12 +22,12 @@ namespace travexplorer {
 /// the feet (the legs below it step over treads up to the inflator's
 /// min_height 0.25 m), length along the heading, width across it.
 struct BodyCollisionConfig {
-  double length_m = 0.70;            ///< Go2 body length
-  double width_m = 0.31;             ///< Go2 body width
-  double height_m = 0.40;            ///< Go2 standing height (top of the box above the feet)
-  double bottom_clearance_m = 0.25;  ///< bottom of the box above the feet
-  double sample_spacing_m = 0.05;    ///< poses along the trajectory at most this far apart
-  bool pitch_with_slope = true;      ///< pitch the box along the trajectory's climb angle
+  double length_m = RobotBody{}.trunk.length_m;
+  double width_m = RobotBody{}.trunk.width_m;
+  double height_m = RobotBody{}.trunk.top_m;               ///< top of the box above the feet
+  double bottom_clearance_m = RobotBody{}.trunk.bottom_m;  ///< bottom of the box above the feet
+  double sample_spacing_m = 0.05;                          ///< poses along the trajectory at most this far apart
+  bool pitch_with_slope = true;                            ///< pitch the box along the trajectory's climb angle
   [[nodiscard]] Validation validate() const;
 };
 

@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/core/types.hpp"
 #include "travexplorer/core/voxel_grid.hpp"
 
@@ -55,9 +56,9 @@ struct PathSearchConfig {
   /// over, a two-voxel one is not. Keep it below the inflation radius (0.18 m)
   /// so a step never jumps over a wall: an obstacle between two traversable
   /// voxels would be within the radius of one of them and inflate it.
-  double foothold_radius_m = 0.12;
+  double foothold_radius_m = RobotBody{}.foothold_radius_m;
   /// Largest |dz| of one step (the robot's max climb, INTERFACES.md).
-  double max_climb_m = 0.20;
+  double max_climb_m = RobotBody{}.max_climb_m;
   /// lambda_esdf: safety weight (metres of path per unit Phi, per step).
   double lambda_esdf_m = 0.05;
   /// d_safe of Phi = max(0, (d_safe - d_obs) / d_safe).

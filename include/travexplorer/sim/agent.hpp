@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "travexplorer/core/error.hpp"
+#include "travexplorer/core/robot_body.hpp"
 #include "travexplorer/sim/ray_tracer.hpp"
 #include "travexplorer/sim/rng.hpp"
 
@@ -25,11 +26,10 @@ struct AgentConfig {
   double tilt_step_deg = 30.0;
   double min_pitch_down_deg = -30.0;  ///< most upward pitch (look_up once from level)
   double max_pitch_down_deg = 60.0;   ///< most downward pitch (look_down twice from level)
-  double radius_m = 0.18;
-  double height_m = 0.88;
-  double camera_height_m = 0.88;  ///< optical centre above the support surface
-  double max_climb_m = 0.2;
-  double max_slope_deg = 45.0;
+  /// The simulated robot: a cylinder of body.radius_m and body.height_m,
+  /// camera at body.camera_height_m, steps up to body.max_climb_m, slopes up
+  /// to body.max_slope_deg (the trunk box and the foothold reach are unused).
+  RobotBody body;
   double control_period_s = 0.1;        ///< continuous mode: 10 Hz
   double pitch_rate_deg_s = 60.0;       ///< continuous mode: camera tilt rate toward command_pitch's target
   double odometry_noise_xy_m = 0.0;     ///< std dev per step of the odometry translation error

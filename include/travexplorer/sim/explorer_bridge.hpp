@@ -1,9 +1,13 @@
 #pragma once
-/// The two conversions every loop that drives the Explorer in the simulator
-/// needs: the explorer's action as the agent's action, and the scene's
-/// instances as the SIMULATED perception backends' instance table.
+/// What every loop that drives the Explorer in the simulator needs: the
+/// explorer's action as the agent's action, the scene's instances as the
+/// SIMULATED perception backends' instance table, and the check that the
+/// explorer's body is the simulated robot's.
 
+#include <string>
 #include <vector>
+
+#include "travexplorer/core/internal/validation_text.hpp"
 
 #include "travexplorer/explorer/explorer.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
@@ -38,6 +42,23 @@ namespace travexplorer::sim {
     out.push_back(std::move(s));
   }
   return out;
+}
+
+/// The explorer's body (ExplorerConfig::robot) must be the simulated robot's
+/// (the agent the episodes were generated for): names the first field, of
+/// those the agent simulates, in which they differ.
+[[nodiscard]] inline Validation body_mismatch(const RobotBody& explorer, const RobotBody& agent) {
+  const std::pair<const char*, double RobotBody::*> simulated[] = {{"radius_m", &RobotBody::radius_m},
+                                                                   {"height_m", &RobotBody::height_m},
+                                                                   {"max_climb_m", &RobotBody::max_climb_m},
+                                                                   {"max_slope_deg", &RobotBody::max_slope_deg},
+                                                                   {"camera_height_m", &RobotBody::camera_height_m}};
+  for (const auto& [name, member] : simulated)
+    if (explorer.*member != agent.*member)
+      return ConfigIssue{std::string("robot.") + name,
+                         "is " + internal::format_number(explorer.*member) + " but the simulated agent's is " +
+                             internal::format_number(agent.*member) + " (the body the episodes were generated for)"};
+  return std::nullopt;
 }
 
 }  // namespace travexplorer::sim
