@@ -6,8 +6,6 @@
 #include <numbers>
 #include <string>
 
-#include "travexplorer/map/incremental_inflator.hpp"
-
 namespace travexplorer {
 
 namespace {
@@ -595,14 +593,14 @@ const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& ma
   return candidate_update_;
 }
 
-const TraversableUpdate& TraversabilityLayer::apply_inflation(const IncrementalInflator& inflator,
+const TraversableUpdate& TraversabilityLayer::apply_inflation(const InflatedSet& inflated,
                                                               const TraversabilityUpdate& candidates,
                                                               const InflationUpdate& inflation) {
   traversable_update_.clear();
   auto visit = [&](const VoxelIndex& v) {
     uint8_t* f = flags_.find(v);
     if (f == nullptr) return;  // no flags: neither candidate nor traversable
-    const bool want = (*f & kCandidate) && !inflator.is_inflated(v);
+    const bool want = (*f & kCandidate) && !inflated.is_inflated(v);
     if (want == bool(*f & kTraversable)) return;
     if (want) {
       *f |= kTraversable;

@@ -21,20 +21,6 @@
 
 namespace travexplorer {
 
-/// Changes of O_inf. Lists may name a voxel that flipped twice within one
-/// update; consumers re-check is_inflated(). Buffers reused across calls.
-struct InflationUpdate {
-  std::vector<VoxelIndex> became_inflated;
-  std::vector<VoxelIndex> became_uninflated;
-  IndexBox updated;  ///< AABB of the listed voxels
-  void clear() {
-    became_inflated.clear();
-    became_uninflated.clear();
-    updated = IndexBox{};
-  }
-  [[nodiscard]] bool empty() const { return became_inflated.empty() && became_uninflated.empty(); }
-};
-
 /// Shape of N_inf (Sec. III-B). Defaults: the robot's body (RobotBody).
 struct InflatorConfig {
   double radius_xy_m = RobotBody{}.radius_m;  ///< r_xy: the robot's radius
@@ -124,7 +110,7 @@ class BlockPointerCache {
 /// A source flip costs <= L column updates (L = kernel layers) plus one disc
 /// per column count that flips 0 <-> nonzero: O(n |N_inf|) worst case,
 /// independent of the map size. Not thread-safe; move-only, copy with clone().
-class IncrementalInflator {
+class IncrementalInflator final : public InflatedSet {
  public:
   using Config = InflatorConfig;
 
@@ -160,7 +146,7 @@ class IncrementalInflator {
   void shrink_buffers();
 
   /// v in O_inf.
-  [[nodiscard]] bool is_inflated(const VoxelIndex& v) const { return counts_.get(v) != 0; }
+  [[nodiscard]] bool is_inflated(const VoxelIndex& v) const override { return counts_.get(v) != 0; }
   /// v is a current inflation source (as of the last update).
   [[nodiscard]] bool is_source(const VoxelIndex& v) const { return (columns_.get(v) & kSourceBit) != 0; }
   /// Number of disc cells whose column holds a source within the z window above v.

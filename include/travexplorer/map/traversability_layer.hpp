@@ -21,8 +21,34 @@
 
 namespace travexplorer {
 
-class IncrementalInflator;
-struct InflationUpdate;
+/// Changes of O_inf. Lists may name a voxel that flipped twice within one
+/// update; consumers re-check is_inflated(). Buffers reused across calls.
+struct InflationUpdate {
+  std::vector<VoxelIndex> became_inflated;
+  std::vector<VoxelIndex> became_uninflated;
+  IndexBox updated;  ///< AABB of the listed voxels
+  void clear() {
+    became_inflated.clear();
+    became_uninflated.clear();
+    updated = IndexBox{};
+  }
+  [[nodiscard]] bool empty() const { return became_inflated.empty() && became_uninflated.empty(); }
+};
+
+/// O_inf as TraversabilityLayer::apply_inflation reads it. IncrementalInflator
+/// implements it; the layer depends on this interface only, so the inflator
+/// (which reads the layer's candidates M_m) and the layer do not depend on
+/// each other.
+class InflatedSet {
+ public:
+  [[nodiscard]] virtual bool is_inflated(const VoxelIndex& v) const = 0;
+
+ protected:
+  InflatedSet() = default;
+  InflatedSet(const InflatedSet&) = default;
+  InflatedSet& operator=(const InflatedSet&) = default;
+  ~InflatedSet() = default;
+};
 
 enum class TraversabilityMode : uint8_t {
   Geometric = 0,  ///< m = g: M_g from 2-D ray casting (regular exploration)
@@ -193,7 +219,7 @@ class TraversabilityLayer {
   /// by the inflation update, sets traversable = candidate && !inflated, and
   /// reports the changes of M_trav. Then clears the accumulated candidate
   /// changes (also when `candidates` is that same object).
-  const TraversableUpdate& apply_inflation(const IncrementalInflator& inflator, const TraversabilityUpdate& candidates,
+  const TraversableUpdate& apply_inflation(const InflatedSet& inflated, const TraversabilityUpdate& candidates,
                                            const InflationUpdate& inflation);
 
   /// The candidate changes accumulated since the last apply_inflation().
