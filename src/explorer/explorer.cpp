@@ -162,6 +162,11 @@ size_t watchdog_window(const ExplorerConfig& c) {
   return size_t(std::ceil(steps * c.execute.forward_step_m / (t.path_speed_mps * t.period_s)));
 }
 
+/// What the policy's rules count in: discrete actions, or control periods.
+PolicyActionSpace action_space(const ExplorerConfig& c) {
+  return {look_around_turn_steps(c), watchdog_window(c), c.frontier.perception.look_down_pitch_rad};
+}
+
 /// The tour planner's config; deterministic: the ATSP without a wall clock.
 TourPlannerConfig tour_config(const ExplorerConfig& c) {
   TourPlannerConfig t = c.tour;
@@ -223,6 +228,20 @@ GoalKind goal_kind_of(CandidateKind k) {
   return GoalKind::None;
 }
 
+/// The method without a tour (nearest-frontier): the reachable candidate of
+/// the plan with the least J_geo(x_r, v) + J_front(v).
+std::optional<size_t> nearest_candidate(const TourPlan& tp, std::span<const Candidate> candidates,
+                                        const TourPlanner& tour) {
+  int64_t best = std::numeric_limits<int64_t>::max();
+  std::optional<size_t> next;
+  for (size_t j = 0; j < tp.order.size(); ++j) {
+    if (tp.robot_cost_mm[j] >= kInfiniteCostMm) continue;
+    const int64_t cost = int64_t(tp.robot_cost_mm[j]) + tour.front_cost_mm(candidates[tp.order[j]]);
+    if (cost < best) best = cost, next = tp.order[j];
+  }
+  return next;
+}
+
 /// The robot's pose this step.
 struct StepPose {
   Vec3 x_r = Vec3::Zero();
@@ -232,8 +251,9 @@ struct StepPose {
 
 }  // namespace
 
-/// The explorer's parts and its state between steps. The step is composed in
-/// Explorer::step from the member functions below, in the order of Fig. 2.
+/// The explorer's parts; the behaviour's state between steps is the
+/// policy's. The step is composed in Explorer::step from the member functions
+/// below and the policy's calls, in the order of Fig. 2.
 struct Explorer::Impl {
   Impl(const ExplorerConfig& c, const std::string& target)
       : mapper(TraversableMapperConfig{c.map, c.traversability, c.inflation, c.esdf}),
@@ -245,9 +265,7 @@ struct Explorer::Impl {
         tour(tour_config(c)),
         exec(c.execute),
         pool(c.behaviour.pool, pool_method(c)),
-        pursuits(c.behaviour.policy),
-        transition(c.behaviour.policy),
-        watchdog(c.behaviour.policy, watchdog_window(c)) {
+        policy(c.behaviour.policy, action_space(c)) {
     if (c.control.mode == ExplorerControlMode::Continuous) {
       ContinuousControlConfig cc = c.control.continuous;
       if (c.behaviour.deterministic) cc.optimizer.time_budget_s = std::numeric_limits<double>::infinity();
@@ -255,17 +273,14 @@ struct Explorer::Impl {
     }
   }
 
-  void review(Explorer& e, const StepPose& p);
+  struct World;
   void update_maps(Explorer& e, const ExplorerObservation& obs, const ExplorerPerception& perception,
                    const StepPose& p);
   [[nodiscard]] CameraAction decide_camera(Explorer& e, const ExplorerObservation& obs, const StepPose& p);
-  [[nodiscard]] std::optional<size_t> choose_goal(Explorer& e, const StepPose& p);
+  [[nodiscard]] std::optional<PolicyGoal> choose_goal(Explorer& e, const StepPose& p, const PolicyWorld& world);
   const ExplorerOutput& decide(Explorer& e, const ExplorerObservation& obs, const StepPose& p,
-                               std::optional<size_t> next, CameraAction camera);
-  const ExplorerOutput& finish(Explorer& e, const ExplorerObservation& obs, const StepPose& p, ExplorerOutput o,
-                               ExplorerAction a, bool follow_path);
-  /// The stop test over the reliable targets (fills stop_targets / stop_clusters).
-  StopDecision test_stop(Explorer& e, const ExplorerObservation& obs, const StepPose& p);
+                               const std::optional<PolicyGoal>& goal, CameraAction camera, PolicyWorld& world);
+  const ExplorerOutput& finish(Explorer& e, const ExplorerObservation& obs, const StepPose& p, const PolicyDecision& d);
   /// The traversable-category masks OR-ed into traversable_mask (every second
   /// pixel); returns the stair pixels, or -1 when there is no mask.
   int traversable_mask_of(const ExplorerConfig& c, const SegmentationResult& seg, const CameraIntrinsics& K);
@@ -281,6 +296,7 @@ struct Explorer::Impl {
   TourPlanner tour;
   ExecuteReview exec;
   CandidatePool pool;
+  ExplorerPolicy policy;                          ///< the state machine: goal, phase and rules
   std::unique_ptr<ContinuousController> control;  ///< continuous mode only
   bool graph_built = false;
 
@@ -292,28 +308,64 @@ struct Explorer::Impl {
   SegmentationResult segmentation;
   ScoreResult score;
 
-  // The policy's state (explorer_policy.hpp).
-  LookAround look;
-  PursuitBudget pursuits;
-  StairTransition transition;
-  ProgressWatchdog watchdog;
-  int renewed_look_arounds = 0;
-  int no_candidate_steps = 0;
-  int align_attempts = 0;
-  int last_plan_step = -1000;
-  int camera_cooldown = 0;  ///< steps until active perception may move the camera again
-  double start_floor_z = 0.0;
-  bool started = false;
+  // Stop-test scratch.
   std::vector<StopTarget> stop_targets;
   std::vector<const SemanticCluster*> stop_clusters;
   Clock::time_point decide_start;  ///< start of decide() (control timing)
+};
 
-  // Current goal.
-  std::optional<uint64_t> goal_id;
-  VoxelIndex goal_voxel;
-  CandidateKind goal_kind = CandidateKind::GeometricFrontier;
-  uint32_t goal_source = 0;
-  ExplorerAction last_action = ExplorerAction::Stop;
+/// The policy's view of the maps in one step: PolicyWorld over the
+/// explorer's parts, the observation and the pose.
+struct Explorer::Impl::World final : PolicyWorld {
+  World(Impl& impl, Explorer& explorer, const ExplorerObservation& obs, const StepPose& pose)
+      : impl(impl), explorer(explorer), obs(obs), pose(pose) {}
+
+  bool review_goal(const VoxelIndex& goal_voxel) override {
+    // Continuous mode: only when the controller finds the body blocked (x_hat
+    // of the last next_action is then 0.25 m ahead of the unmoved odometry).
+    if (impl.control && !impl.control->take_blocked()) return false;
+    const auto t = Clock::now();
+    const ReviewResult& r = impl.exec.review(pose.planar, impl.mapper.map(), goal_voxel);
+    if (r.stuck && r.occupancy != nullptr) impl.consume(explorer, impl.mapper.propagate(*r.occupancy));
+    explorer.timings_.control_ms += ms_since(t);
+    return r.dormant_goal.has_value();
+  }
+  [[nodiscard]] int64_t front_cost_mm(const Candidate& candidate) const override {
+    return impl.tour.front_cost_mm(candidate);
+  }
+  StopVerdict stop_test(int& align_attempts) override {
+    impl.stop_targets.clear();
+    impl.stop_clusters.clear();
+    const InstanceMap& instances = impl.instances;
+    for (const SemanticCluster& cl : instances.clusters()) {
+      if (instances.is_landmark(cl.query) || !instances.is_reliable(cl)) continue;
+      impl.stop_targets.push_back(stop_target_of(cl, pose.x_r, impl.pool.target_ever_failed(cl.id)));
+      impl.stop_clusters.push_back(&cl);
+    }
+    const ExplorerConfig& c = explorer.config_;
+    const StopDecision d = travexplorer::stop_test(
+        impl.stop_targets, pose.x_r, pose.yaw, obs.camera_pitch_down_rad, c.instances.min_visible_points,
+        align_attempts, c.behaviour.policy, [&](size_t i) {
+          return instances.visible_support(*impl.stop_clusters[i], obs.K, obs.T_world_camera, impl.mapper.map());
+        });
+    return {d.kind, d.action, d.kind == StopDecision::Kind::GiveUp ? impl.stop_clusters[d.target]->id : -1};
+  }
+  DiscreteAction next_action() override { return impl.exec.next_action(pose.planar, explorer.path_world_); }
+  [[nodiscard]] double path_length_m() const override {
+    const std::vector<Vec3>& path = explorer.path_world_;
+    double length_m = 0;
+    for (size_t i = 1; i < path.size(); ++i) length_m += (path[i] - path[i - 1]).norm();
+    return length_m;
+  }
+  void frontier_dormant(uint32_t frontier) override { impl.frontiers.set_dormant(frontier); }
+  void target_failed(int cluster, int step) override { impl.pool.fail_target(cluster, step); }
+  void stair_failed(int cluster) override { impl.pool.fail_stair(cluster); }
+  void stair_used(int cluster) override { impl.pool.add_stair_use(cluster); }
+
+  Impl& impl;
+  Explorer& explorer;
+  const ExplorerObservation& obs;
+  const StepPose& pose;
 };
 
 Explorer::Explorer(const Config& config, const Segmenter* segmenter, const ImageTextScorer* scorer)
@@ -346,8 +398,6 @@ void Explorer::reset(const std::string& target_category) {
   goal_world_.reset();
   trajectory_.clear();
   if (config_.method.semantic_only) impl_->mapper.set_mode(TraversabilityMode::Semantic);
-  // The look-around: look down, a full turn, look up.
-  impl_->look.start(look_around_turn_steps(config_), config_.behaviour.policy.look_around_down);
 }
 
 const TraversableMapper& Explorer::mapper() const { return impl_->mapper; }
@@ -408,7 +458,7 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   Impl& s = *impl_;
   timings_ = ExplorerTimings{};
   ++steps_;
-  if (output_.phase == ExplorerPhase::Done) return output_;
+  if (s.policy.phase() == ExplorerPhase::Done) return output_;
   validate_observation(obs);
 
   StepPose p;
@@ -416,15 +466,12 @@ const ExplorerOutput& Explorer::step(const ExplorerObservation& obs, const Explo
   p.yaw = yaw_of(obs.T_world_base);
   p.planar = PlanarPose{p.x_r, p.yaw};
   trajectory_.push_back({p.x_r, p.yaw});
-  if (!s.started) {
-    s.started = true;
-    s.start_floor_z = p.x_r.z();
-  }
-  s.review(*this, p);                                          // 1. review of the last forward action (Sec. V-C)
+  Impl::World world(s, *this, obs, p);
+  s.policy.begin_step(steps_, p.x_r, world);                   // 1. review of the last forward action (Sec. V-C)
   s.update_maps(*this, obs, perception, p);                    // 2-5. maps, frontiers, path graph, semantics
   const CameraAction camera = s.decide_camera(*this, obs, p);  // 6. active perception (Sec. III-D)
-  const std::optional<size_t> next = s.choose_goal(*this, p);  // 7. pool and tour (Sec. V-A)
-  return s.decide(*this, obs, p, next, camera);                // 8. the action
+  const std::optional<PolicyGoal> goal = s.choose_goal(*this, p, world);  // 7. pool and tour (Sec. V-A)
+  return s.decide(*this, obs, p, goal, camera, world);                    // 8. the action
 }
 
 void Explorer::Impl::consume(Explorer& e, const MapUpdate& u) {
@@ -444,26 +491,6 @@ void Explorer::Impl::consume(Explorer& e, const MapUpdate& u) {
     search.update_costs(mapper.esdf(), *u.esdf);
   }
   e.timings_.graph_ms += ms_since(t);
-}
-
-void Explorer::Impl::review(Explorer& e, const StepPose& p) {
-  const auto t = Clock::now();
-  // Continuous mode: only when the controller finds the body blocked (x_hat
-  // of the last next_action is then 0.25 m ahead of the unmoved odometry).
-  if (last_action == ExplorerAction::MoveForward && goal_id && (!control || control->take_blocked())) {
-    const ReviewResult& r = exec.review(p.planar, mapper.map(), goal_voxel);
-    if (r.stuck && r.occupancy != nullptr) consume(e, mapper.propagate(*r.occupancy));
-    if (r.dormant_goal) {
-      if (is_frontier(goal_kind))
-        frontiers.set_dormant(goal_source);
-      else if (goal_kind == CandidateKind::TargetObject)
-        pool.fail_target(int(goal_source), e.steps_);
-      else if (goal_kind == CandidateKind::StairLandmark)
-        pool.fail_stair(int(goal_source));
-      goal_id.reset();
-    }
-  }
-  e.timings_.control_ms += ms_since(t);
 }
 
 int Explorer::Impl::traversable_mask_of(const ExplorerConfig& c, const SegmentationResult& seg,
@@ -532,9 +559,7 @@ void Explorer::Impl::update_maps(Explorer& e, const ExplorerObservation& obs, co
     }
     // The planner asks for m = s while it heads for a stair landmark or
     // crosses floors (Sec. V-A: O_stair starts the transition).
-    const bool request =
-        transition.active() || (goal_id && goal_kind == CandidateKind::StairLandmark && e.goal_world_ &&
-                                (*e.goal_world_ - p.x_r).norm() < b.policy.stair_request_distance_m);
+    const bool request = policy.requests_stair_mode(p.x_r);
     // Stairs are detected when the mask is large enough and the instance map
     // holds a stair cluster (d_stairs finite).
     const bool stairs_detected = stair_pixels >= b.stairs_detected_pixels && std::isfinite(d_stairs);
@@ -579,65 +604,22 @@ CameraAction Explorer::Impl::decide_camera(Explorer& e, const ExplorerObservatio
   return camera;
 }
 
-std::optional<size_t> Explorer::Impl::choose_goal(Explorer& e, const StepPose& p) {
-  const ExplorerConfig& c = e.config_;
-  const ExplorerPolicyConfig& pc = c.behaviour.policy;
+std::optional<PolicyGoal> Explorer::Impl::choose_goal(Explorer& e, const StepPose& p, const PolicyWorld& world) {
   const auto t = Clock::now();
   const GridGeometry& grid = mapper.geometry();
-  const double res = grid.resolution_m();
-  const std::vector<Candidate>& candidates = pool.build(
-      PoolInputs{frontiers, instances, mapper.traversability(), mapper.map(), value, search, p.x_r, start_floor_z,
-                 e.steps_, TransitionView{transition.active(), transition.z0_m(), transition.stair()}});
+  const std::vector<Candidate>& candidates =
+      pool.build(PoolInputs{frontiers, instances, mapper.traversability(), mapper.map(), value, search, p.x_r,
+                            policy.start_floor_z_m(), e.steps_, policy.transition_view()});
 
   const VoxelIndex robot_voxel = grid.index_of(Vec3(p.x_r - Vec3(0, 0, 1e-3)));
   // The tour is re-solved every replan_period_steps; in between the robot
-  // holds its goal (if it is still in the pool and no target appeared) and
-  // only the path to it is searched again.
-  std::optional<size_t> held;
-  if (pc.replan_period_steps > 1 && goal_id && e.steps_ - last_plan_step < pc.replan_period_steps) {
-    const bool target_appeared = goal_kind != CandidateKind::TargetObject &&
-                                 std::any_of(candidates.begin(), candidates.end(), [](const Candidate& cd) {
-                                   return cd.kind == CandidateKind::TargetObject;
-                                 });
-    if (!target_appeared)
-      for (size_t j = 0; j < candidates.size(); ++j)
-        if (candidates[j].id == *goal_id) held = j;
-  }
-  if (!held) {
-    plan = &tour.plan(search, robot_voxel, candidates);
-    last_plan_step = e.steps_;
-  }
+  // holds its goal and only the path to it is searched again.
+  const std::optional<size_t> held = policy.hold_goal(candidates);
+  if (!held) plan = &tour.plan(search, robot_voxel, candidates);
   const TourPlan& tp = *plan;
   std::optional<size_t> next = held ? held : tp.next;
-  if (!held && !c.method.tour && !tp.order.empty()) {
-    // Greedy: the reachable candidate with the least J_geo(x_r, v) + J_front(v).
-    int64_t best = std::numeric_limits<int64_t>::max();
-    next.reset();
-    for (size_t j = 0; j < tp.order.size(); ++j) {
-      if (tp.robot_cost_mm[j] >= kInfiniteCostMm) continue;
-      const int64_t cost = int64_t(tp.robot_cost_mm[j]) + tour.front_cost_mm(candidates[tp.order[j]]);
-      if (cost < best) best = cost, next = tp.order[j];
-    }
-  }
-  // Commitment: keep the current goal while it stays in the pool, reachable
-  // and in the same activated set, unless the new choice is better by
-  // goal_switch_margin_m (re-solving every step would otherwise flip between
-  // near-equal goals and turn the robot back and forth).
-  if (!held && next && goal_id && candidates[*next].id != *goal_id) {
-    std::optional<size_t> cur_j, new_j;
-    for (size_t j = 0; j < tp.order.size(); ++j) {
-      if (candidates[tp.order[j]].id == *goal_id) cur_j = j;
-      if (tp.order[j] == *next) new_j = j;
-    }
-    if (cur_j && new_j && tp.robot_cost_mm[*cur_j] < kInfiniteCostMm &&
-        candidates[tp.order[*cur_j]].kind != CandidateKind::StairLandmark &&
-        (candidates[*next].kind == CandidateKind::TargetObject) ==
-            (candidates[tp.order[*cur_j]].kind == CandidateKind::TargetObject)) {
-      const int64_t cur_cost = int64_t(tp.robot_cost_mm[*cur_j]) + tour.front_cost_mm(candidates[tp.order[*cur_j]]);
-      const int64_t new_cost = int64_t(tp.robot_cost_mm[*new_j]) + tour.front_cost_mm(candidates[*next]);
-      if (keep_current_goal(cur_cost, new_cost, pc.goal_switch_margin_m)) next = tp.order[*cur_j];
-    }
-  }
+  if (!held && !e.config_.method.tour && !tp.order.empty()) next = nearest_candidate(tp, candidates, tour);
+  if (!held) next = policy.commit_goal(candidates, tp, next, world);
   // The tour's own path when its next goal is taken, else a search (the
   // tour's path is read in place, not copied).
   std::optional<VoxelPath> searched;
@@ -656,35 +638,47 @@ std::optional<size_t> Explorer::Impl::choose_goal(Explorer& e, const StepPose& p
         next.reset();
     }
   }
-  // Track the goal.
+  // The goal and its path as the policy and the caller see them.
+  std::optional<PolicyGoal> goal;
+  const Vec3 half_voxel(0, 0, 0.5 * grid.resolution_m());
+  e.path_world_.clear();
   if (next) {
     const Candidate& g = candidates[*next];
-    if (!goal_id || *goal_id != g.id) align_attempts = 0;
-    goal_id = g.id;
-    goal_voxel = g.goal;
-    goal_kind = g.kind;
-    goal_source = g.source;
-    e.goal_world_ = grid.center_of(g.goal) + Vec3(0, 0, 0.5 * res);
+    goal = PolicyGoal{g.id, g.kind, g.source, g.goal, grid.center_of(g.goal), grid.center_of(g.goal) + half_voxel};
+    e.goal_world_ = goal->goal_world;
     e.goal_kind_ = goal_kind_of(g.kind);
-    e.path_world_.clear();
-    for (const VoxelIndex& v : path->voxels) e.path_world_.push_back(grid.center_of(v) + Vec3(0, 0, 0.5 * res));
-    no_candidate_steps = 0;
+    for (const VoxelIndex& v : path->voxels) e.path_world_.push_back(grid.center_of(v) + half_voxel);
   } else {
-    goal_id.reset();
     e.goal_kind_ = GoalKind::None;
     e.goal_world_.reset();
-    e.path_world_.clear();
   }
   e.timings_.planning_ms = ms_since(t);
-  return next;
+  return goal;
+}
+
+const ExplorerOutput& Explorer::Impl::decide(Explorer& e, const ExplorerObservation& obs, const StepPose& p,
+                                             const std::optional<PolicyGoal>& goal, CameraAction camera,
+                                             PolicyWorld& world) {
+  decide_start = Clock::now();
+  PolicyInput in;
+  in.robot_world = p.x_r;
+  in.yaw_rad = p.yaw;
+  in.camera_pitch_down_rad = obs.camera_pitch_down_rad;
+  in.reliable_target = pool.best_target() != nullptr;
+  in.goal = goal;
+  in.camera = camera;
+  return finish(e, obs, p, policy.decide(in, world));
 }
 
 const ExplorerOutput& Explorer::Impl::finish(Explorer& e, const ExplorerObservation& obs, const StepPose& p,
-                                             ExplorerOutput o, ExplorerAction a, bool follow_path) {
-  o.action = a;
-  last_action = a;
+                                             const PolicyDecision& d) {
+  ExplorerOutput o;
+  o.action = d.action;
+  o.phase = d.phase;
+  o.stop_reason = d.stop_reason;
+  const ExplorerAction a = d.action;
   if (control) {
-    const ControlIntent intent = follow_path                      ? ControlIntent::FollowPath
+    const ControlIntent intent = d.follow_path                    ? ControlIntent::FollowPath
                                  : a == ExplorerAction::TurnLeft  ? ControlIntent::TurnLeft
                                  : a == ExplorerAction::TurnRight ? ControlIntent::TurnRight
                                  : a == ExplorerAction::LookUp    ? ControlIntent::LookUp
@@ -710,141 +704,6 @@ const ExplorerOutput& Explorer::Impl::finish(Explorer& e, const ExplorerObservat
   e.timings_.control_ms += ms_since(decide_start);
   e.timings_.total_ms = ms_since(e.t_step_);
   return e.output_;
-}
-
-StopDecision Explorer::Impl::test_stop(Explorer& e, const ExplorerObservation& obs, const StepPose& p) {
-  stop_targets.clear();
-  stop_clusters.clear();
-  for (const SemanticCluster& cl : instances.clusters()) {
-    if (instances.is_landmark(cl.query) || !instances.is_reliable(cl)) continue;
-    stop_targets.push_back(stop_target_of(cl, p.x_r, pool.target_ever_failed(cl.id)));
-    stop_clusters.push_back(&cl);
-  }
-  return stop_test(stop_targets, p.x_r, p.yaw, obs.camera_pitch_down_rad, e.config_.instances.min_visible_points,
-                   align_attempts, e.config_.behaviour.policy, [&](size_t i) {
-                     return instances.visible_support(*stop_clusters[i], obs.K, obs.T_world_camera, mapper.map());
-                   });
-}
-
-const ExplorerOutput& Explorer::Impl::decide(Explorer& e, const ExplorerObservation& obs, const StepPose& p,
-                                             std::optional<size_t> next, CameraAction camera) {
-  const ExplorerConfig& c = e.config_;
-  const ExplorerPolicyConfig& pc = c.behaviour.policy;
-  decide_start = Clock::now();
-  const std::vector<Candidate>& candidates = pool.candidates();
-  ExplorerOutput o;
-  o.phase = ExplorerPhase::Explore;
-  auto done = [&](ExplorerStopReason why) {
-    o.phase = ExplorerPhase::Done;
-    o.stop_reason = why;
-    return std::cref(finish(e, obs, p, o, ExplorerAction::Stop, false));
-  };
-  const double pitch = obs.camera_pitch_down_rad;
-  const bool level = pitch <= pc.level_pitch_tolerance_rad;
-
-  // Progress watchdog (look-around steps do not count).
-  if (!look.active()) watchdog.record(p.x_r);
-
-  // The stop test: a reliable target within stop distance on this storey, visible now.
-  if (pool.best_target() != nullptr) {
-    o.phase = ExplorerPhase::Approach;
-    const StopDecision d = test_stop(e, obs, p);
-    if (d.kind == StopDecision::Kind::Stop) return done(ExplorerStopReason::TargetReached);
-    if (d.kind == StopDecision::Kind::Align) return finish(e, obs, p, o, d.action, false);
-    if (d.kind == StopDecision::Kind::GiveUp) pool.fail_target(stop_clusters[d.target]->id, e.steps_);
-  }
-
-  // Scripted look-around (abandoned as soon as a reliable target is the goal).
-  if (look.active()) {
-    if (pool.best_target() != nullptr && next && candidates[*next].kind == CandidateKind::TargetObject) {
-      look.abandon();
-      if (!level) return finish(e, obs, p, o, ExplorerAction::LookUp, false);
-    } else {
-      o.phase = ExplorerPhase::LookAround;
-      return finish(e, obs, p, o, look.next(), false);
-    }
-  }
-
-  // Stuck watchdog (outside the look-around).
-  if (watchdog.stuck()) return done(ExplorerStopReason::Stuck);
-
-  // Cross-floor transition bookkeeping: a new floor (or the step limit) ends it.
-  if (transition.tick(p.x_r.z())) pool.add_stair_use(transition.stair());
-  if (transition.active() && o.phase == ExplorerPhase::Explore) o.phase = ExplorerPhase::StairTransition;
-
-  if (!next) {
-    if (++no_candidate_steps >= pc.no_candidate_steps) {
-      if (transition.active()) {
-        transition.abort();
-        pool.fail_stair(transition.stair());
-        no_candidate_steps = 0;
-      } else if (renewed_look_arounds < pc.max_renewed_look_arounds) {
-        ++renewed_look_arounds;
-        no_candidate_steps = 0;
-        look.start_turns(look_around_turn_steps(c));
-      } else {
-        return done(ExplorerStopReason::NoFrontier);
-      }
-    }
-    return finish(e, obs, p, o, level ? ExplorerAction::TurnLeft : ExplorerAction::LookUp, false);
-  }
-
-  // Camera decisions of active perception cost one step each in the discrete
-  // mode. A cooldown keeps it from nodding every few steps.
-  if (camera_cooldown > 0) --camera_cooldown;
-  if (camera_cooldown == 0 && camera == CameraAction::LookDown &&
-      pitch < c.frontier.perception.look_down_pitch_rad - pc.level_pitch_tolerance_rad) {
-    camera_cooldown = pc.camera_cooldown_steps;
-    return finish(e, obs, p, o, ExplorerAction::LookDown, false);
-  }
-  if (camera_cooldown == 0 && camera == CameraAction::LookUp && !level) {
-    camera_cooldown = pc.camera_cooldown_steps;
-    return finish(e, obs, p, o, ExplorerAction::LookUp, false);
-  }
-
-  // Pursuit budget: a frontier pursued for longer than its budget is given
-  // up (dormant). It breaks limit cycles, e.g. a mode switch that swaps the
-  // best frontier each time the robot turns back towards the other one.
-  const Candidate& g = candidates[*next];
-  if (is_frontier(g.kind) && pursuits.enabled()) {
-    const bool over = pursuits.charge(g.id, mapper.geometry().center_of(g.goal), [&] {
-      double length_m = 0;
-      for (size_t i = 1; i < e.path_world_.size(); ++i) length_m += (e.path_world_[i] - e.path_world_[i - 1]).norm();
-      return length_m;
-    });
-    if (over) {
-      frontiers.set_dormant(g.source);
-      goal_id.reset();
-    }
-  }
-  // Execute: follow the path to the goal.
-  const DiscreteAction a = exec.next_action(p.planar, e.path_world_);
-  if (a == DiscreteAction::Stop) {
-    // At the goal: frontiers not cleared by arriving are irreducible; a stair
-    // goal starts the cross-floor transition; a target goal that does not
-    // satisfy the stop test is given up.
-    switch (g.kind) {
-      case CandidateKind::GeometricFrontier:
-      case CandidateKind::SemanticFrontier: frontiers.set_dormant(g.source); break;
-      case CandidateKind::StairLandmark:
-        if (!transition.active())
-          transition.start(p.x_r.z(), int(g.source));
-        else
-          pool.add_stair_use(int(g.source));
-        break;
-      case CandidateKind::TargetObject: pool.fail_target(int(g.source), e.steps_); break;
-    }
-    goal_id.reset();
-    const ExplorerAction turn = e.goal_world_ ? turn_towards(p.x_r, p.yaw, *e.goal_world_) : ExplorerAction::TurnLeft;
-    return finish(e, obs, p, o, turn, false);
-  }
-  switch (a) {
-    case DiscreteAction::MoveForward: return finish(e, obs, p, o, ExplorerAction::MoveForward, true);
-    case DiscreteAction::TurnLeft: return finish(e, obs, p, o, ExplorerAction::TurnLeft, true);
-    case DiscreteAction::TurnRight: return finish(e, obs, p, o, ExplorerAction::TurnRight, true);
-    case DiscreteAction::Stop: break;
-  }
-  return finish(e, obs, p, o, ExplorerAction::TurnLeft, true);
 }
 
 }  // namespace travexplorer

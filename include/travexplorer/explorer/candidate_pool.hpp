@@ -24,6 +24,7 @@
 
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/core/types.hpp"
+#include "travexplorer/explorer/explorer_policy.hpp"
 #include "travexplorer/frontier/frontier_manager.hpp"
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
@@ -77,13 +78,6 @@ struct CandidatePoolMethod {
   double max_climb_m = 0.2;
 };
 
-/// The cross-floor transition as the pool sees it (ExplorerPolicy owns it).
-struct TransitionView {
-  bool active = false;
-  double z0_m = 0.0;  ///< support height where it started
-  int stair = -1;     ///< cluster being crossed (left out of O_stair)
-};
-
 /// One step's inputs. References must stay valid for the call.
 struct PoolInputs {
   const FrontierManager& frontiers;
@@ -95,7 +89,7 @@ struct PoolInputs {
   Vec3 robot_world = Vec3::Zero();
   double start_floor_z_m = 0.0;
   int step = 0;
-  TransitionView transition;
+  TransitionView transition;  ///< ExplorerPolicy::transition_view()
 };
 
 /// A frontier as the ranking sees it.

@@ -4,8 +4,10 @@
 /// rules below it). Phases: look-around, explore (a frontier or a stair
 /// landmark is the goal), stair transition (a stair was reached: m = s is
 /// held and the frontiers off the old floor lead), approach (a reliable
-/// target is the goal), done. Each rule is a small class or function here,
-/// unit-tested on scripted inputs (tests/explorer/explorer_policy_test.cpp):
+/// target is in the pool), done. The class holds the state and applies the
+/// rules in their order; what needs the maps it asks of a PolicyWorld, so it
+/// steps on scripted inputs (tests/explorer/explorer_policy_test.cpp). Each
+/// rule is a small class or function here:
 ///   - LookAround: look down, a full turn, look up; renewed once when
 ///     candidates run out;
 ///   - goal commitment: a new goal must be goal_switch_margin_m cheaper;
@@ -24,7 +26,9 @@
 
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/core/types.hpp"
+#include "travexplorer/frontier/active_perception.hpp"
 #include "travexplorer/planning/execute_review.hpp"
+#include "travexplorer/planning/tour_planner.hpp"
 
 namespace travexplorer {
 
@@ -44,7 +48,7 @@ enum class ExplorerAction : uint8_t {
 enum class ExplorerPhase : uint8_t {
   LookAround = 0,       ///< initial (or renewed) look-around
   Explore = 1,          ///< following the tour to a frontier or a stair landmark
-  Approach = 2,         ///< a reliable target is the goal
+  Approach = 2,         ///< a reliable target is in the pool (the stop test runs)
   Done = 3,             ///< stopped; see ExplorerStopReason
   StairTransition = 4,  ///< a stair was reached: m = s is held, frontiers off the old floor lead
 };
@@ -146,6 +150,13 @@ class PursuitBudget {
   std::vector<Pursuit> pursuits_;
 };
 
+/// The cross-floor transition as the candidate pool sees it.
+struct TransitionView {
+  bool active = false;
+  double z0_m = 0.0;  ///< support height where it started
+  int stair = -1;     ///< cluster being crossed (left out of O_stair)
+};
+
 /// The cross-floor transition of Sec. V-A (O_stair starts it).
 class StairTransition {
  public:
@@ -164,6 +175,7 @@ class StairTransition {
   [[nodiscard]] bool active() const { return active_; }
   [[nodiscard]] double z0_m() const { return z0_m_; }
   [[nodiscard]] int stair() const { return stair_; }
+  [[nodiscard]] TransitionView view() const { return {active_, z0_m_, stair_}; }
 
  private:
   const ExplorerPolicyConfig* config_;
@@ -251,5 +263,157 @@ template <class VisiblePoints>
   }
   return {};
 }
+
+/// The stop test's verdict as the policy reads it (PolicyWorld::stop_test).
+struct StopVerdict {
+  StopDecision::Kind kind = StopDecision::Kind::None;
+  ExplorerAction action = ExplorerAction::Stop;  ///< Align: the turn or the camera move
+  int cluster = -1;                              ///< GiveUp: the target's instance cluster
+};
+
+/// What ExplorerPolicy asks of the maps, and the effects it orders on them.
+/// The Explorer implements it over its components; tests script it. The
+/// policy asks each query only where its rule needs it, in the rules' order:
+/// next_action has state (ExecuteReview), the stop test and the path length
+/// cost map queries.
+class PolicyWorld {
+ public:
+  virtual ~PolicyWorld() = default;
+  /// After a move_forward towards the goal at `goal_voxel`: execute-review
+  /// (Sec. V-C; a v_front marking runs through the maps inside). True when
+  /// the goal is to be dropped.
+  virtual bool review_goal(const VoxelIndex& goal_voxel) = 0;
+  /// J_front(v) of a pool candidate in mm (TourPlanner::front_cost_mm).
+  [[nodiscard]] virtual int64_t front_cost_mm(const Candidate& candidate) const = 0;
+  /// stop_test over the reliable targets from the pose and the camera of
+  /// this step; the alignment steps are counted in `align_attempts`.
+  virtual StopVerdict stop_test(int& align_attempts) = 0;
+  /// The next action along the path to this step's goal (ExecuteReview::next_action: Stop at the goal).
+  virtual DiscreteAction next_action() = 0;
+  /// Length of the path to this step's goal, m.
+  [[nodiscard]] virtual double path_length_m() const = 0;
+
+  /// The frontier goes dormant (reached but not cleared, or over its budget).
+  virtual void frontier_dormant(uint32_t frontier) = 0;
+  /// The target leaves the pool (CandidatePool::fail_target).
+  virtual void target_failed(int cluster, int step) = 0;
+  /// The stair ranks behind the used ones (CandidatePool::fail_stair).
+  virtual void stair_failed(int cluster) = 0;
+  /// The stair was crossed once more (CandidatePool::add_stair_use).
+  virtual void stair_used(int cluster) = 0;
+};
+
+/// The steps the rules count in: a discrete action each, or control periods
+/// in the continuous mode; and the camera's look-down pitch.
+struct PolicyActionSpace {
+  int look_around_turn_steps = 0;    ///< steps of the look-around's full turn
+  size_t watchdog_window = 0;        ///< positions the progress watchdog judges
+  double look_down_pitch_rad = 0.0;  ///< ActivePerceptionConfig::look_down_pitch_rad
+  /// Discrete actions: look_around_turns turns and a max_stuck_steps window.
+  [[nodiscard]] static PolicyActionSpace discrete(const ExplorerPolicyConfig& config, double look_down_pitch_rad) {
+    return {config.look_around_turns, size_t(config.max_stuck_steps), look_down_pitch_rad};
+  }
+};
+
+/// The goal chosen for a step (the pool, the tour, the commitment and a path).
+struct PolicyGoal {
+  uint64_t id = 0;  ///< candidate id (candidate_key)
+  CandidateKind kind = CandidateKind::GeometricFrontier;
+  uint32_t source = 0;                     ///< the frontier or instance cluster it stands for
+  VoxelIndex voxel;                        ///< goal voxel on M_trav
+  Vec3 voxel_centre_world = Vec3::Zero();  ///< centre of the goal voxel (pursuits are placed there)
+  Vec3 goal_world = Vec3::Zero();          ///< top of the goal voxel: where the robot stands
+};
+
+/// One step's inputs of ExplorerPolicy::decide.
+struct PolicyInput {
+  Vec3 robot_world = Vec3::Zero();  ///< x_r, the feet
+  double yaw_rad = 0.0;
+  double camera_pitch_down_rad = 0.0;
+  bool reliable_target = false;              ///< the pool has a reliable target (CandidatePool::best_target)
+  std::optional<PolicyGoal> goal;            ///< none: no reachable candidate
+  CameraAction camera = CameraAction::None;  ///< active perception's decision (Sec. III-D)
+};
+
+/// What ExplorerPolicy::decide decided.
+struct PolicyDecision {
+  ExplorerAction action = ExplorerAction::Stop;
+  ExplorerPhase phase = ExplorerPhase::LookAround;
+  ExplorerStopReason stop_reason = ExplorerStopReason::None;  ///< set when phase == Done
+  bool follow_path = false;  ///< the action follows the path (the continuous controller tracks it)
+};
+
+/// The explorer's state machine. Per step, in this order: begin_step (the
+/// review), requests_stair_mode (the map update), transition_view and
+/// start_floor_z_m (the pool), hold_goal, commit_goal (the goal choice),
+/// decide (the action). Not thread-safe.
+class ExplorerPolicy {
+ public:
+  using Config = ExplorerPolicyConfig;
+  /// Starts in the look-around. Throws ConfigError on an invalid config.
+  ExplorerPolicy(const Config& config, const PolicyActionSpace& space);
+  ExplorerPolicy(const ExplorerPolicy&) = delete;
+  ExplorerPolicy& operator=(const ExplorerPolicy&) = delete;
+
+  /// Begins step `step` at x_r (the first fixes the start floor). After a
+  /// move_forward towards a goal the world reviews it; a goal it drops has
+  /// its effect: a frontier goes dormant, a target or a stair fails.
+  void begin_step(int step, const Vec3& robot_world, PolicyWorld& world);
+  /// The planner requests m = s during a stair transition and while a stair
+  /// landmark goal is within stair_request_distance_m (Sec. V-A).
+  [[nodiscard]] bool requests_stair_mode(const Vec3& robot_world) const;
+  [[nodiscard]] TransitionView transition_view() const { return transition_.view(); }
+  /// Support height of the first step.
+  [[nodiscard]] double start_floor_z_m() const { return start_floor_z_m_; }
+
+  /// The current goal's index in `pool` while it is held: for
+  /// replan_period_steps after a re-solve, unless it left the pool or a
+  /// target appeared. None: the caller re-solves the tour this step.
+  [[nodiscard]] std::optional<size_t> hold_goal(std::span<const Candidate> pool);
+  /// Goal commitment after a re-solve: the current goal stays instead of
+  /// `next` while it is reachable in `plan`, not a stair and in the same
+  /// activated set, unless `next` is goal_switch_margin_m cheaper in
+  /// J_geo(x_r, v) + J_front(v).
+  [[nodiscard]] std::optional<size_t> commit_goal(std::span<const Candidate> pool, const TourPlan& plan,
+                                                  std::optional<size_t> next, const PolicyWorld& world) const;
+  /// The rules in their order: the goal is tracked, the watchdog records,
+  /// then the stop test, the look-around, Stuck, the stair transition, no
+  /// candidate, the camera cooldown, the pursuit budget, the path and the
+  /// arrival. Done is final: later calls repeat it.
+  PolicyDecision decide(const PolicyInput& in, PolicyWorld& world);
+
+  [[nodiscard]] ExplorerPhase phase() const { return phase_; }
+  [[nodiscard]] const std::optional<PolicyGoal>& goal() const { return goal_; }
+  [[nodiscard]] const Config& config() const { return config_; }
+
+ private:
+  void track(const std::optional<PolicyGoal>& goal);
+  void drop_goal(PolicyWorld& world);
+  PolicyDecision without_candidate(bool level, PolicyWorld& world);
+  std::optional<ExplorerAction> camera_move(CameraAction camera, double pitch_down_rad, bool level);
+  void charge_pursuit(const PolicyGoal& goal, PolicyWorld& world);
+  void arrive(const PolicyGoal& goal, double z_m, PolicyWorld& world);
+  PolicyDecision act(ExplorerAction action, bool follow_path = false);
+  PolicyDecision done(ExplorerStopReason why);
+
+  Config config_;
+  PolicyActionSpace space_;
+  LookAround look_;
+  PursuitBudget pursuits_;
+  StairTransition transition_;
+  ProgressWatchdog watchdog_;
+  ExplorerPhase phase_ = ExplorerPhase::LookAround;
+  ExplorerStopReason stop_reason_ = ExplorerStopReason::None;
+  ExplorerAction last_action_ = ExplorerAction::Stop;
+  int step_ = 0;
+  bool started_ = false;
+  double start_floor_z_m_ = 0.0;
+  int renewed_look_arounds_ = 0;
+  int no_candidate_steps_ = 0;  ///< consecutive steps without a goal
+  int align_attempts_ = 0;      ///< stop-test alignment steps for the current goal
+  int last_plan_step_ = -1000;
+  int camera_cooldown_ = 0;  ///< steps until active perception may move the camera again
+  std::optional<PolicyGoal> goal_;
+};
 
 }  // namespace travexplorer
