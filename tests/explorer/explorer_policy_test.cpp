@@ -1,11 +1,14 @@
 // The explorer's behaviour rules (explorer_policy.hpp, candidate_pool.hpp),
-// rule by rule on scripted inputs. Each test fails when its rule is removed.
+// rule by rule on scripted inputs; ExplorerPolicy on a scripted PolicyWorld.
+// Each test fails when its rule is removed.
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "travexplorer/explorer/candidate_pool.hpp"
@@ -291,6 +294,398 @@ TEST(ExplorerPolicyConfig, DefaultsAreValidAndBadValuesNameTheField) {
   p.transition_band_m = -1;
   ASSERT_TRUE(p.validate().has_value());
   EXPECT_EQ(p.validate()->field, "Explorer.transition_band_m");
+}
+
+/// A scripted PolicyWorld: its answers are fields, its effects are recorded
+/// in order, and every query is counted.
+struct ScriptedWorld final : PolicyWorld {
+  bool review_drops_goal = false;
+  StopVerdict verdict;
+  DiscreteAction action = DiscreteAction::MoveForward;
+  double path_m = 0.0;
+  std::vector<std::pair<uint64_t, int64_t>> front_mm;  ///< J_front by candidate id (else 0)
+
+  int reviews = 0, stop_tests = 0, next_actions = 0;
+  mutable int path_lengths = 0;
+  std::vector<int> align_attempts_seen;  ///< the counter as each stop test received it
+  std::vector<std::string> effects;
+
+  bool review_goal(const VoxelIndex&) override {
+    ++reviews;
+    return review_drops_goal;
+  }
+  int64_t front_cost_mm(const Candidate& c) const override {
+    for (const auto& [id, mm] : front_mm)
+      if (id == c.id) return mm;
+    return 0;
+  }
+  StopVerdict stop_test(int& align_attempts) override {
+    ++stop_tests;
+    align_attempts_seen.push_back(align_attempts);
+    if (verdict.kind == StopDecision::Kind::Align) ++align_attempts;
+    return verdict;
+  }
+  DiscreteAction next_action() override {
+    ++next_actions;
+    return action;
+  }
+  double path_length_m() const override {
+    ++path_lengths;
+    return path_m;
+  }
+  void frontier_dormant(uint32_t frontier) override {
+    effects.push_back("frontier_dormant " + std::to_string(frontier));
+  }
+  void target_failed(int cluster, int step) override {
+    effects.push_back("target_failed " + std::to_string(cluster) + " at " + std::to_string(step));
+  }
+  void stair_failed(int cluster) override { effects.push_back("stair_failed " + std::to_string(cluster)); }
+  void stair_used(int cluster) override { effects.push_back("stair_used " + std::to_string(cluster)); }
+};
+
+/// The defaults without the initial look-around.
+ExplorerPolicyConfig without_look_around() {
+  ExplorerPolicyConfig c;
+  c.look_around_turns = 0;
+  c.look_around_down = false;
+  return c;
+}
+
+PolicyGoal goal_at(CandidateKind kind, uint32_t source, const Vec3& voxel_centre) {
+  PolicyGoal g;
+  g.id = candidate_key(kind, source);
+  g.kind = kind;
+  g.source = source;
+  g.voxel_centre_world = voxel_centre;
+  g.goal_world = voxel_centre + Vec3(0, 0, 0.025);
+  return g;
+}
+
+PolicyInput at(const Vec3& robot, std::optional<PolicyGoal> goal = std::nullopt) {
+  PolicyInput in;
+  in.robot_world = robot;
+  in.goal = std::move(goal);
+  return in;
+}
+
+/// An ExplorerPolicy stepped on a ScriptedWorld, one begin_step and decide per step.
+struct ScriptedPolicy {
+  explicit ScriptedPolicy(const ExplorerPolicyConfig& c) : policy(c, PolicyActionSpace::discrete(c, 0.5)) {}
+  PolicyDecision step(const PolicyInput& in) {
+    policy.begin_step(++steps, in.robot_world, world);
+    return policy.decide(in, world);
+  }
+  ExplorerPolicy policy;
+  ScriptedWorld world;
+  int steps = 0;
+};
+
+const Vec3 kOrigin(0, 0, 0);
+const PolicyGoal kFrontier = goal_at(CandidateKind::GeometricFrontier, 3, Vec3(2, 0, 0));
+const PolicyGoal kTarget = goal_at(CandidateKind::TargetObject, 9, Vec3(2, 0, 0));
+const PolicyGoal kStair = goal_at(CandidateKind::StairLandmark, 5, Vec3(2, 0, 0));
+
+TEST(ExplorerPolicy, LooksAroundFirstAndAbandonsItForAReliableTargetGoalAfterLevellingTheCamera) {
+  ScriptedPolicy s{ExplorerPolicyConfig{}};  // look down, 12 turns, look up
+  EXPECT_EQ(s.policy.phase(), ExplorerPhase::LookAround);
+  PolicyDecision d = s.step(at(kOrigin, kFrontier));
+  EXPECT_EQ(d.action, ExplorerAction::LookDown);
+  EXPECT_EQ(d.phase, ExplorerPhase::LookAround);
+  // A reliable target in the pool while a frontier is the goal: the turn goes on.
+  PolicyInput in = at(kOrigin, kFrontier);
+  in.reliable_target = true;
+  in.camera_pitch_down_rad = 0.5;
+  d = s.step(in);
+  EXPECT_EQ(d.action, ExplorerAction::TurnLeft);
+  EXPECT_EQ(d.phase, ExplorerPhase::LookAround);
+  // The target is the goal: the camera is levelled, then the path is followed.
+  in.goal = kTarget;
+  d = s.step(in);
+  EXPECT_EQ(d.action, ExplorerAction::LookUp);
+  EXPECT_EQ(d.phase, ExplorerPhase::Approach);
+  in.camera_pitch_down_rad = 0.0;
+  d = s.step(in);
+  EXPECT_EQ(d.action, ExplorerAction::MoveForward);
+  EXPECT_TRUE(d.follow_path);
+  EXPECT_EQ(s.world.next_actions, 1) << "no path is followed during the look-around";
+}
+
+TEST(ExplorerPolicy, RenewsATurnOnlyLookAroundWhenCandidatesRunOutThenStopsWithNoFrontier) {
+  ExplorerPolicyConfig c;  // 3 steps without a candidate, 1 renewal
+  c.look_around_turns = 2;
+  c.look_around_down = false;
+  ScriptedPolicy s{c};
+  std::vector<std::pair<ExplorerAction, ExplorerPhase>> seen;
+  for (int i = 0; i < 12 && s.policy.phase() != ExplorerPhase::Done; ++i) {
+    const PolicyDecision d = s.step(at(kOrigin));
+    seen.emplace_back(d.action, d.phase);
+  }
+  using A = ExplorerAction;
+  using P = ExplorerPhase;
+  const std::vector<std::pair<A, P>> expected{
+      {A::TurnLeft, P::LookAround}, {A::TurnLeft, P::LookAround},  // the initial look-around
+      {A::TurnLeft, P::Explore},    {A::TurnLeft, P::Explore},     // no candidate ...
+      {A::TurnLeft, P::Explore},                                   // ... for 3 steps: renewed
+      {A::TurnLeft, P::LookAround}, {A::TurnLeft, P::LookAround},  // turns only
+      {A::TurnLeft, P::Explore},    {A::TurnLeft, P::Explore},    {A::Stop, P::Done}};
+  EXPECT_EQ(seen, expected);
+  const PolicyDecision again = s.step(at(kOrigin, kFrontier));
+  EXPECT_EQ(again.stop_reason, ExplorerStopReason::NoFrontier) << "Done is final";
+  // Without a candidate and a pitched camera, the camera is levelled first.
+  ScriptedPolicy pitched{without_look_around()};
+  PolicyInput in = at(kOrigin);
+  in.camera_pitch_down_rad = 0.5;
+  EXPECT_EQ(pitched.step(in).action, ExplorerAction::LookUp);
+}
+
+TEST(ExplorerPolicy, OnlyConsecutiveStepsWithoutACandidateCount) {
+  ExplorerPolicyConfig c;  // 3 steps
+  c.look_around_turns = 2;
+  c.look_around_down = false;
+  ScriptedPolicy s{c};
+  for (int i = 0; i < 2; ++i) ASSERT_EQ(s.step(at(kOrigin, kFrontier)).phase, ExplorerPhase::LookAround);
+  s.step(at(kOrigin));
+  s.step(at(kOrigin));
+  s.step(at(kOrigin, kFrontier));  // a goal restarts the count
+  s.step(at(kOrigin));
+  s.step(at(kOrigin));
+  EXPECT_EQ(s.step(at(kOrigin, kFrontier)).phase, ExplorerPhase::Explore) << "no renewed look-around yet";
+  s.step(at(kOrigin));
+  s.step(at(kOrigin));
+  s.step(at(kOrigin));
+  EXPECT_EQ(s.step(at(kOrigin, kFrontier)).phase, ExplorerPhase::LookAround);
+}
+
+TEST(ExplorerPolicy, NoCandidateDuringAStairTransitionAbortsItAndFailsTheStair) {
+  ScriptedPolicy s{without_look_around()};
+  s.world.action = DiscreteAction::Stop;
+  s.step(at(kOrigin, kStair));  // arrival: the transition starts
+  ASSERT_TRUE(s.policy.transition_view().active);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(s.step(at(Vec3(0, 0, 0.5))).phase, ExplorerPhase::StairTransition);
+  EXPECT_FALSE(s.policy.transition_view().active);
+  EXPECT_EQ(s.world.effects, (std::vector<std::string>{"stair_failed 5"}));
+  EXPECT_EQ(s.step(at(Vec3(0, 0, 0.5))).phase, ExplorerPhase::Explore);
+}
+
+TEST(ExplorerPolicy, ArrivingAtAStairStartsATransitionThatANewFloorEndsWithTheStairUsed) {
+  ScriptedPolicy s{without_look_around()};  // a 2 m floor change
+  s.world.action = DiscreteAction::Stop;
+  EXPECT_EQ(s.step(at(Vec3(0, 0, 0.1), kStair)).phase, ExplorerPhase::Explore);
+  const TransitionView t = s.policy.transition_view();
+  EXPECT_TRUE(t.active);
+  EXPECT_DOUBLE_EQ(t.z0_m, 0.1);
+  EXPECT_EQ(t.stair, 5);
+  s.world.action = DiscreteAction::MoveForward;
+  EXPECT_EQ(s.step(at(Vec3(1, 0, 1.2), kFrontier)).phase, ExplorerPhase::StairTransition);
+  EXPECT_EQ(s.step(at(Vec3(2, 0, 1.9), kFrontier)).phase, ExplorerPhase::StairTransition);
+  EXPECT_TRUE(s.world.effects.empty());
+  EXPECT_EQ(s.step(at(Vec3(3, 0, 2.2), kFrontier)).phase, ExplorerPhase::Explore);
+  EXPECT_FALSE(s.policy.transition_view().active);
+  EXPECT_EQ(s.world.effects, (std::vector<std::string>{"stair_used 5"}));
+  // A stair reached during a transition counts as used, and starts none.
+  ScriptedPolicy during{without_look_around()};
+  during.world.action = DiscreteAction::Stop;
+  during.step(at(kOrigin, kStair));
+  during.step(at(Vec3(0, 0, 0.5), goal_at(CandidateKind::StairLandmark, 6, Vec3(1, 0, 0.5))));
+  EXPECT_EQ(during.world.effects, (std::vector<std::string>{"stair_used 6"}));
+  EXPECT_EQ(during.policy.transition_view().stair, 5);
+}
+
+TEST(ExplorerPolicy, AFrontierReachedButNotClearedGoesDormantAndTheRobotFacesIt) {
+  ScriptedPolicy s{without_look_around()};
+  s.world.action = DiscreteAction::Stop;
+  const PolicyDecision d = s.step(at(kOrigin, goal_at(CandidateKind::SemanticFrontier, 3, Vec3(0, -1, 0))));
+  EXPECT_EQ(s.world.effects, (std::vector<std::string>{"frontier_dormant 3"}));
+  EXPECT_EQ(d.action, ExplorerAction::TurnRight) << "the goal is to the right";
+  EXPECT_FALSE(d.follow_path);
+  EXPECT_FALSE(s.policy.goal().has_value());
+}
+
+TEST(ExplorerPolicy, ATargetReachedThatFailsTheStopTestIsGivenUp) {
+  ScriptedPolicy s{without_look_around()};
+  s.world.action = DiscreteAction::Stop;
+  PolicyInput in = at(kOrigin, kTarget);
+  in.reliable_target = true;
+  const PolicyDecision d = s.step(in);
+  EXPECT_EQ(s.world.stop_tests, 1);
+  EXPECT_EQ(d.phase, ExplorerPhase::Approach);
+  EXPECT_EQ(s.world.effects, (std::vector<std::string>{"target_failed 9 at 1"}));
+  EXPECT_FALSE(s.policy.goal().has_value());
+}
+
+TEST(ExplorerPolicy, TheStopTestStopsAlignsOrGivesUpAndIsAskedOnlyWithAReliableTarget) {
+  ScriptedPolicy none{without_look_around()};
+  none.world.verdict.kind = StopDecision::Kind::Stop;
+  EXPECT_EQ(none.step(at(kOrigin, kFrontier)).action, ExplorerAction::MoveForward);
+  EXPECT_EQ(none.world.stop_tests, 0);
+
+  PolicyInput in = at(kOrigin, kTarget);
+  in.reliable_target = true;
+  ScriptedPolicy stop{without_look_around()};
+  stop.world.verdict.kind = StopDecision::Kind::Stop;
+  PolicyDecision d = stop.step(in);
+  EXPECT_EQ(d.action, ExplorerAction::Stop);
+  EXPECT_EQ(d.phase, ExplorerPhase::Done);
+  EXPECT_EQ(d.stop_reason, ExplorerStopReason::TargetReached);
+  EXPECT_EQ(stop.world.next_actions, 0);
+
+  ScriptedPolicy align{without_look_around()};
+  align.world.verdict = {StopDecision::Kind::Align, ExplorerAction::TurnRight, -1};
+  d = align.step(in);
+  EXPECT_EQ(d.action, ExplorerAction::TurnRight);
+  EXPECT_EQ(d.phase, ExplorerPhase::Approach);
+  EXPECT_FALSE(d.follow_path);
+  EXPECT_EQ(align.world.next_actions, 0);
+
+  ScriptedPolicy give_up{without_look_around()};
+  give_up.world.verdict = {StopDecision::Kind::GiveUp, ExplorerAction::Stop, 4};
+  d = give_up.step(in);
+  EXPECT_EQ(give_up.world.effects, (std::vector<std::string>{"target_failed 4 at 1"}));
+  EXPECT_EQ(d.action, ExplorerAction::MoveForward) << "then it goes on";
+}
+
+TEST(ExplorerPolicy, AlignmentStepsAreCountedPerGoal) {
+  ScriptedPolicy s{without_look_around()};
+  s.world.verdict = {StopDecision::Kind::Align, ExplorerAction::TurnLeft, -1};
+  PolicyInput in = at(kOrigin, kTarget);
+  in.reliable_target = true;
+  s.step(in);
+  s.step(in);
+  in.goal = goal_at(CandidateKind::TargetObject, 10, Vec3(1, 1, 0));
+  s.step(in);
+  EXPECT_EQ(s.world.align_attempts_seen, (std::vector<int>{0, 1, 0}));
+}
+
+TEST(ExplorerPolicy, NoProgressStopsWithStuckButTheLookAroundDoesNotCount) {
+  ExplorerPolicyConfig c;  // a 14-step look-around
+  c.max_stuck_steps = 5;
+  ScriptedPolicy s{c};
+  PolicyDecision d;
+  while (d.phase != ExplorerPhase::Done && s.steps < 40) d = s.step(at(kOrigin, kFrontier));
+  EXPECT_EQ(d.stop_reason, ExplorerStopReason::Stuck);
+  EXPECT_EQ(s.steps, 14 + 5) << "five steps on the spot after the look-around";
+}
+
+TEST(ExplorerPolicy, ACameraMoveWithinTheCooldownIsIgnored) {
+  ScriptedPolicy s{without_look_around()};  // 6 steps, look-down pitch 0.5 rad
+  PolicyInput in = at(kOrigin, kFrontier);
+  in.camera = CameraAction::LookDown;
+  std::vector<ExplorerAction> seen;
+  for (int i = 0; i < 7; ++i) seen.push_back(s.step(in).action);
+  using A = ExplorerAction;
+  EXPECT_EQ(seen, (std::vector<A>{A::LookDown, A::MoveForward, A::MoveForward, A::MoveForward, A::MoveForward,
+                                  A::MoveForward, A::LookDown}));
+  // Already looking down (within the tolerance), or asked up while level: nothing to do.
+  ScriptedPolicy down{without_look_around()};
+  in.camera_pitch_down_rad = 0.45;
+  EXPECT_EQ(down.step(in).action, ExplorerAction::MoveForward);
+  in.camera = CameraAction::LookUp;
+  in.camera_pitch_down_rad = 0.0;
+  EXPECT_EQ(down.step(in).action, ExplorerAction::MoveForward);
+  in.camera_pitch_down_rad = 0.45;
+  EXPECT_EQ(down.step(in).action, ExplorerAction::LookUp);
+}
+
+TEST(ExplorerPolicy, AFrontierPursuedOverItsBudgetGoesDormant) {
+  ExplorerPolicyConfig c = without_look_around();
+  c.frontier_pursuit_base_steps = 4;
+  c.frontier_pursuit_steps_per_m = 1.0;
+  ScriptedPolicy s{c};
+  s.world.path_m = 2.0;  // a budget of 4 + 2 steps
+  for (int i = 0; i < 6; ++i) ASSERT_EQ(s.step(at(kOrigin, kFrontier)).action, ExplorerAction::MoveForward);
+  EXPECT_TRUE(s.world.effects.empty());
+  EXPECT_TRUE(s.policy.goal().has_value());
+  EXPECT_EQ(s.step(at(kOrigin, kFrontier)).action, ExplorerAction::MoveForward);
+  EXPECT_EQ(s.world.effects, (std::vector<std::string>{"frontier_dormant 3"}));
+  EXPECT_FALSE(s.policy.goal().has_value());
+  EXPECT_EQ(s.world.path_lengths, 1) << "the path length is asked when the pursuit starts only";
+  // Targets have no budget.
+  ScriptedPolicy target{c};
+  for (int i = 0; i < 10; ++i) target.step(at(kOrigin, kTarget));
+  EXPECT_TRUE(target.world.effects.empty());
+}
+
+Candidate candidate(CandidateKind kind, uint32_t source) {
+  Candidate c;
+  c.kind = kind;
+  c.source = source;
+  c.id = candidate_key(kind, source);
+  return c;
+}
+
+TEST(ExplorerPolicy, HoldsItsGoalForTheReplanPeriodUnlessATargetAppearsOrItLeavesThePool) {
+  ScriptedPolicy s{without_look_around()};  // re-solved every 3 steps
+  const std::vector<Candidate> pool{candidate(CandidateKind::GeometricFrontier, 1),
+                                    candidate(CandidateKind::GeometricFrontier, 3)};  // 3: the goal
+  std::vector<std::optional<size_t>> held;
+  for (int i = 0; i < 4; ++i) {
+    s.policy.begin_step(++s.steps, kOrigin, s.world);
+    held.push_back(s.policy.hold_goal(pool));
+    s.policy.decide(at(kOrigin, kFrontier), s.world);
+  }
+  EXPECT_EQ(held, (std::vector<std::optional<size_t>>{std::nullopt, 1, 1, std::nullopt}));
+  // A target appears in the pool: re-solve at once.
+  std::vector<Candidate> with_target = pool;
+  with_target.push_back(candidate(CandidateKind::TargetObject, 9));
+  s.policy.begin_step(++s.steps, kOrigin, s.world);
+  EXPECT_FALSE(s.policy.hold_goal(with_target).has_value());
+  s.policy.decide(at(kOrigin, kFrontier), s.world);
+  // The goal left the pool: re-solve.
+  s.policy.begin_step(++s.steps, kOrigin, s.world);
+  EXPECT_FALSE(s.policy.hold_goal(std::vector<Candidate>{pool[0]}).has_value());
+}
+
+TEST(ExplorerPolicy, KeepsTheCurrentGoalAfterAReSolveUnlessTheNewOneIsCheaperByTheMargin) {
+  ScriptedPolicy s{without_look_around()};  // 1 m margin
+  s.step(at(kOrigin, kFrontier));           // the goal: frontier 3
+  const std::vector<Candidate> pool{candidate(CandidateKind::GeometricFrontier, 3),
+                                    candidate(CandidateKind::GeometricFrontier, 4)};
+  TourPlan plan;
+  plan.order = {1, 0};
+  plan.robot_cost_mm = {4500, 5000};
+  EXPECT_EQ(s.policy.commit_goal(pool, plan, 1, s.world), std::optional<size_t>(0)) << "0.5 m cheaper: kept";
+  plan.robot_cost_mm = {3900, 5000};
+  EXPECT_EQ(s.policy.commit_goal(pool, plan, 1, s.world), std::optional<size_t>(1)) << "1.1 m cheaper: switched";
+  s.world.front_mm = {{pool[1].id, 200}};  // J_front counts
+  EXPECT_EQ(s.policy.commit_goal(pool, plan, 1, s.world), std::optional<size_t>(0));
+  plan.robot_cost_mm = {4500, kInfiniteCostMm};
+  EXPECT_EQ(s.policy.commit_goal(pool, plan, 1, s.world), std::optional<size_t>(1)) << "the current one is unreachable";
+}
+
+TEST(ExplorerPolicy, RequestsStairModeNearAStairGoalAndDuringATransition) {
+  ScriptedPolicy s{without_look_around()};  // 2.5 m
+  EXPECT_FALSE(s.policy.requests_stair_mode(kOrigin));
+  s.step(at(kOrigin, kStair));  // goal_world (2, 0, 0.025)
+  EXPECT_TRUE(s.policy.requests_stair_mode(Vec3(-0.4, 0, 0)));
+  EXPECT_FALSE(s.policy.requests_stair_mode(Vec3(-0.6, 0, 0)));
+  s.step(at(kOrigin, kFrontier));
+  EXPECT_FALSE(s.policy.requests_stair_mode(Vec3(2, 0, 0))) << "a frontier goal";
+  s.world.action = DiscreteAction::Stop;
+  s.step(at(kOrigin, kStair));  // reached: the transition starts and the goal is done
+  s.world.action = DiscreteAction::MoveForward;
+  s.step(at(kOrigin, kFrontier));
+  EXPECT_TRUE(s.policy.requests_stair_mode(Vec3(50, 0, 0)));
+}
+
+TEST(ExplorerPolicy, AGoalTheReviewDropsAfterAForwardMoveHasItsEffect) {
+  const std::vector<std::pair<PolicyGoal, std::string>> cases{
+      {kFrontier, "frontier_dormant 3"}, {kTarget, "target_failed 9 at 2"}, {kStair, "stair_failed 5"}};
+  for (const auto& [goal, effect] : cases) {
+    ScriptedPolicy s{without_look_around()};
+    s.world.review_drops_goal = true;
+    s.step(at(kOrigin, goal));
+    EXPECT_EQ(s.world.reviews, 0) << "nothing moved forward yet";
+    s.policy.begin_step(++s.steps, kOrigin, s.world);
+    EXPECT_EQ(s.world.reviews, 1);
+    EXPECT_EQ(s.world.effects, (std::vector<std::string>{effect}));
+    EXPECT_FALSE(s.policy.goal().has_value());
+  }
+  // After a turn there is nothing to review.
+  ScriptedPolicy turned{without_look_around()};
+  turned.world.action = DiscreteAction::TurnLeft;
+  turned.step(at(kOrigin, kFrontier));
+  turned.step(at(kOrigin, kFrontier));
+  EXPECT_EQ(turned.world.reviews, 0);
 }
 
 }  // namespace
