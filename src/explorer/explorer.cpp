@@ -162,7 +162,7 @@ CandidatePoolMethod pool_method(const ExplorerConfig& c) {
   m.value_map = c.method.value_map;
   m.stairs = !c.method.single_floor && (c.method.semantic_traversability || c.method.semantic_only);
   m.single_floor = c.method.single_floor;
-  m.max_climb_m = c.traversability.max_climb_m;
+  m.max_climb_m = c.robot.max_climb_m;
   return m;
 }
 

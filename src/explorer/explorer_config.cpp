@@ -30,9 +30,10 @@ struct Field {
   FieldRef ref;
 };
 
-std::vector<Field> bind(ExplorerConfig& c) {
-  std::vector<Field> f;
-  auto add = [&](const std::string& path, FieldRef r) { f.push_back({path, r}); };
+using Add = std::function<void(const std::string&, FieldRef)>;
+
+/// The body and the map's components.
+void bind_body_and_map(ExplorerConfig& c, const Add& add) {
   // robot (RobotBody): the body, declared once; the components derive from it
   auto& rb = c.robot;
   add("robot.height_m", &rb.height_m);
@@ -84,6 +85,10 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("active_perception.look_down_pitch_rad", &ap.look_down_pitch_rad);
   add("active_perception.default_pitch_rad", &ap.default_pitch_rad);
   add("active_perception.descend_rate_m", &ap.descend_rate_m);
+}
+
+/// Semantics and planning.
+void bind_semantics_and_planning(ExplorerConfig& c, const Add& add) {
   // instances
   auto& im = c.instances;
   add("instances.delta_asso_m", &im.delta_asso_m);
@@ -133,6 +138,10 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("execute.front_max_height_m", &ex.front_max_height_m);
   add("execute.max_failures", &ex.max_failures);
   add("execute.same_goal_radius_m", &ex.same_goal_radius_m);
+}
+
+/// The explorer's own keys, the method switches and the control mode.
+void bind_explorer(ExplorerConfig& c, const Add& add) {
   // behaviour
   auto& b = c.behaviour;
   add("explorer.traversable_categories", &b.traversable_categories);
@@ -195,6 +204,15 @@ std::vector<Field> bind(ExplorerConfig& c) {
   add("control.tracker_yaw_rate_max_radps", &ctl.continuous.tracker.yaw_rate_max_radps);
   add("control.holonomic", &ctl.continuous.tracker.holonomic);
   add("control.check_body", &ctl.continuous.check_body);
+}
+
+/// Every YAML key and the field it binds, in the order to_yaml writes them.
+std::vector<Field> bind(ExplorerConfig& c) {
+  std::vector<Field> f;
+  const Add add = [&](const std::string& path, FieldRef r) { f.push_back({path, r}); };
+  bind_body_and_map(c, add);
+  bind_semantics_and_planning(c, add);
+  bind_explorer(c, add);
   return f;
 }
 
