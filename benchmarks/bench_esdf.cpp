@@ -11,7 +11,11 @@
 //   per step, heading = direction of travel + 0.6 sin(0.7 k) rad (a looking
 //   sweep). Each frame runs the real pipeline (integrate_depth,
 //   update_geometric, inflator update, apply_inflation); the net source flips
-//   of every frame are recorded.
+//   of every frame are recorded. The stages are called one by one, in
+//   TraversableMapper's order, not through the mapper: the flips are read
+//   between the inflator's update and apply_inflation, and the frozen frames
+//   were recorded without the footprint and update_support stages the
+//   mapper runs.
 //   Timed: only the ESDF update. The recorded flips are replayed on a fresh
 //   inflator frame by frame along the route (after the last frame the
 //   inflator and the ESDF restart empty, untimed), so every iteration is one

@@ -3,6 +3,10 @@
 // with a grid of rooms, then static traversability, full inflation and the
 // ESDF. Reports bytes per allocated voxel across all layers and the process's
 // resident size. Settings are frozen: do not change them between versions.
+// The stages are called one by one, in TraversableMapper::build_static's
+// order, rather than through the mapper: the resident size is read between
+// them, the full pass's change lists are released before it, and the ESDF
+// covers the whole volume (build_static covers the traversable voxels' box).
 
 #include <benchmark/benchmark.h>
 
