@@ -171,6 +171,7 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
     timing.step_ms.push_back(t.total_ms);
     timing.explorer_ms += t.total_ms;
     timing.perception_ms += t.perception_ms;
+    for (size_t m = 0; m < kNumExplorerModules; ++m) timing.module_ms[m] += t.*kExplorerModuleTimings[m].second;
     if (video) {
       const ExplorerOutput& out = *s.output;
       const cv::Mat panel = render_floor_panel(explorer, picture, s.before.position.z());

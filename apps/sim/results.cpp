@@ -150,6 +150,10 @@ std::string to_json_line(const EpisodeTiming& t) {
   ojson steps = ojson::array();
   for (double ms : t.step_ms) steps.push_back(round_to(ms, 3));
   j["step_ms"] = std::move(steps);
+  ojson modules;
+  for (size_t m = 0; m < kNumExplorerModules; ++m)
+    modules[kExplorerModuleTimings[m].first] = round_to(t.module_ms[m], 3);
+  j["module_ms"] = std::move(modules);
   return j.dump();
 }
 
@@ -166,6 +170,13 @@ EpisodeTiming parse_timing(const std::string& line, const std::string& source) {
   t.step_p50_ms = get_field<double>(j, "step_p50_ms", source);
   t.step_p95_ms = get_field<double>(j, "step_p95_ms", source);
   t.step_ms = get_field<std::vector<double>>(j, "step_ms", source);
+  if (j.contains("module_ms")) {
+    const nlohmann::json& modules = j.at("module_ms");
+    if (!modules.is_object()) throw InputError(source + ": module_ms: expected an object");
+    for (size_t m = 0; m < kNumExplorerModules; ++m)
+      if (modules.contains(kExplorerModuleTimings[m].first))
+        t.module_ms[m] = get_field<double>(modules, kExplorerModuleTimings[m].first, source);
+  }
   return t;
 }
 

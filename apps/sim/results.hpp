@@ -6,12 +6,15 @@
 ///  - journal.jsonl: every finished record as it finishes (any order), so a
 ///    finished episode is never recomputed after a crash.
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "travexplorer/explorer/explorer.hpp"
 
 namespace travexplorer::simapp {
 
@@ -54,6 +57,9 @@ struct EpisodeTiming {
   double perception_ms = 0;                 ///< sum of ExplorerTimings::perception_ms
   double step_p50_ms = 0, step_p95_ms = 0;  ///< of ExplorerTimings::total_ms
   std::vector<double> step_ms;              ///< ExplorerTimings::total_ms per explorer step
+  /// Sums over the steps of each module's time (kExplorerModuleTimings order);
+  /// absent (all zero) in timings.jsonl files written before it existed.
+  std::array<double, kNumExplorerModules> module_ms{};
 };
 
 /// One JSON line (no newline) with a fixed key order.

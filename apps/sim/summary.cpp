@@ -1,6 +1,7 @@
 #include "summary.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 
@@ -132,6 +133,7 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
 
   std::vector<double> steps_ms;
   double wall_sum = 0, wall_max = 0, render = 0, perception = 0, explorer = 0;
+  std::array<double, kNumExplorerModules> modules{};
   size_t timed = 0, timed_steps = 0;
   for (const EpisodeRecord* r : all) {
     const auto it = timings.find(r->episode_id);
@@ -143,6 +145,7 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
     render += t.render_ms;
     perception += t.perception_ms;
     explorer += t.explorer_ms;
+    for (size_t m = 0; m < kNumExplorerModules; ++m) modules[m] += t.module_ms[m];
     timed_steps += t.step_ms.size();
     ++timed;
   }
@@ -184,6 +187,10 @@ ojson make_summary(std::vector<EpisodeRecord> records, const std::map<std::strin
   timing["render_ms_per_step"] = timed_steps ? round_to(render / double(timed_steps), 3) : 0.0;
   timing["perception_ms_per_step"] = timed_steps ? round_to(perception / double(timed_steps), 3) : 0.0;
   timing["explorer_ms_per_step"] = timed_steps ? round_to(explorer / double(timed_steps), 3) : 0.0;
+  ojson per_module;  // the explorer's step by module (ExplorerTimings)
+  for (size_t m = 0; m < kNumExplorerModules; ++m)
+    per_module[kExplorerModuleTimings[m].first] = timed_steps ? round_to(modules[m] / double(timed_steps), 3) : 0.0;
+  timing["explorer_module_ms_per_step"] = std::move(per_module);
   s["timing"] = std::move(timing);
   return s;
 }

@@ -255,6 +255,29 @@ TEST(SimRunnerResults, CompareShowsAverageTimeAndSptWhenAnyRunIsContinuous) {
   EXPECT_EQ(row.back(), '\n');
 }
 
+TEST(SimRunnerResults, ModuleTimesRoundTripAndAverageOverStepsInTheSummary) {
+  EpisodeTiming t;
+  t.index = 0;
+  t.episode_id = "0";
+  t.steps = 4;
+  t.step_ms = {1, 2, 3, 4};
+  t.module_ms[0] = 2.0;                        // mapping
+  t.module_ms[kNumExplorerModules - 1] = 6.5;  // control
+  const std::string line = to_json_line(t);
+  EXPECT_NE(line.find("\"module_ms\":{\"mapping\":2.0"), std::string::npos) << line;
+  const EpisodeTiming back = parse_timing(line, "timings.jsonl:1");
+  EXPECT_EQ(back.module_ms, t.module_ms);
+  // A line written before module_ms existed reads as zeros.
+  const std::string old_line = line.substr(0, line.find(",\"module_ms\"")) + "}";
+  EXPECT_EQ(parse_timing(old_line, "old.jsonl:1").module_ms, (std::array<double, kNumExplorerModules>{}));
+  RunDescription run;
+  run.episodes_expected = 1;
+  const auto s = make_summary({record(0, true, 0.9, 0.95, 0.1, 4, "none", 0, 0)}, {{"0", t}}, run);
+  EXPECT_DOUBLE_EQ(s["timing"]["explorer_module_ms_per_step"]["mapping"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(s["timing"]["explorer_module_ms_per_step"]["control"].get<double>(), 1.625);
+  EXPECT_DOUBLE_EQ(s["timing"]["explorer_module_ms_per_step"]["esdf"].get<double>(), 0.0);
+}
+
 TEST(SimRunnerResults, ShardParsing) {
   int k = -1, n = -1;
   parse_shard("1/3", k, n);

@@ -14,11 +14,13 @@
 
 #include <chrono>
 #include <cstdint>
+#include <iterator>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "travexplorer/core/camera.hpp"
@@ -100,6 +102,16 @@ struct ExplorerTimings {
   double control_ms = 0;     ///< execute-review, camera decision
   double total_ms = 0;       ///< everything except perception_ms
 };
+
+/// The per-module fields of ExplorerTimings (every field but perception_ms
+/// and total_ms) with their names ("mapping", ...), for logs and summaries.
+inline constexpr std::pair<const char*, double ExplorerTimings::*> kExplorerModuleTimings[] = {
+    {"mapping", &ExplorerTimings::mapping_ms},     {"traversability", &ExplorerTimings::traversability_ms},
+    {"inflation", &ExplorerTimings::inflation_ms}, {"esdf", &ExplorerTimings::esdf_ms},
+    {"frontier", &ExplorerTimings::frontier_ms},   {"semantics", &ExplorerTimings::semantics_ms},
+    {"graph", &ExplorerTimings::graph_ms},         {"planning", &ExplorerTimings::planning_ms},
+    {"control", &ExplorerTimings::control_ms}};
+inline constexpr size_t kNumExplorerModules = std::size(kExplorerModuleTimings);
 
 /// Method switches: the full system, the baselines built from its parts and
 /// the paper's ablations (apply_method / apply_ablation set these).
