@@ -5,8 +5,10 @@
 //   building: generate_building(num_floors = 3, defaults otherwise), seed 2024
 //   camera: 640x480, HFOV 79 deg, depth 0.0-5.0 m, max_ray 60 m
 //   views: every stair waypoint + 0.88 m, yaw k*60 deg (k = 0..5), pitch 0, cycled
-// BM_RenderFrame/threads:2 is the target; /threads:1 is the same renderer on one
-// core, the baseline that shows the row-parallel speed-up.
+// BM_RenderFrame/threads:2/colour:1 is the target; /threads:1 is the same
+// renderer on one core, the baseline that shows the row-parallel speed-up;
+// /colour:0 renders depth and instance ids only (what the episode runner
+// needs with the simulated perception), beside its baseline /colour:1.
 #include <benchmark/benchmark.h>
 
 #include <ctime>
@@ -37,11 +39,13 @@ std::vector<Pose> views(const Building& b) {
   return out;
 }
 
+/// range(0): threads; range(1): 1 = the RGB image too, 0 = depth and instance ids only.
 void BM_RenderFrame(benchmark::State& state) {
   const Building& b = building();
   const RayTracer tracer(b.scene);
   RgbdCameraConfig cfg;
   cfg.num_threads = int(state.range(0));
+  cfg.colour = state.range(1) != 0;
   RgbdCamera camera(tracer, cfg);
   const std::vector<Pose> poses = views(b);
   RgbdFrame frame;
@@ -60,7 +64,14 @@ void BM_RenderFrame(benchmark::State& state) {
       1000.0 * double(std::clock() - cpu0) / CLOCKS_PER_SEC / double(state.iterations());
   state.counters["triangles"] = double(b.scene.triangles().size());
 }
-BENCHMARK(BM_RenderFrame)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RenderFrame)
+    ->ArgNames({"threads", "colour"})
+    ->Args({1, 1})
+    ->Args({2, 1})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -124,6 +124,7 @@ EpisodeOutcome run_episode(const EpisodeSettings& settings, const sim::LoadedSce
   agent_config.noise_seed = mix_seed(seed, 3);
   sim::RgbdCameraConfig camera_config = settings.camera;
   camera_config.num_threads = 1;
+  camera_config.colour = settings.video;  // the simulated perception reads depth and instance ids only
   sim::EpisodeRig rig(*scene.tracer, agent_config, camera_config);
   try {
     rig.reset(ep.start_position, ep.start_yaw_rad);

@@ -214,6 +214,7 @@ int run(const SoakOptions& opt) {
   agent_config.noise_seed = opt.seed + 2;
   sim::RgbdCameraConfig camera_config;
   camera_config.num_threads = 1;
+  camera_config.colour = false;  // the simulated perception reads depth and instance ids only
   sim::EpisodeRig rig(tracer, agent_config, camera_config);
   rig.reset(start->start_position, start->start_yaw_rad);
   ExplorerConfig config;

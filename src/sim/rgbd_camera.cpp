@@ -91,7 +91,7 @@ void RgbdCamera::render(const Pose& T_world_camera, RgbdFrame& frame) {
   frame.height = K_.height;
   frame.depth_m.resize(n);
   frame.instance.resize(n);
-  frame.rgb.resize(3 * n);
+  frame.rgb.resize(config_.colour ? 3 * n : 0);
   frame.T_world_camera = T_world_camera;
   frame_ = &frame;
   R_ = T_world_camera.linear().cast<float>();
@@ -133,6 +133,7 @@ void RgbdCamera::render_unit(int unit) {
   const float dmin = float(config_.min_depth_m), dmax = float(config_.max_depth_m);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const auto& tri_inst = tracer_->scene().triangle_instances();
+  const bool colour = config_.colour;
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -167,17 +168,18 @@ void RgbdCamera::render_unit(int unit) {
         if (!valid[k]) continue;
         const int u = col0 + (k % kTileW), v = row0 + (k / kTileW);
         const size_t p = size_t(v) * W + u;
-        uint8_t* rgb = &f.rgb[3 * p];
         if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
           f.depth_m[p] = nan;
           f.instance[p] = -1;
-          rgb[0] = rgb[1] = rgb[2] = 0;
+          if (colour) std::fill_n(&f.rgb[3 * p], 3, uint8_t(0));
           continue;
         }
         const float z = rh.ray.tfar[k];
         f.depth_m[p] = (z >= dmin && z <= dmax) ? z : nan;
         const int32_t id = tri_inst[rh.hit.primID[k]];
         f.instance[p] = id;
+        if (!colour) continue;
+        uint8_t* rgb = &f.rgb[3 * p];
         // Lambert with a headlight at the camera plus sky light, distance
         // falloff; fixed-point colour scaling (light in 1/256 units).
         const float* n = &tri_normal_[3 * size_t(rh.hit.primID[k])];

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "travexplorer/sim/building_generator.hpp"
 
@@ -170,6 +171,30 @@ TEST(RgbdCamera, PacketRenderAgreesWithSingleRaysInAGeneratedBuilding) {
   cam.render(T, g);
   EXPECT_EQ(f.instance, g.instance);
   EXPECT_EQ(f.rgb, g.rgb);
+}
+
+TEST(RgbdCamera, WithoutColourTheDepthAndInstanceImagesAreTheSame) {
+  BuildingConfig cfg;
+  cfg.num_floors = 2;
+  const Building b = generate_building(cfg, 7);
+  const RayTracer tracer(b.scene);
+  RgbdCameraConfig with;
+  with.num_threads = 1;
+  RgbdCameraConfig without = with;
+  without.colour = false;
+  RgbdCamera shaded(tracer, with), plain(tracer, without);
+  for (const Vec3& p : {b.stairs.front().path.front(), b.stairs.front().path.back()}) {
+    const Pose T = camera_pose(p + Vec3(0, 0, 0.88), 0.7, 0.3);
+    RgbdFrame f, g;
+    shaded.render(T, f);
+    plain.render(T, g);
+    EXPECT_EQ(f.rgb.size(), 3 * f.instance.size());
+    EXPECT_TRUE(g.rgb.empty());
+    EXPECT_EQ(f.instance, g.instance);
+    ASSERT_EQ(f.depth_m.size(), g.depth_m.size());
+    EXPECT_EQ(0, std::memcmp(f.depth_m.data(), g.depth_m.data(), f.depth_m.size() * sizeof(float)))
+        << "bit-identical depth, NaNs included";
+  }
 }
 
 TEST(RgbdCamera, NoRayEscapesTheBuildingFromAnyStairPoint) {

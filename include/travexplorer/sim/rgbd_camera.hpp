@@ -25,6 +25,10 @@ struct RgbdCameraConfig {
   double max_depth_m = 5.0;  ///< z-depth beyond this is NaN
   double max_ray_m = 60.0;   ///< RGB and instance images see up to this z-depth
   int num_threads = 2;       ///< rendering threads including the caller
+  /// Shade the RGB image. false leaves RgbdFrame::rgb empty and renders the
+  /// depth and instance images only (all the simulated perception backends
+  /// read), the same as with it.
+  bool colour = true;
   [[nodiscard]] Validation validate() const;
 };
 
@@ -33,7 +37,7 @@ struct RgbdFrame {
   int width = 0, height = 0;
   std::vector<float> depth_m;              ///< z-depth along the optical axis; NaN = no measurement
   std::vector<int32_t> instance;           ///< Scene instance id, -1 where nothing is hit
-  std::vector<uint8_t> rgb;                ///< 3 bytes per pixel, R G B
+  std::vector<uint8_t> rgb;                ///< 3 bytes per pixel, R G B; empty when the camera renders no colour
   Pose T_world_camera = Pose::Identity();  ///< optical frame (x right, y down, z forward)
   [[nodiscard]] DepthImageView depth_view() const { return {depth_m.data(), width, height}; }
   [[nodiscard]] ImageView<int32_t> instance_view() const { return {instance.data(), width, height}; }
