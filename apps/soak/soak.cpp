@@ -108,6 +108,8 @@ struct Window {
   double loop_ms_mean = 0;                                   ///< render + perception + explorer + agent, wall clock
   size_t known_voxels = 0;                                   ///< VoxelMap::num_known at the window's end
   size_t map_bytes = 0;                                      ///< VoxelMap::memory_bytes at the window's end
+  size_t traversable_voxels = 0;                             ///< |M_trav| at the window's end (explored walkable area)
+  size_t frontier_clusters = 0;                              ///< frontier clusters at the window's end
 };
 
 /// One target given to the explorer and how it ended.
@@ -291,6 +293,8 @@ int run(const SoakOptions& opt) {
       w.loop_ms_mean = loop_ms_sum / double(wall_ms.size());
       w.known_voxels = explorer.map().num_known();
       w.map_bytes = explorer.map().memory_bytes();
+      explorer.traversability().for_each_traversable([&](const VoxelIndex&) { ++w.traversable_voxels; });
+      w.frontier_clusters = explorer.frontiers().clusters().size();
       first_task_windows += tasks.size() == 1 ? 1 : 0;
       std::printf("| %d-%d | %d | %.1f | %.1f | %.1f | %zu | %.1f | %.1f | %.0f | %.1f | %.1f | %.1f |\n", w.first_step,
                   w.last_step, w.tasks_started, w.rss_mb, w.hwm_mb, double(w.map_bytes) / 1048576.0, w.known_voxels,
@@ -406,6 +410,7 @@ int run(const SoakOptions& opt) {
     j["episodes"] = building.episodes_path.string();
     j["steps"] = opt.steps;
     j["window_steps"] = opt.window_steps;
+    j["resolution_m"] = explorer.map().geometry().resolution_m();
     j["seed"] = opt.seed;
     j["run_s"] = run_s;
     j["ok"] = ok;
@@ -420,6 +425,8 @@ int run(const SoakOptions& opt) {
                               {"rss_mean_mb", w.rss_mean_mb},
                               {"map_bytes", w.map_bytes},
                               {"known_voxels", w.known_voxels},
+                              {"traversable_voxels", w.traversable_voxels},
+                              {"frontier_clusters", w.frontier_clusters},
                               {"wall_p50_ms", w.wall_p50_ms},
                               {"wall_p95_ms", w.wall_p95_ms},
                               {"wall_max_ms", w.wall_max_ms},
