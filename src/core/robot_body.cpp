@@ -1,14 +1,15 @@
 #include "travexplorer/core/robot_body.hpp"
 
 #include <cmath>
+#include <string>
 
 #include "travexplorer/core/internal/validation_text.hpp"
 
 namespace travexplorer {
 
-Validation RobotBody::validate() const {
-  auto bad = [](const std::string& field, const std::string& what, double v) {
-    return ConfigIssue{"robot." + field, what + " (got " + internal::format_number(v) + ")"};
+Validation RobotBody::validate(std::string_view prefix) const {
+  auto bad = [&](const std::string& field, const std::string& what, double v) {
+    return ConfigIssue{std::string(prefix) + "." + field, what + " (got " + internal::format_number(v) + ")"};
   };
   auto finite = [](double v) { return std::isfinite(v); };
   if (!(finite(height_m) && height_m > 0.1 && height_m <= 3.0))

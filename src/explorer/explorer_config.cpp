@@ -216,63 +216,35 @@ std::vector<Field> bind(ExplorerConfig& c) {
   return f;
 }
 
-/// The component fields derived from the body, as (field, body value):
+/// The component fields derived from `body`, as (names, body value, field):
 /// one table for set_robot, validate and the YAML's refusal of the keys.
 /// `Config` is ExplorerConfig or const ExplorerConfig.
 template <class Config>
-auto body_fields(Config& c) {
+auto body_fields(Config& c, const RobotBody& body) {
   using Ref = std::conditional_t<std::is_const_v<Config>, const double*, double*>;
   struct F {
     BodyDerivedField name;
-    double (*value)(const RobotBody&);
+    const double* value;
     Ref field;
   };
   auto& t = c.traversability;
   auto& box = c.control.continuous.body;
   return std::array{
-      F{{"traversability.h_max_m", "robot.height_m"}, [](const RobotBody& b) { return b.height_m; }, &t.h_max_m},
-      F{{"traversability.robot_height_m", "robot.height_m"},
-        [](const RobotBody& b) { return b.height_m; },
-        &t.robot_height_m},
-      F{{"traversability.max_climb_m", "robot.max_climb_m"},
-        [](const RobotBody& b) { return b.max_climb_m; },
-        &t.max_climb_m},
-      F{{"traversability.max_slope_deg", "robot.max_slope_deg"},
-        [](const RobotBody& b) { return b.max_slope_deg; },
-        &t.max_slope_deg},
-      F{{"traversability.footprint_radius_m", "robot.radius_m"},
-        [](const RobotBody& b) { return b.radius_m; },
-        &t.footprint_radius_m},
-      F{{"inflation.radius_xy_m", "robot.radius_m"},
-        [](const RobotBody& b) { return b.radius_m; },
-        &c.inflation.radius_xy_m},
-      F{{"inflation.max_height_m", "robot.height_m"},
-        [](const RobotBody& b) { return b.height_m; },
-        &c.inflation.max_height_m},
-      F{{"frontier.column_half_height_m", "robot.max_climb_m"},
-        [](const RobotBody& b) { return b.max_climb_m; },
-        &c.frontier.column_half_height_m},
-      F{{"frontier.band_max_m", "robot.height_m"},
-        [](const RobotBody& b) { return b.height_m; },
-        &c.frontier.band_max_m},
-      F{{"path.foothold_radius_m", "robot.foothold_radius_m"},
-        [](const RobotBody& b) { return b.foothold_radius_m; },
-        &c.path.foothold_radius_m},
-      F{{"path.max_climb_m", "robot.max_climb_m"},
-        [](const RobotBody& b) { return b.max_climb_m; },
-        &c.path.max_climb_m},
-      F{{"control.body.length_m", "robot.trunk.length_m"},
-        [](const RobotBody& b) { return b.trunk.length_m; },
-        &box.length_m},
-      F{{"control.body.width_m", "robot.trunk.width_m"},
-        [](const RobotBody& b) { return b.trunk.width_m; },
-        &box.width_m},
-      F{{"control.body.height_m", "robot.trunk.top_m"},
-        [](const RobotBody& b) { return b.trunk.top_m; },
-        &box.height_m},
-      F{{"control.body.bottom_clearance_m", "robot.trunk.bottom_m"},
-        [](const RobotBody& b) { return b.trunk.bottom_m; },
-        &box.bottom_clearance_m},
+      F{{"traversability.h_max_m", "robot.height_m"}, &body.height_m, &t.h_max_m},
+      F{{"traversability.robot_height_m", "robot.height_m"}, &body.height_m, &t.robot_height_m},
+      F{{"traversability.max_climb_m", "robot.max_climb_m"}, &body.max_climb_m, &t.max_climb_m},
+      F{{"traversability.max_slope_deg", "robot.max_slope_deg"}, &body.max_slope_deg, &t.max_slope_deg},
+      F{{"traversability.footprint_radius_m", "robot.radius_m"}, &body.radius_m, &t.footprint_radius_m},
+      F{{"inflation.radius_xy_m", "robot.radius_m"}, &body.radius_m, &c.inflation.radius_xy_m},
+      F{{"inflation.max_height_m", "robot.height_m"}, &body.height_m, &c.inflation.max_height_m},
+      F{{"frontier.column_half_height_m", "robot.max_climb_m"}, &body.max_climb_m, &c.frontier.column_half_height_m},
+      F{{"frontier.band_max_m", "robot.height_m"}, &body.height_m, &c.frontier.band_max_m},
+      F{{"path.foothold_radius_m", "robot.foothold_radius_m"}, &body.foothold_radius_m, &c.path.foothold_radius_m},
+      F{{"path.max_climb_m", "robot.max_climb_m"}, &body.max_climb_m, &c.path.max_climb_m},
+      F{{"control.body.length_m", "robot.trunk.length_m"}, &body.trunk.length_m, &box.length_m},
+      F{{"control.body.width_m", "robot.trunk.width_m"}, &body.trunk.width_m, &box.width_m},
+      F{{"control.body.height_m", "robot.trunk.top_m"}, &body.trunk.top_m, &box.height_m},
+      F{{"control.body.bottom_clearance_m", "robot.trunk.bottom_m"}, &body.trunk.bottom_m, &box.bottom_clearance_m},
   };
 }
 
@@ -280,7 +252,7 @@ const std::vector<BodyDerivedField>& body_field_names() {
   static const std::vector<BodyDerivedField> names = [] {
     const ExplorerConfig c;
     std::vector<BodyDerivedField> out;
-    for (const auto& f : body_fields(c)) out.push_back(f.name);
+    for (const auto& f : body_fields(c, c.robot)) out.push_back(f.name);
     return out;
   }();
   return names;
@@ -482,17 +454,17 @@ std::span<const BodyDerivedField> body_derived_fields() { return body_field_name
 
 void ExplorerConfig::set_robot(const RobotBody& body) {
   robot = body;
-  for (const auto& f : body_fields(*this)) *f.field = f.value(body);
+  for (const auto& f : body_fields(*this, robot)) *f.field = *f.value;
 }
 
 Validation ExplorerConfig::validate() const {
   using internal::format_number;
   if (auto v = robot.validate()) return v;
-  for (const auto& f : body_fields(*this))
-    if (*f.field != f.value(robot))
+  for (const auto& f : body_fields(*this, robot))
+    if (*f.field != *f.value)
       return ConfigIssue{std::string(f.name.path),
                          "is " + format_number(*f.field) + " but the body's " + std::string(f.name.body_path) + " is " +
-                             format_number(f.value(robot)) + ": the body is declared once; set it with set_robot"};
+                             format_number(*f.value) + ": the body is declared once; set it with set_robot"};
   if (auto v = map.validate()) return v;
   const double r = map.resolution_m;
   if (auto v = traversability.validate(r)) return v;

@@ -52,7 +52,7 @@ Validation AgentConfig::validate() const {
     return bad("min_pitch_down_deg", "must be in [-90, 0]", min_pitch_down_deg);
   if (!(max_pitch_down_deg >= 0 && max_pitch_down_deg <= 90))
     return bad("max_pitch_down_deg", "must be in [0, 90]", max_pitch_down_deg);
-  if (Validation v = body.validate()) return ConfigIssue{"AgentConfig.body." + v->field.substr(6), v->message};
+  if (Validation v = body.validate("AgentConfig.body")) return v;
   if (!(control_period_s > 0 && control_period_s <= 1))
     return bad("control_period_s", "must be in (0, 1]", control_period_s);
   if (!(pitch_rate_deg_s > 0 && std::isfinite(pitch_rate_deg_s)))

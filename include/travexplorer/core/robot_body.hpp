@@ -13,7 +13,7 @@
 /// 0.88 m tall, camera at 0.88 m, 0.2 m max climb; INTERFACES.md section 1)
 /// with the Go2's trunk as the collision box.
 
-#include <string>
+#include <string_view>
 
 #include "travexplorer/core/error.hpp"
 
@@ -40,8 +40,9 @@ struct RobotBody {
   double foothold_radius_m = 0.12;  ///< horizontal reach of one step of the path search (below radius_m)
   double camera_height_m = 0.88;    ///< camera mount: optical centre above the feet
   TrunkBox trunk;
-  /// Names the first bad field, e.g. "robot.max_climb_m: must be in (0, height_m) ...".
-  [[nodiscard]] Validation validate() const;
+  /// Names the first bad field under `prefix`, e.g. "robot.max_climb_m: must
+  /// be in (0, height_m - 0.1) ...".
+  [[nodiscard]] Validation validate(std::string_view prefix = "robot") const;
 };
 
 }  // namespace travexplorer
