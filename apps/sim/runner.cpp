@@ -309,8 +309,12 @@ void parse_shard(const std::string& text, int& index, int& count) {
   count = int(n);
 }
 
-RunReport run_benchmark(const RunOptions& opt) {
-  // ---- Inputs (all checked before anything is written). ----
+/// The episode file and the scenes directory of a run, checked.
+struct InputPaths {
+  fs::path episodes;
+  fs::path scenes_dir;
+};
+InputPaths input_paths(const RunOptions& opt) {
   fs::path episodes_path = opt.episodes_path;
   if (episodes_path.empty()) {
     const fs::path data = find_data_dir();
@@ -332,7 +336,114 @@ RunReport run_benchmark(const RunOptions& opt) {
   } else if (!fs::is_directory(scenes_dir, ec)) {
     throw InputError(scenes_dir.string() + ": --scenes-dir: not a directory");
   }
+  return {episodes_path, scenes_dir};
+}
 
+/// Where the explorer config came from, for messages.
+std::string config_source(const RunOptions& opt) {
+  return opt.config_path.empty() ? std::string("explorer config") : opt.config_path;
+}
+
+/// The explorer config of a run: the file or the defaults, the method and
+/// its ablations, the runner's settings; with the run's label and step cap.
+struct RunMethod {
+  ExplorerConfig config;
+  std::vector<std::string> ablations;  ///< canonical order, no duplicates
+  std::string label;                   ///< method+ablation+...
+  int max_steps = 0;
+};
+RunMethod run_method(const RunOptions& opt, bool continuous) {
+  RunMethod m;
+  const auto methods = to_strings(explorer_methods());
+  if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
+    throw InputError("--method: unknown method \"" + opt.method + "\" (known: " + join(methods, ", ") + ")");
+  const auto known_ablations = to_strings(explorer_ablations());
+  for (const std::string& a : opt.ablations)
+    if (std::find(known_ablations.begin(), known_ablations.end(), a) == known_ablations.end())
+      throw InputError("--" + a + ": unknown ablation (known: " + join(known_ablations, ", ") + ")");
+  for (const std::string& a : known_ablations)
+    if (std::find(opt.ablations.begin(), opt.ablations.end(), a) != opt.ablations.end()) m.ablations.push_back(a);
+
+  ExplorerConfig& config = m.config;
+  if (!opt.config_path.empty()) config = load_explorer_config(opt.config_path);
+  apply_method(config, opt.method);
+  for (const std::string& a : m.ablations) apply_ablation(config, a);
+  // Iterations, not the clock, bound the solvers (ATSP, L-BFGS) unless --realtime.
+  if (!opt.realtime) config.behaviour.deterministic = true;
+  config.control.mode = continuous ? ExplorerControlMode::Continuous : ExplorerControlMode::Discrete;
+  // The simulator's agent moves forward and turns (Agent::step_velocity has no v_y).
+  if (continuous) config.control.continuous.tracker.holonomic = false;
+  // The step cap: discrete --max-steps; continuous the time budget unless --max-steps is given.
+  const sim::AgentConfig default_agent;
+  m.max_steps = continuous && !opt.max_steps_given
+                    ? int(std::floor(opt.max_time_s / default_agent.control_period_s + 1e-6))
+                    : opt.max_steps;
+  if (Validation issue = config.validate()) throw InputError(config_source(opt) + ": " + issue->what());
+  m.label = opt.method;
+  for (const std::string& a : m.ablations) m.label += "+" + a;
+  return m;
+}
+
+/// Refuses an --out that holds another run's results (or, with --resume, a
+/// run with other parameters), clears it with --force, and writes run.json
+/// and config.yaml.
+void prepare_output_dir(const RunOptions& opt, const fs::path& out, const ojson& run, const std::string& config_yaml) {
+  std::error_code ec;
+  const bool has_results = fs::exists(out / kResults, ec) || fs::exists(out / kJournal, ec);
+  if (has_results && !opt.resume && !opt.force)
+    throw InputError((out / kResults).string() +
+                     ": the output directory already holds results; pass --resume to continue that run, "
+                     "--force to start over, or another --out");
+  if (opt.resume && fs::exists(out / kRunJson, ec)) {
+    const nlohmann::json before = read_json_file(out / kRunJson);
+    for (const std::string& key : identity_keys()) {
+      const nlohmann::json was = identity_value(before, key);
+      const nlohmann::json now = identity_value(nlohmann::json::parse(run.dump()), key);
+      if (was != now)
+        throw InputError((out / kRunJson).string() + ": " + key + ": the run in this directory used " + was.dump() +
+                         ", this one " + now.dump() + "; --resume needs the same parameters (or use another --out)");
+    }
+  } else if (opt.resume && has_results) {
+    throw InputError((out / kRunJson).string() + ": missing; cannot check that --resume continues the same run");
+  }
+  if (opt.force && !opt.resume) {
+    for (const char* name : {kResults, kTimings, kJournal, "summary.json", "summary.md"}) fs::remove(out / name, ec);
+  }
+  write_file_atomic(out / kRunJson, run.dump(2) + "\n");
+  write_file_atomic(out / "config.yaml", config_yaml);
+}
+
+/// With --resume: the finished episodes in --out (partial last lines cut
+/// off), each checked against the episode file.
+struct PriorResults {
+  std::vector<EpisodeRecord> records;
+  std::set<int64_t> done;  ///< their indices
+};
+PriorResults prior_results(const RunOptions& opt, const fs::path& out, const sim::ObjectNavDataset& dataset,
+                           const fs::path& episodes_path) {
+  PriorResults p;
+  if (!opt.resume) return p;
+  std::map<std::string, int64_t> index_of_id;
+  for (size_t i = 0; i < dataset.episodes.size(); ++i) index_of_id[dataset.episodes[i].episode_id] = int64_t(i);
+  p.records = read_results(out / kResults, /*truncate_partial=*/true);
+  cut_partial_line(out / kTimings);
+  cut_partial_line(out / kJournal);
+  for (const EpisodeRecord& r : p.records) {
+    const auto it = index_of_id.find(r.episode_id);
+    if (it == index_of_id.end() || it->second != r.index)
+      throw InputError((out / kResults).string() + ": episode " + r.episode_id + " is not episode " +
+                       std::to_string(r.index) + " of " + episodes_path.string());
+    p.done.insert(r.index);
+  }
+  return p;
+}
+
+RunReport run_benchmark(const RunOptions& opt) {
+  // ---- Inputs (all checked before anything is written). ----
+  const InputPaths paths = input_paths(opt);
+  const fs::path& episodes_path = paths.episodes;
+  const fs::path& scenes_dir = paths.scenes_dir;
+  std::error_code ec;
   if (opt.jobs < 0) throw InputError("--jobs: must be >= 1 (got " + std::to_string(opt.jobs) + ")");
   if (opt.max_steps < 1) throw InputError("--max-steps: must be >= 1 (got " + std::to_string(opt.max_steps) + ")");
   if (opt.control != "discrete" && opt.control != "continuous")
@@ -341,36 +452,11 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (!(opt.max_time_s > 0) || !std::isfinite(opt.max_time_s))
     throw InputError("--max-time-s: must be a time > 0 (got " + std::to_string(opt.max_time_s) + ")");
   const PerceptionPreset perception = parse_perception(opt.perception);
-  const auto methods = to_strings(explorer_methods());
-  if (std::find(methods.begin(), methods.end(), opt.method) == methods.end())
-    throw InputError("--method: unknown method \"" + opt.method + "\" (known: " + join(methods, ", ") + ")");
-  const auto known_ablations = to_strings(explorer_ablations());
-  std::vector<std::string> ablations;  // canonical order, no duplicates
-  for (const std::string& a : opt.ablations)
-    if (std::find(known_ablations.begin(), known_ablations.end(), a) == known_ablations.end())
-      throw InputError("--" + a + ": unknown ablation (known: " + join(known_ablations, ", ") + ")");
-  for (const std::string& a : known_ablations)
-    if (std::find(opt.ablations.begin(), opt.ablations.end(), a) != opt.ablations.end()) ablations.push_back(a);
-
-  ExplorerConfig config;
-  if (!opt.config_path.empty()) config = load_explorer_config(opt.config_path);
-  apply_method(config, opt.method);
-  for (const std::string& a : ablations) apply_ablation(config, a);
-  // Iterations, not the clock, bound the solvers (ATSP, L-BFGS) unless --realtime.
-  if (!opt.realtime) config.behaviour.deterministic = true;
-  config.control.mode = continuous ? ExplorerControlMode::Continuous : ExplorerControlMode::Discrete;
-  // The simulator's agent moves forward and turns (Agent::step_velocity has no v_y).
-  if (continuous) config.control.continuous.tracker.holonomic = false;
-  // The step cap: discrete --max-steps; continuous the time budget unless --max-steps is given.
-  const sim::AgentConfig default_agent;
-  const int max_steps = continuous && !opt.max_steps_given
-                            ? int(std::floor(opt.max_time_s / default_agent.control_period_s + 1e-6))
-                            : opt.max_steps;
-  if (Validation issue = config.validate())
-    throw InputError((opt.config_path.empty() ? std::string("explorer config") : opt.config_path) + ": " +
-                     issue->what());
-  std::string label = opt.method;
-  for (const std::string& a : ablations) label += "+" + a;
+  const RunMethod method = run_method(opt, continuous);
+  const ExplorerConfig& config = method.config;
+  const std::vector<std::string>& ablations = method.ablations;
+  const std::string& label = method.label;
+  const int max_steps = method.max_steps;
   const std::string config_yaml = to_yaml(config);
 
   const std::string episodes_bytes = read_file(episodes_path);
@@ -411,8 +497,7 @@ RunReport run_benchmark(const RunOptions& opt) {
 
   // The explorer's body is the simulated robot's.
   if (Validation issue = sim::body_mismatch(config.robot, cache_config.agent.body))
-    throw InputError((opt.config_path.empty() ? std::string("explorer config") : opt.config_path) + ": " +
-                     issue->what() + " (" + episodes_path.string() + ")");
+    throw InputError(config_source(opt) + ": " + issue->what() + " (" + episodes_path.string() + ")");
 
   // Episode selection: shard, then limit.
   std::vector<int64_t> selected;
@@ -455,46 +540,12 @@ RunReport run_benchmark(const RunOptions& opt) {
   run["control"] = opt.control;
   if (continuous) run["max_time_s"] = opt.max_time_s;
 
-  const bool has_results = fs::exists(out / kResults, ec) || fs::exists(out / kJournal, ec);
-  if (has_results && !opt.resume && !opt.force)
-    throw InputError((out / kResults).string() +
-                     ": the output directory already holds results; pass --resume to continue that run, "
-                     "--force to start over, or another --out");
-  if (opt.resume && fs::exists(out / kRunJson, ec)) {
-    const nlohmann::json before = read_json_file(out / kRunJson);
-    for (const std::string& key : identity_keys()) {
-      const nlohmann::json was = identity_value(before, key);
-      const nlohmann::json now = identity_value(nlohmann::json::parse(run.dump()), key);
-      if (was != now)
-        throw InputError((out / kRunJson).string() + ": " + key + ": the run in this directory used " + was.dump() +
-                         ", this one " + now.dump() + "; --resume needs the same parameters (or use another --out)");
-    }
-  } else if (opt.resume && has_results) {
-    throw InputError((out / kRunJson).string() + ": missing; cannot check that --resume continues the same run");
-  }
-  if (opt.force && !opt.resume) {
-    for (const char* name : {kResults, kTimings, kJournal, "summary.json", "summary.md"}) fs::remove(out / name, ec);
-  }
-  write_file_atomic(out / kRunJson, run.dump(2) + "\n");
-  write_file_atomic(out / "config.yaml", config_yaml);
+  prepare_output_dir(opt, out, run, config_yaml);
 
   // ---- Resume: what is already finished. ----
-  std::map<std::string, int64_t> index_of_id;
-  for (size_t i = 0; i < dataset.episodes.size(); ++i) index_of_id[dataset.episodes[i].episode_id] = int64_t(i);
-  std::set<int64_t> done;
-  std::vector<EpisodeRecord> prior;
-  if (opt.resume) {
-    prior = read_results(out / kResults, /*truncate_partial=*/true);
-    cut_partial_line(out / kTimings);
-    cut_partial_line(out / kJournal);
-    for (const EpisodeRecord& r : prior) {
-      const auto it = index_of_id.find(r.episode_id);
-      if (it == index_of_id.end() || it->second != r.index)
-        throw InputError((out / kResults).string() + ": episode " + r.episode_id + " is not episode " +
-                         std::to_string(r.index) + " of " + episodes_path.string());
-      done.insert(r.index);
-    }
-  }
+  const PriorResults prior_run = prior_results(opt, out, dataset, episodes_path);
+  const std::vector<EpisodeRecord>& prior = prior_run.records;
+  const std::set<int64_t>& done = prior_run.done;
   std::vector<int64_t> pending;
   for (int64_t i : selected)
     if (!done.count(i)) pending.push_back(i);
