@@ -90,6 +90,7 @@ void BM_PathSearch(benchmark::State& state) {
   World& w = world();
   std::vector<uint32_t> costs(w.targets.size());
   for (auto _ : state) {
+    w.search.clear_search();  // from scratch, not the tree of the last iteration
     w.search.search(w.source, w.targets, costs);
     benchmark::DoNotOptimize(costs.data());
   }
@@ -136,6 +137,7 @@ void BM_FrontierRanking(benchmark::State& state) {
   const bool stop_early = state.range(0) == 1;
   for (auto _ : state) {
     NearestK stop(10);
+    w.search.clear_search();
     w.search.search(w.source, goals, costs, stop_early ? &stop : nullptr);
     benchmark::DoNotOptimize(costs.data());
   }
@@ -144,6 +146,45 @@ void BM_FrontierRanking(benchmark::State& state) {
       double(std::count_if(costs.begin(), costs.end(), [](uint32_t c) { return c < kInfiniteCostMm; }));
 }
 BENCHMARK(BM_FrontierRanking)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
+/// One explorer step's searches from the robot: the frontier ranking (stop
+/// at the 10 nearest of 40 goals), the reachability check of 3 stair goals
+/// and the tour's robot row to the 10 ranked goals. Arg 0 starts every search
+/// from scratch (the baseline); Arg 1 lets each resume the previous one's
+/// tree (PathSearch::search's rule). Same costs and paths.
+void BM_RobotSearches(benchmark::State& state) {
+  World& w = world();
+  const size_t n = w.search.num_nodes();
+  std::vector<int32_t> goals, stairs;
+  for (size_t i = 0; i < 40; ++i) goals.push_back(int32_t((i * 7919 + 13) % n));
+  for (size_t i = 0; i < 3; ++i) stairs.push_back(int32_t((i * 104729 + 5) % n));
+  std::vector<uint32_t> costs(goals.size()), stair_costs(stairs.size());
+  std::vector<int32_t> ranked;
+  std::vector<uint32_t> row;
+  const bool resume = state.range(0) == 1;
+  uint32_t settled = 0;
+  for (auto _ : state) {
+    settled = 0;
+    w.search.clear_search();
+    NearestK stop(10);
+    w.search.search(w.source, goals, costs, &stop);
+    settled += w.search.last_stats().settled;
+    ranked.clear();
+    for (size_t i = 0; i < goals.size(); ++i)
+      if (costs[i] < kInfiniteCostMm) ranked.push_back(goals[i]);
+    if (!resume) w.search.clear_search();
+    w.search.search(w.source, stairs, stair_costs);
+    settled += w.search.last_stats().settled;
+    row.resize(ranked.size());
+    if (!resume) w.search.clear_search();
+    w.search.search(w.source, ranked, row);
+    settled += w.search.last_stats().settled;
+    benchmark::DoNotOptimize(row.data());
+  }
+  state.counters["settled"] = double(settled);
+  state.counters["ranked"] = double(ranked.size());
+}
+BENCHMARK(BM_RobotSearches)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_PathGraphRebuild(benchmark::State& state) {
   World& w = world();
@@ -239,6 +280,7 @@ void BM_PathSearchAfterUpdates(benchmark::State& state) {
   for (int32_t t : w.targets) targets.push_back(search.node_of(w.search.voxel_of(t)));
   std::vector<uint32_t> costs(targets.size());
   for (auto _ : state) {
+    search.clear_search();
     search.search(source, targets, costs);
     benchmark::DoNotOptimize(costs.data());
   }

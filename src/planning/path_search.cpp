@@ -446,6 +446,8 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
   generation_ = 0;
   source_ = -1;
   parents_valid_ = false;
+  tree_ = Tree{};
+  settle_log_.clear();
   IndexBox changed = structural.expanded(1, 1, climb_voxels_);
   changed.extend(recosted);
   if (!changed.empty() || version_ == 0) record_change(changed);
@@ -582,106 +584,173 @@ int32_t PathSearch::snap_point(const Vec3& p) const {
   return snap(geometry_.index_of(Vec3(p - Vec3(0, 0, 1e-3))));
 }
 
-uint32_t PathSearch::begin_search(int32_t source, std::span<const int32_t> targets) {
+void PathSearch::begin_search(int32_t source) {
   if (generation_ >= (uint32_t(1) << 30)) {
     for (NodeState& st : state_) st.stamp = 0;
-    std::fill(target_stamp_.begin(), target_stamp_.end(), 0);
     generation_ = 0;
   }
   ++generation_;
   TRAVEXPLORER_ASSERT(source < 0 || is_node(source), "search source must be -1 or a live node id");
-  stats_ = {};
   source_ = source;
   parents_valid_ = source >= 0;
-  uint32_t remaining = 0;  // distinct valid targets (free ids count as no node)
+  tree_ = Tree{};
+  settle_log_.clear();
+  if (source < 0) return;
+  std::fill(bucket_head_.begin(), bucket_head_.end(), kNoEntry);
+  const uint32_t reached = 2 * generation_;
+  state_[size_t(source)].dist = 0;
+  state_[size_t(source)].parent = uint32_t(source);
+  state_[size_t(source)].stamp = reached;
+  push_entry(0, uint32_t(source));
+  tree_.queued = 1;
+  tree_.resumable = true;
+}
+
+uint32_t PathSearch::stamp_targets(std::span<const int32_t> targets) {
+  if (++target_generation_ == 0) {
+    std::fill(target_stamp_.begin(), target_stamp_.end(), 0);
+    target_generation_ = 1;
+  }
+  uint32_t distinct = 0;  // distinct valid targets (free ids count as no node)
   for (int32_t t : targets)
-    if (is_node(t) && target_stamp_[size_t(t)] != generation_) {
-      target_stamp_[size_t(t)] = generation_;
-      ++remaining;
+    if (is_node(t) && target_stamp_[size_t(t)] != target_generation_) {
+      target_stamp_[size_t(t)] = target_generation_;
+      ++distinct;
     }
-  return remaining;
+  return distinct;
+}
+
+void PathSearch::push_entry(uint32_t bucket, uint32_t node) {
+  uint32_t idx = tree_.free_entry;
+  if (idx != kNoEntry) {
+    tree_.free_entry = queue_[idx].next;
+  } else {
+    if (tree_.used == queue_.size()) queue_.resize(2 * queue_.size());
+    idx = tree_.used++;
+  }
+  queue_[idx] = {node, bucket_head_[bucket]};
+  bucket_head_[bucket] = idx;
 }
 
 const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_t> targets,
                                           std::span<uint32_t> costs_mm, SearchStop* stop) {
   TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
-  uint32_t remaining = begin_search(source, targets);
-  const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
-  const bool all_nodes = targets.empty();
-  if (source >= 0 && (remaining > 0 || all_nodes)) {
-    state_[size_t(source)].dist = 0;
-    state_[size_t(source)].parent = uint32_t(source);
-    state_[size_t(source)].stamp = reached;
-    // Buckets are LIFO lists threaded through one entry pool with a free
-    // list, so a search allocates only when the pool outgrows every earlier search.
-    uint32_t free_entry = kNoEntry, used = 0;
-    auto push = [&](uint32_t bucket, uint32_t node) {
-      uint32_t idx = free_entry;
-      if (idx != kNoEntry) {
-        free_entry = queue_[idx].next;
-      } else {
-        if (used == queue_.size()) queue_.resize(2 * queue_.size());
-        idx = used++;
-      }
-      queue_[idx] = {node, bucket_head_[bucket]};
-      bucket_head_[bucket] = idx;
-    };
-    push(0, uint32_t(source));
-    size_t queued = 1;
-    bool ask_stop = false;  // a target was settled since stop->done() was last asked
-    for (uint32_t d = 0; queued > 0; ++d) {
-      uint32_t& head = bucket_head_[d & bucket_mask_];
-      while (head != kNoEntry) {
-        const uint32_t idx = head;
-        const uint32_t u = queue_[idx].node;
-        head = queue_[idx].next;
-        queue_[idx].next = free_entry;
-        free_entry = idx;
-        --queued;
-        if (state_[u].stamp == settled) continue;
-        state_[u].stamp = settled;
-        ++stats_.settled;
-        if (target_stamp_[u] == generation_) {
-          ++stats_.targets_found;
-          if (--remaining == 0 && !all_nodes) {
-            queued = 0;
-            break;
-          }
-          if (stop != nullptr) {
-            stop->settled(int32_t(u), d);
-            ask_stop = true;
-          }
-        }
-        const Adjacency& a = adj_[u];
-        for (const Edge *e = edges_.data() + a.begin, *end = e + a.count; e < end; ++e) {
-          const uint32_t v = e->to;
-          const uint32_t nd = d + e->len_mm + state_[v].penalty;
-          if (state_[v].stamp < reached || (state_[v].stamp == reached && nd < state_[v].dist)) {
-            state_[v].stamp = reached;
-            state_[v].dist = nd;
-            state_[v].parent = u;
-            push(nd & bucket_mask_, v);
-            ++queued;
-            ++stats_.relaxed;
-          }
-        }
-      }
-      // Every node at cost d is settled now (edges cost > 0 and the ring is
-      // longer than any edge), so a stop here loses no tie at cost d.
-      if (ask_stop && stop->done()) break;
-      ask_stop = false;
-      if (d >= kInfiniteCostMm) break;
-    }
-    std::fill(bucket_head_.begin(), bucket_head_.end(), kNoEntry);
+  TRAVEXPLORER_ASSERT(source < 0 || is_node(source), "search source must be -1 or a live node id");
+  stats_ = {};
+  // The tree of the last search grows on when it has the same source and the
+  // graph has not changed since (parents_valid_ is cleared by every change).
+  if (source >= 0 && parents_valid_ && tree_.resumable && source == source_) {
+    stats_.resumed = true;
+  } else {
+    begin_search(source);
   }
-  for (size_t i = 0; i < targets.size(); ++i) costs_mm[i] = settled_cost(targets[i]);
+  uint32_t remaining = stamp_targets(targets);
+  const bool all_nodes = targets.empty();
+  // Targets settled beyond a stop's cost level are reported as unreachable,
+  // as a search from scratch would leave them.
+  uint32_t report_limit = kInfiniteCostMm;
+  if (source >= 0 && (remaining > 0 || all_nodes)) {
+    // Replays what the tree has settled, in its settling order, with the
+    // same target bookkeeping and level-end stop tests as the growth below.
+    bool ask_stop = false;  // a target was settled since stop->done() was last asked
+    bool finished = false;
+    uint32_t level = 0;
+    for (const uint32_t u : settle_log_) {
+      const uint32_t d = state_[u].dist;
+      if (d != level) {
+        if (ask_stop && stop->done()) {
+          report_limit = level;
+          finished = true;
+          break;
+        }
+        ask_stop = false;
+        level = d;
+      }
+      if (target_stamp_[u] != target_generation_) continue;
+      ++stats_.targets_found;
+      if (--remaining == 0 && !all_nodes) {
+        finished = true;
+        break;
+      }
+      if (stop != nullptr) {
+        stop->settled(int32_t(u), d);
+        ask_stop = true;
+      }
+    }
+    if (!finished) grow(remaining, all_nodes, stop, ask_stop, report_limit);
+  }
+  for (size_t i = 0; i < targets.size(); ++i) {
+    const uint32_t c = settled_cost(targets[i]);
+    costs_mm[i] = c <= report_limit ? c : kInfiniteCostMm;
+  }
   return stats_;
+}
+
+void PathSearch::grow(uint32_t remaining, bool all_nodes, SearchStop* stop, bool ask_stop, uint32_t& report_limit) {
+  const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
+  if (tree_.complete) {
+    // Every reachable node is settled; the last level's stop test is due.
+    if (ask_stop && stop->done()) report_limit = tree_.level;
+    return;
+  }
+  for (uint32_t d = tree_.level;; ++d) {
+    tree_.level = d;
+    if (tree_.queued == 0) break;
+    uint32_t& head = bucket_head_[d & bucket_mask_];
+    while (head != kNoEntry) {
+      const uint32_t idx = head;
+      const uint32_t u = queue_[idx].node;
+      head = queue_[idx].next;
+      queue_[idx].next = tree_.free_entry;
+      tree_.free_entry = idx;
+      --tree_.queued;
+      if (state_[u].stamp == settled) continue;
+      state_[u].stamp = settled;
+      settle_log_.push_back(u);
+      ++stats_.settled;
+      const Adjacency& a = adj_[u];
+      for (const Edge *e = edges_.data() + a.begin, *end = e + a.count; e < end; ++e) {
+        const uint32_t v = e->to;
+        const uint32_t nd = d + e->len_mm + state_[v].penalty;
+        if (state_[v].stamp < reached || (state_[v].stamp == reached && nd < state_[v].dist)) {
+          state_[v].stamp = reached;
+          state_[v].dist = nd;
+          state_[v].parent = u;
+          push_entry(nd & bucket_mask_, v);
+          ++tree_.queued;
+          ++stats_.relaxed;
+        }
+      }
+      if (target_stamp_[u] == target_generation_) {
+        ++stats_.targets_found;
+        if (--remaining == 0 && !all_nodes) return;  // the tree resumes inside level d
+        if (stop != nullptr) {
+          stop->settled(int32_t(u), d);
+          ask_stop = true;
+        }
+      }
+    }
+    // Every node at cost d is settled now (edges cost > 0 and the ring is
+    // longer than any edge), so a stop here loses no tie at cost d; the tree
+    // resumes at level d, whose bucket is empty, and asks again.
+    if (ask_stop && stop->done()) {
+      report_limit = d;
+      return;
+    }
+    ask_stop = false;
+    if (d >= kInfiniteCostMm) break;
+  }
+  tree_.complete = true;
 }
 
 const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const int32_t> targets,
                                                std::span<uint32_t> costs_mm) {
   TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
-  uint32_t remaining = begin_search(source, targets);
+  stats_ = {};
+  begin_search(-1);
+  source_ = source;
+  parents_valid_ = source >= 0;
+  uint32_t remaining = stamp_targets(targets);
   const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
   const bool all_nodes = targets.empty();
   using Entry = std::pair<uint32_t, uint32_t>;  // (distance, node)
@@ -698,7 +767,7 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
       if (state_[u].stamp == settled) continue;
       state_[u].stamp = settled;
       ++stats_.settled;
-      if (target_stamp_[u] == generation_) {
+      if (target_stamp_[u] == target_generation_) {
         ++stats_.targets_found;
         if (--remaining == 0 && !all_nodes) break;
       }
@@ -724,6 +793,12 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
   heap_ = std::move(Access::container(queue));
   for (size_t i = 0; i < targets.size(); ++i) costs_mm[i] = settled_cost(targets[i]);
   return stats_;
+}
+
+void PathSearch::clear_search() {
+  tree_ = Tree{};
+  settle_log_.clear();
+  parents_valid_ = false;
 }
 
 uint32_t PathSearch::settled_cost(int32_t node) const {

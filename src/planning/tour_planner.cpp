@@ -251,6 +251,22 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
   if (gp->size() != m) *gp = CostMatrix(m, 0);
   CostMatrix& G = *gp;  // Eq. C_G: node 0 the robot, node k + 1 candidate k
 
+  // Robot row first: the caller's ranking has just searched from the robot,
+  // so this search resumes that tree (PathSearch::search). The paths to the
+  // reachable candidates are kept, as the rows' searches replace the parents.
+  const int32_t robot = search.snap(robot_voxel);
+  robot_row_.assign(n, int64_t(kInfiniteCostMm));
+  robot_geo_.assign(n, kInfiniteCostMm);
+  if (robot_paths_.size() < n) robot_paths_.resize(n);
+  if (robot >= 0) {
+    search.search(robot, nodes_, robot_geo_);
+    for (size_t j = 0; j < n; ++j)
+      if (robot_geo_[j] < kInfiniteCostMm) {
+        robot_row_[j] = int64_t(robot_geo_[j]) + front_cost_mm(pool[active_[j]]);
+        search.path(nodes_[j], robot_paths_[j]);
+      }
+  }
+
   // Rows C_AA. A row is reused when every needed entry is cached and still
   // valid; otherwise one multi-target search refills it. J_geo is symmetric
   // up to the end penalties (the edge set and the step lengths are
@@ -323,15 +339,6 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
     }
   }
 
-  // Robot row last, so the search's parents give the path to the next goal.
-  const int32_t robot = search.snap(robot_voxel);
-  robot_row_.assign(n, int64_t(kInfiniteCostMm));
-  robot_geo_.assign(n, kInfiniteCostMm);
-  if (robot >= 0) {
-    search.search(robot, nodes_, robot_geo_);
-    for (size_t j = 0; j < n; ++j)
-      if (robot_geo_[j] < kInfiniteCostMm) robot_row_[j] = int64_t(robot_geo_[j]) + front_cost_mm(pool[active_[j]]);
-  }
   G(0, 0) = 0;
   for (size_t j = 0; j < n; ++j) G(0, int(j) + 1) = robot_row_[j];  // c_{r,A}
   order_.clear();
@@ -364,7 +371,7 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
   if (robot_geo_[first] < kInfiniteCostMm) {
     plan_.next = active_[first];
     if (!plan_.path) plan_.path.emplace();
-    search.path(nodes_[first], *plan_.path);
+    std::swap(*plan_.path, robot_paths_[first]);
   } else {
     plan_.path.reset();
   }

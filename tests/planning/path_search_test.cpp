@@ -345,6 +345,7 @@ TEST(PathSearch, StopRuleGivesExactCostsForEveryTargetUpToTheLastCostLevel) {
     s.search(src, targets, full);
     const uint32_t settled_full = s.last_stats().settled;
     StopAfter stop(5);
+    s.clear_search();  // from scratch: a resumed tree would settle nothing new
     s.search(src, targets, part, &stop);
     ASSERT_GE(stop.reported.size(), 5u) << "trial " << trial;
     EXPECT_LT(s.last_stats().settled, settled_full) << "trial " << trial << ": the search stopped early";
@@ -366,6 +367,91 @@ TEST(PathSearch, StopRuleGivesExactCostsForEveryTargetUpToTheLastCostLevel) {
       EXPECT_EQ(paths[k]->voxels, b->voxels) << "trial " << trial;
     }
   }
+}
+
+/// Records every report of a stop rule and stops after the k-th.
+class RecordingStop final : public SearchStop {
+ public:
+  explicit RecordingStop(size_t k) : k_(k) {}
+  void settled(int32_t node, uint32_t cost_mm) override { reports.emplace_back(node, cost_mm); }
+  [[nodiscard]] bool done() const override {
+    ++asked;
+    return reports.size() >= k_;
+  }
+  std::vector<std::pair<int32_t, uint32_t>> reports;
+  mutable size_t asked = 0;
+
+ private:
+  size_t k_;
+};
+
+TEST(PathSearch, ResumedSearchesEqualSearchesFromScratch) {
+  // Searches from one source with no graph change grow one tree; each must
+  // give what a search from scratch gives: costs, the stop rule's reports
+  // and the level-end questions it is asked, and the paths.
+  std::mt19937 rng(11);
+  std::vector<VoxelIndex> vox;
+  std::uniform_int_distribution<int> hole(0, 9), dz(-1, 1);
+  for (int x = 0; x < 50; ++x)
+    for (int y = 0; y < 50; ++y)
+      if (hole(rng) >= 2) vox.push_back({x, y, int(std::lround(4.0 * std::sin(x / 6.0))) + dz(rng)});
+  PathSearch grown(PathSearchConfig{}, GridGeometry(0.05)), scratch(PathSearchConfig{}, GridGeometry(0.05));
+  grown.rebuild(vox);
+  scratch.rebuild(vox);
+  std::uniform_int_distribution<int32_t> pick(0, int32_t(grown.num_nodes()) - 1);
+  std::uniform_int_distribution<int> count(1, 30), kind(0, 3), k(1, 8);
+  size_t resumed = 0, stopped = 0;
+  for (int source_round = 0; source_round < 6; ++source_round) {
+    const int32_t src = pick(rng);
+    for (int call = 0; call < 12; ++call) {
+      SCOPED_TRACE("round " + std::to_string(source_round) + " call " + std::to_string(call));
+      std::vector<int32_t> targets(size_t(count(rng)));
+      for (int32_t& t : targets) t = pick(rng);
+      if (kind(rng) == 0) targets.push_back(targets.front());  // a duplicate target
+      if (kind(rng) == 0) targets.push_back(-1);               // not a node
+      const int how = kind(rng);                              // 0: all nodes, 1: stop rule, else plain
+      if (how == 0) targets.clear();
+      std::vector<uint32_t> a(targets.size()), b(targets.size());
+      const size_t limit = size_t(k(rng));
+      RecordingStop stop_a(limit), stop_b(limit);
+      grown.search(src, targets, a, how == 1 ? &stop_a : nullptr);
+      resumed += grown.last_stats().resumed ? 1 : 0;
+      scratch.clear_search();
+      scratch.search(src, targets, b, how == 1 ? &stop_b : nullptr);
+      ASSERT_FALSE(scratch.last_stats().resumed);
+      ASSERT_EQ(a, b);
+      EXPECT_EQ(grown.last_stats().targets_found, scratch.last_stats().targets_found);
+      EXPECT_EQ(stop_a.reports, stop_b.reports);
+      EXPECT_EQ(stop_a.asked, stop_b.asked);
+      if (how == 1 && std::count(b.begin(), b.end(), kInfiniteCostMm) > 0) ++stopped;
+      for (size_t i = 0; i < targets.size(); ++i) {
+        if (b[i] >= kInfiniteCostMm) continue;
+        const std::optional<VoxelPath> pa = grown.path(targets[i]), pb = scratch.path(targets[i]);
+        ASSERT_TRUE(pa && pb);
+        EXPECT_EQ(pa->voxels, pb->voxels);
+        EXPECT_EQ(pa->cost_mm, pb->cost_mm);
+      }
+    }
+  }
+  EXPECT_EQ(resumed, 6u * 11u) << "every call after the first of a source resumes its tree";
+  EXPECT_GT(stopped, 3u) << "the stop rule cut some searches short";
+
+  // A graph change ends the tree: the next search starts again.
+  const int32_t src = pick(rng);
+  std::vector<int32_t> targets{pick(rng)};
+  std::vector<uint32_t> cost(1);
+  grown.search(src, targets, cost);
+  grown.search(src, targets, cost);
+  EXPECT_TRUE(grown.last_stats().resumed);
+  grown.set_safety_penalty(src, 0.5);
+  grown.search(src, targets, cost);
+  EXPECT_FALSE(grown.last_stats().resumed);
+  // So does a search from another source, and the heap baseline.
+  grown.search(targets[0] == src ? pick(rng) : targets[0], targets, cost);
+  EXPECT_FALSE(grown.last_stats().resumed);
+  grown.search_heap(src, targets, cost);
+  grown.search(src, targets, cost);
+  EXPECT_FALSE(grown.last_stats().resumed);
 }
 
 /// The graph and every search of `inc` (after updates) equal those of

@@ -73,7 +73,8 @@ struct PathSearchConfig {
 struct PathSearchStats {
   uint32_t settled = 0;        ///< nodes popped and settled
   uint32_t relaxed = 0;        ///< edge relaxations that improved a distance
-  uint32_t targets_found = 0;  ///< distinct targets settled
+  uint32_t targets_found = 0;  ///< distinct targets settled (including those the resumed tree had settled)
+  bool resumed = false;        ///< the search grew the previous search's tree
 };
 
 /// When a multi-target search may stop before every target is settled
@@ -169,6 +170,15 @@ class PathSearch {
   /// targets[i] is not a node (-1 or a freed id). `source`: -1 or a live node. Stops when every target is settled or
   /// the queue is empty; with no targets it settles every reachable node. The parents stay valid for path() until the
   /// next search or map change.
+  ///
+  /// A search from the source of the previous search, with no change of the
+  /// graph in between, resumes that search's tree: it replays the nodes the
+  /// tree has settled, in their settling order, and grows the tree only
+  /// beyond them. The settling order of a bucket queue depends only on the
+  /// source and the graph, so costs, parents, the stop rule's reports and
+  /// the targets left unreported are those of a search from scratch; only
+  /// last_stats().settled counts less (the nodes this call settled), and
+  /// settled_cost() and path() also answer for nodes the tree settled earlier.
   const PathSearchStats& search(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm) {
     return search(source, targets, costs_mm, nullptr);
   }
@@ -180,6 +190,8 @@ class PathSearch {
   /// Baseline: the same search with a std::priority_queue (lazy deletion).
   /// Same costs; used by the tests and bench_path. Invalidates path().
   const PathSearchStats& search_heap(int32_t source, std::span<const int32_t> targets, std::span<uint32_t> costs_mm);
+  /// Forgets the last search: the next one starts from scratch (benchmarks of a cold search).
+  void clear_search();
   /// Cost (mm) of `node` in the last search, kInfiniteCostMm if not settled.
   [[nodiscard]] uint32_t settled_cost(int32_t node) const;
   /// The path of the last search() to a settled node by parent backtracking;
@@ -242,8 +254,15 @@ class PathSearch {
   void record_change(const IndexBox& box);
   /// Recomputes the edge lists of the dirty nodes and logs `box` (changed voxels) grown to both ends of their edges.
   bool finish_update(const IndexBox& box);
-  /// Starts a search generation from `source`; stamps the targets and returns how many distinct valid ones there are.
-  uint32_t begin_search(int32_t source, std::span<const int32_t> targets);
+  /// Starts a new tree (search generation) from `source` (-1: none).
+  void begin_search(int32_t source);
+  /// Stamps the targets of one search call; returns how many distinct valid ones there are.
+  uint32_t stamp_targets(std::span<const int32_t> targets);
+  void push_entry(uint32_t bucket, uint32_t node);
+  /// Settles nodes of the tree until `remaining` targets are settled (unless
+  /// all_nodes), the stop rule is done at a complete level (report_limit set
+  /// to it) or the queue is empty.
+  void grow(uint32_t remaining, bool all_nodes, SearchStop* stop, bool ask_stop, uint32_t& report_limit);
 
   Config config_;
   GridGeometry geometry_;
@@ -295,7 +314,19 @@ class PathSearch {
     uint32_t penalty = 0;  // mirror of penalty_mm_ (one cache line per relaxation)
   };
   std::vector<NodeState> state_;
-  std::vector<uint32_t> target_stamp_;
+  std::vector<uint32_t> target_stamp_;  // == target_generation_: a target of the current call
+  uint32_t target_generation_ = 0;
+  // The growing tree of the current source: the queue's state between calls.
+  struct Tree {
+    uint32_t level = 0;             // cost level being settled (the bucket d)
+    size_t queued = 0;              // entries in the bucket lists
+    uint32_t free_entry = UINT32_MAX;
+    uint32_t used = 0;              // entries of queue_ ever used by this tree
+    bool complete = false;          // every reachable node settled
+    bool resumable = false;         // a search from source_ may grow this tree
+  };
+  Tree tree_;
+  std::vector<uint32_t> settle_log_;  // nodes in settling order
   struct QueueEntry {
     uint32_t node;
     uint32_t next;

@@ -155,6 +155,7 @@ class TourPlanner {
   std::vector<VoxelIndex> targets_;  // snapped target voxel per active candidate
   std::vector<int64_t> robot_row_;
   std::vector<uint32_t> robot_geo_;
+  std::vector<VoxelPath> robot_paths_;  // robot_paths_[j]: the robot row's path to candidate j
   std::vector<int> order_;
   std::vector<CostMatrix> g_by_size_;  // C_G of each size up to kMaxCachedMatrix
   CostMatrix g_large_;                 // C_G above that size
