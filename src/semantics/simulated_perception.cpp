@@ -34,29 +34,45 @@ uint64_t hash_string(std::string_view s) {
   return h;
 }
 
-void erode_mask(Mask& mask, int r, std::vector<uint8_t>& scratch) {
-  if (r <= 0) return;
-  const int w = mask.width, h = mask.height;
-  scratch.assign(mask.data.size(), 0);
-  // Horizontal pass: scratch(u,v) = all of mask(u-r..u+r, v).
-  for (int v = 0; v < h; ++v) {
-    const uint8_t* row = &mask.data[size_t(v) * w];
-    int run = 0;  // consecutive inside pixels ending at u + r
-    for (int u = -r; u < w; ++u) {
-      const int x = u + r;
-      run = (x < w && row[x]) ? run + 1 : 0;
-      if (u >= 0 && run >= 2 * r + 1) scratch[size_t(v) * w + u] = 1;
-    }
+size_t erode_mask(Mask& mask, int r, const PixelBox& box, ErodeScratch& scratch) {
+  const int w = mask.width;
+  const int bw = box.u1 - box.u0, bh = box.v1 - box.v0;
+  if (bw <= 0 || bh <= 0) return 0;
+  size_t inside = 0;
+  if (r <= 0) {
+    for (int v = box.v0; v < box.v1; ++v)
+      for (int u = box.u0; u < box.u1; ++u) inside += mask.data[size_t(v) * w + u] != 0;
+    return inside;
   }
-  // Vertical pass.
-  for (int u = 0; u < w; ++u) {
+  const int full = 2 * r + 1;
+  // Horizontal pass: rows(u, v) = all of mask(u-r..u+r, v), i.e. the run of
+  // inside pixels ending at u + r is at least 2r + 1 long. Outside the box
+  // every pixel is 0, so a run never leaves it.
+  scratch.rows.assign(size_t(bw) * size_t(bh), 0);
+  for (int v = 0; v < bh; ++v) {
+    const uint8_t* row = &mask.data[size_t(v + box.v0) * w + box.u0];
+    uint8_t* out = &scratch.rows[size_t(v) * bw];
     int run = 0;
-    for (int v = -r; v < h; ++v) {
-      const int y = v + r;
-      run = (y < h && scratch[size_t(y) * w + u]) ? run + 1 : 0;
-      if (v >= 0) mask.data[size_t(v) * w + u] = run >= 2 * r + 1;
+    for (int x = 0; x < bw; ++x) {
+      run = row[x] ? run + 1 : 0;
+      if (run >= full) out[x - r] = 1;
     }
   }
+  // Vertical pass, row by row: mask(u, y - r) = all of rows(u, y-2r..y).
+  for (int v = box.v0; v < box.v1; ++v) std::fill_n(&mask.data[size_t(v) * w + box.u0], bw, uint8_t(0));
+  scratch.runs.assign(size_t(bw), 0);
+  for (int y = 0; y < bh; ++y) {
+    const uint8_t* row = &scratch.rows[size_t(y) * bw];
+    for (int x = 0; x < bw; ++x) {
+      int& run = scratch.runs[size_t(x)];
+      run = row[x] ? run + 1 : 0;
+      if (run >= full) {
+        mask.data[size_t(y - r + box.v0) * w + box.u0 + x] = 1;
+        ++inside;
+      }
+    }
+  }
+  return inside;
 }
 
 }  // namespace internal
@@ -196,6 +212,7 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
   // Per-instance pixel counts and mean depth.
   const size_t n = instances_.size();
   std::vector<int> pixels(n, 0);
+  std::vector<internal::PixelBox> boxes(n, internal::PixelBox{ids.width, ids.height, 0, 0});
   std::vector<double> depth_sum(n, 0.0);
   std::vector<int> depth_n(n, 0);
   auto slot_of = [&](int32_t id) -> int {
@@ -221,6 +238,11 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
       const int s = slot(ids(u, v));
       if (s < 0) continue;
       ++pixels[size_t(s)];
+      internal::PixelBox& box = boxes[size_t(s)];
+      box.u0 = std::min(box.u0, u);
+      box.u1 = std::max(box.u1, u + 1);
+      box.v0 = std::min(box.v0, v);
+      box.v1 = std::max(box.v1, v + 1);
       if (has_depth) {
         const float d = frame.depth(u, v);
         if (d > 0.0f && std::isfinite(d)) {
@@ -229,15 +251,18 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
         }
       }
     }
-  std::vector<uint8_t> scratch;
-  auto make_mask = [&](size_t s) {
+  internal::ErodeScratch scratch;
+  // The instance's pixels, eroded, and how many are left; only its bounding box is visited.
+  auto make_mask = [&](size_t s, size_t& left) {
     Mask m(ids.width, ids.height);
     const int32_t id = instances_[s].id;
-    for (size_t i = 0; i < m.data.size(); ++i) m.data[i] = ids.data[i] == id;
+    const internal::PixelBox& box = boxes[s];
+    for (int v = box.v0; v < box.v1; ++v)
+      for (int u = box.u0; u < box.u1; ++u) m(u, v) = ids(u, v) == id;
     const int span = c.erosion_max_px - c.erosion_min_px + 1;
     const int r = c.erosion_min_px +
                   std::min(span - 1, int(internal::hash_uniform(c.seed, f, uint64_t(int64_t(id)), 0, kErode) * span));
-    internal::erode_mask(m, r, scratch);
+    left = internal::erode_mask(m, r, box, scratch);
     return m;
   };
   auto lerp = [](double a, double b, double t) { return a + (b - a) * t; };
@@ -253,16 +278,18 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
       if (inst.category == q) {
         const double d = depth_n[s] ? depth_sum[s] / depth_n[s] : 0.0;
         if (internal::hash_uniform(c.seed, f, id, 0, kMiss) < miss_probability(pixels[s], d)) continue;
-        Mask m = make_mask(s);
-        if (m.count() == 0) continue;
+        size_t left = 0;
+        Mask m = make_mask(s, left);
+        if (left == 0) continue;
         const double conf =
             lerp(c.true_confidence_min, c.true_confidence_max, internal::hash_uniform(c.seed, f, id, 0, kConf));
         qm.masks.push_back({std::move(m), conf});
       } else if (confusable(inst.category, q)) {
         const double p = std::min(1.0, c.false_positive_rate * c.error_scale * confusability(inst.id));
         if (!(internal::hash_uniform(c.seed, f, id, qh, kFalse) < p)) continue;
-        Mask m = make_mask(s);
-        if (m.count() == 0) continue;
+        size_t left = 0;
+        Mask m = make_mask(s, left);
+        if (left == 0) continue;
         const double conf =
             lerp(c.false_confidence_min, c.false_confidence_max, internal::hash_uniform(c.seed, f, id, qh, kFalseConf));
         qm.masks.push_back({std::move(m), conf});

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -246,24 +247,56 @@ TEST(SimulatedImageTextScorer, EvidenceRaisesScore) {
   EXPECT_FALSE(sc.score(PerceptionFrame{}, text).ok);
 }
 
+/// The erosion by its definition: a pixel stays when its whole (2r+1)^2 window is inside the image and the mask.
+Mask brute_force_erosion(const Mask& m, int r) {
+  Mask e(m.width, m.height);
+  for (int v = 0; v < m.height; ++v)
+    for (int u = 0; u < m.width; ++u) {
+      bool all = true;
+      for (int dv = -r; dv <= r; ++dv)
+        for (int du = -r; du <= r; ++du) {
+          const int x = u + du, y = v + dv;
+          all = all && x >= 0 && y >= 0 && x < m.width && y < m.height && m(x, y);
+        }
+      e(u, v) = all;
+    }
+  return e;
+}
+
 TEST(ErodeMask, MatchesBruteForce) {
   Mask m(40, 30);
   for (int v = 0; v < 30; ++v)
     for (int u = 0; u < 40; ++u) m(u, v) = ((u * 7 + v * 3) % 11) < 8 || (u > 5 && u < 30 && v > 4 && v < 25);
-  for (int r = 1; r <= 2; ++r) {
+  internal::ErodeScratch scratch;
+  for (int r = 0; r <= 2; ++r) {
     Mask e = m;
-    std::vector<uint8_t> scratch;
-    internal::erode_mask(e, r, scratch);
-    for (int v = 0; v < 30; ++v)
-      for (int u = 0; u < 40; ++u) {
-        bool all = true;
-        for (int dv = -r; dv <= r; ++dv)
-          for (int du = -r; du <= r; ++du) {
-            const int x = u + du, y = v + dv;
-            all = all && x >= 0 && y >= 0 && x < 40 && y < 30 && m(x, y);
-          }
-        EXPECT_EQ(e(u, v) != 0, all) << u << "," << v << " r=" << r;
-      }
+    const size_t left = internal::erode_mask(e, r, {0, 0, 40, 30}, scratch);
+    const Mask expected = r == 0 ? m : brute_force_erosion(m, r);
+    EXPECT_EQ(e.data, expected.data) << "r=" << r;
+    EXPECT_EQ(left, expected.count()) << "r=" << r;
+  }
+}
+
+TEST(ErodeMask, VisitingOnlyTheBoxOfTheMaskGivesTheFullImageResult) {
+  // Random blobs inside random boxes, some touching the image border.
+  std::mt19937 rng(5);
+  internal::ErodeScratch scratch;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int w = 30 + int(rng() % 40), h = 20 + int(rng() % 30);
+    internal::PixelBox box;
+    box.u0 = int(rng() % uint32_t(w));
+    box.v0 = int(rng() % uint32_t(h));
+    box.u1 = box.u0 + 1 + int(rng() % uint32_t(w - box.u0));
+    box.v1 = box.v0 + 1 + int(rng() % uint32_t(h - box.v0));
+    Mask m(w, h);
+    const uint32_t density = 4 + rng() % 6;  // of 10
+    for (int v = box.v0; v < box.v1; ++v)
+      for (int u = box.u0; u < box.u1; ++u) m(u, v) = rng() % 10 < density;
+    const int r = 1 + int(rng() % 3);
+    const Mask expected = brute_force_erosion(m, r);
+    const size_t left = internal::erode_mask(m, r, box, scratch);
+    ASSERT_EQ(m.data, expected.data) << "trial " << trial;
+    ASSERT_EQ(left, expected.count()) << "trial " << trial;
   }
 }
 

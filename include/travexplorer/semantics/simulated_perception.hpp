@@ -127,8 +127,19 @@ namespace internal {
 [[nodiscard]] double hash_uniform(uint64_t seed, uint64_t a, uint64_t b, uint64_t c, uint64_t salt);
 /// 64-bit FNV-1a of a string (query keys for the hash).
 [[nodiscard]] uint64_t hash_string(std::string_view s);
-/// Erodes a binary mask with a (2r+1)^2 square; pixels outside the image count as outside.
-void erode_mask(Mask& mask, int radius_px, std::vector<uint8_t>& scratch);
+/// Pixel rectangle [u0, u1) x [v0, v1).
+struct PixelBox {
+  int u0 = 0, v0 = 0, u1 = 0, v1 = 0;
+};
+/// Buffers of erode_mask, reused between calls.
+struct ErodeScratch {
+  std::vector<uint8_t> rows;  // the horizontal pass over the box
+  std::vector<int> runs;      // per column of the box: consecutive rows inside
+};
+/// Erodes a binary mask with a (2r+1)^2 square; pixels outside the image
+/// count as outside. Every pixel outside `inside` must be 0: only the box is
+/// visited (erosion leaves the rest 0). Returns the pixels left in the mask.
+size_t erode_mask(Mask& mask, int radius_px, const PixelBox& inside, ErodeScratch& scratch);
 }  // namespace internal
 
 }  // namespace travexplorer
