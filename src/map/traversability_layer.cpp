@@ -387,6 +387,9 @@ const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap&
   const Vec3 origin = T_world_camera.translation();
   const double max_range = map.config().max_range_m, min_range = map.config().min_range_m;
   BlockCursor<uint8_t> flags(flags_);
+  // Neighbouring pixels mostly hit the same voxel; its test is decided by its
+  // first pixel (added, or refused by a map that does not change here).
+  VoxelIndex last{std::numeric_limits<int32_t>::min(), 0, 0};
   for (int v = 0; v < depth.height; ++v)
     for (int u = 0; u < depth.width; ++u) {
       if (traversable_mask(u, v) == 0) continue;
@@ -399,6 +402,8 @@ const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap&
       const double len = d.norm();
       if (!(len > 1e-9) || len > max_range || len < min_range) continue;
       const VoxelIndex vox = geometry_.index_of(Vec3f((p + d / len * 1e-4).cast<float>()));
+      if (vox == last) continue;
+      last = vox;
       if (flags.get(vox) & kSemantic) continue;
       if (!map.is_occupied(vox) || map.is_occupied({vox.x, vox.y, vox.z + 1})) continue;
       add_to_source(vox, flags.at(vox), kSemantic);
