@@ -186,6 +186,55 @@ void BM_RobotSearches(benchmark::State& state) {
 }
 BENCHMARK(BM_RobotSearches)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+/// The tour planner's candidate rows when every candidate is new or moved,
+/// with the explorer's kind of pool: 10 frontier goals on the ground floor
+/// near the robot and 2 far goals (a stair top and the upper floor's far
+/// corner). Arg 0, the baseline: rows 0 .. n-2 in pool order, each searched
+/// to all n goals. Arg 1: in pool order, each row searched only to the goals
+/// whose entries are still missing (the earlier rows' columns filled the
+/// rest), as TourPlanner::plan does. Arg 2: as 1, the rows farthest from the
+/// robot first (an order tried for the planner and not kept; RESULTS.md).
+/// The same entries in every variant.
+void BM_CandidateRows(benchmark::State& state) {
+  World& w = world();
+  std::vector<int32_t> goals;
+  for (int k = 0; k < 10; ++k) goals.push_back(w.search.snap_point({0.6 + 0.35 * k, 3.5 + 0.25 * (k % 4), 0.0}));
+  goals.push_back(w.targets[1]);
+  goals.push_back(w.targets[0]);
+  std::vector<uint32_t> from_robot(goals.size());
+  w.search.clear_search();
+  w.search.search(w.source, goals, from_robot);
+  std::vector<size_t> order(goals.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  if (state.range(0) == 2)
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      return from_robot[a] != from_robot[b] ? from_robot[a] > from_robot[b] : a < b;
+    });
+  const bool missing_only = state.range(0) >= 1;
+  std::vector<int32_t> targets;
+  std::vector<uint32_t> costs;
+  std::vector<bool> filled(goals.size() * goals.size());
+  uint32_t settled = 0;
+  for (auto _ : state) {
+    settled = 0;
+    std::fill(filled.begin(), filled.end(), false);
+    for (size_t r = 0; r + 1 < order.size(); ++r) {
+      const size_t i = order[r];
+      targets.clear();
+      for (size_t j = 0; j < goals.size(); ++j)
+        if (j != i && (!missing_only || !filled[i * goals.size() + j])) targets.push_back(goals[j]);
+      for (size_t j = 0; j < goals.size(); ++j) filled[i * goals.size() + j] = filled[j * goals.size() + i] = true;
+      if (targets.empty()) continue;
+      costs.resize(targets.size());
+      w.search.search(goals[i], targets, costs);
+      settled += w.search.last_stats().settled;
+      benchmark::DoNotOptimize(costs.data());
+    }
+  }
+  state.counters["settled"] = double(settled);
+}
+BENCHMARK(BM_CandidateRows)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+
 void BM_PathGraphRebuild(benchmark::State& state) {
   World& w = world();
   for (auto _ : state) w.search.rebuild(w.trav, &w.esdf);

@@ -276,7 +276,7 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
   // complete the rows of the unchanged ones, so a replan searches one row per
   // changed candidate (plus rows cut by a graph change), not n.
   costs_.resize(n);
-  row_state_.assign(n, 0);  // 0: pending, 1: reset this replan, 2: done
+  row_state_.assign(n, 0);  // 1: reset this replan
   for (size_t i = 0; i < n; ++i) {
     const uint32_t si = active_slots_[i];
     Slot& row = slots_[si];
@@ -291,38 +291,45 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
     }
     validate_row(search, si);
   }
+  // Reset rows first, then the rest, each in pool order.
+  row_order_.clear();
   for (int pass = 0; pass < 2; ++pass)
-    for (size_t i = 0; i < n; ++i) {
-      if (row_state_[i] == 2 || (pass == 0 && row_state_[i] != 1)) continue;
-      row_state_[i] = 2;
-      const uint32_t si = active_slots_[i];
-      bool complete = true;  // an unsnapped source or target is M_inf without a search
-      for (size_t j = 0; j < n && complete && nodes_[i] >= 0; ++j) {
-        if (j == i || nodes_[j] < 0) continue;
-        const Entry& e = entry(si, active_slots_[j]);
-        complete = e.valid && e.target == targets_[j];
-      }
-      if (complete) {
-        ++plan_.rows_reused;
-        continue;
-      }
-      ++plan_.rows_computed;
-      search.search(nodes_[i], nodes_, costs_);
-      const int64_t pen_i = search.penalty_mm(nodes_[i]);
-      for (size_t j = 0; j < n; ++j) {
-        if (j == i || nodes_[j] < 0) continue;
-        Entry& e = entry(si, active_slots_[j]);
-        e.valid = true;
-        e.target = targets_[j];
-        e.cost_mm = costs_[j];
-        Entry& back = entry(active_slots_[j], si);  // the column, by symmetry
-        back.valid = true;
-        back.target = targets_[i];
-        back.cost_mm = costs_[j] >= kInfiniteCostMm
-                           ? kInfiniteCostMm
-                           : uint32_t(int64_t(costs_[j]) + pen_i - int64_t(search.penalty_mm(nodes_[j])));
-      }
+    for (size_t i = 0; i < n; ++i)
+      if ((row_state_[i] == 1) == (pass == 0)) row_order_.push_back(i);
+  for (const size_t i : row_order_) {
+    const uint32_t si = active_slots_[i];
+    // The entries still missing; an unsnapped source or target is M_inf without a search.
+    missing_.clear();
+    for (size_t j = 0; j < n && nodes_[i] >= 0; ++j) {
+      if (j == i || nodes_[j] < 0) continue;
+      const Entry& e = entry(si, active_slots_[j]);
+      if (!(e.valid && e.target == targets_[j])) missing_.push_back(j);
     }
+    if (missing_.empty()) {
+      ++plan_.rows_reused;
+      continue;
+    }
+    // The search stops at the farthest missing target, not the farthest of all.
+    ++plan_.rows_computed;
+    row_nodes_.clear();
+    for (const size_t j : missing_) row_nodes_.push_back(nodes_[j]);
+    costs_.resize(row_nodes_.size());
+    search.search(nodes_[i], row_nodes_, costs_);
+    const int64_t pen_i = search.penalty_mm(nodes_[i]);
+    for (size_t k = 0; k < missing_.size(); ++k) {
+      const size_t j = missing_[k];
+      Entry& e = entry(si, active_slots_[j]);
+      e.valid = true;
+      e.target = targets_[j];
+      e.cost_mm = costs_[k];
+      Entry& back = entry(active_slots_[j], si);  // the column, by symmetry
+      back.valid = true;
+      back.target = targets_[i];
+      back.cost_mm = costs_[k] >= kInfiniteCostMm
+                         ? kInfiniteCostMm
+                         : uint32_t(int64_t(costs_[k]) + pen_i - int64_t(search.penalty_mm(nodes_[j])));
+    }
+  }
   for (size_t i = 0; i < n; ++i) {
     const uint32_t si = active_slots_[i];
     G(int(i) + 1, 0) = 0;  // c_{A,r} = 0: the open tour

@@ -151,6 +151,9 @@ class TourPlanner {
   std::vector<uint32_t> active_slots_;  // slot of every active candidate
   std::vector<int32_t> nodes_;
   std::vector<uint32_t> costs_;
+  std::vector<size_t> missing_;     // a row's entries to search (candidate indices)
+  std::vector<int32_t> row_nodes_;  // their goal nodes
+  std::vector<size_t> row_order_;   // candidate rows in the order they are searched
   std::vector<uint8_t> row_state_;
   std::vector<VoxelIndex> targets_;  // snapped target voxel per active candidate
   std::vector<int64_t> robot_row_;
