@@ -1,6 +1,7 @@
-// ESDF update per exploration frame: the incremental Esdf::update against the
-// former box recompute (Esdf::update_box_recompute), on the same frames in
-// one run.
+// ESDF update per exploration frame: the incremental Esdf::update against
+// its reference (Esdf::update_reference: the same method with d_A and d_R
+// materialised per tile, same results) and the former box recompute
+// (Esdf::update_box_recompute), on the same frames in one run.
 //
 // FROZEN SETTINGS -- do not change; figures in the docs compare against them.
 //   World sim::multi_room(); resolution 0.05 m; VoxelMap,
@@ -132,8 +133,11 @@ double thread_cpu_ms() {
 // Every iteration is the next frame of the route; after the last frame the
 // inflator and the ESDF restart empty (untimed), so only forward exploration
 // frames are timed.
-template <bool kIncremental>
+enum class Method { kIncremental, kReference, kBox };
+
+template <Method kMethod>
 void run_frames(benchmark::State& state) {
+  constexpr bool kIncremental = kMethod != Method::kBox;
   const Sequence& seq = sequence();
   auto replay = std::make_unique<Replay>();
   auto esdf = std::make_unique<Esdf>(EsdfConfig{}, GridGeometry(0.05));
@@ -151,8 +155,9 @@ void run_frames(benchmark::State& state) {
     const InflationUpdate& inf = replay->apply(next++);
     state.ResumeTiming();
     const double t0 = thread_cpu_ms();
-    const EsdfUpdate& up =
-        kIncremental ? esdf->update(replay->inflator(), inf) : esdf->update_box_recompute(replay->inflator(), inf);
+    const EsdfUpdate& up = kMethod == Method::kIncremental ? esdf->update(replay->inflator(), inf)
+                           : kMethod == Method::kReference ? esdf->update_reference(replay->inflator(), inf)
+                                                           : esdf->update_box_recompute(replay->inflator(), inf);
     const double t1 = thread_cpu_ms();
     benchmark::DoNotOptimize(up.changed.data());
     if (cpu_ms.size() < cpu_ms.capacity()) cpu_ms.push_back(t1 - t0);
@@ -179,10 +184,13 @@ void run_frames(benchmark::State& state) {
   }
 }
 
-void BM_EsdfFramesIncremental(benchmark::State& state) { run_frames<true>(state); }
+void BM_EsdfFramesIncremental(benchmark::State& state) { run_frames<Method::kIncremental>(state); }
 BENCHMARK(BM_EsdfFramesIncremental)->Unit(benchmark::kMillisecond)->Iterations(321);
 
-void BM_EsdfFramesBox(benchmark::State& state) { run_frames<false>(state); }
+void BM_EsdfFramesReference(benchmark::State& state) { run_frames<Method::kReference>(state); }
+BENCHMARK(BM_EsdfFramesReference)->Unit(benchmark::kMillisecond)->Iterations(321);
+
+void BM_EsdfFramesBox(benchmark::State& state) { run_frames<Method::kBox>(state); }
 BENCHMARK(BM_EsdfFramesBox)->Unit(benchmark::kMillisecond)->Iterations(321);
 
 // The recorded sequence itself (one iteration; counters only).

@@ -98,6 +98,9 @@ void sparse_lower_envelope(const int32_t* pos, const int32_t* f, int32_t m, int3
     out[i * out_stride] = uint16_t(std::min(cap, d * d + f[v[j]]));
   }
 }
+
+uint16_t g_unknown_block;  // its address marks a tile_blocks_ entry not looked up yet
+uint16_t* const kUnknownBlock = &g_unknown_block;
 }  // namespace
 
 Validation EsdfConfig::validate(double resolution_m) const {
@@ -123,6 +126,12 @@ Esdf::Esdf(const Config& config, const GridGeometry& geometry) : config_(config)
     distance_table_[k] = k == cap_sq_
                              ? config_.max_distance_m
                              : std::min(config_.max_distance_m, std::sqrt(double(k)) * geometry_.resolution_m());
+  isqrt_.resize(cap_sq_);
+  for (int32_t r = 0, k = 0; k < int32_t(cap_sq_); ++k) {
+    while ((r + 1) * (r + 1) <= k) ++r;
+    isqrt_[size_t(k)] = uint8_t(r);
+  }
+  column_.resize(size_t(kTile));
 }
 
 const EsdfUpdate& Esdf::update_box_recompute(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
@@ -140,6 +149,15 @@ const EsdfUpdate& Esdf::update_box_recompute(const IncrementalInflator& inflator
 }
 
 const EsdfUpdate& Esdf::update(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
+  return update_impl(inflator, inflation, false);
+}
+
+const EsdfUpdate& Esdf::update_reference(const IncrementalInflator& inflator, const InflationUpdate& inflation) {
+  return update_impl(inflator, inflation, true);
+}
+
+const EsdfUpdate& Esdf::update_impl(const IncrementalInflator& inflator, const InflationUpdate& inflation,
+                                    bool reference) {
   TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
                       "inflator and ESDF resolutions differ");
   update_.clear();
@@ -179,7 +197,10 @@ const EsdfUpdate& Esdf::update(const IncrementalInflator& inflator, const Inflat
           tile.min = {x0, y0, z0};
           tile.max = {std::min(reach.max.x, x0 + kTile - 1), std::min(reach.max.y, y0 + kTile - 1),
                       std::min(reach.max.z, z0 + kTile - 1)};
-          update_tile(inflator, tile);
+          if (reference)
+            update_tile_reference(inflator, tile);
+          else
+            update_tile(inflator, tile);
         }
   }
   return update_;
@@ -226,6 +247,230 @@ void Esdf::cluster_changes() {
   }
 }
 
+// One tile of a region: the same values and the same visiting order as
+// update_tile_reference (see there), with d_R and d_A evaluated one column
+// at a time from their passes 1-2 (sparse_layers, sparse_column) instead of
+// over the whole tile, each column over the z range where it is below the
+// cap, and the tile's field blocks looked up once.
+void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile) {
+  const int32_t R = cap_vox_;
+  const uint16_t D = cap_sq_;
+  const IndexBox reach = tile.expanded(R, R, R);
+  const VoxelIndex base = reach.min;
+  auto pack = [&](const VoxelIndex& v) {
+    return (uint64_t(v.z - base.z) << 20) | (uint64_t(v.y - base.y) << 10) | uint64_t(v.x - base.x);
+  };
+  tile_added_.clear();
+  tile_removed_.clear();
+  for (const VoxelIndex& v : added_)
+    if (reach.contains(v)) tile_added_.push_back(pack(v));
+  for (const VoxelIndex& v : removed_)
+    if (reach.contains(v)) tile_removed_.push_back(pack(v));
+  if (tile_added_.empty() && tile_removed_.empty()) return;
+
+  const int32_t ix = tile.max.x - tile.min.x + 1, iy = tile.max.y - tile.min.y + 1, iz = tile.max.z - tile.min.z + 1;
+  ++stats_.tiles;
+  const bool any_added = !tile_added_.empty(), any_removed = !tile_removed_.empty();
+  if (any_added) sparse_layers(tile_added_, tile, layers_added_);
+  if (any_removed) sparse_layers(tile_removed_, tile, layers_removed_);
+  tile_block0_ = {floor_div8(tile.min.x), floor_div8(tile.min.y), floor_div8(tile.min.z)};
+  tile_nbx_ = floor_div8(tile.max.x) - tile_block0_.x + 1;
+  tile_nby_ = floor_div8(tile.max.y) - tile_block0_.y + 1;
+  tile_blocks_.assign(size_t(tile_nbx_) * tile_nby_ * (floor_div8(tile.max.z) - tile_block0_.z + 1), kUnknownBlock);
+  uint16_t* col = column_.data();
+
+  // Voxels whose nearest obstacle may have been removed: d_old == d_R < D.
+  IndexBox raise;
+  if (any_removed) {
+    for (int32_t yi = 0; yi < iy; ++yi)
+      for (int32_t xi = 0; xi < ix; ++xi) {
+        const size_t c = size_t(yi) * ix + xi;
+        int32_t lo, hi;
+        if (!sparse_column(layers_removed_, c, iz, col, lo, hi)) continue;
+        const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
+        const int xy = (x & 7) | ((y & 7) << 3);
+        int32_t first = 0, last = -1;  // tile-relative
+        for (int32_t z0 = tile.min.z + lo, z_end = tile.min.z + hi; z0 <= z_end;) {
+          const int32_t z1 = std::min(z_end, z0 | 7);
+          const uint16_t* block = tile_block(floor_div8(x), floor_div8(y), floor_div8(z0), false);
+          if (block != nullptr)
+            for (int32_t z = z0; z <= z1; ++z) {
+              const uint16_t o = block[xy | ((z & 7) << 6)];
+              if (o < D && o == col[z - tile.min.z]) {
+                ++stats_.raised_voxels;
+                if (last < 0) first = z - tile.min.z;
+                last = z - tile.min.z;
+              }
+            }
+          z0 = z1 + 1;
+        }
+        if (last >= 0) {
+          raise.extend(VoxelIndex{x, y, tile.min.z + first});
+          raise.extend(VoxelIndex{x, y, tile.min.z + last});
+        }
+      }
+  }
+  int32_t rx = 0, rz = 0;
+  if (!raise.empty()) {
+    rx = raise.max.x - raise.min.x + 1;
+    rz = raise.max.z - raise.min.z + 1;
+    box_out_.resize(size_t(raise.volume()));
+    compute_box(inflator, raise, box_out_.data());
+    stats_.recomputed_voxels += size_t(raise.volume());
+  }
+
+  // New values where they can differ: d_A's range and the raise box. Write
+  // and record what changed.
+  for (int32_t yi = 0; yi < iy; ++yi)
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const size_t c = size_t(yi) * ix + xi;
+      const int32_t x = tile.min.x + xi, y = tile.min.y + yi;
+      const bool raise_column =
+          !raise.empty() && x >= raise.min.x && x <= raise.max.x && y >= raise.min.y && y <= raise.max.y;
+      int32_t a_lo = iz, a_hi = -1;  // tile-relative z range where d_A < D
+      if (any_added && !sparse_column(layers_added_, c, iz, col, a_lo, a_hi)) {
+        a_lo = iz;
+        a_hi = -1;
+      }
+      int32_t lo = a_lo, hi = a_hi;  // tile-relative z range to visit
+      if (raise_column) {
+        lo = std::min(lo, raise.min.z - tile.min.z);
+        hi = std::max(hi, raise.max.z - tile.min.z);
+      }
+      if (lo > hi) continue;
+      stats_.examined_voxels += size_t(hi - lo + 1);
+      const int xy = (x & 7) | ((y & 7) << 3);
+      const uint16_t* exact =
+          raise_column ? &box_out_[(size_t(y - raise.min.y) * rx + (x - raise.min.x)) * rz] : nullptr;
+      const size_t changed_before = update_.changed.size();
+      for (int32_t z0 = tile.min.z + lo, z_end = tile.min.z + hi; z0 <= z_end;) {
+        const int32_t z1 = std::min(z_end, z0 | 7);
+        uint16_t* block = tile_block(floor_div8(x), floor_div8(y), floor_div8(z0), false);
+        for (int32_t z = z0; z <= z1; ++z) {
+          const int32_t zi = z - tile.min.z;
+          const uint16_t o = block == nullptr ? D : block[xy | ((z & 7) << 6)];
+          uint16_t v = o;
+          if (exact != nullptr && z >= raise.min.z && z <= raise.max.z) {
+            v = exact[z - raise.min.z];
+          } else if (zi >= a_lo && zi <= a_hi) {
+            v = std::min(v, col[zi]);
+          }
+          if (v == o) continue;
+          if (block == nullptr)  // o == D, so v < D
+            block = tile_block(floor_div8(x), floor_div8(y), floor_div8(z0), true);
+          block[xy | ((z & 7) << 6)] = v;
+          update_.changed.emplace_back(x, y, z);
+        }
+        z0 = z1 + 1;
+      }
+      if (update_.changed.size() > changed_before) {  // this column's changes are sorted by z
+        update_.updated.extend(update_.changed[changed_before]);
+        update_.updated.extend(update_.changed.back());
+      }
+    }
+  update_.recomputed.extend(tile);
+}
+
+uint16_t* Esdf::tile_block(int32_t bx, int32_t by, int32_t bz, bool allocate) {
+  uint16_t*& slot = tile_blocks_[(size_t(bz - tile_block0_.z) * tile_nby_ + size_t(by - tile_block0_.y)) * tile_nbx_ +
+                                 size_t(bx - tile_block0_.x)];
+  if (slot == kUnknownBlock || (slot == nullptr && allocate)) slot = field_cache_.get(field_, bx, by, bz, allocate);
+  return slot;
+}
+
+// Passes 1-2 of sparse_edt (see there).
+void Esdf::sparse_layers(std::vector<uint64_t>& sources, const IndexBox& tile, SparseLayers& out) {
+  const int32_t R = cap_vox_;
+  const int32_t D = cap_sq_;
+  const int32_t ix = tile.max.x - tile.min.x + 1, iy = tile.max.y - tile.min.y + 1, iz = tile.max.z - tile.min.z + 1;
+  std::sort(sources.begin(), sources.end());
+  sources.erase(std::unique(sources.begin(), sources.end()), sources.end());
+  constexpr uint64_t kMask = 1023;
+  // Pass 1: per source row, the squared distance along x for every tile x.
+  rows_.clear();
+  row_y_.clear();
+  out.z.clear();
+  layer_first_row_.clear();
+  const size_t n = sources.size();
+  for (size_t i = 0; i < n;) {
+    const uint64_t row_key = sources[i] >> 10;
+    size_t j = i + 1;
+    while (j < n && (sources[j] >> 10) == row_key) ++j;
+    const int32_t ry = int32_t(row_key & kMask), rz = int32_t(row_key >> 10);
+    if (out.z.empty() || out.z.back() != rz) {
+      out.z.push_back(rz);
+      layer_first_row_.push_back(int32_t(row_y_.size()));
+    }
+    row_y_.push_back(ry);
+    const size_t r0 = rows_.size();
+    rows_.resize(r0 + size_t(ix));
+    uint16_t* g = &rows_[r0];
+    size_t k = i;
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      const int32_t q = xi + R;
+      while (k + 1 < j && int32_t(sources[k + 1] & kMask) <= q) ++k;
+      int32_t d = std::abs(q - int32_t(sources[k] & kMask));
+      if (k + 1 < j) d = std::min(d, int32_t(sources[k + 1] & kMask) - q);
+      g[xi] = uint16_t(std::min(D, d * d));
+    }
+    i = j;
+  }
+  const int32_t nl = int32_t(out.z.size());
+  layer_first_row_.push_back(int32_t(row_y_.size()));
+  // Pass 2: per layer and tile x, the lower envelope along y of that layer's rows.
+  out.values.resize(size_t(ix) * iy * nl);
+  const size_t n_env = size_t(std::max({iy, iz, int32_t(row_y_.size()), nl})) + 2;
+  if (env_v_.size() < n_env) {
+    env_v_.resize(n_env);
+    env_z_.resize(n_env);
+    env_f_.resize(n_env);
+    env_p_.resize(n_env);
+  }
+  const ptrdiff_t y_stride = ptrdiff_t(ix) * nl;
+  for (int32_t l = 0; l < nl; ++l) {
+    const int32_t r0 = layer_first_row_[size_t(l)], r1 = layer_first_row_[size_t(l) + 1];
+    for (int32_t xi = 0; xi < ix; ++xi) {
+      uint16_t* dst = &out.values[size_t(xi) * nl + l];
+      int32_t m = 0;
+      for (int32_t r = r0; r < r1; ++r) {
+        const int32_t f = rows_[size_t(r) * ix + xi];
+        if (f >= D) continue;
+        env_p_[size_t(m)] = row_y_[size_t(r)];
+        env_f_[size_t(m)] = f;
+        ++m;
+      }
+      sparse_lower_envelope(env_p_.data(), env_f_.data(), m, R, iy, D, env_v_.data(), env_z_.data(), dst, y_stride);
+    }
+  }
+}
+
+// Pass 3 of sparse_edt for one column. Layer l (at tile z p_l - R) with value
+// f_l < D is below the cap for |zi - (p_l - R)| <= isqrt(D - 1 - f_l).
+bool Esdf::sparse_column(const SparseLayers& layers, size_t c, int32_t iz, uint16_t* col, int32_t& lo, int32_t& hi) {
+  const int32_t R = cap_vox_;
+  const int32_t D = cap_sq_;
+  const size_t nl = layers.z.size();
+  const uint16_t* values = &layers.values[c * nl];
+  int32_t m = 0, first = std::numeric_limits<int32_t>::max(), last = std::numeric_limits<int32_t>::min();
+  for (size_t l = 0; l < nl; ++l) {
+    const int32_t f = values[l];
+    if (f >= D) continue;
+    const int32_t p = layers.z[l], reach = isqrt_[size_t(D - 1 - f)];
+    env_p_[size_t(m)] = p;
+    env_f_[size_t(m)] = f;
+    ++m;
+    first = std::min(first, p - R - reach);
+    last = std::max(last, p - R + reach);
+  }
+  if (m == 0) return false;
+  lo = std::max(0, first);
+  hi = std::min(iz - 1, last);
+  if (lo > hi) return false;
+  sparse_lower_envelope(env_p_.data(), env_f_.data(), m, R + lo, hi - lo + 1, D, env_v_.data(), env_z_.data(), col + lo,
+                        1);
+  return true;
+}
+
 // One tile of a region. For every voxel v of the tile (exactly, with
 // A = added_, R = removed_ and all lists restricted to the tile's reach):
 //   d_R(v) == d_old(v) < D  -> v's nearest obstacle may be gone: recomputed
@@ -236,7 +481,7 @@ void Esdf::cluster_changes() {
 // Both give the final value, so a second visit (overlapping regions) reads
 // the final value as d_old and keeps it: min(final, d_A) = final as A is in
 // O_new, and a recompute yields the final value again.
-void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile) {
+void Esdf::update_tile_reference(const IncrementalInflator& inflator, const IndexBox& tile) {
   const int32_t R = cap_vox_;
   const uint16_t D = cap_sq_;
   const IndexBox reach = tile.expanded(R, R, R);

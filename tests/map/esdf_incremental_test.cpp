@@ -84,12 +84,14 @@ class EsdfIncrementalRandom : public ::testing::TestWithParam<IncrementalCase> {
 // or stay apart), on both sides of 0 (negative block indices); some steps
 // clear a whole cluster, some list voxels that flip back within the update.
 // After every step: update() == compute_full == update_box_recompute on every
-// voxel, and `changed` lists exactly the voxels whose distance changed, once.
+// voxel, `changed` lists exactly the voxels whose distance changed, once, and
+// update() returns exactly what update_reference() returns (same `changed`
+// order, same boxes).
 TEST_P(EsdfIncrementalRandom, EqualsComputeFullAndBoxRecompute) {
   const IncrementalCase tc = GetParam();
   const GridGeometry g(kRes);
   World world(tc.kernel);
-  Esdf incremental(cap(tc.cap_m), g), box(cap(tc.cap_m), g), full(cap(tc.cap_m), g);
+  Esdf incremental(cap(tc.cap_m), g), reference(cap(tc.cap_m), g), box(cap(tc.cap_m), g), full(cap(tc.cap_m), g);
   const int32_t R = incremental.cap_voxels();
   std::mt19937 rng(tc.seed);
   // Spots straddling 0 in every axis (negative block indices): a close pair
@@ -150,6 +152,14 @@ TEST_P(EsdfIncrementalRandom, EqualsComputeFullAndBoxRecompute) {
     multi_region_steps += incremental.last_stats().regions > 1;
     const std::vector<VoxelIndex> changed = up.changed;
     const IndexBox updated = up.updated;
+    const EsdfUpdate& ref = reference.update_reference(world.inflator, inflation);
+    ASSERT_EQ(changed, ref.changed) << "step " << step;
+    ASSERT_EQ(updated.min, ref.updated.min) << "step " << step;
+    ASSERT_EQ(updated.max, ref.updated.max) << "step " << step;
+    ASSERT_EQ(up.recomputed.min, ref.recomputed.min) << "step " << step;
+    ASSERT_EQ(up.recomputed.max, ref.recomputed.max) << "step " << step;
+    ASSERT_EQ(incremental.last_stats().raised_voxels, reference.last_stats().raised_voxels) << "step " << step;
+    ASSERT_EQ(incremental.last_stats().recomputed_voxels, reference.last_stats().recomputed_voxels);
     box.update_box_recompute(world.inflator, inflation);
     full.compute_full(world.inflator, domain);
 
@@ -162,7 +172,7 @@ TEST_P(EsdfIncrementalRandom, EqualsComputeFullAndBoxRecompute) {
     size_t mismatches = 0, box_mismatches = 0, unreported = 0, spurious = 0, i = 0;
     domain.for_each([&](const VoxelIndex& v) {
       const uint16_t d = incremental.squared_distance_voxels(v);
-      mismatches += d != full.squared_distance_voxels(v);
+      mismatches += d != full.squared_distance_voxels(v) || d != reference.squared_distance_voxels(v);
       box_mismatches += d != box.squared_distance_voxels(v);
       const bool differs = d != previous[i];
       unreported += differs && !listed_changed[i];

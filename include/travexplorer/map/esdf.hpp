@@ -91,6 +91,12 @@ class Esdf {
   /// around every later change. Very large changes (> 65536 listed voxels)
   /// fall back to update_box_recompute.
   const EsdfUpdate& update(const IncrementalInflator& inflator, const InflationUpdate& inflation);
+  /// Reference for update(): the same method with d_A and d_R materialised
+  /// over the whole tile before the merge. Same field, same EsdfUpdate (the
+  /// `changed` order included); last_stats().examined_voxels counts its
+  /// coarser z ranges.
+  /// Kept as the baseline of update() (benchmarks, tests).
+  const EsdfUpdate& update_reference(const IncrementalInflator& inflator, const InflationUpdate& inflation);
   /// Baseline: recomputes the change box padded by the cap densely from the
   /// obstacles of that box padded again by the cap. Cost O(V) in the volume
   /// of the change box padded twice by the cap.
@@ -126,6 +132,15 @@ class Esdf {
   struct Region {
     IndexBox changes;  ///< AABB of the changes of this cluster
   };
+  /// Passes 1-2 of a sparse EDT on a tile: per tile column c, the capped
+  /// squared distance in the xy plane to the sources of each layer holding
+  /// some (values[c * nl + l], nl = z.size()); z[l] is layer l's z relative
+  /// to the tile's reach.
+  struct SparseLayers {
+    std::vector<uint16_t> values;
+    std::vector<int32_t> z;
+  };
+  const EsdfUpdate& update_impl(const IncrementalInflator& inflator, const InflationUpdate& inflation, bool reference);
   void recompute(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
   /// Exact capped squared EDT of all of O_inf on `inner` (<= 96 voxels per axis)
   /// into out[(yi * ix + xi) * iz + zi].
@@ -137,8 +152,18 @@ class Esdf {
   /// ranges[2c], ranges[2c + 1] receive the z range (tile-relative) outside
   /// which every value is the cap (and out is not written); lo > hi if none.
   void sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint16_t* out, int32_t* ranges);
+  /// Passes 1-2 of the sparse EDT of `sources` (packed as for sparse_edt;
+  /// sorted here) on `tile` into `out`.
+  void sparse_layers(std::vector<uint64_t>& sources, const IndexBox& tile, SparseLayers& out);
+  /// Pass 3 for tile column c: col[zi] for zi in [lo, hi] (tile-relative),
+  /// the smallest range outside which every value is the cap. False (col
+  /// untouched) if the whole column is at the cap.
+  bool sparse_column(const SparseLayers& layers, size_t c, int32_t iz, uint16_t* col, int32_t& lo, int32_t& hi);
+  /// Field block (bx, by, bz) of the current tile (see tile_blocks_).
+  uint16_t* tile_block(int32_t bx, int32_t by, int32_t bz, bool allocate);
   void cluster_changes();
   void update_tile(const IncrementalInflator& inflator, const IndexBox& tile);
+  void update_tile_reference(const IncrementalInflator& inflator, const IndexBox& tile);
 
   Config config_;
   GridGeometry geometry_;
@@ -171,6 +196,14 @@ class Esdf {
   std::vector<int32_t> row_y_;
   std::vector<uint16_t> layers_;  ///< sparse pass 2: per (y, x) column, one value per layer
   std::vector<int32_t> layer_z_, layer_first_row_;
+  SparseLayers layers_added_, layers_removed_;  ///< update_tile: passes 1-2 of d_A and d_R
+  std::vector<uint8_t> isqrt_;                  ///< isqrt_[k] = floor(sqrt(k)), k < D
+  std::vector<uint16_t> column_;                ///< one tile column of d_A or d_R
+  /// Field blocks of the current tile, (bx - bx0, by - by0, bz - bz0)
+  /// row-major; kUnknownBlock until first looked up.
+  std::vector<uint16_t*> tile_blocks_;
+  VoxelIndex tile_block0_;
+  int32_t tile_nbx_ = 0, tile_nby_ = 0;
 };
 
 }  // namespace travexplorer
