@@ -247,6 +247,13 @@ void Esdf::cluster_changes() {
   }
 }
 
+inline uint16_t* Esdf::tile_block(int32_t bx, int32_t by, int32_t bz, bool allocate) {
+  uint16_t*& slot = tile_blocks_[(size_t(bz - tile_block0_.z) * tile_nby_ + size_t(by - tile_block0_.y)) * tile_nbx_ +
+                                 size_t(bx - tile_block0_.x)];
+  if (slot == kUnknownBlock || (slot == nullptr && allocate)) slot = field_cache_.get(field_, bx, by, bz, allocate);
+  return slot;
+}
+
 // One tile of a region: the same values and the same visiting order as
 // update_tile_reference (see there), with d_R and d_A evaluated one column
 // at a time from their passes 1-2 (sparse_layers, sparse_column) instead of
@@ -369,13 +376,6 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
       }
     }
   update_.recomputed.extend(tile);
-}
-
-uint16_t* Esdf::tile_block(int32_t bx, int32_t by, int32_t bz, bool allocate) {
-  uint16_t*& slot = tile_blocks_[(size_t(bz - tile_block0_.z) * tile_nby_ + size_t(by - tile_block0_.y)) * tile_nbx_ +
-                                 size_t(bx - tile_block0_.x)];
-  if (slot == kUnknownBlock || (slot == nullptr && allocate)) slot = field_cache_.get(field_, bx, by, bz, allocate);
-  return slot;
 }
 
 // Passes 1-2 of sparse_edt (see there).
