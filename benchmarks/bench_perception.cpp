@@ -10,8 +10,16 @@
 // /1 visits only the instance's bounding box (internal::erode_mask with the
 // box), as SimulatedSegmenter::segment does. Same mask, same count (tested:
 // ErodeMask.VisitingOnlyTheBoxOfTheMaskGivesTheFullImageResult).
+// BM_CountInstancePixels: the per-frame pixel count, box and depth sum of
+// every instance on a 640 x 480 id image of 24 rectangles (ids 0..23, 2..6 m
+// depth, background -1). Arg 0 is the baseline, one slot lookup and box
+// update per pixel (the former loop, kept here); Arg 1 is
+// internal::count_instance_pixels (runs of one id). Same counts (tested:
+// CountInstancePixels.RunsGiveThePerPixelCountsBoxesAndDepthSums).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
 #include <vector>
 
 #include "travexplorer/semantics/simulated_perception.hpp"
@@ -62,6 +70,59 @@ void BM_InstanceMask(benchmark::State& state) {
   state.counters["pixels_left"] = double(left);
 }
 BENCHMARK(BM_InstanceMask)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
+struct Frame {
+  std::vector<int32_t> ids = std::vector<int32_t>(size_t(kW) * kH, -1);
+  std::vector<float> depth = std::vector<float>(size_t(kW) * kH, 0.0f);
+  Frame() {
+    for (int32_t id = 0; id < 24; ++id) {
+      const int u0 = (id % 6) * 100 + 10, v0 = (id / 6) * 115 + 10, w = 40 + 9 * (id % 5), h = 30 + 11 * (id % 7);
+      for (int v = v0; v < std::min(kH, v0 + h); ++v)
+        for (int u = u0; u < std::min(kW, u0 + w); ++u) ids[size_t(v) * kW + u] = id;
+    }
+    for (size_t i = 0; i < depth.size(); ++i) depth[i] = 2.0f + float(i % 4001) * 1e-3f;
+  }
+};
+
+const Frame& frame() {
+  static const Frame f;
+  return f;
+}
+
+void BM_CountInstancePixels(benchmark::State& state) {
+  const Frame& f = frame();
+  const ImageView<int32_t> ids{f.ids.data(), kW, kH};
+  const ImageView<float> depth{f.depth.data(), kW, kH};
+  auto slot_of = [](int32_t id) { return id >= 0 && id < 24 ? int(id) : -1; };
+  std::vector<internal::InstancePixels> counts(24);
+  const bool runs = state.range(0) == 1;
+  for (auto _ : state) {
+    std::fill(counts.begin(), counts.end(), internal::InstancePixels{});
+    if (runs) {
+      internal::count_instance_pixels(ids, depth, slot_of, std::span<internal::InstancePixels>(counts));
+    } else {
+      for (int v = 0; v < kH; ++v)
+        for (int u = 0; u < kW; ++u) {
+          const int s = slot_of(ids(u, v));
+          if (s < 0) continue;
+          internal::InstancePixels& p = counts[size_t(s)];
+          ++p.pixels;
+          p.box.u0 = std::min(p.box.u0, u);
+          p.box.u1 = std::max(p.box.u1, u + 1);
+          p.box.v0 = std::min(p.box.v0, v);
+          p.box.v1 = std::max(p.box.v1, v + 1);
+          const float d = depth(u, v);
+          if (d > 0.0f && std::isfinite(d)) {
+            p.depth_sum += d;
+            ++p.depth_n;
+          }
+        }
+    }
+    benchmark::DoNotOptimize(counts.data());
+  }
+  state.counters["pixels_0"] = double(counts[0].pixels);
+}
+BENCHMARK(BM_CountInstancePixels)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

@@ -211,10 +211,7 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
   const uint64_t f = frame.frame_id;
   // Per-instance pixel counts and mean depth.
   const size_t n = instances_.size();
-  std::vector<int> pixels(n, 0);
-  std::vector<internal::PixelBox> boxes(n, internal::PixelBox{ids.width, ids.height, 0, 0});
-  std::vector<double> depth_sum(n, 0.0);
-  std::vector<int> depth_n(n, 0);
+  std::vector<internal::InstancePixels> counts(n);
   auto slot_of = [&](int32_t id) -> int {
     for (size_t i = 0; i < n; ++i)
       if (instances_[i].id == id) return int(i);
@@ -233,30 +230,13 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
     if (!slot_cache.empty()) return id < int32_t(slot_cache.size()) ? slot_cache[size_t(id)] : -1;
     return slot_of(id);
   };
-  for (int v = 0; v < ids.height; ++v)
-    for (int u = 0; u < ids.width; ++u) {
-      const int s = slot(ids(u, v));
-      if (s < 0) continue;
-      ++pixels[size_t(s)];
-      internal::PixelBox& box = boxes[size_t(s)];
-      box.u0 = std::min(box.u0, u);
-      box.u1 = std::max(box.u1, u + 1);
-      box.v0 = std::min(box.v0, v);
-      box.v1 = std::max(box.v1, v + 1);
-      if (has_depth) {
-        const float d = frame.depth(u, v);
-        if (d > 0.0f && std::isfinite(d)) {
-          depth_sum[size_t(s)] += d;
-          ++depth_n[size_t(s)];
-        }
-      }
-    }
+  internal::count_instance_pixels(ids, frame.depth, slot, std::span<internal::InstancePixels>(counts));
   internal::ErodeScratch scratch;
   // The instance's pixels, eroded, and how many are left; only its bounding box is visited.
   auto make_mask = [&](size_t s, size_t& left) {
     Mask m(ids.width, ids.height);
     const int32_t id = instances_[s].id;
-    const internal::PixelBox& box = boxes[s];
+    const internal::PixelBox& box = counts[s].box;
     for (int v = box.v0; v < box.v1; ++v)
       for (int u = box.u0; u < box.u1; ++u) m(u, v) = ids(u, v) == id;
     const int span = c.erosion_max_px - c.erosion_min_px + 1;
@@ -272,12 +252,12 @@ SegmentationResult SimulatedSegmenter::segment(const PerceptionFrame& frame,
     const std::string q = normalize_label(query);
     const uint64_t qh = internal::hash_string(q);
     for (size_t s = 0; s < n; ++s) {
-      if (pixels[s] == 0) continue;
+      if (counts[s].pixels == 0) continue;
       const SimInstance& inst = instances_[s];
       const uint64_t id = uint64_t(int64_t(inst.id));
       if (inst.category == q) {
-        const double d = depth_n[s] ? depth_sum[s] / depth_n[s] : 0.0;
-        if (internal::hash_uniform(c.seed, f, id, 0, kMiss) < miss_probability(pixels[s], d)) continue;
+        const double d = counts[s].depth_n ? counts[s].depth_sum / counts[s].depth_n : 0.0;
+        if (internal::hash_uniform(c.seed, f, id, 0, kMiss) < miss_probability(counts[s].pixels, d)) continue;
         size_t left = 0;
         Mask m = make_mask(s, left);
         if (left == 0) continue;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <thread>
 #include <vector>
@@ -297,6 +298,52 @@ TEST(ErodeMask, VisitingOnlyTheBoxOfTheMaskGivesTheFullImageResult) {
     const size_t left = internal::erode_mask(m, r, box, scratch);
     ASSERT_EQ(m.data, expected.data) << "trial " << trial;
     ASSERT_EQ(left, expected.count()) << "trial " << trial;
+  }
+}
+
+TEST(CountInstancePixels, RunsGiveThePerPixelCountsBoxesAndDepthSums) {
+  // Random runs of ids (some unknown, some background) and depths with holes.
+  std::mt19937 rng(9);
+  const int w = 97, h = 61;
+  std::vector<int32_t> ids(size_t(w) * h);
+  std::vector<float> depth(ids.size());
+  for (size_t i = 0; i < ids.size();) {
+    const int32_t id = int32_t(rng() % 9) - 2;  // -2..6; slots for 0..4 only
+    for (size_t k = rng() % 30; k > 0 && i < ids.size(); --k, ++i) {
+      ids[i] = id;
+      depth[i] = rng() % 5 == 0 ? (rng() % 2 ? 0.0f : std::numeric_limits<float>::quiet_NaN())
+                                : 0.5f + float(rng() % 1000) * 1e-3f;
+    }
+  }
+  auto slot_of = [](int32_t id) { return id >= 0 && id < 5 ? int(id) : -1; };
+  std::vector<internal::InstancePixels> runs(5), per_pixel(5);
+  internal::count_instance_pixels({ids.data(), w, h}, {depth.data(), w, h}, slot_of,
+                                  std::span<internal::InstancePixels>(runs));
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const int s = slot_of(ids[size_t(v) * w + u]);
+      if (s < 0) continue;
+      internal::InstancePixels& p = per_pixel[size_t(s)];
+      ++p.pixels;
+      p.box.u0 = std::min(p.box.u0, u);
+      p.box.u1 = std::max(p.box.u1, u + 1);
+      p.box.v0 = std::min(p.box.v0, v);
+      p.box.v1 = std::max(p.box.v1, v + 1);
+      const float d = depth[size_t(v) * w + u];
+      if (d > 0.0f && std::isfinite(d)) {
+        p.depth_sum += d;
+        ++p.depth_n;
+      }
+    }
+  for (size_t s = 0; s < 5; ++s) {
+    EXPECT_EQ(runs[s].pixels, per_pixel[s].pixels) << s;
+    EXPECT_GT(runs[s].pixels, 0) << s;
+    EXPECT_EQ(runs[s].box.u0, per_pixel[s].box.u0) << s;
+    EXPECT_EQ(runs[s].box.u1, per_pixel[s].box.u1) << s;
+    EXPECT_EQ(runs[s].box.v0, per_pixel[s].box.v0) << s;
+    EXPECT_EQ(runs[s].box.v1, per_pixel[s].box.v1) << s;
+    EXPECT_EQ(runs[s].depth_sum, per_pixel[s].depth_sum) << s << ": the same sum in the same order";
+    EXPECT_EQ(runs[s].depth_n, per_pixel[s].depth_n) << s;
   }
 }
 

@@ -7,6 +7,9 @@
 /// counter-based hash of (seed, frame_id, instance, purpose), so results do
 /// not depend on call order or threads. These are not real detectors.
 
+#include <algorithm>
+#include <climits>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -131,6 +134,47 @@ namespace internal {
 struct PixelBox {
   int u0 = 0, v0 = 0, u1 = 0, v1 = 0;
 };
+/// One instance's pixels in a frame: count, bounding box, depth sum and count of valid depths.
+struct InstancePixels {
+  int pixels = 0;
+  PixelBox box{INT32_MAX, INT32_MAX, 0, 0};
+  double depth_sum = 0.0;  ///< valid depths (> 0, finite) summed in pixel (raster) order
+  int depth_n = 0;
+};
+/// Counts the pixels of every instance slot: slot_of(id) is its slot in
+/// `out` or -1. Walks runs of one id along each row (one slot lookup and one
+/// box update per run); `depth` may be empty.
+template <typename SlotOf>
+void count_instance_pixels(ImageView<int32_t> ids, ImageView<float> depth, SlotOf&& slot_of,
+                           std::span<InstancePixels> out) {
+  const bool has_depth = !depth.empty();
+  for (int v = 0; v < ids.height; ++v) {
+    const int32_t* row = &ids.data[size_t(v) * size_t(ids.width)];
+    for (int u = 0; u < ids.width;) {
+      const int32_t id = row[u];
+      int end = u + 1;
+      while (end < ids.width && row[end] == id) ++end;
+      const int s = slot_of(id);
+      if (s >= 0) {
+        InstancePixels& p = out[size_t(s)];
+        p.pixels += end - u;
+        p.box.u0 = std::min(p.box.u0, u);
+        p.box.u1 = std::max(p.box.u1, end);
+        p.box.v0 = std::min(p.box.v0, v);
+        p.box.v1 = std::max(p.box.v1, v + 1);
+        if (has_depth)
+          for (int k = u; k < end; ++k) {
+            const float d = depth(k, v);
+            if (d > 0.0f && std::isfinite(d)) {
+              p.depth_sum += d;
+              ++p.depth_n;
+            }
+          }
+      }
+      u = end;
+    }
+  }
+}
 /// Buffers of erode_mask, reused between calls.
 struct ErodeScratch {
   std::vector<uint8_t> rows;  // the horizontal pass over the box
