@@ -13,7 +13,7 @@
 // BM_CountInstancePixels: the per-frame pixel count, box and depth sum of
 // every instance on a 640 x 480 id image of 24 rectangles (ids 0..23, 2..6 m
 // depth, background -1). Arg 0 is the baseline, one slot lookup and box
-// update per pixel (the former loop, kept here); Arg 1 is
+// update per pixel (the former loop, testing::count_instance_pixels_per_pixel); Arg 1 is
 // internal::count_instance_pixels (runs of one id). Same counts (tested:
 // CountInstancePixels.RunsGiveThePerPixelCountsBoxesAndDepthSums).
 #include <benchmark/benchmark.h>
@@ -22,6 +22,7 @@
 #include <cmath>
 #include <vector>
 
+#include "support/reference_perception.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
 
 namespace {
@@ -101,22 +102,7 @@ void BM_CountInstancePixels(benchmark::State& state) {
     if (runs) {
       internal::count_instance_pixels(ids, depth, slot_of, std::span<internal::InstancePixels>(counts));
     } else {
-      for (int v = 0; v < kH; ++v)
-        for (int u = 0; u < kW; ++u) {
-          const int s = slot_of(ids(u, v));
-          if (s < 0) continue;
-          internal::InstancePixels& p = counts[size_t(s)];
-          ++p.pixels;
-          p.box.u0 = std::min(p.box.u0, u);
-          p.box.u1 = std::max(p.box.u1, u + 1);
-          p.box.v0 = std::min(p.box.v0, v);
-          p.box.v1 = std::max(p.box.v1, v + 1);
-          const float d = depth(u, v);
-          if (d > 0.0f && std::isfinite(d)) {
-            p.depth_sum += d;
-            ++p.depth_n;
-          }
-        }
+      testing::count_instance_pixels_per_pixel(ids, depth, slot_of, std::span<internal::InstancePixels>(counts));
     }
     benchmark::DoNotOptimize(counts.data());
   }

@@ -11,6 +11,8 @@
 #include <thread>
 #include <vector>
 
+#include "support/reference_perception.hpp"
+
 namespace travexplorer {
 namespace {
 
@@ -319,22 +321,8 @@ TEST(CountInstancePixels, RunsGiveThePerPixelCountsBoxesAndDepthSums) {
   std::vector<internal::InstancePixels> runs(5), per_pixel(5);
   internal::count_instance_pixels({ids.data(), w, h}, {depth.data(), w, h}, slot_of,
                                   std::span<internal::InstancePixels>(runs));
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const int s = slot_of(ids[size_t(v) * w + u]);
-      if (s < 0) continue;
-      internal::InstancePixels& p = per_pixel[size_t(s)];
-      ++p.pixels;
-      p.box.u0 = std::min(p.box.u0, u);
-      p.box.u1 = std::max(p.box.u1, u + 1);
-      p.box.v0 = std::min(p.box.v0, v);
-      p.box.v1 = std::max(p.box.v1, v + 1);
-      const float d = depth[size_t(v) * w + u];
-      if (d > 0.0f && std::isfinite(d)) {
-        p.depth_sum += d;
-        ++p.depth_n;
-      }
-    }
+  testing::count_instance_pixels_per_pixel({ids.data(), w, h}, {depth.data(), w, h}, slot_of,
+                                           std::span<internal::InstancePixels>(per_pixel));
   for (size_t s = 0; s < 5; ++s) {
     EXPECT_EQ(runs[s].pixels, per_pixel[s].pixels) << s;
     EXPECT_GT(runs[s].pixels, 0) << s;
