@@ -22,6 +22,15 @@
 /// the face; the off-grid scene shows the agreement away from that degenerate
 /// case. Both scenes are reported; neither replaces the other.
 ///
+/// BM_IntegrateDepthSequence / BM_IntegrateDepthSequenceBaseline: VoxelMap
+/// against testing::ReferenceDepthIntegrator (the previous implementation,
+/// tests/support/reference_voxel_map.hpp) on the same 24 frames of a camera
+/// turning as it walks along the middle room of multi_room (depth NaN beyond
+/// 5 m as RgbdCamera renders it, pitch 0 and 0.3 rad alternating), integrated
+/// in order into one map that starts empty (cleared while the timer is
+/// paused); later frames update already observed voxels, as in an episode.
+/// BM_IntegrateDepthBaseline is the reference on BM_IntegrateDepth's frame.
+///
 /// Run: build/benchmarks/bench_mapping --benchmark_repetitions=5
 ///      --benchmark_report_aggregates_only=true
 
@@ -35,6 +44,7 @@
 
 #include "travexplorer/map/voxel_map.hpp"
 #include "travexplorer/sim/box_world.hpp"
+#include "support/reference_voxel_map.hpp"
 
 namespace travexplorer {
 namespace {
@@ -186,6 +196,68 @@ void BM_OctomapInsertOffGrid(benchmark::State& state) { octomap_insert_bench(sta
 BENCHMARK(BM_OctomapInsert)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_IntegrateDepthOffGrid)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OctomapInsertOffGrid)->Unit(benchmark::kMillisecond);
+
+void BM_IntegrateDepthBaseline(benchmark::State& state) {
+  const Scene& s = scene();
+  const VoxelMap like(map_config());
+  testing::ReferenceDepthIntegrator ref(like);
+  ref.integrate_depth(s.view(), s.K, s.T);
+  for (auto _ : state) {
+    state.PauseTiming();
+    ref.clear();
+    state.ResumeTiming();
+    const OccupancyUpdate& up = ref.integrate_depth(s.view(), s.K, s.T);
+    benchmark::DoNotOptimize(up.became_occupied.data());
+  }
+}
+BENCHMARK(BM_IntegrateDepthBaseline)->Unit(benchmark::kMillisecond);
+
+struct Sequence {
+  static constexpr int kFrames = 24;
+  CameraIntrinsics K = CameraIntrinsics::from_hfov(640, 480, 79.0);
+  std::vector<Pose> poses;
+  std::vector<std::vector<float>> depth;
+  Sequence() {
+    const sim::BoxWorld world = sim::multi_room();
+    for (int i = 0; i < kFrames; ++i) {
+      const Vec3 p(6.0, 1.5 + 0.28 * i, 0.88);
+      poses.push_back(camera_pose(p, 0.5 * std::numbers::pi + 0.45 * i, (i % 2) ? 0.3 : 0.0));
+      depth.push_back(world.render_depth(K, poses.back(), 5.0));
+    }
+  }
+  DepthImageView view(int i) const { return {depth[size_t(i)].data(), K.width, K.height}; }
+};
+const Sequence& sequence() {
+  static const Sequence s;
+  return s;
+}
+
+template <typename Map>
+void integrate_sequence_bench(benchmark::State& state, Map& map) {
+  const Sequence& s = sequence();
+  for (int i = 0; i < Sequence::kFrames; ++i) map.integrate_depth(s.view(i), s.K, s.poses[size_t(i)]);
+  for (auto _ : state) {
+    state.PauseTiming();
+    map.clear();
+    state.ResumeTiming();
+    for (int i = 0; i < Sequence::kFrames; ++i) {
+      const OccupancyUpdate& up = map.integrate_depth(s.view(i), s.K, s.poses[size_t(i)]);
+      benchmark::DoNotOptimize(up.became_occupied.data());
+    }
+  }
+  state.SetItemsProcessed(int64_t(state.iterations()) * Sequence::kFrames);
+}
+void BM_IntegrateDepthSequence(benchmark::State& state) {
+  VoxelMap map(map_config());
+  integrate_sequence_bench(state, map);
+}
+void BM_IntegrateDepthSequenceBaseline(benchmark::State& state) {
+  const VoxelMap like(map_config());
+  testing::ReferenceDepthIntegrator ref(like);
+  integrate_sequence_bench(state, ref);
+}
+BENCHMARK(BM_IntegrateDepthSequence)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_IntegrateDepthSequenceBaseline)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace travexplorer

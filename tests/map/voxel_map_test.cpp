@@ -6,10 +6,12 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <new>
 #include <random>
 #include <set>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -18,6 +20,7 @@
 #endif
 
 #include "travexplorer/sim/box_world.hpp"
+#include "support/reference_voxel_map.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"  // malloc-backed replacement new
@@ -358,6 +361,110 @@ TEST(VoxelMap, IntegrateDepthMatchesABruteForceReference) {
     EXPECT_GT(expected.size(), 1000u);
     EXPECT_EQ(snapshot(map), expected);
   }
+}
+
+// The fast integrate_depth against testing::ReferenceDepthIntegrator (the
+// previous implementation): after every frame of a sequence, the blocks in
+// allocation order with their cells, the three change lists in order, the
+// updated AABB, the point cloud (bitwise) and the hit counters are identical.
+void expect_same_as_reference(const VoxelMap& map, const testing::ReferenceDepthIntegrator& ref,
+                              const OccupancyUpdate& got, const OccupancyUpdate& want, const std::string& where) {
+  ASSERT_EQ(got.became_occupied, want.became_occupied) << where;
+  ASSERT_EQ(got.became_unoccupied, want.became_unoccupied) << where;
+  ASSERT_EQ(got.became_free, want.became_free) << where;
+  ASSERT_EQ(got.updated.min, want.updated.min) << where;
+  ASSERT_EQ(got.updated.max, want.updated.max) << where;
+  const auto& a = map.cells().blocks();
+  const auto& b = ref.cells().blocks();
+  ASSERT_EQ(a.size(), b.size()) << where;
+  for (size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i]->index, b[i]->index) << where << ", block " << i;
+    ASSERT_TRUE(a[i]->data == b[i]->data) << where << ", block " << i;
+  }
+  const std::span<const Vec3f> pa = map.last_points_world();
+  const std::vector<Vec3f>& pb = ref.last_points_world();
+  ASSERT_EQ(pa.size(), pb.size()) << where;
+  ASSERT_EQ(std::memcmp(pa.data(), pb.data(), pa.size_bytes()), 0) << where;
+  const IntegrationStats &sa = map.last_stats(), &sb = ref.last_stats();
+  EXPECT_EQ(sa.valid_points, sb.valid_points) << where;
+  EXPECT_EQ(sa.hit_points, sb.hit_points) << where;
+  EXPECT_EQ(sa.clipped_points, sb.clipped_points) << where;
+  EXPECT_EQ(sa.unique_hit_voxels, sb.unique_hit_voxels) << where;
+}
+
+TEST(VoxelMap, IntegrateDepthEqualsTheReferenceOnRealisticSequences) {
+  // Camera walks and turns through each world, depth NaN beyond 5 m (as
+  // RgbdCamera renders it) or up to 1000 m (clipped rays), frames revisit
+  // voxels so that cells clamp and flip between states.
+  struct Case {
+    sim::BoxWorld world;
+    Vec3 start, step;
+    double max_render_m;
+  };
+  const Case cases[] = {{sim::multi_room(), {6.0, 1.5, 0.88}, {0.0, 0.3, 0.0}, 5.0},
+                        {sim::multi_room(), {1.0, 1.0, 0.6}, {0.35, 0.3, 0.0}, 1000.0},
+                        {sim::two_floor_balcony(), {0.5, 0.5, 0.88}, {0.1, 0.12, 0.05}, 5.0},
+                        {sim::u_stair(10), {-1.0, -1.0, 1.2}, {0.15, 0.1, 0.02}, 1000.0}};
+  int case_no = 0;
+  for (const Case& c : cases) {
+    VoxelMap map;
+    testing::ReferenceDepthIntegrator ref(map);
+    const CameraIntrinsics K = CameraIntrinsics::from_hfov(320, 240, 79.0);
+    for (int i = 0; i < 40; ++i) {
+      const Pose T = camera_pose(c.start + c.step * double(i), 0.37 * i, (i % 3 == 0) ? 0.0 : 0.2 * (i % 3));
+      const std::vector<float> depth = c.world.render_depth(K, T, c.max_render_m);
+      const DepthImageView view{depth.data(), K.width, K.height};
+      const OccupancyUpdate& got = map.integrate_depth(view, K, T);
+      const OccupancyUpdate& want = ref.integrate_depth(view, K, T);
+      expect_same_as_reference(map, ref, got, want, "case " + std::to_string(case_no) + ", frame " + std::to_string(i));
+      if (::testing::Test::HasFatalFailure()) return;
+    }
+    EXPECT_GT(map.num_known(), 20000u);
+    ++case_no;
+  }
+}
+
+TEST(VoxelMap, IntegrateDepthEqualsTheReferenceOnRandomPosesAndImages) {
+  // Arbitrary orientations (roll included), cameras of several sizes and
+  // centres, maps of several resolutions and ranges, and images with NaN,
+  // inf, zero and negative pixels sprinkled in or whole invalid patches.
+  std::mt19937 rng(2212);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const sim::BoxWorld world = sim::multi_room();
+  size_t known = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    VoxelMapConfig cfg;
+    cfg.resolution_m = trial % 3 == 0 ? 0.1 : (trial % 3 == 1 ? 0.05 : 0.037);
+    cfg.max_range_m = 2.0 + 4.0 * unit(rng);
+    cfg.min_range_m = trial % 4 == 0 ? 0.4 * unit(rng) : 0.0;
+    VoxelMap map(cfg);
+    testing::ReferenceDepthIntegrator ref(map);
+    const int w = 64 + int(unit(rng) * 200), h = 48 + int(unit(rng) * 150);
+    CameraIntrinsics K = CameraIntrinsics::from_hfov(w, h, 50.0 + 60.0 * unit(rng));
+    K.cx += (unit(rng) - 0.5) * 0.2 * w;
+    K.cy += (unit(rng) - 0.5) * 0.2 * h;
+    for (int frame = 0; frame < 4; ++frame) {
+      Pose T = Pose::Identity();
+      T.translation() = Vec3(0.5 + 11.0 * unit(rng), 0.5 + 9.0 * unit(rng), 0.1 + 2.0 * unit(rng));
+      const Eigen::Quaterniond q(unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5, unit(rng) - 0.5);
+      T.linear() = q.normalized().toRotationMatrix();
+      std::vector<float> depth = world.render_depth(K, T, unit(rng) < 0.5 ? 1000.0 : 0.8 * cfg.max_range_m);
+      const float specials[] = {kNaNF, kInfF, 0.0f, -1.0f};
+      for (float& d : depth)
+        if (unit(rng) < 0.03) d = specials[int(unit(rng) * 4) & 3];
+      const int pu = int(unit(rng) * w), pv = int(unit(rng) * h);
+      for (int v = pv; v < std::min(h, pv + h / 4); ++v)
+        for (int u = pu; u < std::min(w, pu + w / 4); ++u) depth[size_t(v) * size_t(w) + size_t(u)] = kNaNF;
+      const DepthImageView view{depth.data(), K.width, K.height};
+      const OccupancyUpdate& got = map.integrate_depth(view, K, T);
+      const OccupancyUpdate& want = ref.integrate_depth(view, K, T);
+      expect_same_as_reference(map, ref, got, want,
+                               "trial " + std::to_string(trial) + ", frame " + std::to_string(frame));
+      if (::testing::Test::HasFatalFailure()) return;
+    }
+    known += map.num_known();
+  }
+  EXPECT_GT(known, 100000u);
 }
 
 TEST(VoxelMap, BadDepthPixelsChangeNothing) {
