@@ -250,6 +250,17 @@ void integrate_sequence_bench(benchmark::State& state, Map& map) {
 void BM_IntegrateDepthSequence(benchmark::State& state) {
   VoxelMap map(map_config());
   integrate_sequence_bench(state, map);
+  // Per frame: blocks tested voxel by voxel, blocks found all free.
+  const Sequence& s = sequence();
+  map.clear();
+  double tested = 0.0, free = 0.0;
+  for (int i = 0; i < Sequence::kFrames; ++i) {
+    map.integrate_depth(s.view(i), s.K, s.poses[size_t(i)]);
+    tested += double(map.last_stats().blocks_tested) / Sequence::kFrames;
+    free += double(map.last_stats().blocks_free) / Sequence::kFrames;
+  }
+  state.counters["blocks_tested"] = tested;
+  state.counters["blocks_free"] = free;
 }
 void BM_IntegrateDepthSequenceBaseline(benchmark::State& state) {
   const VoxelMap like(map_config());

@@ -101,6 +101,54 @@ inline bool test_and_set(uint64_t* words, int offset) {
   return was;
 }
 
+// Two doubles (two int64 masks) processed by one instruction where the
+// target has SIMD (SSE2, NEON); element-wise IEEE arithmetic, the same
+// results as the scalar operations.
+using F64x2 = double __attribute__((vector_size(16)));
+using I64x2 = int64_t __attribute__((vector_size(16)));
+
+// DepthFreeSpaceRule::project_offset and free_before on the 8 voxel centres
+// of a row along x, in two passes: the projection of all 8 (the same
+// arithmetic, branch-free so that it runs in SIMD lanes), then the depth test
+// of those that project into the image.
+class VoxelRowRule {
+ public:
+  VoxelRowRule(const Eigen::Matrix3d& Rt, const CameraIntrinsics& K, double min_range_m, double max_range_m)
+      : r00_(Rt(0, 0)),
+        r10_(Rt(1, 0)),
+        r20_(Rt(2, 0)),
+        fx_(K.fx),
+        fy_(K.fy),
+        cx_(K.cx),
+        cy_(K.cy),
+        w_(double(K.width)),
+        h_(double(K.height)),
+        min2_(min_range_m * min_range_m),
+        max2_(max_range_m * max_range_m) {}
+
+  // Bit x set when the centre at offset (dxs[x], dy, dz) is free; yz2 and
+  // a_i as in DepthFreeSpaceRule::project_offset.
+  [[nodiscard]] uint32_t free_bits(const double* dxs, double yz2, double a0, double a1, double a2,
+                                   DepthImageView depth) const {
+    uint32_t bits = 0;
+    for (int p = 0; p < 8; p += 2) {
+      const F64x2 dx = {dxs[p], dxs[p + 1]};
+      const F64x2 r2 = dx * dx + yz2;
+      const F64x2 z = r20_ * dx + a2;
+      const F64x2 inv_z = 1.0 / z;
+      const F64x2 uf = fx_ * ((r00_ * dx + a0) * inv_z) + cx_;
+      const F64x2 vf = fy_ * ((r10_ * dx + a1) * inv_z) + cy_;
+      const I64x2 ok = ~(r2 > max2_) & ~(r2 < min2_) & (z > 1e-9) & (uf >= 0.0) & (uf < w_) & (vf >= 0.0) & (vf < h_);
+      for (int l = 0; l < 2; ++l)
+        if (ok[l] && DepthFreeSpaceRule::free_before(depth(int(uf[l]), int(vf[l])), z[l])) bits |= 1u << (p + l);
+    }
+    return bits;
+  }
+
+ private:
+  double r00_, r10_, r20_, fx_, fy_, cx_, cy_, w_, h_, min2_, max2_;
+};
+
 }  // namespace
 
 const char* to_string(VoxelState state) {
@@ -187,7 +235,8 @@ double VoxelMap::bytes_per_allocated_voxel() const {
 size_t VoxelMap::memory_bytes() const {
   return occupancy_bytes() + vector_bytes(update_.became_occupied) + vector_bytes(update_.became_unoccupied) +
          vector_bytes(update_.became_free) + vector_bytes(last_points_) + vector_bytes(rays_) +
-         vector_bytes(representatives_) + vector_bytes(pixel_x_) + vector_bytes(pixel_y_) + vector_bytes(scratch_dir_) +
+         vector_bytes(representatives_) + vector_bytes(column_terms_) + vector_bytes(hit_runs_) +
+         vector_bytes(tile_max_depth_) + vector_bytes(tile_min_depth_) + vector_bytes(scratch_dir_) +
          vector_bytes(scratch_blocks_);
 }
 
@@ -366,56 +415,130 @@ void VoxelMap::cast_free_ray(const Vec3& o, const Ray& ray) {
 }
 
 void VoxelMap::apply_scratch() {
+  // Per block and 64-voxel word: the hits, then the misses that are not hits,
+  // each in offset order (the order of the change lists). A cell is stored
+  // unconditionally; `changed` collects the voxels whose value moved, and
+  // the block's changed x, y and z values extend the updated AABB once.
   const int l_min = l_min_, l_max = l_max_, l_occ = l_occ_;
   for (size_t s = 0; s < scratch_used_; ++s) {
     const ScratchBlock& sb = scratch_blocks_[s];
     uint64_t any = 0;
     for (int w = 0; w < 8; ++w) any |= sb.hit[w] | sb.miss[w];
     if (any == 0) continue;  // only a clipped-end marker
-    auto& block = cells_.allocate_block(sb.block);
+    Cell* cells = cells_.allocate_block(sb.block).data.data();
+    uint32_t z_mask = 0;
+    uint64_t xy_mask = 0;  // bit y * 8 + x: some changed voxel at (x, y)
     for (int w = 0; w < 8; ++w) {
-      for (uint64_t bits = sb.hit[w]; bits != 0; bits &= bits - 1) {
-        const int off = w * 64 + std::countr_zero(bits);
-        apply(block.data[off], l_hit_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off), update_);
-      }
-      for (uint64_t bits = sb.miss[w] & ~sb.hit[w]; bits != 0; bits &= bits - 1) {
-        const int off = w * 64 + std::countr_zero(bits);
-        apply(block.data[off], l_miss_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off), update_);
-      }
+      uint64_t changed = 0;
+      const auto update = [&](uint64_t bits, int delta) {
+        for (; bits != 0; bits &= bits - 1) {
+          const int bit = std::countr_zero(bits);
+          const int off = w * 64 + bit;
+          const int old = cells[off];
+          const int value = std::clamp((old == kUnknown ? 0 : old) + delta, l_min, l_max);
+          cells[off] = Cell(value);
+          changed |= uint64_t(value != old) << bit;  // an unknown cell always changes
+          const bool occ = value >= l_occ, was_occ = old >= l_occ;  // kUnknown < l_occ
+          if (occ != was_occ || old == kUnknown) [[unlikely]] {
+            const VoxelIndex v = BlockGrid<Cell>::voxel_of(sb.block, off);
+            if (occ != was_occ)
+              (occ ? update_.became_occupied : update_.became_unoccupied).push_back(v);
+            else
+              update_.became_free.push_back(v);
+          }
+        }
+      };
+      update(sb.hit[w], l_hit_);
+      update(sb.miss[w] & ~sb.hit[w], l_miss_);
+      if (changed != 0) z_mask |= 1u << w;
+      xy_mask |= changed;
     }
+    if (z_mask == 0) continue;
+    uint32_t x_mask = 0, y_mask = 0;
+    for (int y = 0; y < 8; ++y) {
+      const uint32_t row = uint32_t(xy_mask >> (8 * y)) & 0xFFu;
+      x_mask |= row;
+      if (row != 0) y_mask |= 1u << y;
+    }
+    const VoxelIndex base{sb.block.x << kBlockBits, sb.block.y << kBlockBits, sb.block.z << kBlockBits};
+    update_.updated.extend({base.x + std::countr_zero(x_mask), base.y + std::countr_zero(y_mask),
+                            base.z + std::countr_zero(z_mask)});
+    update_.updated.extend({base.x + 31 - std::countl_zero(x_mask), base.y + 31 - std::countl_zero(y_mask),
+                            base.z + 31 - std::countl_zero(z_mask)});
   }
 }
 
-bool VoxelMap::behind_all_surfaces(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
-                                   const VoxelIndex& block) const {
+VoxelMap::BlockView VoxelMap::classify_block(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
+                                             const VoxelIndex& block) const {
   // Projects the 8 corners of the cube spanned by the block's voxel centres:
-  // every centre projects inside their bounding rectangle, at a z-depth of at
-  // least their smallest z. The block holds no free voxel when no pixel in
-  // that rectangle is valid, or when that z is beyond every valid depth there.
+  // every centre projects inside their bounding rectangle, at a z-depth
+  // between their smallest and largest z (a perspective projection maps the
+  // cube onto the convex hull of the corners' images). None of the block's
+  // voxels is free when no pixel in that rectangle is valid, or when the
+  // smallest z is beyond every valid depth there. All of them are free when
+  // the rectangle lies inside the image, every pixel of its tiles is valid
+  // and deeper than the largest z, and every centre is within range; the
+  // margins (0.01 px, 1e-6 m, 1e-6 m^2, z >= 0.01 m) exceed the rounding of
+  // the per-voxel arithmetic by orders of magnitude, so such a block gets
+  // exactly the bits the per-voxel test would give it.
   const double r = geometry_.resolution_m();
   double zmin = std::numeric_limits<double>::infinity();
-  double umin = zmin, vmin = zmin, umax = -zmin, vmax = -zmin;
+  double umin = zmin, vmin = zmin, umax = -zmin, vmax = -zmin, zmax = -zmin, r2max = 0.0;
   for (int k = 0; k < 8; ++k) {
     const Vec3 corner((double(block.x * 8) + ((k & 1) ? 7.5 : 0.5)) * r,
                       (double(block.y * 8) + ((k & 2) ? 7.5 : 0.5)) * r,
                       (double(block.z * 8) + ((k & 4) ? 7.5 : 0.5)) * r);
-    const Vec3 pc = Rt * (corner - o);
-    if (pc.z() <= 1e-6) return false;  // straddles the camera plane: no bound
+    const Vec3 rel = corner - o;
+    const Vec3 pc = Rt * rel;
+    if (pc.z() <= 1e-6) return BlockView::Test;  // straddles the camera plane: no bound
     const double u = K.fx * pc.x() / pc.z() + K.cx, v = K.fy * pc.y() / pc.z() + K.cy;
     zmin = std::min(zmin, pc.z());
+    zmax = std::max(zmax, pc.z());
+    r2max = std::max(r2max, rel.squaredNorm());
     umin = std::min(umin, u);
     umax = std::max(umax, u);
     vmin = std::min(vmin, v);
     vmax = std::max(vmax, v);
   }
-  if (umax < 0.0 || vmax < 0.0 || umin >= double(K.width) || vmin >= double(K.height)) return true;
+  if (umax < 0.0 || vmax < 0.0 || umin >= double(K.width) || vmin >= double(K.height)) return BlockView::Empty;
   const int u0 = int(std::max(umin, 0.0)) >> 3, u1 = int(std::min(umax, double(K.width - 1))) >> 3;
   const int v0 = int(std::max(vmin, 0.0)) >> 3, v1 = int(std::min(vmax, double(K.height - 1))) >> 3;
-  float dmax = -1.0f;
+  float dmax = -1.0f, dmin = std::numeric_limits<float>::infinity();
   for (int tv = v0; tv <= v1; ++tv)
-    for (int tu = u0; tu <= u1; ++tu)
-      dmax = std::max(dmax, tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
-  return dmax <= 0.0f || zmin >= double(dmax);
+    for (int tu = u0; tu <= u1; ++tu) {
+      const size_t t = size_t(tv) * size_t(tiles_x_) + size_t(tu);
+      dmax = std::max(dmax, tile_max_depth_[t]);
+      dmin = std::min(dmin, tile_min_depth_[t]);
+    }
+  if (dmax <= 0.0f || zmin >= double(dmax)) return BlockView::Empty;
+  constexpr double kPixelMargin = 0.01, kDepthMargin = 1e-6, kRange2Margin = 1e-6, kMinZ = 0.01;
+  if (zmin < kMinZ || umin - kPixelMargin < 0.0 || vmin - kPixelMargin < 0.0 ||
+      umax + kPixelMargin >= double(K.width) || vmax + kPixelMargin >= double(K.height))
+    return BlockView::Test;
+  if (!(double(dmin) > zmax + kDepthMargin) || !(r2max + kRange2Margin <= config_.max_range_m * config_.max_range_m))
+    return BlockView::Test;
+  if (config_.min_range_m > 0.0) {
+    // Distance^2 from the origin to the cube of centres.
+    const int32_t b[3] = {block.x, block.y, block.z};
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const double lo = (double(b[a] * 8) + 0.5) * r, hi = (double(b[a] * 8) + 7.5) * r;
+      const double d = std::max({lo - o[a], 0.0, o[a] - hi});
+      d2 += d * d;
+    }
+    if (!(d2 >= config_.min_range_m * config_.min_range_m + kRange2Margin)) return BlockView::Test;
+  }
+  // The pixels floor(umin - margin) .. floor(umax + margin) (and in v) may
+  // reach one tile beyond those above.
+  const int eu0 = int(umin - kPixelMargin) >> 3, eu1 = int(umax + kPixelMargin) >> 3;
+  const int ev0 = int(vmin - kPixelMargin) >> 3, ev1 = int(vmax + kPixelMargin) >> 3;
+  if (eu0 != u0 || eu1 != u1 || ev0 != v0 || ev1 != v1) {
+    for (int tv = ev0; tv <= ev1; ++tv)
+      for (int tu = eu0; tu <= eu1; ++tu)
+        dmin = std::min(dmin, tile_min_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
+    if (!(double(dmin) > zmax + kDepthMargin)) return BlockView::Test;
+  }
+  return BlockView::Full;
 }
 
 void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
@@ -433,6 +556,7 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
   Vec3 normals[4] = {Vec3(1.0, 0.0, K.cx / K.fx), Vec3(-1.0, 0.0, (K.width - K.cx) / K.fx), Vec3(0.0, 1.0, K.cy / K.fy),
                      Vec3(0.0, -1.0, (K.height - K.cy) / K.fy)};
   for (Vec3& n : normals) n.normalize();
+  const VoxelRowRule row(Rt, K, config_.min_range_m, config_.max_range_m);
   const VoxelIndex b0 = BlockGrid<Cell>::block_of(frustum.min), b1 = BlockGrid<Cell>::block_of(frustum.max);
   for (int32_t bz = b0.z; bz <= b1.z; ++bz)
     for (int32_t by = b0.y; by <= b1.y; ++by)
@@ -445,7 +569,14 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
         if (normals[0].dot(pc) < -block_radius || normals[1].dot(pc) < -block_radius ||
             normals[2].dot(pc) < -block_radius || normals[3].dot(pc) < -block_radius)
           continue;
-        if (behind_all_surfaces(Rt, o, K, {bx, by, bz})) continue;
+        const BlockView view = classify_block(Rt, o, K, {bx, by, bz});
+        if (view == BlockView::Empty) continue;
+        if (view == BlockView::Full) {
+          ++stats_.blocks_free;
+          uint64_t* miss = scratch_blocks_[scratch_slot({bx, by, bz})].miss;
+          for (int w = 0; w < 8; ++w) miss[w] = ~uint64_t(0);
+          continue;
+        }
         ++stats_.blocks_tested;
         uint64_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
         // Voxel centre offsets from the camera, x-dependent parts per column.
@@ -458,15 +589,7 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
             const double yz2 = dy * dy + dz * dz;
             const double a0 = Rt(0, 1) * dy + Rt(0, 2) * dz, a1 = Rt(1, 1) * dy + Rt(1, 2) * dz,
                          a2 = Rt(2, 1) * dy + Rt(2, 2) * dz;
-            uint64_t& word = bits[(z << 6 | y << 3) >> 6];
-            const int shift = (z << 6 | y << 3) & 63;
-            for (int x = 0; x < 8; ++x) {
-              int pu = 0, pv = 0;
-              double zc = 0.0;
-              if (rule.project_offset(dxs[x], yz2, a0, a1, a2, pu, pv, zc) &&
-                  DepthFreeSpaceRule::free_before(depth(pu, pv), zc))
-                word |= uint64_t(1) << (shift + x);
-            }
+            bits[z] |= uint64_t(row.free_bits(dxs, yz2, a0, a1, a2, depth)) << (y * 8);
           }
         }
         stats_.voxels_tested += 512;
@@ -493,6 +616,113 @@ const OccupancyUpdate& VoxelMap::integrate_points(std::span<const Vec3f> points_
   for (uint32_t i : representatives_) cast_free_ray(origin_world, rays_[i]);
   apply_scratch();
   return update_;
+}
+
+bool VoxelMap::collect_hits(DepthImageView depth, const CameraIntrinsics& K, const Pose& T_world_camera,
+                            const IndexBox& frustum) {
+  // Same per-pixel arithmetic as depth_ray_point_world with the parts that
+  // depend on one pixel coordinate hoisted: dir = c0 x + (c1 y + c2), with
+  // c0 x and x^2 per column, c1 y + c2 and y^2 + 1 per row. Each 8x8-pixel
+  // tile keeps its largest valid depth and its smallest depth (0 when it has
+  // an invalid pixel) for classify_block.
+  const int W = K.width, H = K.height;
+  const Vec3 o = T_world_camera.translation();
+  const auto Rw = T_world_camera.linear();
+  const Vec3 c0 = Rw.col(0), c1 = Rw.col(1), c2 = Rw.col(2);
+  column_terms_.resize(size_t(W) * 4);
+  for (int u = 0; u < W; ++u) {
+    const double x = (double(u) + 0.5 - K.cx) / K.fx;
+    double* t = column_terms_.data() + size_t(u) * 4;
+    t[0] = c0.x() * x;
+    t[1] = c0.y() * x;
+    t[2] = c0.z() * x;
+    t[3] = x * x;
+  }
+  tiles_x_ = (W + 7) / 8;
+  tiles_y_ = (H + 7) / 8;
+  tile_max_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), -1.0f);
+  tile_min_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), std::numeric_limits<float>::infinity());
+  const size_t num_pixels = size_t(W) * size_t(H);
+  last_points_.resize(num_pixels);
+  hit_runs_.resize(size_t(W) + 1);
+  Vec3f* points = last_points_.data();
+  VoxelIndex* runs = hit_runs_.data();
+  size_t num_points = 0, num_clipped = 0, num_near = 0;
+  VoxelIndex cached_block{INT32_MIN, INT32_MIN, INT32_MIN};
+  uint64_t* hit_bits = nullptr;
+  const double inv_res = 1.0 / geometry_.resolution_m();
+  const double min2 = config_.min_range_m * config_.min_range_m, max2 = config_.max_range_m * config_.max_range_m;
+  const double ox = o.x(), oy = o.y(), oz = o.z();
+  int32_t prev_x = INT32_MIN, prev_y = INT32_MIN, prev_z = INT32_MIN;
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  for (int v = 0; v < H; ++v) {
+    const float* row = depth.data + size_t(v) * size_t(W);
+    const double y = (double(v) + 0.5 - K.cy) / K.fy;
+    const Vec3 base = c1 * y + c2 * 1.0;
+    const double bx = base.x(), by = base.y(), bz = base.z();
+    const double yy1 = y * y + 1.0;
+    float* tmax_row = tile_max_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
+    float* tmin_row = tile_min_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
+    size_t num_runs = 0;
+    for (int tu = 0; tu < tiles_x_; ++tu) {
+      float tmax = tmax_row[tu], tmin = tmin_row[tu];
+      const int u_end = std::min(W, tu * 8 + 8);
+      for (int u = tu * 8; u < u_end; ++u) {
+        const float zf = row[u];
+        if (!(zf > 0.0f) || !(zf < kInfF)) {  // NaN, inf, 0, < 0
+          tmin = 0.0f;
+          continue;
+        }
+        tmax = std::max(tmax, zf);
+        tmin = std::min(tmin, zf);
+        const double* ct = column_terms_.data() + size_t(u) * 4;
+        const double z = double(zf);
+        const double range2 = z * z * (ct[3] + yy1);  // |p - o|^2 = z^2 |ray|^2
+        if (range2 < min2) {
+          ++num_near;
+          continue;
+        }
+        if (range2 > max2) {
+          ++num_clipped;  // carves free space only (carve_frustum)
+          continue;
+        }
+        const double dx = ct[0] + bx, dy = ct[1] + by, dz = ct[2] + bz;
+        points[num_points++] = Vec3f(float(ox + dx * z), float(oy + dy * z), float(oz + dz * z));
+        const double zp = z + kHitPushM;
+        const int32_t hx = fast_floor((ox + dx * zp) * inv_res), hy = fast_floor((oy + dy * zp) * inv_res),
+                      hz = fast_floor((oz + dz * zp) * inv_res);
+        // Kept only where it differs from the previous hit (field by field:
+        // no stack round trip of the index).
+        VoxelIndex& run = runs[num_runs];
+        run.x = hx;
+        run.y = hy;
+        run.z = hz;
+        num_runs += (hx != prev_x) | (hy != prev_y) | (hz != prev_z);
+        prev_x = hx;
+        prev_y = hy;
+        prev_z = hz;
+      }
+      tmax_row[tu] = tmax;
+      tmin_row[tu] = tmin;
+    }
+    // The row's distinct consecutive hit voxels into the scratch bits, one
+    // directory lookup per change of block.
+    for (size_t i = 0; i < num_runs; ++i) {
+      const VoxelIndex hv = runs[i];
+      TRAVEXPLORER_ASSERT(frustum.contains(hv), "hit outside the frustum box");
+      const VoxelIndex b = BlockGrid<Cell>::block_of(hv);
+      if (!(b == cached_block)) {
+        hit_bits = scratch_blocks_[scratch_slot(b)].hit;
+        cached_block = b;
+      }
+      if (!test_and_set(hit_bits, offset_in_block(hv.x, hv.y, hv.z))) ++stats_.unique_hit_voxels;
+    }
+  }
+  last_points_.resize(num_points);
+  stats_.hit_points = num_points;
+  stats_.clipped_points = num_clipped;
+  stats_.valid_points = num_points + num_clipped;
+  return num_points + num_clipped + num_near > 0;
 }
 
 const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const CameraIntrinsics& K,
@@ -527,55 +757,9 @@ const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const Cam
   frustum = frustum.expanded(2, 2, 2);
   prepare_scratch(frustum);
 
-  // Hits, de-duplicated straight into the scratch bits. Same per-pixel
-  // arithmetic as CameraIntrinsics::ray, hoisted per row/column; 8x8-pixel
-  // tiles keep the largest valid depth for culling blocks below.
-  pixel_x_.resize(size_t(K.width));
-  pixel_y_.resize(size_t(K.height));
-  for (int u = 0; u < K.width; ++u) pixel_x_[size_t(u)] = (double(u) + 0.5 - K.cx) / K.fx;
-  for (int v = 0; v < K.height; ++v) pixel_y_[size_t(v)] = (double(v) + 0.5 - K.cy) / K.fy;
-  tiles_x_ = (K.width + 7) / 8;
-  tiles_y_ = (K.height + 7) / 8;
-  tile_max_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), -1.0f);
-  const double inv_res = 1.0 / geometry_.resolution_m();
-  const double min2 = config_.min_range_m * config_.min_range_m, max2 = R * R;
-  const auto Rw = T_world_camera.linear();
-  const Vec3 c0 = Rw.col(0), c1 = Rw.col(1), c2 = Rw.col(2);
-  VoxelIndex prev{INT32_MIN, INT32_MIN, INT32_MIN};
-  bool any_valid = false;
-  for (int v = 0; v < depth.height; ++v) {
-    const float* row = depth.data + size_t(v) * size_t(depth.width);
-    const double y = pixel_y_[size_t(v)];
-    // depth_ray_point_world with the row's part hoisted: dir = c0 x + (c1 y + c2).
-    const Vec3 base = c1 * y + c2 * 1.0;
-    const double yy1 = y * y + 1.0;
-    float* tiles = tile_max_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
-    for (int u = 0; u < depth.width; ++u) {
-      const float zf = row[u];
-      if (!(zf > 0.0f) || !(zf < std::numeric_limits<float>::infinity())) continue;  // NaN, inf, 0, < 0
-      any_valid = true;
-      tiles[u >> 3] = std::max(tiles[u >> 3], zf);
-      const double x = pixel_x_[size_t(u)];
-      const double z = double(zf);
-      const double range2 = z * z * (x * x + yy1);  // |p - o|^2 = z^2 |ray|^2
-      if (range2 < min2) continue;
-      ++stats_.valid_points;
-      if (range2 > max2) {
-        ++stats_.clipped_points;  // carves free space only (carve_frustum)
-        continue;
-      }
-      const Vec3 dir = c0 * x + base;
-      ++stats_.hit_points;
-      last_points_.push_back((o + dir * z).cast<float>());
-      const Vec3 end = o + dir * (z + kHitPushM);
-      const VoxelIndex hv{fast_floor(end.x() * inv_res), fast_floor(end.y() * inv_res), fast_floor(end.z() * inv_res)};
-      if (hv == prev) continue;  // common: neighbouring pixels
-      prev = hv;
-      TRAVEXPLORER_ASSERT(frustum.contains(hv), "hit outside the frustum box");
-      ScratchBlock& sb = scratch_blocks_[scratch_slot(BlockGrid<Cell>::block_of(hv))];
-      if (!test_and_set(sb.hit, offset_in_block(hv.x, hv.y, hv.z))) ++stats_.unique_hit_voxels;
-    }
-  }
+  // Hits: the voxel of every valid pixel's pushed point within range, in
+  // pixel order, de-duplicated into the scratch bits.
+  const bool any_valid = collect_hits(depth, K, T_world_camera, frustum);
   if (!any_valid) return update_;
   carve_frustum(DepthFreeSpaceRule(K, T_world_camera, config_.min_range_m, R), K, depth, frustum);
   apply_scratch();
