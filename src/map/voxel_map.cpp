@@ -64,6 +64,21 @@ inline int32_t fast_floor(double x) {
   return i - int32_t(double(i) > x);
 }
 
+// Two doubles (two int64 masks, two int32, two floats) processed by one
+// instruction where the target has SIMD (SSE2, NEON): element-wise IEEE
+// arithmetic and conversions, the same results as the scalar operations.
+using F64x2 = double __attribute__((vector_size(16)));
+using I64x2 = int64_t __attribute__((vector_size(16)));
+using I32x2 = int32_t __attribute__((vector_size(8)));
+using F32x2 = float __attribute__((vector_size(8)));
+
+// fast_floor of both lanes.
+inline I32x2 floor_lanes(F64x2 x) {
+  const I32x2 i = __builtin_convertvector(x, I32x2);
+  const I64x2 above = __builtin_convertvector(i, F64x2) > x;  // -1 where the truncation rounded up
+  return i + __builtin_convertvector(above, I32x2);
+}
+
 enum class PointKind { Skip, Hit, Clipped };
 
 // Classifies a point of integrate_points: Hit within [min_range, max_range],
@@ -100,12 +115,6 @@ inline bool test_and_set(uint64_t* words, int offset) {
   w |= bit;
   return was;
 }
-
-// Two doubles (two int64 masks) processed by one instruction where the
-// target has SIMD (SSE2, NEON); element-wise IEEE arithmetic, the same
-// results as the scalar operations.
-using F64x2 = double __attribute__((vector_size(16)));
-using I64x2 = int64_t __attribute__((vector_size(16)));
 
 // DepthFreeSpaceRule::project_offset and free_before on the 8 voxel centres
 // of a row along x, in two passes: the projection of all 8 (the same
@@ -652,14 +661,17 @@ bool VoxelMap::collect_hits(DepthImageView depth, const CameraIntrinsics& K, con
   uint64_t* hit_bits = nullptr;
   const double inv_res = 1.0 / geometry_.resolution_m();
   const double min2 = config_.min_range_m * config_.min_range_m, max2 = config_.max_range_m * config_.max_range_m;
-  const double ox = o.x(), oy = o.y(), oz = o.z();
-  int32_t prev_x = INT32_MIN, prev_y = INT32_MIN, prev_z = INT32_MIN;
+  const double oz = o.z();
+  uint64_t prev_xy = 0;  // with prev_z = INT32_MIN (no voxel of the frustum box): the first hit differs
+  int32_t prev_z = INT32_MIN;
+  const F64x2 oxy = {o.x(), o.y()};
   constexpr float kInfF = std::numeric_limits<float>::infinity();
   for (int v = 0; v < H; ++v) {
     const float* row = depth.data + size_t(v) * size_t(W);
     const double y = (double(v) + 0.5 - K.cy) / K.fy;
     const Vec3 base = c1 * y + c2 * 1.0;
-    const double bx = base.x(), by = base.y(), bz = base.z();
+    const F64x2 bxy = {base.x(), base.y()};
+    const double bz = base.z();
     const double yy1 = y * y + 1.0;
     float* tmax_row = tile_max_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
     float* tmin_row = tile_min_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
@@ -686,20 +698,24 @@ bool VoxelMap::collect_hits(DepthImageView depth, const CameraIntrinsics& K, con
           ++num_clipped;  // carves free space only (carve_frustum)
           continue;
         }
-        const double dx = ct[0] + bx, dy = ct[1] + by, dz = ct[2] + bz;
-        points[num_points++] = Vec3f(float(ox + dx * z), float(oy + dy * z), float(oz + dz * z));
+        // x and y in the two lanes of one SIMD register, z alone.
+        const F64x2 dxy = F64x2{ct[0], ct[1]} + bxy;
+        const double dz = ct[2] + bz;
+        const F32x2 pxy = __builtin_convertvector(oxy + dxy * z, F32x2);
+        Vec3f& point = points[num_points++];
+        std::memcpy(point.data(), &pxy, sizeof(pxy));
+        point.z() = float(oz + dz * z);
         const double zp = z + kHitPushM;
-        const int32_t hx = fast_floor((ox + dx * zp) * inv_res), hy = fast_floor((oy + dy * zp) * inv_res),
-                      hz = fast_floor((oz + dz * zp) * inv_res);
-        // Kept only where it differs from the previous hit (field by field:
-        // no stack round trip of the index).
+        const I32x2 hxy = floor_lanes((oxy + dxy * zp) * inv_res);
+        const int32_t hz = fast_floor((oz + dz * zp) * inv_res);
+        uint64_t xy = 0;
+        std::memcpy(&xy, &hxy, sizeof(xy));
+        // Kept only where it differs from the previous hit.
         VoxelIndex& run = runs[num_runs];
-        run.x = hx;
-        run.y = hy;
+        std::memcpy(&run.x, &xy, sizeof(xy));
         run.z = hz;
-        num_runs += (hx != prev_x) | (hy != prev_y) | (hz != prev_z);
-        prev_x = hx;
-        prev_y = hy;
+        num_runs += (xy != prev_xy) | (hz != prev_z);
+        prev_xy = xy;
         prev_z = hz;
       }
       tmax_row[tu] = tmax;
