@@ -250,15 +250,18 @@ void integrate_sequence_bench(benchmark::State& state, Map& map) {
 void BM_IntegrateDepthSequence(benchmark::State& state) {
   VoxelMap map(map_config());
   integrate_sequence_bench(state, map);
-  // Per frame: blocks tested voxel by voxel, blocks found all free.
+  // Per frame: blocks split into octants, blocks found all free, voxels
+  // projected one by one.
   const Sequence& s = sequence();
   map.clear();
-  double tested = 0.0, free = 0.0;
+  double tested = 0.0, free = 0.0, voxels = 0.0;
   for (int i = 0; i < Sequence::kFrames; ++i) {
     map.integrate_depth(s.view(i), s.K, s.poses[size_t(i)]);
     tested += double(map.last_stats().blocks_tested) / Sequence::kFrames;
     free += double(map.last_stats().blocks_free) / Sequence::kFrames;
+    voxels += double(map.last_stats().voxels_tested) / Sequence::kFrames;
   }
+  state.counters["voxels_tested"] = voxels;
   state.counters["blocks_tested"] = tested;
   state.counters["blocks_free"] = free;
 }

@@ -116,8 +116,8 @@ inline bool test_and_set(uint64_t* words, int offset) {
   return was;
 }
 
-// DepthFreeSpaceRule::project_offset and free_before on the 8 voxel centres
-// of a row along x, in two passes: the projection of all 8 (the same
+// DepthFreeSpaceRule::project_offset and free_before on N voxel centres of a
+// row along x, in two passes: the projection of all 8 (the same
 // arithmetic, branch-free so that it runs in SIMD lanes), then the depth test
 // of those that project into the image.
 class VoxelRowRule {
@@ -135,12 +135,13 @@ class VoxelRowRule {
         min2_(min_range_m * min_range_m),
         max2_(max_range_m * max_range_m) {}
 
-  // Bit x set when the centre at offset (dxs[x], dy, dz) is free; yz2 and
+  // Bit x (< N) set when the centre at offset (dxs[x], dy, dz) is free; yz2 and
   // a_i as in DepthFreeSpaceRule::project_offset.
+  template <int N>
   [[nodiscard]] uint32_t free_bits(const double* dxs, double yz2, double a0, double a1, double a2,
                                    DepthImageView depth) const {
     uint32_t bits = 0;
-    for (int p = 0; p < 8; p += 2) {
+    for (int p = 0; p < N; p += 2) {
       const F64x2 dx = {dxs[p], dxs[p + 1]};
       const F64x2 r2 = dx * dx + yz2;
       const F64x2 z = r20_ * dx + a2;
@@ -148,8 +149,13 @@ class VoxelRowRule {
       const F64x2 uf = fx_ * ((r00_ * dx + a0) * inv_z) + cx_;
       const F64x2 vf = fy_ * ((r10_ * dx + a1) * inv_z) + cy_;
       const I64x2 ok = ~(r2 > max2_) & ~(r2 < min2_) & (z > 1e-9) & (uf >= 0.0) & (uf < w_) & (vf >= 0.0) & (vf < h_);
-      for (int l = 0; l < 2; ++l)
-        if (ok[l] && DepthFreeSpaceRule::free_before(depth(int(uf[l]), int(vf[l])), z[l])) bits |= 1u << (p + l);
+      for (int l = 0; l < 2; ++l) {
+        // Branch-free: lanes that do not project read pixel (0, 0) and are dropped.
+        const bool in = ok[l] != 0;
+        const float d = depth.data[in ? size_t(int(vf[l])) * size_t(depth.width) + size_t(int(uf[l])) : 0];
+        const bool free = (d > 0.0f) & (d < std::numeric_limits<float>::infinity()) & (z[l] < double(d));
+        bits |= uint32_t(in & free) << (p + l);  // DepthFreeSpaceRule::free_before
+      }
     }
     return bits;
   }
@@ -477,85 +483,115 @@ void VoxelMap::apply_scratch() {
   }
 }
 
-VoxelMap::BlockView VoxelMap::classify_block(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
-                                             const VoxelIndex& block) const {
-  // Projects the 8 corners of the cube spanned by the block's voxel centres:
-  // every centre projects inside their bounding rectangle, at a z-depth
-  // between their smallest and largest z (a perspective projection maps the
-  // cube onto the convex hull of the corners' images). None of the block's
-  // voxels is free when no pixel in that rectangle is valid, or when the
-  // smallest z is beyond every valid depth there. All of them are free when
-  // the rectangle lies inside the image, every pixel of its tiles is valid
-  // and deeper than the largest z, and every centre is within range; the
-  // margins (0.01 px, 1e-6 m, 1e-6 m^2, z >= 0.01 m) exceed the rounding of
-  // the per-voxel arithmetic by orders of magnitude, so such a block gets
-  // exactly the bits the per-voxel test would give it.
+VoxelMap::BoxProjection VoxelMap::project_box(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
+                                              const VoxelIndex& lo, int n) const {
+  // The 8 corners of the cube spanned by the centres of voxels lo .. lo + n - 1.
   const double r = geometry_.resolution_m();
-  double zmin = std::numeric_limits<double>::infinity();
-  double umin = zmin, vmin = zmin, umax = -zmin, vmax = -zmin, zmax = -zmin, r2max = 0.0;
+  const double hi = double(n) - 0.5;
+  BoxProjection p;
+  p.zmin = std::numeric_limits<double>::infinity();
+  p.umin = p.vmin = p.zmin;
+  p.umax = p.vmax = p.zmax = -p.zmin;
+  p.r2max = 0.0;
   for (int k = 0; k < 8; ++k) {
-    const Vec3 corner((double(block.x * 8) + ((k & 1) ? 7.5 : 0.5)) * r,
-                      (double(block.y * 8) + ((k & 2) ? 7.5 : 0.5)) * r,
-                      (double(block.z * 8) + ((k & 4) ? 7.5 : 0.5)) * r);
+    const Vec3 corner((double(lo.x) + ((k & 1) ? hi : 0.5)) * r, (double(lo.y) + ((k & 2) ? hi : 0.5)) * r,
+                      (double(lo.z) + ((k & 4) ? hi : 0.5)) * r);
     const Vec3 rel = corner - o;
     const Vec3 pc = Rt * rel;
-    if (pc.z() <= 1e-6) return BlockView::Test;  // straddles the camera plane: no bound
-    const double u = K.fx * pc.x() / pc.z() + K.cx, v = K.fy * pc.y() / pc.z() + K.cy;
-    zmin = std::min(zmin, pc.z());
-    zmax = std::max(zmax, pc.z());
-    r2max = std::max(r2max, rel.squaredNorm());
-    umin = std::min(umin, u);
-    umax = std::max(umax, u);
-    vmin = std::min(vmin, v);
-    vmax = std::max(vmax, v);
-  }
-  if (umax < 0.0 || vmax < 0.0 || umin >= double(K.width) || vmin >= double(K.height)) return BlockView::Empty;
-  const int u0 = int(std::max(umin, 0.0)) >> 3, u1 = int(std::min(umax, double(K.width - 1))) >> 3;
-  const int v0 = int(std::max(vmin, 0.0)) >> 3, v1 = int(std::min(vmax, double(K.height - 1))) >> 3;
-  float dmax = -1.0f, dmin = std::numeric_limits<float>::infinity();
-  for (int tv = v0; tv <= v1; ++tv)
-    for (int tu = u0; tu <= u1; ++tu) {
-      const size_t t = size_t(tv) * size_t(tiles_x_) + size_t(tu);
-      dmax = std::max(dmax, tile_max_depth_[t]);
-      dmin = std::min(dmin, tile_min_depth_[t]);
+    if (pc.z() <= 1e-6) {  // straddles the camera plane: no bound
+      p.in_front = false;
+      return p;
     }
-  if (dmax <= 0.0f || zmin >= double(dmax)) return BlockView::Empty;
-  constexpr double kPixelMargin = 0.01, kDepthMargin = 1e-6, kRange2Margin = 1e-6, kMinZ = 0.01;
-  if (zmin < kMinZ || umin - kPixelMargin < 0.0 || vmin - kPixelMargin < 0.0 ||
-      umax + kPixelMargin >= double(K.width) || vmax + kPixelMargin >= double(K.height))
-    return BlockView::Test;
-  if (!(double(dmin) > zmax + kDepthMargin) || !(r2max + kRange2Margin <= config_.max_range_m * config_.max_range_m))
-    return BlockView::Test;
+    const double u = K.fx * pc.x() / pc.z() + K.cx, v = K.fy * pc.y() / pc.z() + K.cy;
+    p.zmin = std::min(p.zmin, pc.z());
+    p.zmax = std::max(p.zmax, pc.z());
+    p.r2max = std::max(p.r2max, rel.squaredNorm());
+    p.umin = std::min(p.umin, u);
+    p.umax = std::max(p.umax, u);
+    p.vmin = std::min(p.vmin, v);
+    p.vmax = std::max(p.vmax, v);
+  }
+  p.in_front = true;
+  return p;
+}
+
+// Margins of the box tests below: they exceed the rounding of the per-voxel
+// arithmetic (DepthFreeSpaceRule::project_offset) by orders of magnitude for
+// boxes at least kMinZ in front of the camera, so a box found all free (or
+// none free) gets exactly the bits the per-voxel test would give it.
+namespace {
+constexpr double kPixelMargin = 0.01, kDepthMargin = 1e-6, kRange2Margin = 1e-6, kMinZ = 0.01;
+}  // namespace
+
+bool VoxelMap::box_all_free(const BoxProjection& p, const CameraIntrinsics& K, const Vec3& o, const VoxelIndex& lo,
+                            int n) const {
+  // Every centre projects inside the corners' rectangle (a perspective
+  // projection maps the cube onto the convex hull of the corners' images) at
+  // a z-depth of at most zmax; all are free when the rectangle lies inside
+  // the image, every pixel of its tiles is valid and deeper than zmax, and
+  // every centre is within range.
+  if (!p.in_front || p.zmin < kMinZ) return false;
+  const double u0 = p.umin - kPixelMargin, u1 = p.umax + kPixelMargin;
+  const double v0 = p.vmin - kPixelMargin, v1 = p.vmax + kPixelMargin;
+  if (u0 < 0.0 || v0 < 0.0 || u1 >= double(K.width) || v1 >= double(K.height)) return false;
+  if (!(p.r2max + kRange2Margin <= config_.max_range_m * config_.max_range_m)) return false;
   if (config_.min_range_m > 0.0) {
     // Distance^2 from the origin to the cube of centres.
-    const int32_t b[3] = {block.x, block.y, block.z};
+    const double r = geometry_.resolution_m();
+    const int32_t l[3] = {lo.x, lo.y, lo.z};
     double d2 = 0.0;
     for (int a = 0; a < 3; ++a) {
-      const double lo = (double(b[a] * 8) + 0.5) * r, hi = (double(b[a] * 8) + 7.5) * r;
-      const double d = std::max({lo - o[a], 0.0, o[a] - hi});
+      const double c0 = (double(l[a]) + 0.5) * r, c1 = (double(l[a]) + double(n) - 0.5) * r;
+      const double d = std::max({c0 - o[a], 0.0, o[a] - c1});
       d2 += d * d;
     }
-    if (!(d2 >= config_.min_range_m * config_.min_range_m + kRange2Margin)) return BlockView::Test;
+    if (!(d2 >= config_.min_range_m * config_.min_range_m + kRange2Margin)) return false;
   }
-  // The pixels floor(umin - margin) .. floor(umax + margin) (and in v) may
-  // reach one tile beyond those above.
-  const int eu0 = int(umin - kPixelMargin) >> 3, eu1 = int(umax + kPixelMargin) >> 3;
-  const int ev0 = int(vmin - kPixelMargin) >> 3, ev1 = int(vmax + kPixelMargin) >> 3;
-  if (eu0 != u0 || eu1 != u1 || ev0 != v0 || ev1 != v1) {
-    for (int tv = ev0; tv <= ev1; ++tv)
-      for (int tu = eu0; tu <= eu1; ++tu)
-        dmin = std::min(dmin, tile_min_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
-    if (!(double(dmin) > zmax + kDepthMargin)) return BlockView::Test;
-  }
-  return BlockView::Full;
+  const double zlimit = p.zmax + kDepthMargin;
+  for (int tv = int(v0) >> 3, tv1 = int(v1) >> 3; tv <= tv1; ++tv)
+    for (int tu = int(u0) >> 3, tu1 = int(u1) >> 3; tu <= tu1; ++tu)
+      if (!(double(tile_min_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]) > zlimit)) return false;
+  return true;
+}
+
+bool VoxelMap::box_none_free(const BoxProjection& p, const CameraIntrinsics& K) const {
+  // No centre projects into the image, or none is in front of a valid depth
+  // of the tiles its rectangle touches.
+  if (!p.in_front || p.zmin < kMinZ) return false;
+  const double u0 = p.umin - kPixelMargin, u1 = p.umax + kPixelMargin;
+  const double v0 = p.vmin - kPixelMargin, v1 = p.vmax + kPixelMargin;
+  if (u1 < 0.0 || v1 < 0.0 || u0 >= double(K.width) || v0 >= double(K.height)) return true;
+  const int tu0 = int(std::max(u0, 0.0)) >> 3, tu1 = int(std::min(u1, double(K.width - 1))) >> 3;
+  const int tv0 = int(std::max(v0, 0.0)) >> 3, tv1 = int(std::min(v1, double(K.height - 1))) >> 3;
+  const double zlimit = p.zmin - kDepthMargin;
+  for (int tv = tv0; tv <= tv1; ++tv)
+    for (int tu = tu0; tu <= tu1; ++tu)
+      if (double(tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]) > zlimit) return false;
+  return true;
+}
+
+bool VoxelMap::behind_all_surfaces(const BoxProjection& p, const CameraIntrinsics& K) const {
+  // A block none of whose voxels is free: no pixel in the corners' rectangle
+  // is valid, or the smallest z is beyond every valid depth there.
+  if (!p.in_front) return false;
+  if (p.umax < 0.0 || p.vmax < 0.0 || p.umin >= double(K.width) || p.vmin >= double(K.height)) return true;
+  const int u0 = int(std::max(p.umin, 0.0)) >> 3, u1 = int(std::min(p.umax, double(K.width - 1))) >> 3;
+  const int v0 = int(std::max(p.vmin, 0.0)) >> 3, v1 = int(std::min(p.vmax, double(K.height - 1))) >> 3;
+  float dmax = -1.0f;
+  for (int tv = v0; tv <= v1; ++tv)
+    for (int tu = u0; tu <= u1; ++tu)
+      dmax = std::max(dmax, tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
+  return dmax <= 0.0f || p.zmin >= double(dmax);
 }
 
 void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
                              const IndexBox& frustum) {
   // Visit the 8^3 blocks of the frustum's box; skip a block when its
   // bounding sphere (around its voxel centres) is beyond max range, behind
-  // the camera or outside one of the four image-side planes; test each voxel
-  // centre of the others with the rule.
+  // the camera, outside one of the four image-side planes or behind all
+  // surfaces; mark it whole when its voxels are all free; otherwise do the
+  // same per 4^3 octant and test each voxel centre of the octants left with
+  // the rule.
   const double r = geometry_.resolution_m();
   const double block_radius = 3.5 * r * std::sqrt(3.0) + 1e-9;
   const Eigen::Matrix3d& Rt = rule.R_camera_world();
@@ -578,30 +614,40 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
         if (normals[0].dot(pc) < -block_radius || normals[1].dot(pc) < -block_radius ||
             normals[2].dot(pc) < -block_radius || normals[3].dot(pc) < -block_radius)
           continue;
-        const BlockView view = classify_block(Rt, o, K, {bx, by, bz});
-        if (view == BlockView::Empty) continue;
-        if (view == BlockView::Full) {
-          ++stats_.blocks_free;
-          uint64_t* miss = scratch_blocks_[scratch_slot({bx, by, bz})].miss;
-          for (int w = 0; w < 8; ++w) miss[w] = ~uint64_t(0);
-          continue;
-        }
-        ++stats_.blocks_tested;
+        const VoxelIndex lo{bx * 8, by * 8, bz * 8};
+        const BoxProjection bp = project_box(Rt, o, K, lo, 8);
+        if (behind_all_surfaces(bp, K)) continue;
         uint64_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        // Voxel centre offsets from the camera, x-dependent parts per column.
-        double dxs[8];
-        for (int x = 0; x < 8; ++x) dxs[x] = (double(bx * 8 + x) + 0.5) * r - o.x();
-        for (int z = 0; z < 8; ++z) {
-          const double dz = (double(bz * 8 + z) + 0.5) * r - o.z();
-          for (int y = 0; y < 8; ++y) {
-            const double dy = (double(by * 8 + y) + 0.5) * r - o.y();
-            const double yz2 = dy * dy + dz * dz;
-            const double a0 = Rt(0, 1) * dy + Rt(0, 2) * dz, a1 = Rt(1, 1) * dy + Rt(1, 2) * dz,
-                         a2 = Rt(2, 1) * dy + Rt(2, 2) * dz;
-            bits[z] |= uint64_t(row.free_bits(dxs, yz2, a0, a1, a2, depth)) << (y * 8);
+        if (box_all_free(bp, K, o, lo, 8)) {
+          ++stats_.blocks_free;
+          for (uint64_t& w : bits) w = ~uint64_t(0);
+        } else {
+          ++stats_.blocks_tested;
+          // Voxel centre offsets from the camera, x-dependent parts per column.
+          double dxs[8];
+          for (int x = 0; x < 8; ++x) dxs[x] = (double(lo.x + x) + 0.5) * r - o.x();
+          for (int oct = 0; oct < 8; ++oct) {
+            const int ox = (oct & 1) * 4, oy = (oct & 2) * 2, oz = (oct & 4);
+            const VoxelIndex olo{lo.x + ox, lo.y + oy, lo.z + oz};
+            const BoxProjection op = project_box(Rt, o, K, olo, 4);
+            if (box_none_free(op, K)) continue;
+            if (box_all_free(op, K, o, olo, 4)) {
+              for (int z = oz; z < oz + 4; ++z) bits[z] |= uint64_t(0x0F0F0F0Fu) << (ox + 8 * oy);
+              continue;
+            }
+            stats_.voxels_tested += 64;
+            for (int z = oz; z < oz + 4; ++z) {
+              const double dz = (double(lo.z + z) + 0.5) * r - o.z();
+              for (int y = oy; y < oy + 4; ++y) {
+                const double dy = (double(lo.y + y) + 0.5) * r - o.y();
+                const double yz2 = dy * dy + dz * dz;
+                const double a0 = Rt(0, 1) * dy + Rt(0, 2) * dz, a1 = Rt(1, 1) * dy + Rt(1, 2) * dz,
+                             a2 = Rt(2, 1) * dy + Rt(2, 2) * dz;
+                bits[z] |= uint64_t(row.free_bits<4>(dxs + ox, yz2, a0, a1, a2, depth)) << (y * 8 + ox);
+              }
+            }
           }
         }
-        stats_.voxels_tested += 512;
         uint64_t any = 0;
         for (uint64_t w : bits) any |= w;
         if (any == 0) continue;

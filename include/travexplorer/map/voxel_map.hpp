@@ -278,11 +278,19 @@ class VoxelMap {
                     const IndexBox& frustum);
   void carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
                      const IndexBox& frustum);
-  // What the free-space rule gives a block's voxels: none free, all free,
-  // or to be tested voxel by voxel.
-  enum class BlockView : uint8_t { Empty, Full, Test };
-  BlockView classify_block(const Eigen::Matrix3d& R_camera_world, const Vec3& origin_world, const CameraIntrinsics& K,
-                           const VoxelIndex& block) const;
+  // The image rectangle, z-depth and squared range bounds of the centres of
+  // an n^3 cube of voxels, from its 8 corner centres (in_front: all of them
+  // more than 1e-6 m in front of the camera; the bounds are unset otherwise).
+  struct BoxProjection {
+    bool in_front = false;
+    double zmin, zmax, umin, umax, vmin, vmax, r2max;
+  };
+  BoxProjection project_box(const Eigen::Matrix3d& R_camera_world, const Vec3& origin_world, const CameraIntrinsics& K,
+                            const VoxelIndex& lo, int n) const;
+  bool behind_all_surfaces(const BoxProjection& p, const CameraIntrinsics& K) const;
+  bool box_all_free(const BoxProjection& p, const CameraIntrinsics& K, const Vec3& origin_world, const VoxelIndex& lo,
+                    int n) const;
+  bool box_none_free(const BoxProjection& p, const CameraIntrinsics& K) const;
   void apply_scratch();
 
   Config config_;
