@@ -290,12 +290,14 @@ const OccupancyUpdate& VoxelMap::set_log_odds(const IndexBox& box, float log_odd
 
 // ---------------------------------------------------------------------------
 // Integration, in passes over one call's points:
-//  1. hits: integrate_depth back-projects each valid pixel and marks the voxel
-//     of its pushed point straight in per-block scratch bits (de-duplicated);
+//  1. hits: integrate_depth back-projects each valid pixel (collect_hits) and
+//     marks the voxel of its pushed point in per-block scratch bits
+//     (consecutive repeats dropped, one directory lookup per change of block);
 //     integrate_points records rays (add_point) and de-duplicates their end
 //     voxels (dedup_ray_ends), the first ray into each being its representative.
 //  2. free space: integrate_depth projects the voxels of the view frustum into
-//     the image (carve_frustum, DepthFreeSpaceRule); integrate_points casts one
+//     the image (carve_frustum, DepthFreeSpaceRule), whole blocks and octants
+//     at once where their corners decide them; integrate_points casts one
 //     3-D DDA ray per representative. Both set miss bits.
 //  3. apply_scratch: one update per voxel, hits winning (miss & ~hit).
 // The scratch bits live in 8^3-voxel blocks found through a dense directory
@@ -452,7 +454,7 @@ void VoxelMap::apply_scratch() {
           const int old = cells[off];
           const int value = std::clamp((old == kUnknown ? 0 : old) + delta, l_min, l_max);
           cells[off] = Cell(value);
-          changed |= uint64_t(value != old) << bit;  // an unknown cell always changes
+          changed |= uint64_t(value != old) << bit;                 // an unknown cell always changes
           const bool occ = value >= l_occ, was_occ = old >= l_occ;  // kUnknown < l_occ
           if (occ != was_occ || old == kUnknown) [[unlikely]] {
             const VoxelIndex v = BlockGrid<Cell>::voxel_of(sb.block, off);
@@ -476,8 +478,8 @@ void VoxelMap::apply_scratch() {
       if (row != 0) y_mask |= 1u << y;
     }
     const VoxelIndex base{sb.block.x << kBlockBits, sb.block.y << kBlockBits, sb.block.z << kBlockBits};
-    update_.updated.extend({base.x + std::countr_zero(x_mask), base.y + std::countr_zero(y_mask),
-                            base.z + std::countr_zero(z_mask)});
+    update_.updated.extend(
+        {base.x + std::countr_zero(x_mask), base.y + std::countr_zero(y_mask), base.z + std::countr_zero(z_mask)});
     update_.updated.extend({base.x + 31 - std::countl_zero(x_mask), base.y + 31 - std::countl_zero(y_mask),
                             base.z + 31 - std::countl_zero(z_mask)});
   }

@@ -47,9 +47,9 @@ struct IntegrationStats {
   size_t unique_hit_voxels = 0;  ///< distinct endpoint voxels
   size_t rays_cast = 0;          ///< integrate_points: free rays traversed (one per unique end voxel)
   size_t ray_steps = 0;          ///< integrate_points: voxels visited by those rays
-  size_t blocks_tested = 0;      ///< integrate_depth: 8^3 blocks of the frustum box tested voxel by voxel
-  size_t voxels_tested = 0;      ///< integrate_depth: voxel centres projected into the image
-  size_t blocks_free = 0;        ///< integrate_depth: blocks whose voxels are all free, found from their corners
+  size_t blocks_tested = 0;      ///< integrate_depth: 8^3 blocks of the frustum box examined per 4^3 octant
+  size_t voxels_tested = 0;      ///< integrate_depth: voxel centres projected into the image one by one
+  size_t blocks_free = 0;        ///< integrate_depth: blocks found all free from their corners
 };
 
 /// VoxelMap settings (defaults from ApexNav).
@@ -303,10 +303,10 @@ class VoxelMap {
   // Scratch reused by every integration (grown, never shrunk).
   std::vector<Ray> rays_;
   std::vector<uint32_t> representatives_;  // rays_ indices that get a free ray
-  std::vector<double> column_terms_;    // per image column u: c0 x_u (3 values) and x_u^2
-  std::vector<VoxelIndex> hit_runs_;   // one row's hit voxels, consecutive repeats dropped
-  std::vector<float> tile_max_depth_;  // largest valid depth per 8x8-pixel tile (-1: none)
-  std::vector<float> tile_min_depth_;  // smallest depth per tile, 0 when one pixel is invalid
+  std::vector<double> column_terms_;       // per image column u: c0 x_u (3 values) and x_u^2
+  std::vector<VoxelIndex> hit_runs_;       // one row's hit voxels, consecutive repeats dropped
+  std::vector<float> tile_max_depth_;      // largest valid depth per 8x8-pixel tile (-1: none)
+  std::vector<float> tile_min_depth_;      // smallest depth per tile, 0 when one pixel is invalid
   int tiles_x_ = 0, tiles_y_ = 0;
   std::vector<uint32_t> scratch_dir_;  // dense block directory over this call's AABB
   std::vector<ScratchBlock> scratch_blocks_;
