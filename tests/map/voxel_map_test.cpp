@@ -406,6 +406,7 @@ TEST(VoxelMap, IntegrateDepthEqualsTheReferenceOnRealisticSequences) {
                         {sim::two_floor_balcony(), {0.5, 0.5, 0.88}, {0.1, 0.12, 0.05}, 5.0},
                         {sim::u_stair(10), {-1.0, -1.0, 1.2}, {0.15, 0.1, 0.02}, 1000.0}};
   int case_no = 0;
+  size_t blocks_free = 0, blocks_split = 0;
   for (const Case& c : cases) {
     VoxelMap map;
     testing::ReferenceDepthIntegrator ref(map);
@@ -418,10 +419,15 @@ TEST(VoxelMap, IntegrateDepthEqualsTheReferenceOnRealisticSequences) {
       const OccupancyUpdate& want = ref.integrate_depth(view, K, T);
       expect_same_as_reference(map, ref, got, want, "case " + std::to_string(case_no) + ", frame " + std::to_string(i));
       if (::testing::Test::HasFatalFailure()) return;
+      blocks_free += map.last_stats().blocks_free;
+      blocks_split += map.last_stats().blocks_tested;
     }
     EXPECT_GT(map.num_known(), 20000u);
     ++case_no;
   }
+  // Both block paths ran: whole blocks found free, and blocks split into octants.
+  EXPECT_GT(blocks_free, 100u);
+  EXPECT_GT(blocks_split, 1000u);
 }
 
 TEST(VoxelMap, IntegrateDepthEqualsTheReferenceOnRandomPosesAndImages) {
