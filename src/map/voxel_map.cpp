@@ -64,6 +64,21 @@ inline int32_t fast_floor(double x) {
   return i - int32_t(double(i) > x);
 }
 
+// Two doubles (two int64 masks, two int32, two floats) processed by one
+// instruction where the target has SIMD (SSE2, NEON): element-wise IEEE
+// arithmetic and conversions, the same results as the scalar operations.
+using F64x2 = double __attribute__((vector_size(16)));
+using I64x2 = int64_t __attribute__((vector_size(16)));
+using I32x2 = int32_t __attribute__((vector_size(8)));
+using F32x2 = float __attribute__((vector_size(8)));
+
+// fast_floor of both lanes.
+inline I32x2 floor_lanes(F64x2 x) {
+  const I32x2 i = __builtin_convertvector(x, I32x2);
+  const I64x2 above = __builtin_convertvector(i, F64x2) > x;  // -1 where the truncation rounded up
+  return i + __builtin_convertvector(above, I32x2);
+}
+
 enum class PointKind { Skip, Hit, Clipped };
 
 // Classifies a point of integrate_points: Hit within [min_range, max_range],
@@ -100,6 +115,54 @@ inline bool test_and_set(uint64_t* words, int offset) {
   w |= bit;
   return was;
 }
+
+// DepthFreeSpaceRule::project_offset and free_before on N voxel centres of a
+// row along x, in two passes: the projection of all 8 (the same
+// arithmetic, branch-free so that it runs in SIMD lanes), then the depth test
+// of those that project into the image.
+class VoxelRowRule {
+ public:
+  VoxelRowRule(const Eigen::Matrix3d& Rt, const CameraIntrinsics& K, double min_range_m, double max_range_m)
+      : r00_(Rt(0, 0)),
+        r10_(Rt(1, 0)),
+        r20_(Rt(2, 0)),
+        fx_(K.fx),
+        fy_(K.fy),
+        cx_(K.cx),
+        cy_(K.cy),
+        w_(double(K.width)),
+        h_(double(K.height)),
+        min2_(min_range_m * min_range_m),
+        max2_(max_range_m * max_range_m) {}
+
+  // Bit x (< N) set when the centre at offset (dxs[x], dy, dz) is free; yz2 and
+  // a_i as in DepthFreeSpaceRule::project_offset.
+  template <int N>
+  [[nodiscard]] uint32_t free_bits(const double* dxs, double yz2, double a0, double a1, double a2,
+                                   DepthImageView depth) const {
+    uint32_t bits = 0;
+    for (int p = 0; p < N; p += 2) {
+      const F64x2 dx = {dxs[p], dxs[p + 1]};
+      const F64x2 r2 = dx * dx + yz2;
+      const F64x2 z = r20_ * dx + a2;
+      const F64x2 inv_z = 1.0 / z;
+      const F64x2 uf = fx_ * ((r00_ * dx + a0) * inv_z) + cx_;
+      const F64x2 vf = fy_ * ((r10_ * dx + a1) * inv_z) + cy_;
+      const I64x2 ok = ~(r2 > max2_) & ~(r2 < min2_) & (z > 1e-9) & (uf >= 0.0) & (uf < w_) & (vf >= 0.0) & (vf < h_);
+      for (int l = 0; l < 2; ++l) {
+        // Branch-free: lanes that do not project read pixel (0, 0) and are dropped.
+        const bool in = ok[l] != 0;
+        const float d = depth.data[in ? size_t(int(vf[l])) * size_t(depth.width) + size_t(int(uf[l])) : 0];
+        const bool free = (d > 0.0f) & (d < std::numeric_limits<float>::infinity()) & (z[l] < double(d));
+        bits |= uint32_t(in & free) << (p + l);  // DepthFreeSpaceRule::free_before
+      }
+    }
+    return bits;
+  }
+
+ private:
+  double r00_, r10_, r20_, fx_, fy_, cx_, cy_, w_, h_, min2_, max2_;
+};
 
 }  // namespace
 
@@ -187,7 +250,8 @@ double VoxelMap::bytes_per_allocated_voxel() const {
 size_t VoxelMap::memory_bytes() const {
   return occupancy_bytes() + vector_bytes(update_.became_occupied) + vector_bytes(update_.became_unoccupied) +
          vector_bytes(update_.became_free) + vector_bytes(last_points_) + vector_bytes(rays_) +
-         vector_bytes(representatives_) + vector_bytes(pixel_x_) + vector_bytes(pixel_y_) + vector_bytes(scratch_dir_) +
+         vector_bytes(representatives_) + vector_bytes(column_terms_) + vector_bytes(hit_runs_) +
+         vector_bytes(tile_max_depth_) + vector_bytes(tile_min_depth_) + vector_bytes(scratch_dir_) +
          vector_bytes(scratch_blocks_);
 }
 
@@ -226,12 +290,14 @@ const OccupancyUpdate& VoxelMap::set_log_odds(const IndexBox& box, float log_odd
 
 // ---------------------------------------------------------------------------
 // Integration, in passes over one call's points:
-//  1. hits: integrate_depth back-projects each valid pixel and marks the voxel
-//     of its pushed point straight in per-block scratch bits (de-duplicated);
+//  1. hits: integrate_depth back-projects each valid pixel (collect_hits) and
+//     marks the voxel of its pushed point in per-block scratch bits
+//     (consecutive repeats dropped, one directory lookup per change of block);
 //     integrate_points records rays (add_point) and de-duplicates their end
 //     voxels (dedup_ray_ends), the first ray into each being its representative.
 //  2. free space: integrate_depth projects the voxels of the view frustum into
-//     the image (carve_frustum, DepthFreeSpaceRule); integrate_points casts one
+//     the image (carve_frustum, DepthFreeSpaceRule), whole blocks and octants
+//     at once where their corners decide them; integrate_points casts one
 //     3-D DDA ray per representative. Both set miss bits.
 //  3. apply_scratch: one update per voxel, hits winning (miss & ~hit).
 // The scratch bits live in 8^3-voxel blocks found through a dense directory
@@ -366,64 +432,168 @@ void VoxelMap::cast_free_ray(const Vec3& o, const Ray& ray) {
 }
 
 void VoxelMap::apply_scratch() {
+  // Per block and 64-voxel word: the hits, then the misses that are not hits,
+  // each in offset order (the order of the change lists). A cell is stored
+  // unconditionally; `changed` collects the voxels whose value moved, and
+  // the block's changed x, y and z values extend the updated AABB once.
   const int l_min = l_min_, l_max = l_max_, l_occ = l_occ_;
   for (size_t s = 0; s < scratch_used_; ++s) {
     const ScratchBlock& sb = scratch_blocks_[s];
     uint64_t any = 0;
     for (int w = 0; w < 8; ++w) any |= sb.hit[w] | sb.miss[w];
     if (any == 0) continue;  // only a clipped-end marker
-    auto& block = cells_.allocate_block(sb.block);
+    Cell* cells = cells_.allocate_block(sb.block).data.data();
+    uint32_t z_mask = 0;
+    uint64_t xy_mask = 0;  // bit y * 8 + x: some changed voxel at (x, y)
     for (int w = 0; w < 8; ++w) {
-      for (uint64_t bits = sb.hit[w]; bits != 0; bits &= bits - 1) {
-        const int off = w * 64 + std::countr_zero(bits);
-        apply(block.data[off], l_hit_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off), update_);
-      }
-      for (uint64_t bits = sb.miss[w] & ~sb.hit[w]; bits != 0; bits &= bits - 1) {
-        const int off = w * 64 + std::countr_zero(bits);
-        apply(block.data[off], l_miss_, l_min, l_max, l_occ, BlockGrid<Cell>::voxel_of(sb.block, off), update_);
-      }
+      uint64_t changed = 0;
+      const auto update = [&](uint64_t bits, int delta) {
+        for (; bits != 0; bits &= bits - 1) {
+          const int bit = std::countr_zero(bits);
+          const int off = w * 64 + bit;
+          const int old = cells[off];
+          const int value = std::clamp((old == kUnknown ? 0 : old) + delta, l_min, l_max);
+          cells[off] = Cell(value);
+          changed |= uint64_t(value != old) << bit;                 // an unknown cell always changes
+          const bool occ = value >= l_occ, was_occ = old >= l_occ;  // kUnknown < l_occ
+          if (occ != was_occ || old == kUnknown) [[unlikely]] {
+            const VoxelIndex v = BlockGrid<Cell>::voxel_of(sb.block, off);
+            if (occ != was_occ)
+              (occ ? update_.became_occupied : update_.became_unoccupied).push_back(v);
+            else
+              update_.became_free.push_back(v);
+          }
+        }
+      };
+      update(sb.hit[w], l_hit_);
+      update(sb.miss[w] & ~sb.hit[w], l_miss_);
+      if (changed != 0) z_mask |= 1u << w;
+      xy_mask |= changed;
     }
+    if (z_mask == 0) continue;
+    uint32_t x_mask = 0, y_mask = 0;
+    for (int y = 0; y < 8; ++y) {
+      const uint32_t row = uint32_t(xy_mask >> (8 * y)) & 0xFFu;
+      x_mask |= row;
+      if (row != 0) y_mask |= 1u << y;
+    }
+    const VoxelIndex base{sb.block.x << kBlockBits, sb.block.y << kBlockBits, sb.block.z << kBlockBits};
+    update_.updated.extend(
+        {base.x + std::countr_zero(x_mask), base.y + std::countr_zero(y_mask), base.z + std::countr_zero(z_mask)});
+    update_.updated.extend({base.x + 31 - std::countl_zero(x_mask), base.y + 31 - std::countl_zero(y_mask),
+                            base.z + 31 - std::countl_zero(z_mask)});
   }
 }
 
-bool VoxelMap::behind_all_surfaces(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
-                                   const VoxelIndex& block) const {
-  // Projects the 8 corners of the cube spanned by the block's voxel centres:
-  // every centre projects inside their bounding rectangle, at a z-depth of at
-  // least their smallest z. The block holds no free voxel when no pixel in
-  // that rectangle is valid, or when that z is beyond every valid depth there.
+VoxelMap::BoxProjection VoxelMap::project_box(const Eigen::Matrix3d& Rt, const Vec3& o, const CameraIntrinsics& K,
+                                              const VoxelIndex& lo, int n) const {
+  // The 8 corners of the cube spanned by the centres of voxels lo .. lo + n - 1.
   const double r = geometry_.resolution_m();
-  double zmin = std::numeric_limits<double>::infinity();
-  double umin = zmin, vmin = zmin, umax = -zmin, vmax = -zmin;
+  const double hi = double(n) - 0.5;
+  BoxProjection p;
+  p.zmin = std::numeric_limits<double>::infinity();
+  p.umin = p.vmin = p.zmin;
+  p.umax = p.vmax = p.zmax = -p.zmin;
+  p.r2max = 0.0;
   for (int k = 0; k < 8; ++k) {
-    const Vec3 corner((double(block.x * 8) + ((k & 1) ? 7.5 : 0.5)) * r,
-                      (double(block.y * 8) + ((k & 2) ? 7.5 : 0.5)) * r,
-                      (double(block.z * 8) + ((k & 4) ? 7.5 : 0.5)) * r);
-    const Vec3 pc = Rt * (corner - o);
-    if (pc.z() <= 1e-6) return false;  // straddles the camera plane: no bound
+    const Vec3 corner((double(lo.x) + ((k & 1) ? hi : 0.5)) * r, (double(lo.y) + ((k & 2) ? hi : 0.5)) * r,
+                      (double(lo.z) + ((k & 4) ? hi : 0.5)) * r);
+    const Vec3 rel = corner - o;
+    const Vec3 pc = Rt * rel;
+    if (pc.z() <= 1e-6) {  // straddles the camera plane: no bound
+      p.in_front = false;
+      return p;
+    }
     const double u = K.fx * pc.x() / pc.z() + K.cx, v = K.fy * pc.y() / pc.z() + K.cy;
-    zmin = std::min(zmin, pc.z());
-    umin = std::min(umin, u);
-    umax = std::max(umax, u);
-    vmin = std::min(vmin, v);
-    vmax = std::max(vmax, v);
+    p.zmin = std::min(p.zmin, pc.z());
+    p.zmax = std::max(p.zmax, pc.z());
+    p.r2max = std::max(p.r2max, rel.squaredNorm());
+    p.umin = std::min(p.umin, u);
+    p.umax = std::max(p.umax, u);
+    p.vmin = std::min(p.vmin, v);
+    p.vmax = std::max(p.vmax, v);
   }
-  if (umax < 0.0 || vmax < 0.0 || umin >= double(K.width) || vmin >= double(K.height)) return true;
-  const int u0 = int(std::max(umin, 0.0)) >> 3, u1 = int(std::min(umax, double(K.width - 1))) >> 3;
-  const int v0 = int(std::max(vmin, 0.0)) >> 3, v1 = int(std::min(vmax, double(K.height - 1))) >> 3;
+  p.in_front = true;
+  return p;
+}
+
+// Margins of the box tests below: they exceed the rounding of the per-voxel
+// arithmetic (DepthFreeSpaceRule::project_offset) by orders of magnitude for
+// boxes at least kMinZ in front of the camera, so a box found all free (or
+// none free) gets exactly the bits the per-voxel test would give it.
+namespace {
+constexpr double kPixelMargin = 0.01, kDepthMargin = 1e-6, kRange2Margin = 1e-6, kMinZ = 0.01;
+}  // namespace
+
+bool VoxelMap::box_all_free(const BoxProjection& p, const CameraIntrinsics& K, const Vec3& o, const VoxelIndex& lo,
+                            int n) const {
+  // Every centre projects inside the corners' rectangle (a perspective
+  // projection maps the cube onto the convex hull of the corners' images) at
+  // a z-depth of at most zmax; all are free when the rectangle lies inside
+  // the image, every pixel of its tiles is valid and deeper than zmax, and
+  // every centre is within range.
+  if (!p.in_front || p.zmin < kMinZ) return false;
+  const double u0 = p.umin - kPixelMargin, u1 = p.umax + kPixelMargin;
+  const double v0 = p.vmin - kPixelMargin, v1 = p.vmax + kPixelMargin;
+  if (u0 < 0.0 || v0 < 0.0 || u1 >= double(K.width) || v1 >= double(K.height)) return false;
+  if (!(p.r2max + kRange2Margin <= config_.max_range_m * config_.max_range_m)) return false;
+  if (config_.min_range_m > 0.0) {
+    // Distance^2 from the origin to the cube of centres.
+    const double r = geometry_.resolution_m();
+    const int32_t l[3] = {lo.x, lo.y, lo.z};
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const double c0 = (double(l[a]) + 0.5) * r, c1 = (double(l[a]) + double(n) - 0.5) * r;
+      const double d = std::max({c0 - o[a], 0.0, o[a] - c1});
+      d2 += d * d;
+    }
+    if (!(d2 >= config_.min_range_m * config_.min_range_m + kRange2Margin)) return false;
+  }
+  const double zlimit = p.zmax + kDepthMargin;
+  for (int tv = int(v0) >> 3, tv1 = int(v1) >> 3; tv <= tv1; ++tv)
+    for (int tu = int(u0) >> 3, tu1 = int(u1) >> 3; tu <= tu1; ++tu)
+      if (!(double(tile_min_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]) > zlimit)) return false;
+  return true;
+}
+
+bool VoxelMap::box_none_free(const BoxProjection& p, const CameraIntrinsics& K) const {
+  // No centre projects into the image, or none is in front of a valid depth
+  // of the tiles its rectangle touches.
+  if (!p.in_front || p.zmin < kMinZ) return false;
+  const double u0 = p.umin - kPixelMargin, u1 = p.umax + kPixelMargin;
+  const double v0 = p.vmin - kPixelMargin, v1 = p.vmax + kPixelMargin;
+  if (u1 < 0.0 || v1 < 0.0 || u0 >= double(K.width) || v0 >= double(K.height)) return true;
+  const int tu0 = int(std::max(u0, 0.0)) >> 3, tu1 = int(std::min(u1, double(K.width - 1))) >> 3;
+  const int tv0 = int(std::max(v0, 0.0)) >> 3, tv1 = int(std::min(v1, double(K.height - 1))) >> 3;
+  const double zlimit = p.zmin - kDepthMargin;
+  for (int tv = tv0; tv <= tv1; ++tv)
+    for (int tu = tu0; tu <= tu1; ++tu)
+      if (double(tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]) > zlimit) return false;
+  return true;
+}
+
+bool VoxelMap::behind_all_surfaces(const BoxProjection& p, const CameraIntrinsics& K) const {
+  // A block none of whose voxels is free: no pixel in the corners' rectangle
+  // is valid, or the smallest z is beyond every valid depth there.
+  if (!p.in_front) return false;
+  if (p.umax < 0.0 || p.vmax < 0.0 || p.umin >= double(K.width) || p.vmin >= double(K.height)) return true;
+  const int u0 = int(std::max(p.umin, 0.0)) >> 3, u1 = int(std::min(p.umax, double(K.width - 1))) >> 3;
+  const int v0 = int(std::max(p.vmin, 0.0)) >> 3, v1 = int(std::min(p.vmax, double(K.height - 1))) >> 3;
   float dmax = -1.0f;
   for (int tv = v0; tv <= v1; ++tv)
     for (int tu = u0; tu <= u1; ++tu)
       dmax = std::max(dmax, tile_max_depth_[size_t(tv) * size_t(tiles_x_) + size_t(tu)]);
-  return dmax <= 0.0f || zmin >= double(dmax);
+  return dmax <= 0.0f || p.zmin >= double(dmax);
 }
 
 void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrinsics& K, DepthImageView depth,
                              const IndexBox& frustum) {
   // Visit the 8^3 blocks of the frustum's box; skip a block when its
   // bounding sphere (around its voxel centres) is beyond max range, behind
-  // the camera or outside one of the four image-side planes; test each voxel
-  // centre of the others with the rule.
+  // the camera, outside one of the four image-side planes or behind all
+  // surfaces; mark it whole when its voxels are all free; otherwise do the
+  // same per 4^3 octant and test each voxel centre of the octants left with
+  // the rule.
   const double r = geometry_.resolution_m();
   const double block_radius = 3.5 * r * std::sqrt(3.0) + 1e-9;
   const Eigen::Matrix3d& Rt = rule.R_camera_world();
@@ -433,6 +603,7 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
   Vec3 normals[4] = {Vec3(1.0, 0.0, K.cx / K.fx), Vec3(-1.0, 0.0, (K.width - K.cx) / K.fx), Vec3(0.0, 1.0, K.cy / K.fy),
                      Vec3(0.0, -1.0, (K.height - K.cy) / K.fy)};
   for (Vec3& n : normals) n.normalize();
+  const VoxelRowRule row(Rt, K, config_.min_range_m, config_.max_range_m);
   const VoxelIndex b0 = BlockGrid<Cell>::block_of(frustum.min), b1 = BlockGrid<Cell>::block_of(frustum.max);
   for (int32_t bz = b0.z; bz <= b1.z; ++bz)
     for (int32_t by = b0.y; by <= b1.y; ++by)
@@ -445,31 +616,40 @@ void VoxelMap::carve_frustum(const DepthFreeSpaceRule& rule, const CameraIntrins
         if (normals[0].dot(pc) < -block_radius || normals[1].dot(pc) < -block_radius ||
             normals[2].dot(pc) < -block_radius || normals[3].dot(pc) < -block_radius)
           continue;
-        if (behind_all_surfaces(Rt, o, K, {bx, by, bz})) continue;
-        ++stats_.blocks_tested;
+        const VoxelIndex lo{bx * 8, by * 8, bz * 8};
+        const BoxProjection bp = project_box(Rt, o, K, lo, 8);
+        if (behind_all_surfaces(bp, K)) continue;
         uint64_t bits[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        // Voxel centre offsets from the camera, x-dependent parts per column.
-        double dxs[8];
-        for (int x = 0; x < 8; ++x) dxs[x] = (double(bx * 8 + x) + 0.5) * r - o.x();
-        for (int z = 0; z < 8; ++z) {
-          const double dz = (double(bz * 8 + z) + 0.5) * r - o.z();
-          for (int y = 0; y < 8; ++y) {
-            const double dy = (double(by * 8 + y) + 0.5) * r - o.y();
-            const double yz2 = dy * dy + dz * dz;
-            const double a0 = Rt(0, 1) * dy + Rt(0, 2) * dz, a1 = Rt(1, 1) * dy + Rt(1, 2) * dz,
-                         a2 = Rt(2, 1) * dy + Rt(2, 2) * dz;
-            uint64_t& word = bits[(z << 6 | y << 3) >> 6];
-            const int shift = (z << 6 | y << 3) & 63;
-            for (int x = 0; x < 8; ++x) {
-              int pu = 0, pv = 0;
-              double zc = 0.0;
-              if (rule.project_offset(dxs[x], yz2, a0, a1, a2, pu, pv, zc) &&
-                  DepthFreeSpaceRule::free_before(depth(pu, pv), zc))
-                word |= uint64_t(1) << (shift + x);
+        if (box_all_free(bp, K, o, lo, 8)) {
+          ++stats_.blocks_free;
+          for (uint64_t& w : bits) w = ~uint64_t(0);
+        } else {
+          ++stats_.blocks_tested;
+          // Voxel centre offsets from the camera, x-dependent parts per column.
+          double dxs[8];
+          for (int x = 0; x < 8; ++x) dxs[x] = (double(lo.x + x) + 0.5) * r - o.x();
+          for (int oct = 0; oct < 8; ++oct) {
+            const int ox = (oct & 1) * 4, oy = (oct & 2) * 2, oz = (oct & 4);
+            const VoxelIndex olo{lo.x + ox, lo.y + oy, lo.z + oz};
+            const BoxProjection op = project_box(Rt, o, K, olo, 4);
+            if (box_none_free(op, K)) continue;
+            if (box_all_free(op, K, o, olo, 4)) {
+              for (int z = oz; z < oz + 4; ++z) bits[z] |= uint64_t(0x0F0F0F0Fu) << (ox + 8 * oy);
+              continue;
+            }
+            stats_.voxels_tested += 64;
+            for (int z = oz; z < oz + 4; ++z) {
+              const double dz = (double(lo.z + z) + 0.5) * r - o.z();
+              for (int y = oy; y < oy + 4; ++y) {
+                const double dy = (double(lo.y + y) + 0.5) * r - o.y();
+                const double yz2 = dy * dy + dz * dz;
+                const double a0 = Rt(0, 1) * dy + Rt(0, 2) * dz, a1 = Rt(1, 1) * dy + Rt(1, 2) * dz,
+                             a2 = Rt(2, 1) * dy + Rt(2, 2) * dz;
+                bits[z] |= uint64_t(row.free_bits<4>(dxs + ox, yz2, a0, a1, a2, depth)) << (y * 8 + ox);
+              }
             }
           }
         }
-        stats_.voxels_tested += 512;
         uint64_t any = 0;
         for (uint64_t w : bits) any |= w;
         if (any == 0) continue;
@@ -493,6 +673,120 @@ const OccupancyUpdate& VoxelMap::integrate_points(std::span<const Vec3f> points_
   for (uint32_t i : representatives_) cast_free_ray(origin_world, rays_[i]);
   apply_scratch();
   return update_;
+}
+
+bool VoxelMap::collect_hits(DepthImageView depth, const CameraIntrinsics& K, const Pose& T_world_camera,
+                            const IndexBox& frustum) {
+  // Same per-pixel arithmetic as depth_ray_point_world with the parts that
+  // depend on one pixel coordinate hoisted: dir = c0 x + (c1 y + c2), with
+  // c0 x and x^2 per column, c1 y + c2 and y^2 + 1 per row. Each 8x8-pixel
+  // tile keeps its largest valid depth and its smallest depth (0 when it has
+  // an invalid pixel) for classify_block.
+  const int W = K.width, H = K.height;
+  const Vec3 o = T_world_camera.translation();
+  const auto Rw = T_world_camera.linear();
+  const Vec3 c0 = Rw.col(0), c1 = Rw.col(1), c2 = Rw.col(2);
+  column_terms_.resize(size_t(W) * 4);
+  for (int u = 0; u < W; ++u) {
+    const double x = (double(u) + 0.5 - K.cx) / K.fx;
+    double* t = column_terms_.data() + size_t(u) * 4;
+    t[0] = c0.x() * x;
+    t[1] = c0.y() * x;
+    t[2] = c0.z() * x;
+    t[3] = x * x;
+  }
+  tiles_x_ = (W + 7) / 8;
+  tiles_y_ = (H + 7) / 8;
+  tile_max_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), -1.0f);
+  tile_min_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), std::numeric_limits<float>::infinity());
+  const size_t num_pixels = size_t(W) * size_t(H);
+  last_points_.resize(num_pixels);
+  hit_runs_.resize(size_t(W) + 1);
+  Vec3f* points = last_points_.data();
+  VoxelIndex* runs = hit_runs_.data();
+  size_t num_points = 0, num_clipped = 0, num_near = 0;
+  VoxelIndex cached_block{INT32_MIN, INT32_MIN, INT32_MIN};
+  uint64_t* hit_bits = nullptr;
+  const double inv_res = 1.0 / geometry_.resolution_m();
+  const double min2 = config_.min_range_m * config_.min_range_m, max2 = config_.max_range_m * config_.max_range_m;
+  const double oz = o.z();
+  uint64_t prev_xy = 0;  // with prev_z = INT32_MIN (no voxel of the frustum box): the first hit differs
+  int32_t prev_z = INT32_MIN;
+  const F64x2 oxy = {o.x(), o.y()};
+  constexpr float kInfF = std::numeric_limits<float>::infinity();
+  for (int v = 0; v < H; ++v) {
+    const float* row = depth.data + size_t(v) * size_t(W);
+    const double y = (double(v) + 0.5 - K.cy) / K.fy;
+    const Vec3 base = c1 * y + c2 * 1.0;
+    const F64x2 bxy = {base.x(), base.y()};
+    const double bz = base.z();
+    const double yy1 = y * y + 1.0;
+    float* tmax_row = tile_max_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
+    float* tmin_row = tile_min_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
+    size_t num_runs = 0;
+    for (int tu = 0; tu < tiles_x_; ++tu) {
+      float tmax = tmax_row[tu], tmin = tmin_row[tu];
+      const int u_end = std::min(W, tu * 8 + 8);
+      for (int u = tu * 8; u < u_end; ++u) {
+        const float zf = row[u];
+        if (!(zf > 0.0f) || !(zf < kInfF)) {  // NaN, inf, 0, < 0
+          tmin = 0.0f;
+          continue;
+        }
+        tmax = std::max(tmax, zf);
+        tmin = std::min(tmin, zf);
+        const double* ct = column_terms_.data() + size_t(u) * 4;
+        const double z = double(zf);
+        const double range2 = z * z * (ct[3] + yy1);  // |p - o|^2 = z^2 |ray|^2
+        if (range2 < min2) {
+          ++num_near;
+          continue;
+        }
+        if (range2 > max2) {
+          ++num_clipped;  // carves free space only (carve_frustum)
+          continue;
+        }
+        // x and y in the two lanes of one SIMD register, z alone.
+        const F64x2 dxy = F64x2{ct[0], ct[1]} + bxy;
+        const double dz = ct[2] + bz;
+        const F32x2 pxy = __builtin_convertvector(oxy + dxy * z, F32x2);
+        Vec3f& point = points[num_points++];
+        std::memcpy(point.data(), &pxy, sizeof(pxy));
+        point.z() = float(oz + dz * z);
+        const double zp = z + kHitPushM;
+        const I32x2 hxy = floor_lanes((oxy + dxy * zp) * inv_res);
+        const int32_t hz = fast_floor((oz + dz * zp) * inv_res);
+        uint64_t xy = 0;
+        std::memcpy(&xy, &hxy, sizeof(xy));
+        // Kept only where it differs from the previous hit.
+        VoxelIndex& run = runs[num_runs];
+        std::memcpy(&run.x, &xy, sizeof(xy));
+        run.z = hz;
+        num_runs += (xy != prev_xy) | (hz != prev_z);
+        prev_xy = xy;
+        prev_z = hz;
+      }
+      tmax_row[tu] = tmax;
+      tmin_row[tu] = tmin;
+    }
+    // The row's distinct consecutive hit voxels into the scratch bits, one
+    // directory lookup per change of block.
+    for (size_t i = 0; i < num_runs; ++i) {
+      const VoxelIndex hv = runs[i];
+      TRAVEXPLORER_ASSERT(frustum.contains(hv), "hit outside the frustum box");
+      const VoxelIndex b = BlockGrid<Cell>::block_of(hv);
+      if (!(b == cached_block)) {
+        hit_bits = scratch_blocks_[scratch_slot(b)].hit;
+        cached_block = b;
+      }
+      if (!test_and_set(hit_bits, offset_in_block(hv.x, hv.y, hv.z))) ++stats_.unique_hit_voxels;
+    }
+  }
+  last_points_.resize(num_points);
+  stats_.hit_points = num_points;
+  stats_.clipped_points = num_clipped;
+  stats_.valid_points = num_points + num_clipped;
+  return num_points + num_clipped + num_near > 0;
 }
 
 const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const CameraIntrinsics& K,
@@ -527,55 +821,9 @@ const OccupancyUpdate& VoxelMap::integrate_depth(DepthImageView depth, const Cam
   frustum = frustum.expanded(2, 2, 2);
   prepare_scratch(frustum);
 
-  // Hits, de-duplicated straight into the scratch bits. Same per-pixel
-  // arithmetic as CameraIntrinsics::ray, hoisted per row/column; 8x8-pixel
-  // tiles keep the largest valid depth for culling blocks below.
-  pixel_x_.resize(size_t(K.width));
-  pixel_y_.resize(size_t(K.height));
-  for (int u = 0; u < K.width; ++u) pixel_x_[size_t(u)] = (double(u) + 0.5 - K.cx) / K.fx;
-  for (int v = 0; v < K.height; ++v) pixel_y_[size_t(v)] = (double(v) + 0.5 - K.cy) / K.fy;
-  tiles_x_ = (K.width + 7) / 8;
-  tiles_y_ = (K.height + 7) / 8;
-  tile_max_depth_.assign(size_t(tiles_x_) * size_t(tiles_y_), -1.0f);
-  const double inv_res = 1.0 / geometry_.resolution_m();
-  const double min2 = config_.min_range_m * config_.min_range_m, max2 = R * R;
-  const auto Rw = T_world_camera.linear();
-  const Vec3 c0 = Rw.col(0), c1 = Rw.col(1), c2 = Rw.col(2);
-  VoxelIndex prev{INT32_MIN, INT32_MIN, INT32_MIN};
-  bool any_valid = false;
-  for (int v = 0; v < depth.height; ++v) {
-    const float* row = depth.data + size_t(v) * size_t(depth.width);
-    const double y = pixel_y_[size_t(v)];
-    // depth_ray_point_world with the row's part hoisted: dir = c0 x + (c1 y + c2).
-    const Vec3 base = c1 * y + c2 * 1.0;
-    const double yy1 = y * y + 1.0;
-    float* tiles = tile_max_depth_.data() + size_t(v / 8) * size_t(tiles_x_);
-    for (int u = 0; u < depth.width; ++u) {
-      const float zf = row[u];
-      if (!(zf > 0.0f) || !(zf < std::numeric_limits<float>::infinity())) continue;  // NaN, inf, 0, < 0
-      any_valid = true;
-      tiles[u >> 3] = std::max(tiles[u >> 3], zf);
-      const double x = pixel_x_[size_t(u)];
-      const double z = double(zf);
-      const double range2 = z * z * (x * x + yy1);  // |p - o|^2 = z^2 |ray|^2
-      if (range2 < min2) continue;
-      ++stats_.valid_points;
-      if (range2 > max2) {
-        ++stats_.clipped_points;  // carves free space only (carve_frustum)
-        continue;
-      }
-      const Vec3 dir = c0 * x + base;
-      ++stats_.hit_points;
-      last_points_.push_back((o + dir * z).cast<float>());
-      const Vec3 end = o + dir * (z + kHitPushM);
-      const VoxelIndex hv{fast_floor(end.x() * inv_res), fast_floor(end.y() * inv_res), fast_floor(end.z() * inv_res)};
-      if (hv == prev) continue;  // common: neighbouring pixels
-      prev = hv;
-      TRAVEXPLORER_ASSERT(frustum.contains(hv), "hit outside the frustum box");
-      ScratchBlock& sb = scratch_blocks_[scratch_slot(BlockGrid<Cell>::block_of(hv))];
-      if (!test_and_set(sb.hit, offset_in_block(hv.x, hv.y, hv.z))) ++stats_.unique_hit_voxels;
-    }
-  }
+  // Hits: the voxel of every valid pixel's pushed point within range, in
+  // pixel order, de-duplicated into the scratch bits.
+  const bool any_valid = collect_hits(depth, K, T_world_camera, frustum);
   if (!any_valid) return update_;
   carve_frustum(DepthFreeSpaceRule(K, T_world_camera, config_.min_range_m, R), K, depth, frustum);
   apply_scratch();
