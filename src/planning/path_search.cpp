@@ -704,6 +704,19 @@ void PathSearch::grow(uint32_t remaining, bool all_nodes, SearchStop* stop, bool
       queue_[idx].next = tree_.free_entry;
       tree_.free_entry = idx;
       --tree_.queued;
+      // The bucket's list is only consumed here (every push lands in a later
+      // bucket), so the next pops are known: fetch the edges of the next
+      // node (its adjacency was fetched one pop ago) and the adjacency and
+      // state of the one after.
+      if (head != kNoEntry) {
+        const QueueEntry& next = queue_[head];
+        __builtin_prefetch(edges_.data() + adj_[next.node].begin);
+        if (next.next != kNoEntry) {
+          const uint32_t after = queue_[next.next].node;
+          __builtin_prefetch(&adj_[after]);
+          __builtin_prefetch(&state_[after]);
+        }
+      }
       if (state_[u].stamp == settled) continue;
       state_[u].stamp = settled;
       settle_log_.push_back(u);
