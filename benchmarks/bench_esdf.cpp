@@ -39,6 +39,7 @@
 #include "travexplorer/map/traversability_layer.hpp"
 #include "travexplorer/map/voxel_map.hpp"
 #include "travexplorer/sim/box_world.hpp"
+#include "support/route.hpp"
 
 namespace travexplorer {
 namespace {
@@ -62,40 +63,34 @@ struct Sequence {
     IncrementalInflator inflator(InflatorConfig{}, map.geometry());
     std::vector<VoxelIndex> listed;
     std::vector<uint8_t> before;
-    int k = 0;
-    for (size_t leg = 0; leg + 1 < std::size(kRoute); ++leg) {
-      const Vec3 a = kRoute[leg], b = kRoute[leg + 1];
-      const int steps = std::max(1, int(std::lround((b - a).norm() / 0.25)));
-      const double heading = std::atan2(b.y() - a.y(), b.x() - a.x());
-      for (int s = 0; s < steps; ++s, ++k) {
-        const Vec3 support = a + (b - a) * (double(s) / steps);
-        const Pose T = camera_pose(support + Vec3(0, 0, 0.88), heading + 0.6 * std::sin(0.7 * k), 0.0);
-        const std::vector<float> depth = w.render_depth(K, T, 5.0);
-        const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
-        trav.update_geometric(map, map.last_points_world(), support);
-        const TraversabilityUpdate& cand = trav.pending_candidates();
-        listed.clear();
-        for (const auto* list :
-             {&occ.became_occupied, &occ.became_unoccupied, &cand.became_candidate, &cand.lost_candidate})
-          listed.insert(listed.end(), list->begin(), list->end());
-        std::sort(listed.begin(), listed.end(),
-                  [](const VoxelIndex& p, const VoxelIndex& q) { return pack_index(p) < pack_index(q); });
-        listed.erase(std::unique(listed.begin(), listed.end()), listed.end());
-        before.clear();
-        for (const VoxelIndex& v : listed) before.push_back(inflator.is_source(v));
-        const InflationUpdate& inf = inflator.update(map, trav, occ, cand);
-        FrameFlips f;
-        f.became_occupied = occ.became_occupied.size();
-        f.inflation_changes = inf.became_inflated.size() + inf.became_uninflated.size();
-        for (size_t i = 0; i < listed.size(); ++i) {
-          const bool now = inflator.is_source(listed[i]);
-          if (now == bool(before[i])) continue;
-          f.voxels.push_back(listed[i]);
-          f.after.push_back(now);
-        }
-        trav.apply_inflation(inflator, trav.pending_candidates(), inf);
-        frames.push_back(std::move(f));
+    for (const testing::RoutePose& pose : testing::route_poses(kRoute)) {
+      const Vec3& support = pose.support;
+      const Pose& T = pose.T_world_camera;
+      const std::vector<float> depth = w.render_depth(K, T, 5.0);
+      const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
+      trav.update_geometric(map, map.last_points_world(), support);
+      const TraversabilityUpdate& cand = trav.pending_candidates();
+      listed.clear();
+      for (const auto* list :
+           {&occ.became_occupied, &occ.became_unoccupied, &cand.became_candidate, &cand.lost_candidate})
+        listed.insert(listed.end(), list->begin(), list->end());
+      std::sort(listed.begin(), listed.end(),
+                [](const VoxelIndex& p, const VoxelIndex& q) { return pack_index(p) < pack_index(q); });
+      listed.erase(std::unique(listed.begin(), listed.end()), listed.end());
+      before.clear();
+      for (const VoxelIndex& v : listed) before.push_back(inflator.is_source(v));
+      const InflationUpdate& inf = inflator.update(map, trav, occ, cand);
+      FrameFlips f;
+      f.became_occupied = occ.became_occupied.size();
+      f.inflation_changes = inf.became_inflated.size() + inf.became_uninflated.size();
+      for (size_t i = 0; i < listed.size(); ++i) {
+        const bool now = inflator.is_source(listed[i]);
+        if (now == bool(before[i])) continue;
+        f.voxels.push_back(listed[i]);
+        f.after.push_back(now);
       }
+      trav.apply_inflation(inflator, trav.pending_candidates(), inf);
+      frames.push_back(std::move(f));
     }
   }
   std::vector<FrameFlips> frames;

@@ -9,6 +9,7 @@
 
 #include "travexplorer/map/traversable_mapper.hpp"
 #include "travexplorer/sim/box_world.hpp"
+#include "support/route.hpp"
 
 namespace travexplorer {
 namespace {
@@ -61,31 +62,27 @@ TEST(TraversableMapper, EsdfUpdateEqualsItsReferenceOnAnExplorationRoute) {
   IndexBox examined;
   size_t changed = 0, raised_frames = 0;
   int k = 0;
-  for (size_t leg = 0; leg + 1 < std::size(waypoints); ++leg) {
-    const Vec3 a = waypoints[leg], b = waypoints[leg + 1];
-    const int steps = std::max(1, int(std::lround((b - a).norm() / 0.25)));
-    const double heading = std::atan2(b.y() - a.y(), b.x() - a.x());
-    for (int s = 0; s < steps; ++s, ++k) {
-      const Vec3 support = a + (b - a) * (double(s) / steps);
-      const Pose T = camera_pose(support + Vec3(0, 0, 0.88), heading + 0.6 * std::sin(0.7 * k), 0.0);
-      const std::vector<float> depth = w.render_depth(K, T, 5.0);
-      const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
-      trav.update_geometric(map, map.last_points_world(), support);
-      trav.update_support(occ);
-      const TraversabilityUpdate& cand = trav.pending_candidates();
-      const InflationUpdate& inf = inflator.update(map, trav, occ, cand);
-      trav.apply_inflation(inflator, cand, inf);
-      const EsdfUpdate& up = fast.update(inflator, inf);
-      const EsdfUpdate& ref = reference.update_reference(inflator, inf);
-      ASSERT_EQ(up.changed, ref.changed) << "frame " << k;
-      ASSERT_EQ(up.updated.min, ref.updated.min) << "frame " << k;
-      ASSERT_EQ(up.updated.max, ref.updated.max) << "frame " << k;
-      ASSERT_EQ(up.recomputed.min, ref.recomputed.min) << "frame " << k;
-      ASSERT_EQ(up.recomputed.max, ref.recomputed.max) << "frame " << k;
-      if (!up.recomputed.empty()) examined.extend(up.recomputed);
-      changed += up.changed.size();
-      raised_frames += fast.last_stats().recomputed_voxels > 0;
-    }
+  for (const testing::RoutePose& pose : testing::route_poses(waypoints)) {
+    const Vec3& support = pose.support;
+    const Pose& T = pose.T_world_camera;
+    const std::vector<float> depth = w.render_depth(K, T, 5.0);
+    const OccupancyUpdate& occ = map.integrate_depth(DepthImageView{depth.data(), K.width, K.height}, K, T);
+    trav.update_geometric(map, map.last_points_world(), support);
+    trav.update_support(occ);
+    const TraversabilityUpdate& cand = trav.pending_candidates();
+    const InflationUpdate& inf = inflator.update(map, trav, occ, cand);
+    trav.apply_inflation(inflator, cand, inf);
+    const EsdfUpdate& up = fast.update(inflator, inf);
+    const EsdfUpdate& ref = reference.update_reference(inflator, inf);
+    ASSERT_EQ(up.changed, ref.changed) << "frame " << k;
+    ASSERT_EQ(up.updated.min, ref.updated.min) << "frame " << k;
+    ASSERT_EQ(up.updated.max, ref.updated.max) << "frame " << k;
+    ASSERT_EQ(up.recomputed.min, ref.recomputed.min) << "frame " << k;
+    ASSERT_EQ(up.recomputed.max, ref.recomputed.max) << "frame " << k;
+    if (!up.recomputed.empty()) examined.extend(up.recomputed);
+    changed += up.changed.size();
+    raised_frames += fast.last_stats().recomputed_voxels > 0;
+    ++k;
   }
   EXPECT_GT(changed, 100000u);
   EXPECT_GT(raised_frames, 0u) << "the route removes obstacles somewhere";
