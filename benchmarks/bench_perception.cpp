@@ -22,8 +22,8 @@
 #include <cmath>
 #include <vector>
 
-#include "support/reference_perception.hpp"
 #include "travexplorer/semantics/simulated_perception.hpp"
+#include "support/reference_perception.hpp"
 
 namespace {
 

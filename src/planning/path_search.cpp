@@ -595,12 +595,15 @@ void PathSearch::begin_search(int32_t source) {
   parents_valid_ = source >= 0;
   tree_ = Tree{};
   settle_log_.clear();
+}
+
+void PathSearch::begin_tree(int32_t source) {
+  begin_search(source);
   if (source < 0) return;
   std::fill(bucket_head_.begin(), bucket_head_.end(), kNoEntry);
-  const uint32_t reached = 2 * generation_;
   state_[size_t(source)].dist = 0;
   state_[size_t(source)].parent = uint32_t(source);
-  state_[size_t(source)].stamp = reached;
+  state_[size_t(source)].stamp = 2 * generation_;  // reached
   push_entry(0, uint32_t(source));
   tree_.queued = 1;
   tree_.resumable = true;
@@ -642,7 +645,7 @@ const PathSearchStats& PathSearch::search(int32_t source, std::span<const int32_
   if (source >= 0 && parents_valid_ && tree_.resumable && source == source_) {
     stats_.resumed = true;
   } else {
-    begin_search(source);
+    begin_tree(source);
   }
   uint32_t remaining = stamp_targets(targets);
   const bool all_nodes = targets.empty();
@@ -760,9 +763,7 @@ const PathSearchStats& PathSearch::search_heap(int32_t source, std::span<const i
                                                std::span<uint32_t> costs_mm) {
   TRAVEXPLORER_ASSERT(costs_mm.size() == targets.size(), "one cost per target");
   stats_ = {};
-  begin_search(-1);
-  source_ = source;
-  parents_valid_ = source >= 0;
+  begin_search(source);  // a generation, but no tree: the next search starts again
   uint32_t remaining = stamp_targets(targets);
   const uint32_t reached = 2 * generation_, settled = 2 * generation_ + 1;
   const bool all_nodes = targets.empty();

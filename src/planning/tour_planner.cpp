@@ -189,7 +189,7 @@ void TourPlanner::validate_row(const PathSearch& search, uint32_t slot) {
   row.version = search.version();
 }
 
-const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_voxel, std::span<const Candidate> pool) {
+void TourPlanner::assign_slots(std::span<const Candidate> pool) {
   // Slots of the pool; ids must be unique in it.
   if (++plan_stamp_ == 0) {
     for (Slot& s : slots_) s.seen = 0;
@@ -219,7 +219,126 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
     pool_slots_[k] = insert_slot(pool[k].id);
     slots_[pool_slots_[k]].seen = plan_stamp_;
   }
+}
 
+void TourPlanner::search_robot_row(PathSearch& search, const VoxelIndex& robot_voxel, std::span<const Candidate> pool) {
+  // The caller's ranking has just searched from the robot, so this search
+  // resumes that tree (PathSearch::search). The paths to the reachable
+  // candidates are kept, as the rows' searches replace the parents.
+  const size_t n = active_.size();
+  const int32_t robot = search.snap(robot_voxel);
+  robot_row_.assign(n, int64_t(kInfiniteCostMm));
+  robot_geo_.assign(n, kInfiniteCostMm);
+  if (robot_paths_.size() < n) robot_paths_.resize(n);
+  if (robot < 0) return;
+  search.search(robot, nodes_, robot_geo_);
+  for (size_t j = 0; j < n; ++j)
+    if (robot_geo_[j] < kInfiniteCostMm) {
+      robot_row_[j] = int64_t(robot_geo_[j]) + front_cost_mm(pool[active_[j]]);
+      search.path(nodes_[j], robot_paths_[j]);
+    }
+}
+
+void TourPlanner::search_row(PathSearch& search, size_t i) {
+  const size_t n = active_.size();
+  const uint32_t si = active_slots_[i];
+  // The entries still missing; an unsnapped source or target is M_inf without a search.
+  missing_.clear();
+  for (size_t j = 0; j < n && nodes_[i] >= 0; ++j) {
+    if (j == i || nodes_[j] < 0) continue;
+    const Entry& e = entry(si, active_slots_[j]);
+    if (!(e.valid && e.target == targets_[j])) missing_.push_back(j);
+  }
+  if (missing_.empty()) {
+    ++plan_.rows_reused;
+    return;
+  }
+  // The search stops at the farthest missing target, not the farthest of all.
+  ++plan_.rows_computed;
+  row_nodes_.clear();
+  for (const size_t j : missing_) row_nodes_.push_back(nodes_[j]);
+  costs_.resize(row_nodes_.size());
+  search.search(nodes_[i], row_nodes_, costs_);
+  const int64_t pen_i = search.penalty_mm(nodes_[i]);
+  for (size_t k = 0; k < missing_.size(); ++k) {
+    const size_t j = missing_[k];
+    Entry& e = entry(si, active_slots_[j]);
+    e.valid = true;
+    e.target = targets_[j];
+    e.cost_mm = costs_[k];
+    Entry& back = entry(active_slots_[j], si);  // the column, by symmetry
+    back.valid = true;
+    back.target = targets_[i];
+    back.cost_mm = costs_[k] >= kInfiniteCostMm
+                       ? kInfiniteCostMm
+                       : uint32_t(int64_t(costs_[k]) + pen_i - int64_t(search.penalty_mm(nodes_[j])));
+  }
+}
+
+void TourPlanner::search_rows(PathSearch& search) {
+  // Rows C_AA. A row is reused when every needed entry is cached and still
+  // valid; otherwise one multi-target search fills its missing entries.
+  // J_geo is symmetric up to the end penalties (the edge set and the step
+  // lengths are symmetric, and a path pays Phi at every node but its source):
+  // J(j, i) = J(i, j) + pen(j) - pen(i), so a searched row also fills its
+  // column. New and moved candidates are searched first; their columns then
+  // complete the rows of the unchanged ones, so a replan searches one row per
+  // changed candidate (plus rows cut by a graph change), not n.
+  const size_t n = active_.size();
+  row_state_.assign(n, 0);  // 1: reset this replan
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t si = active_slots_[i];
+    Slot& row = slots_[si];
+    const bool source_ok = nodes_[i] >= 0;
+    if (!row.has_row || row.source_ok != source_ok || !(row.source == targets_[i])) {
+      row.has_row = true;
+      row.source = targets_[i];
+      row.source_ok = source_ok;
+      row.version = search.version();
+      for (size_t t = 0; t < capacity_; ++t) entry(si, uint32_t(t)).valid = false;
+      row_state_[i] = 1;
+    }
+    validate_row(search, si);
+  }
+  // Reset rows first, then the rest, each in pool order.
+  for (int pass = 0; pass < 2; ++pass)
+    for (size_t i = 0; i < n; ++i)
+      if ((row_state_[i] == 1) == (pass == 0)) search_row(search, i);
+}
+
+void TourPlanner::fill_matrix(CostMatrix& G, std::span<const Candidate> pool) const {
+  const size_t n = active_.size();
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t si = active_slots_[i];
+    G(int(i) + 1, 0) = 0;  // c_{A,r} = 0: the open tour
+    for (size_t j = 0; j < n; ++j) {
+      if (j == i) {
+        G(int(i) + 1, int(j) + 1) = 0;
+        continue;
+      }
+      const Entry& e = entries_[size_t(si) * capacity_ + active_slots_[j]];
+      const bool known = nodes_[i] >= 0 && nodes_[j] >= 0 && e.valid && e.target == targets_[j];
+      const uint32_t geo = known ? e.cost_mm : kInfiniteCostMm;
+      G(int(i) + 1, int(j) + 1) =
+          geo >= kInfiniteCostMm ? int64_t(kInfiniteCostMm) : int64_t(geo) + front_cost_mm(pool[active_[j]]);
+    }
+  }
+  G(0, 0) = 0;
+  for (size_t j = 0; j < n; ++j) G(0, int(j) + 1) = robot_row_[j];  // c_{r,A}
+}
+
+CostMatrix& TourPlanner::matrix_of_size(int m) {
+  CostMatrix* gp = &g_large_;
+  if (m <= kMaxCachedMatrix) {
+    if (g_by_size_.size() <= size_t(m)) g_by_size_.resize(size_t(m) + 1);
+    gp = &g_by_size_[size_t(m)];
+  }
+  if (gp->size() != m) *gp = CostMatrix(m, 0);
+  return *gp;
+}
+
+const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_voxel, std::span<const Candidate> pool) {
+  assign_slots(pool);
   plan_.active = activate(pool, active_);
   plan_.order.clear();
   plan_.next.reset();
@@ -242,112 +361,11 @@ const TourPlan& TourPlanner::plan(PathSearch& search, const VoxelIndex& robot_vo
     targets_[k] = nodes_[k] >= 0 ? search.voxel_of(nodes_[k]) : pool[active_[k]].goal;
     active_slots_[k] = pool_slots_[active_[k]];
   }
-  const int m = int(n) + 1;
-  CostMatrix* gp = &g_large_;
-  if (m <= kMaxCachedMatrix) {
-    if (g_by_size_.size() <= size_t(m)) g_by_size_.resize(size_t(m) + 1);
-    gp = &g_by_size_[size_t(m)];
-  }
-  if (gp->size() != m) *gp = CostMatrix(m, 0);
-  CostMatrix& G = *gp;  // Eq. C_G: node 0 the robot, node k + 1 candidate k
+  search_robot_row(search, robot_voxel, pool);
+  search_rows(search);
+  CostMatrix& G = matrix_of_size(int(n) + 1);  // Eq. C_G: node 0 the robot, node k + 1 candidate k
+  fill_matrix(G, pool);
 
-  // Robot row first: the caller's ranking has just searched from the robot,
-  // so this search resumes that tree (PathSearch::search). The paths to the
-  // reachable candidates are kept, as the rows' searches replace the parents.
-  const int32_t robot = search.snap(robot_voxel);
-  robot_row_.assign(n, int64_t(kInfiniteCostMm));
-  robot_geo_.assign(n, kInfiniteCostMm);
-  if (robot_paths_.size() < n) robot_paths_.resize(n);
-  if (robot >= 0) {
-    search.search(robot, nodes_, robot_geo_);
-    for (size_t j = 0; j < n; ++j)
-      if (robot_geo_[j] < kInfiniteCostMm) {
-        robot_row_[j] = int64_t(robot_geo_[j]) + front_cost_mm(pool[active_[j]]);
-        search.path(nodes_[j], robot_paths_[j]);
-      }
-  }
-
-  // Rows C_AA. A row is reused when every needed entry is cached and still
-  // valid; otherwise one multi-target search refills it. J_geo is symmetric
-  // up to the end penalties (the edge set and the step lengths are
-  // symmetric, and a path pays Phi at every node but its source):
-  // J(j, i) = J(i, j) + pen(j) - pen(i), so a searched row also fills its
-  // column. New and moved candidates are searched first; their columns then
-  // complete the rows of the unchanged ones, so a replan searches one row per
-  // changed candidate (plus rows cut by a graph change), not n.
-  costs_.resize(n);
-  row_state_.assign(n, 0);  // 1: reset this replan
-  for (size_t i = 0; i < n; ++i) {
-    const uint32_t si = active_slots_[i];
-    Slot& row = slots_[si];
-    const bool source_ok = nodes_[i] >= 0;
-    if (!row.has_row || row.source_ok != source_ok || !(row.source == targets_[i])) {
-      row.has_row = true;
-      row.source = targets_[i];
-      row.source_ok = source_ok;
-      row.version = search.version();
-      for (size_t t = 0; t < capacity_; ++t) entry(si, uint32_t(t)).valid = false;
-      row_state_[i] = 1;
-    }
-    validate_row(search, si);
-  }
-  // Reset rows first, then the rest, each in pool order.
-  row_order_.clear();
-  for (int pass = 0; pass < 2; ++pass)
-    for (size_t i = 0; i < n; ++i)
-      if ((row_state_[i] == 1) == (pass == 0)) row_order_.push_back(i);
-  for (const size_t i : row_order_) {
-    const uint32_t si = active_slots_[i];
-    // The entries still missing; an unsnapped source or target is M_inf without a search.
-    missing_.clear();
-    for (size_t j = 0; j < n && nodes_[i] >= 0; ++j) {
-      if (j == i || nodes_[j] < 0) continue;
-      const Entry& e = entry(si, active_slots_[j]);
-      if (!(e.valid && e.target == targets_[j])) missing_.push_back(j);
-    }
-    if (missing_.empty()) {
-      ++plan_.rows_reused;
-      continue;
-    }
-    // The search stops at the farthest missing target, not the farthest of all.
-    ++plan_.rows_computed;
-    row_nodes_.clear();
-    for (const size_t j : missing_) row_nodes_.push_back(nodes_[j]);
-    costs_.resize(row_nodes_.size());
-    search.search(nodes_[i], row_nodes_, costs_);
-    const int64_t pen_i = search.penalty_mm(nodes_[i]);
-    for (size_t k = 0; k < missing_.size(); ++k) {
-      const size_t j = missing_[k];
-      Entry& e = entry(si, active_slots_[j]);
-      e.valid = true;
-      e.target = targets_[j];
-      e.cost_mm = costs_[k];
-      Entry& back = entry(active_slots_[j], si);  // the column, by symmetry
-      back.valid = true;
-      back.target = targets_[i];
-      back.cost_mm = costs_[k] >= kInfiniteCostMm
-                         ? kInfiniteCostMm
-                         : uint32_t(int64_t(costs_[k]) + pen_i - int64_t(search.penalty_mm(nodes_[j])));
-    }
-  }
-  for (size_t i = 0; i < n; ++i) {
-    const uint32_t si = active_slots_[i];
-    G(int(i) + 1, 0) = 0;  // c_{A,r} = 0: the open tour
-    for (size_t j = 0; j < n; ++j) {
-      if (j == i) {
-        G(int(i) + 1, int(j) + 1) = 0;
-        continue;
-      }
-      const Entry& e = entry(si, active_slots_[j]);
-      const bool known = nodes_[i] >= 0 && nodes_[j] >= 0 && e.valid && e.target == targets_[j];
-      const uint32_t geo = known ? e.cost_mm : kInfiniteCostMm;
-      G(int(i) + 1, int(j) + 1) =
-          geo >= kInfiniteCostMm ? int64_t(kInfiniteCostMm) : int64_t(geo) + front_cost_mm(pool[active_[j]]);
-    }
-  }
-
-  G(0, 0) = 0;
-  for (size_t j = 0; j < n; ++j) G(0, int(j) + 1) = robot_row_[j];  // c_{r,A}
   order_.clear();
   if (n == 1) {
     order_.push_back(0);

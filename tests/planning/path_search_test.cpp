@@ -409,7 +409,7 @@ TEST(PathSearch, ResumedSearchesEqualSearchesFromScratch) {
       for (int32_t& t : targets) t = pick(rng);
       if (kind(rng) == 0) targets.push_back(targets.front());  // a duplicate target
       if (kind(rng) == 0) targets.push_back(-1);               // not a node
-      const int how = kind(rng);                              // 0: all nodes, 1: stop rule, else plain
+      const int how = kind(rng);                               // 0: all nodes, 1: stop rule, else plain
       if (how == 0) targets.clear();
       std::vector<uint32_t> a(targets.size()), b(targets.size());
       const size_t limit = size_t(k(rng));

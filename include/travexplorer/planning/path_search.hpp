@@ -254,8 +254,10 @@ class PathSearch {
   void record_change(const IndexBox& box);
   /// Recomputes the edge lists of the dirty nodes and logs `box` (changed voxels) grown to both ends of their edges.
   bool finish_update(const IndexBox& box);
-  /// Starts a new tree (search generation) from `source` (-1: none).
+  /// Starts a search generation from `source` (-1: none), with no tree to resume.
   void begin_search(int32_t source);
+  /// begin_search and a bucket-queue tree holding only the source (resumable).
+  void begin_tree(int32_t source);
   /// Stamps the targets of one search call; returns how many distinct valid ones there are.
   uint32_t stamp_targets(std::span<const int32_t> targets);
   void push_entry(uint32_t bucket, uint32_t node);
@@ -318,12 +320,12 @@ class PathSearch {
   uint32_t target_generation_ = 0;
   // The growing tree of the current source: the queue's state between calls.
   struct Tree {
-    uint32_t level = 0;             // cost level being settled (the bucket d)
-    size_t queued = 0;              // entries in the bucket lists
+    uint32_t level = 0;  // cost level being settled (the bucket d)
+    size_t queued = 0;   // entries in the bucket lists
     uint32_t free_entry = UINT32_MAX;
-    uint32_t used = 0;              // entries of queue_ ever used by this tree
-    bool complete = false;          // every reachable node settled
-    bool resumable = false;         // a search from source_ may grow this tree
+    uint32_t used = 0;       // entries of queue_ ever used by this tree
+    bool complete = false;   // every reachable node settled
+    bool resumable = false;  // a search from source_ may grow this tree
   };
   Tree tree_;
   std::vector<uint32_t> settle_log_;  // nodes in settling order

@@ -126,6 +126,18 @@ class TourPlanner {
     uint64_t version = 0;    // PathSearch::version() the entries are valid for
     uint32_t seen = 0;       // plan stamp of the last replan whose pool held the id
   };
+  /// Gives every pool candidate a slot (ids must be unique), dropping stale ones.
+  void assign_slots(std::span<const Candidate> pool);
+  /// J_geo and the paths from the robot to the active candidates (c_{r,A}).
+  void search_robot_row(PathSearch& search, const VoxelIndex& robot_voxel, std::span<const Candidate> pool);
+  /// Validates the cached rows C_AA and searches the missing entries.
+  void search_rows(PathSearch& search);
+  /// One row's missing entries (and their columns, by symmetry).
+  void search_row(PathSearch& search, size_t i);
+  /// C_G from the cached rows and the robot row (Eq. C_G).
+  void fill_matrix(CostMatrix& G, std::span<const Candidate> pool) const;
+  /// The reused C_G of m x m.
+  CostMatrix& matrix_of_size(int m);
   void validate_row(const PathSearch& search, uint32_t slot);
   [[nodiscard]] int64_t find_slot(uint64_t id) const;
   uint32_t insert_slot(uint64_t id);
@@ -153,7 +165,6 @@ class TourPlanner {
   std::vector<uint32_t> costs_;
   std::vector<size_t> missing_;     // a row's entries to search (candidate indices)
   std::vector<int32_t> row_nodes_;  // their goal nodes
-  std::vector<size_t> row_order_;   // candidate rows in the order they are searched
   std::vector<uint8_t> row_state_;
   std::vector<VoxelIndex> targets_;  // snapped target voxel per active candidate
   std::vector<int64_t> robot_row_;
