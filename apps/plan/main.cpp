@@ -1,9 +1,11 @@
-// travexplorer-plan MAP START GOAL [--out DIR] [--format csv|json|both]
+// travexplorer-plan MAP START GOAL [--out DIR] [--format csv|json|both] [--timings]
 // Plans a 3-D path over a pre-built map (.bt/.ot OctoMap, .ply or .pcd point
-// cloud): static traversability labelling seeded at START and GOAL, inflation,
-// ESDF, foothold-graph search (Sec. V-B). Writes path.csv / path.json and
-// path.png (top-down and side view) atomically into DIR.
+// cloud): static traversability labelling seeded at START and GOAL, inflation
+// and ESDF where the search reads them, foothold-graph search (Sec. V-B). Writes path.csv / path.json and
+// path.png (top-down and side view) atomically into DIR. --timings prints the
+// wall time of each stage to stderr.
 // Exit codes: 0 path written, 1 no path or runtime failure, 2 bad input (file, point, option).
+#include <chrono>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -27,6 +29,31 @@ namespace fs = std::filesystem;
 using namespace travexplorer;
 
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Wall time per stage, printed by --timings.
+class StageTimer {
+ public:
+  explicit StageTimer(bool enabled) : enabled_(enabled), t0_(Clock::now()), t_(t0_) {}
+  /// Ends the stage `name` (started at the previous call).
+  void lap(const char* name) { lap(name, ms_since(t_)); }
+  /// Records a stage measured elsewhere, then restarts the clock.
+  void lap(const char* name, double ms) {
+    if (enabled_) std::fprintf(stderr, "timing %-14s %9.1f ms\n", name, ms);
+    t_ = Clock::now();
+  }
+  void total() const {
+    if (enabled_) std::fprintf(stderr, "timing %-14s %9.1f ms\n", "total", ms_since(t0_));
+  }
+
+ private:
+  static double ms_since(Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  }
+  bool enabled_;
+  Clock::time_point t0_, t_;
+};
 
 Vec3 parse_point(const std::string& text, const char* what) {
   std::vector<double> v;
@@ -131,12 +158,14 @@ int main(int argc, char** argv) {
   CLI::App app{"travexplorer-plan: 3-D path over traversable voxels of a pre-built map"};
   std::string map_file, start_text, goal_text, out_dir = ".", format = "csv";
   double resolution = 0.05;
+  bool timings = false;
   app.add_option("MAP", map_file, "map file: .bt/.ot OctoMap, .ply or .pcd point cloud")->required();
   app.add_option("START", start_text, "start standing point \"x,y,z\" (m, z up)")->required();
   app.add_option("GOAL", goal_text, "goal standing point \"x,y,z\" (m, z up)")->required();
   app.add_option("--out", out_dir, "output directory (created if missing)");
   app.add_option("--format", format, "path file format")->check(CLI::IsMember({"csv", "json", "both"}));
   app.add_option("--resolution", resolution, "voxel size for point clouds (m)")->check(CLI::PositiveNumber);
+  app.add_flag("--timings", timings, "print the wall time of each stage to stderr");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -151,18 +180,26 @@ int main(int argc, char** argv) {
     mc.resolution_m = resolution;
     TraversableMapperConfig config;
     config.map = mc;
+    StageTimer timer(timings);
     TraversableMapper mapper(config, load_map(map_file, mc));
+    timer.lap("load");
     const GridGeometry& g = mapper.geometry();
+    const PathSearchConfig search_config;
     try {
-      mapper.build_static(std::vector<Vec3>{start, goal});
+      // The search reads the ESDF at its nodes only, and Phi only below d_safe.
+      mapper.build_static_local(std::vector<Vec3>{start, goal}, search_config.d_safe_m);
     } catch (const InputError&) {
       throw InputError(map_file + ": START " + start_text + " and GOAL " + goal_text +
                        ": expected points on (or up to 0.2 m above) a support surface of the map");
     }
+    timer.lap("label_static", mapper.timings().traversability_ms);
+    timer.lap("inflation", mapper.timings().inflation_ms);
+    timer.lap("esdf", mapper.timings().esdf_ms);
     const TraversabilityLayer& trav = mapper.traversability();
     const Esdf& esdf = mapper.esdf();
-    PathSearch search(PathSearchConfig{}, g);
+    PathSearch search(search_config, g);
     search.rebuild(trav, &esdf);
+    timer.lap("graph");
     const int32_t s = search.snap_point(start), t = search.snap_point(goal);
     if (s < 0)
       throw InputError(map_file + ": START " + start_text +
@@ -173,6 +210,7 @@ int main(int argc, char** argv) {
                        ": expected a point on a traversable support surface (none within " +
                        std::to_string(search.config().snap_radius_m) + " m)");
     const auto path = search.find_path(s, t);
+    timer.lap("search");
     if (!path) {
       std::cerr << "travexplorer-plan: no path from START " << start_text << " to GOAL " << goal_text << " over "
                 << search.num_nodes() << " traversable voxels of " << map_file << "\n";
@@ -211,7 +249,10 @@ int main(int argc, char** argv) {
       j["path"] = pts;
       write_atomic(dir / "path.json", j.dump(2) + "\n");
     }
+    timer.lap("write_path");
     write_atomic(dir / "path.png", render_png(mapper.map(), trav, points));
+    timer.lap("png");
+    timer.total();
     std::cout << "path: " << points.size() << " voxels, length " << length << " m, cost " << path->cost_mm / 1000.0
               << " -> " << (dir / "path.png").string() << "\n";
     return 0;

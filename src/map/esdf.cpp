@@ -322,7 +322,7 @@ void Esdf::update_tile(const IncrementalInflator& inflator, const IndexBox& tile
     rx = raise.max.x - raise.min.x + 1;
     rz = raise.max.z - raise.min.z + 1;
     box_out_.resize(size_t(raise.volume()));
-    compute_box(inflator, raise, box_out_.data());
+    compute_box(inflator, raise, box_out_.data(), cap_vox_, cap_sq_);
     stats_.recomputed_voxels += size_t(raise.volume());
   }
 
@@ -549,7 +549,7 @@ void Esdf::update_tile_reference(const IncrementalInflator& inflator, const Inde
     rx = raise.max.x - raise.min.x + 1;
     rz = raise.max.z - raise.min.z + 1;
     box_out_.resize(size_t(raise.volume()));
-    compute_box(inflator, raise, box_out_.data());
+    compute_box(inflator, raise, box_out_.data(), cap_vox_, cap_sq_);
     stats_.recomputed_voxels += size_t(raise.volume());
   }
 
@@ -722,17 +722,56 @@ void Esdf::recompute(const IncrementalInflator& inflator, const IndexBox& inner,
         tile.max = {std::min(inner.max.x, x0 + kTile - 1), std::min(inner.max.y, y0 + kTile - 1),
                     std::min(inner.max.z, z0 + kTile - 1)};
         box_out_.resize(size_t(tile.volume()));
-        compute_box(inflator, tile, box_out_.data());
+        compute_box(inflator, tile, box_out_.data(), cap_vox_, cap_sq_);
         write_box(tile, box_out_.data(), record);
       }
 }
 
-// Exact squared EDT of O_inf on `inner`, from obstacles in `inner` padded by
-// the cap. Pass order x, y, z; each pass keeps only what the next one needs
-// (inner x after the x pass, inner y after the y pass).
-void Esdf::compute_box(const IncrementalInflator& inflator, const IndexBox& inner, uint16_t* result) {
-  const int32_t R = cap_vox_;
-  const int32_t D = cap_sq_;
+// Voxels listed per tile: one compute_box over the tight box of each tile's
+// voxels, with the cap lowered to the reach; only the listed voxels are kept.
+void Esdf::compute_at(const IncrementalInflator& inflator, std::span<const VoxelIndex> voxels, double reach_m) {
+  TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
+                      "inflator and ESDF resolutions differ");
+  update_.clear();
+  stats_ = EsdfUpdateStats{};
+  field_.clear();
+  field_cache_.reset();
+  obstacle_cache_.reset();
+  const double rho = std::clamp(reach_m, geometry_.resolution_m(), config_.max_distance_m) / geometry_.resolution_m();
+  const int32_t R = std::min(cap_vox_, int32_t(std::ceil(rho - 1e-9)));
+  const int32_t D = std::min<int32_t>(cap_sq_, int32_t(std::ceil(rho * rho - 1e-9)));
+  auto tile_of = [](const VoxelIndex& v) {
+    auto div = [](int32_t a) { return a >= 0 ? a / kTile : -((-a + kTile - 1) / kTile); };
+    return pack_index({div(v.x), div(v.y), div(v.z)});
+  };
+  std::vector<std::pair<uint64_t, VoxelIndex>> sorted;
+  sorted.reserve(voxels.size());
+  for (const VoxelIndex& v : voxels) sorted.emplace_back(tile_of(v), v);
+  std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (size_t i = 0; i < sorted.size();) {
+    size_t j = i;
+    IndexBox inner;
+    for (; j < sorted.size() && sorted[j].first == sorted[i].first; ++j) inner.extend(sorted[j].second);
+    update_.recomputed.extend(inner);
+    const int32_t ix = inner.max.x - inner.min.x + 1, iz = inner.max.z - inner.min.z + 1;
+    box_out_.resize(size_t(inner.volume()));
+    compute_box(inflator, inner, box_out_.data(), R, D);
+    for (; i < j; ++i) {
+      const VoxelIndex& v = sorted[i].second;
+      const uint16_t d =
+          box_out_[(size_t(v.y - inner.min.y) * ix + size_t(v.x - inner.min.x)) * iz + size_t(v.z - inner.min.z)];
+      if (d >= D) continue;  // at or beyond the reach: reads as the cap
+      field_cache_.get(field_, floor_div8(v.x), floor_div8(v.y), floor_div8(v.z),
+                       true)[BlockGrid<uint16_t>::offset_of(v)] = d;
+    }
+  }
+}
+
+// Exact squared EDT of O_inf on `inner`, capped at D, from obstacles in
+// `inner` padded by R >= sqrt(D). Pass order x, y, z; each pass keeps only
+// what the next one needs (inner x after the x pass, inner y after the y pass).
+void Esdf::compute_box(const IncrementalInflator& inflator, const IndexBox& inner, uint16_t* result, int32_t R,
+                       int32_t D) {
   const IndexBox outer = inner.expanded(R, R, R);
   const int32_t ix = inner.max.x - inner.min.x + 1, iy = inner.max.y - inner.min.y + 1,
                 iz = inner.max.z - inner.min.z + 1;

@@ -322,6 +322,13 @@ const InflationUpdate& IncrementalInflator::inflate_full(const VoxelMap& map, co
 // hold <= 32767 cells) or 0, so pass 3 reports only voxels that were not
 // inflated before, and a final sweep reports the ones no longer inflated.
 const InflationUpdate& IncrementalInflator::inflate_full(std::span<const VoxelIndex> sources) {
+  return inflate_sources(sources, [](int32_t, int32_t, int32_t) { return true; });
+}
+
+// Passes 2 and 3 keep to the blocks `wanted(bx, by, bz)` accepts: column
+// counts are stored, and discs applied, only there.
+template <typename Wanted>
+const InflationUpdate& IncrementalInflator::inflate_sources(std::span<const VoxelIndex> sources, Wanted&& wanted) {
   constexpr uint16_t kWasInflated = 0x8000;
   update_.clear();
   for (const auto& block : counts_.blocks())  // the grid's blocks are owned, mutable objects
@@ -343,8 +350,10 @@ const InflationUpdate& IncrementalInflator::inflate_full(std::span<const VoxelIn
       const int xy = o & 63;
       for (int32_t z0 = s.z - kernel_.dz_max, z_hi = s.z - kernel_.dz_min; z0 <= z_hi;) {
         const int32_t z1 = std::min(z_hi, (z0 | 7));
-        uint8_t* block = columns_cache_.get(columns_, b->index.x, b->index.y, floor_div8(z0), true);
-        for (int32_t z = z0; z <= z1; ++z) ++block[xy | ((z & 7) << 6)];
+        if (wanted(b->index.x, b->index.y, floor_div8(z0))) {
+          uint8_t* block = columns_cache_.get(columns_, b->index.x, b->index.y, floor_div8(z0), true);
+          for (int32_t z = z0; z <= z1; ++z) ++block[xy | ((z & 7) << 6)];
+        }
         z0 = z1 + 1;
       }
     }
@@ -366,6 +375,62 @@ const InflationUpdate& IncrementalInflator::inflate_full(std::span<const VoxelIn
     }
   }
   return update_;
+}
+
+// The region, in blocks (one mask cell per 8^3 block): `near` = blocks that
+// may hold a voxel within `reach` of a candidate; `columns` = near dilated
+// by the disc radius in x and y (the column counts those voxels' coverage
+// reads); `sources` = columns shifted up by the z window (the sources those
+// column counts count). Each is a separable dilation of the previous set.
+const InflationUpdate& IncrementalInflator::inflate_near(const VoxelMap& map, const TraversabilityLayer& trav,
+                                                         int32_t reach_voxels) {
+  TRAVEXPLORER_ASSERT(map.geometry().resolution_m() == geometry_.resolution_m(), "map and inflator resolutions differ");
+  TRAVEXPLORER_ASSERT(reach_voxels >= 0, "reach must be >= 0");
+  constexpr uint8_t kCandidates = 1, kNearX = 2, kNearXY = 4, kNear = 8, kColumnsX = 16, kColumns = 32, kSources = 64;
+  BlockGrid<uint8_t> mask;
+  std::vector<VoxelIndex> from, to;
+  for (const auto& b : trav.flags().blocks())
+    if (std::any_of(b->data.begin(), b->data.end(),
+                    [](uint8_t f) { return (f & TraversabilityLayer::kCandidate) != 0; })) {
+      mask.at(b->index) |= kCandidates;
+      from.push_back(b->index);
+    }
+  // Blocks within d voxels of a voxel of block b: b - ceil(d / 8) .. b + ceil(d / 8).
+  auto blocks_for = [](int32_t d) { return (d + 7) >> 3; };
+  auto dilate = [&](int axis, int32_t lo, int32_t hi, uint8_t bit) {
+    to.clear();
+    for (const VoxelIndex& b : from)
+      for (int32_t d = lo; d <= hi; ++d) {
+        VoxelIndex c = b;
+        (axis == 0 ? c.x : axis == 1 ? c.y : c.z) += d;
+        uint8_t& m = mask.at(c);
+        if (m & bit) continue;
+        m |= bit;
+        to.push_back(c);
+      }
+    from.swap(to);
+  };
+  const int32_t near = blocks_for(reach_voxels), disc = blocks_for(kernel_.radius);
+  dilate(0, -near, near, kNearX);
+  dilate(1, -near, near, kNearXY);
+  dilate(2, -near, near, kNear);
+  dilate(0, -disc, disc, kColumnsX);
+  dilate(1, -disc, disc, kColumns);
+  // A source at z counts in the columns at z - dz, dz in [dz_min, dz_max].
+  dilate(2, floor_div8(kernel_.dz_min), floor_div8(kernel_.dz_max + 7), kSources);
+
+  sources_scratch_.clear();
+  map.for_each_occupied([&](const VoxelIndex& v) {
+    if ((mask.get({floor_div8(v.x), floor_div8(v.y), floor_div8(v.z)}) & kSources) && !trav.is_candidate(v))
+      sources_scratch_.push_back(v);
+  });
+  counts_.clear();
+  columns_.clear();
+  counts_cache_.reset();
+  columns_cache_.reset();
+  return inflate_sources(std::span<const VoxelIndex>(sources_scratch_), [&](int32_t bx, int32_t by, int32_t bz) {
+    return (mask.get({bx, by, bz}) & kColumns) != 0;
+  });
 }
 
 }  // namespace travexplorer

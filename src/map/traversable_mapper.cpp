@@ -2,7 +2,9 @@
 
 #include "travexplorer/map/traversable_mapper.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 namespace travexplorer {
 
@@ -94,6 +96,26 @@ const MapUpdate& TraversableMapper::build_static(std::span<const Vec3> seeds_wor
   trav_.for_each_traversable([&](const VoxelIndex& v) { domain.extend(v); });
   const int32_t cap = esdf_.cap_voxels();
   esdf_.compute_full(inflator_, domain.expanded(cap, cap, cap));
+  timings_.esdf_ms = ms_since(t);
+  update_ = MapUpdate{nullptr, &inflation, &traversable, nullptr};
+  return update_;
+}
+
+const MapUpdate& TraversableMapper::build_static_local(std::span<const Vec3> seeds_world, double esdf_reach_m) {
+  timings_ = MapperTimings{};
+  auto t = Clock::now();
+  trav_.label_static(map_, seeds_world);
+  timings_.traversability_ms = ms_since(t);
+  t = Clock::now();
+  const double r = map_.geometry().resolution_m();
+  const double reach_m = std::clamp(esdf_reach_m, r, config_.esdf.max_distance_m);
+  const InflationUpdate& inflation = inflator_.inflate_near(map_, trav_, int32_t(std::ceil(reach_m / r - 1e-9)));
+  const TraversableUpdate& traversable = trav_.apply_inflation(inflator_, trav_.pending_candidates(), inflation);
+  timings_.inflation_ms = ms_since(t);
+  t = Clock::now();
+  static_voxels_.clear();
+  trav_.for_each_traversable([&](const VoxelIndex& v) { static_voxels_.push_back(v); });
+  esdf_.compute_at(inflator_, static_voxels_, reach_m);
   timings_.esdf_ms = ms_since(t);
   update_ = MapUpdate{nullptr, &inflation, &traversable, nullptr};
   return update_;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "travexplorer/core/error.hpp"
@@ -104,6 +105,14 @@ class Esdf {
   /// Reference: forgets every stored distance and recomputes every voxel of
   /// `domain` from scratch; voxels outside read as the cap afterwards.
   void compute_full(const IncrementalInflator& inflator, const IndexBox& domain);
+  /// Forgets every stored distance and computes, at each of `voxels`, the
+  /// distance compute_full would give wherever it is below `reach_m`
+  /// (clamped to [resolution, max_distance_m]); at or beyond the reach, and
+  /// at every voxel not listed, the field reads as the cap. Reads O_inf only
+  /// within the reach of the voxels, so the inflator need be exact only
+  /// there. Cost: per 96^3 tile, the box of its listed voxels padded by the
+  /// reach.
+  void compute_at(const IncrementalInflator& inflator, std::span<const VoxelIndex> voxels, double reach_m);
 
   /// Distance (m) from v's centre to the nearest inflated voxel centre,
   /// capped at max_distance_m (also where nothing is stored).
@@ -142,9 +151,11 @@ class Esdf {
   };
   const EsdfUpdate& update_impl(const IncrementalInflator& inflator, const InflationUpdate& inflation, bool reference);
   void recompute(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
-  /// Exact capped squared EDT of all of O_inf on `inner` (<= 96 voxels per axis)
+  /// Exact squared EDT of all of O_inf on `inner` (<= 96 voxels per axis),
+  /// capped at cap_sq (cap_sq_ or less; reach = ceil(sqrt(cap_sq)) voxels),
   /// into out[(yi * ix + xi) * iz + zi].
-  void compute_box(const IncrementalInflator& inflator, const IndexBox& inner, uint16_t* out);
+  void compute_box(const IncrementalInflator& inflator, const IndexBox& inner, uint16_t* out, int32_t reach,
+                   int32_t cap_sq);
   /// Writes values laid out as compute_box's over `inner` into the field.
   void write_box(const IndexBox& inner, const uint16_t* values, bool record);
   /// Capped squared EDT of the voxels `sources` (all within the cap of

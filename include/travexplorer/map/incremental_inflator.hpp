@@ -141,6 +141,15 @@ class IncrementalInflator final : public InflatedSet {
   /// update lists exactly the voxels whose state differs from before the call.
   const InflationUpdate& inflate_full(std::span<const VoxelIndex> sources);
 
+  /// inflate_full(map, trav) where it is read near the candidates M_m: O_inf
+  /// is forgotten, then recomputed from the sources whose kernel reaches the
+  /// blocks within `reach_voxels` (Chebyshev) of a candidate. Afterwards
+  /// is_inflated() and coverage() equal inflate_full's on every voxel within
+  /// `reach_voxels` of a candidate; elsewhere O_inf is a subset of
+  /// inflate_full's. Work follows the volume near the candidates, not the
+  /// map. The update lists the voxels inflated now.
+  const InflationUpdate& inflate_near(const VoxelMap& map, const TraversabilityLayer& trav, int32_t reach_voxels);
+
   /// Frees the capacity of the change lists and scratch buffers, e.g. after
   /// the first inflate_full of a pre-built map listed every inflated voxel.
   void shrink_buffers();
@@ -166,6 +175,10 @@ class IncrementalInflator final : public InflatedSet {
 
  private:
   const InflationUpdate& apply_pending();
+  /// inflate_full(sources) with column counts and discs only in the blocks
+  /// (bx, by, bz) that wanted(bx, by, bz) accepts.
+  template <typename Wanted>
+  const InflationUpdate& inflate_sources(std::span<const VoxelIndex> sources, Wanted&& wanted);
   void add_source(const VoxelIndex& s);
   void remove_source(const VoxelIndex& s);
   void disc_add(int32_t x, int32_t y, int32_t z);

@@ -19,6 +19,7 @@
 #include <limits>
 #include <optional>
 #include <span>
+#include <vector>
 
 #include "travexplorer/core/camera.hpp"
 #include "travexplorer/core/error.hpp"
@@ -105,6 +106,16 @@ class TraversableMapper {
   /// voxels' bounding box expanded by the ESDF cap. Throws InputError when no
   /// seed has a support voxel below it.
   const MapUpdate& build_static(std::span<const Vec3> seeds_world);
+  /// build_static for a path search over M_trav that reads the ESDF at the
+  /// traversable voxels only, and only below `esdf_reach_m` (PathSearch's
+  /// penalty Phi is 0 from d_safe_m on): the same labelling and the same
+  /// M_trav; O_inf only within the reach of the candidates
+  /// (IncrementalInflator::inflate_near); the ESDF only at the traversable
+  /// voxels, equal to build_static's wherever it is below the reach
+  /// (clamped to [resolution, esdf.max_distance_m]) and the cap elsewhere
+  /// (Esdf::compute_at). The work follows the region reachable from the
+  /// seeds instead of the map. Throws as build_static.
+  const MapUpdate& build_static_local(std::span<const Vec3> seeds_world, double esdf_reach_m);
   /// Selects the traversability mode directly (e.g. m = s for the
   /// semantic-only ablation). The candidate changes wait in the layer and go
   /// through inflation with the next integrate() or propagate().
@@ -131,6 +142,7 @@ class TraversableMapper {
   Esdf esdf_;
   MapUpdate update_;
   MapperTimings timings_;
+  std::vector<VoxelIndex> static_voxels_;  ///< build_static_local: M_trav
 };
 
 }  // namespace travexplorer
