@@ -411,9 +411,36 @@ const TraversabilityUpdate& TraversabilityLayer::update_semantic(const VoxelMap&
   return candidate_update_;
 }
 
+// A flat disc needs no terrace flood: from the centre every 4-neighbour
+// step tries the same level first and finds it, so the terrace is the whole
+// disc (a digital disc is 4-connected) at h = 0, the fitted plane is level
+// and the test passes. Checked one block row segment at a time.
+bool TraversabilityLayer::footprint_flat(const VoxelIndex& v) const {
+  const int32_t n = int32_t(foot_half_width_.size() / 2);
+  const int32_t bz = v.z >> 3;
+  const int zoff = (v.z & 7) << 6;
+  for (int32_t dy = -n; dy <= n; ++dy) {
+    const int32_t y = v.y + dy, w = foot_half_width_[size_t(dy + n)];
+    const int yoff = (y & 7) << 3;
+    for (int32_t x0 = v.x - w, x_hi = v.x + w; x0 <= x_hi;) {
+      const int32_t x1 = std::min(x_hi, x0 | 7);
+      const BlockGrid<uint8_t>::Block* b = static_scratch_.find_block({x0 >> 3, y >> 3, bz});
+      if (b == nullptr) return false;
+      for (int32_t x = x0; x <= x1; ++x)
+        if (!(b->data[size_t((x & 7) | yoff | zoff)] & kSupport)) return false;
+      x0 = x1 + 1;
+    }
+  }
+  return true;
+}
+
 bool TraversabilityLayer::footprint_ok(const VoxelIndex& v) {
   uint8_t& state = static_scratch_.at(v);
   if (state & kFootKnown) return state & kFootOk;
+  if (footprint_flat(v)) {
+    state |= uint8_t(kFootKnown | kFootOk);
+    return true;
+  }
   const double r = geometry_.resolution_m();
   const int32_t n = footprint_cells(config_.footprint_radius_m, r);
   const double rr = std::pow(config_.footprint_radius_m / r, 2) + 1e-6;
@@ -501,6 +528,17 @@ const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& ma
   const int32_t headroom = geometry_.voxels_for(config_.robot_height_m);
   const int32_t climb = int32_t(std::floor(config_.max_climb_m / r + 1e-6));
 
+  // Footprint disc rows |dx| <= w(dy), as footprint_ok's inside() test.
+  {
+    const int32_t n = footprint_cells(config_.footprint_radius_m, r);
+    const double rr = std::pow(config_.footprint_radius_m / r, 2) + 1e-6;
+    foot_half_width_.assign(2 * size_t(n) + 1, 0);
+    for (int32_t dy = -n; dy <= n; ++dy) {
+      int32_t w = -1;  // -1: no cell of this row is inside
+      while (w + 1 <= n && double(w + 1) * (w + 1) + double(dy) * dy <= rr) ++w;
+      foot_half_width_[size_t(dy + n)] = w;
+    }
+  }
   // Support voxels: occupied, with `headroom` non-occupied voxels above.
   static_scratch_.clear();
   map.for_each_occupied([&](const VoxelIndex& v) {

@@ -277,6 +277,9 @@ class TraversabilityLayer {
   void set_candidate(const VoxelIndex& v, uint8_t& flags, bool candidate);
   void switch_mode(TraversabilityMode mode);
   [[nodiscard]] bool footprint_ok(const VoxelIndex& v);
+  /// Every cell of the footprint disc around v has a support voxel at v's
+  /// level (footprint_ok then holds: the terrace is the whole disc, level).
+  [[nodiscard]] bool footprint_flat(const VoxelIndex& v) const;
 
   Config config_;
   GridGeometry geometry_;
@@ -296,6 +299,7 @@ class TraversabilityLayer {
   std::vector<VoxelIndex> queue_;
   std::vector<int32_t> local_k_;
   std::vector<int32_t> local_stack_;
+  std::vector<int32_t> foot_half_width_;  ///< per disc row dy + n: |dx| <= half width
 };
 
 }  // namespace travexplorer
