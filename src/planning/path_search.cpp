@@ -297,6 +297,19 @@ uint32_t PathSearch::alloc_chunk(uint8_t size_class) {
 }
 
 void PathSearch::compute_edges(int32_t node) {
+  gather_edges(node);
+  Adjacency& a = adj_[size_t(node)];
+  if (a.begin == kNoChunk || scratch_edges_.size() > (size_t(kChunkBase) << a.size_class)) {
+    if (a.begin != kNoChunk) free_chunks_[a.size_class].push_back(a.begin);
+    a.size_class = size_class_of(scratch_edges_.size());
+    a.begin = alloc_chunk(a.size_class);
+  }
+  live_edges_ = live_edges_ - a.count + scratch_edges_.size();
+  a.count = uint16_t(scratch_edges_.size());
+  std::copy(scratch_edges_.begin(), scratch_edges_.end(), edges_.begin() + a.begin);
+}
+
+void PathSearch::gather_edges(int32_t node) {
   // A long step (beyond the 8-neighbourhood) is an edge only when no two-step
   // path through a common 8-neighbour column exists, i.e. exactly where it
   // bridges a gap; elsewhere the two short steps stand for it.
@@ -321,15 +334,6 @@ void PathSearch::compute_edges(int32_t node) {
       scratch_edges_.push_back({uint32_t(j), uint16_t(offset_len_mm_[o * span + size_t(dz + climb)])});
     }
   }
-  Adjacency& a = adj_[size_t(node)];
-  if (a.begin == kNoChunk || scratch_edges_.size() > (size_t(kChunkBase) << a.size_class)) {
-    if (a.begin != kNoChunk) free_chunks_[a.size_class].push_back(a.begin);
-    a.size_class = size_class_of(scratch_edges_.size());
-    a.begin = alloc_chunk(a.size_class);
-  }
-  live_edges_ = live_edges_ - a.count + scratch_edges_.size();
-  a.count = uint16_t(scratch_edges_.size());
-  std::copy(scratch_edges_.begin(), scratch_edges_.end(), edges_.begin() + a.begin);
 }
 
 bool PathSearch::update_costs(const Esdf& esdf, const EsdfUpdate& update) {
@@ -430,8 +434,14 @@ void PathSearch::build(std::vector<VoxelIndex>& voxels, const Esdf* esdf) {
     }
   }
   // Edges, chunk after chunk in id order (a CSR with padded rows).
+  // The pool's size is known after one counting pass, so it is allocated once.
   edges_.clear();
-  edges_.reserve(n * 9);
+  size_t pool = 0;
+  for (size_t i = 0; i < n; ++i) {
+    gather_edges(int32_t(i));
+    pool += size_t(kChunkBase) << size_class_of(scratch_edges_.size());
+  }
+  edges_.reserve(pool);
   for (size_t i = 0; i < n; ++i) {
     adj_[i].begin = kNoChunk;
     compute_edges(int32_t(i));

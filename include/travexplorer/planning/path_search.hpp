@@ -227,6 +227,8 @@ class PathSearch {
   void remove_node(int32_t node);
   /// Recomputes the edge list of a live node into its chunk (reallocated when too small).
   void compute_edges(int32_t node);
+  /// The edge list of a live node into scratch_edges_.
+  void gather_edges(int32_t node);
   /// Marks every live node whose edge list may depend on voxel v.
   void mark_dependents(const VoxelIndex& v);
   [[nodiscard]] uint32_t penalty_of(const VoxelIndex& v, const Esdf* esdf) const;
