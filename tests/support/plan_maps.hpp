@@ -152,7 +152,7 @@ inline PlanMap office_map(double resolution_m = 0.02) {
     b.desk(x0 + 2.8, y0 + 2.2 - 0.5 * s, x0 + 4.4, y0 + 3.0 - 0.5 * s, 0.75);
     b.crate(x0 + 4.4 - s, y0 + 0.3, x0 + 5.0 - s, y0 + 0.9, 0.6);
   }
-  return PlanMap{b.build(), Vec3(1.5, 2.5, 0.0), Vec3(2 * rw + 0.5 + 4.0, cy1 + 0.6 + 0.6, 0.45)};
+  return PlanMap{b.build(), Vec3(1.5, 2.5, 0.0), Vec3(16.5, 7.5, 0.45)};  // written as the CLI reads them
 }
 
 /// Corridor 39 m x 2.2 m, walls 2.7 m with a ceiling, eight 4 m x 4 m
@@ -184,8 +184,7 @@ inline PlanMap corridor_map(double resolution_m = 0.08) {
   b.wall_x(0.0, L, y0 - t, t, h, south_doors, door);
   b.wall_x(0.0, L, y1, t, h, north_doors, door);
   for (int i = 0; i < 6; ++i) b.crate(5.5 + 5.5 * i, y0 + 0.05, 6.1 + 5.5 * i, y0 + 0.45, 0.8);
-  PlanMap out{b.build(), Vec3(1.0, y0 + 1.1, 0.0), Vec3(31.2, y0 + 1.4, 0.0)};
-  return out;
+  return PlanMap{b.build(), Vec3(1.0, 5.22, 0.0), Vec3(31.2, 5.52, 0.0)};  // y0 + 1.1, y0 + 1.4
 }
 
 }  // namespace travexplorer::testing
