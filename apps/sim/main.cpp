@@ -3,6 +3,7 @@
 //   travexplorer-sim generate --out DIR  buildings + an episode set from seeds
 //   travexplorer-sim merge DIR... --out DIR   shards into one result directory
 //   travexplorer-sim compare DIR...      markdown table of several result directories
+//   travexplorer-sim compare --paired A B [--format json]   paired statistics of two runs
 // Exit codes: 0 done, 1 runtime failure, 2 bad input (file, field, option),
 // 130 interrupted (finished episodes are kept; continue with --resume).
 #include <CLI/CLI.hpp>
@@ -126,9 +127,20 @@ int main(int argc, char** argv) {
 
   std::vector<std::string> compare_dirs;
   std::string compare_out;
-  CLI::App* compare_cmd = app.add_subcommand("compare", "Markdown table of several result directories");
-  compare_cmd->add_option("dirs", compare_dirs, "Result directories")->required();
-  compare_cmd->add_option("--out,-o", compare_out, "Also write the table to this file");
+  bool compare_paired = false;
+  std::string compare_format = "markdown";
+  CLI::App* compare_cmd = app.add_subcommand(
+      "compare",
+      "Markdown table of several result directories; with --paired, paired statistics of two runs A B over the "
+      "same episodes (per split: SR with Wilson 95% intervals, discordant b = A only and c = B only, McNemar's "
+      "exact p, SPL A - B with its paired 95% interval)");
+  compare_cmd->add_option("dirs", compare_dirs, "Result directories (with --paired: exactly two, A B)")->required();
+  compare_cmd->add_option("--out,-o", compare_out, "Also write the output to this file");
+  compare_cmd->add_flag("--paired", compare_paired,
+                        "Paired comparison of two runs; refused (exit 2) when their episodes differ");
+  compare_cmd->add_option("--format", compare_format, "Output of --paired: markdown or json")
+      ->check(CLI::IsMember({"markdown", "json"}))
+      ->capture_default_str();
 
   try {
     app.parse(argc, argv);
@@ -152,7 +164,18 @@ int main(int argc, char** argv) {
       std::printf("%s\nMerged into %s\n", summary_markdown(summary).c_str(), merge_out.c_str());
       return kExitOk;
     }
+    if (*compare_cmd && compare_paired) {
+      if (compare_dirs.size() != 2)
+        throw InputError("compare --paired: needs exactly two result directories A B (got " +
+                         std::to_string(compare_dirs.size()) + ")");
+      const PairedRuns runs = paired_results(compare_dirs[0], compare_dirs[1]);
+      const std::string text = compare_format == "json" ? paired_json(runs).dump(2) + "\n" : paired_markdown(runs);
+      if (!compare_out.empty()) write_file_atomic(compare_out, text);
+      std::printf("%s", text.c_str());
+      return kExitOk;
+    }
     if (*compare_cmd) {
+      if (compare_format != "markdown") throw InputError("compare --format " + compare_format + ": needs --paired");
       std::vector<fs::path> dirs(compare_dirs.begin(), compare_dirs.end());
       const std::string table = compare_results(dirs);
       if (!compare_out.empty()) write_file_atomic(compare_out, table);

@@ -747,20 +747,76 @@ ojson merge_results(const std::vector<fs::path>& dirs, const fs::path& out_dir) 
   return summary;
 }
 
+namespace {
+
+/// The name `compare` shows for a directory: its last component.
+std::string directory_name(const fs::path& dir) {
+  const fs::path normal = dir.lexically_normal();
+  std::string name = normal.filename().string();
+  if (name.empty() || name == ".") name = normal.parent_path().filename().string();
+  return name;
+}
+
+std::vector<sim::EpisodeOutcome> outcomes_of(const fs::path& results) {
+  std::vector<sim::EpisodeOutcome> out;
+  for (const EpisodeRecord& r : read_results(results)) {
+    sim::EpisodeOutcome o;
+    o.episode_id = r.episode_id;
+    o.scene_id = r.scene_id;
+    o.object_category = r.object_category;
+    o.geodesic_distance_m = r.geodesic_distance_m;
+    o.cross_floor = r.cross_floor;
+    o.direction = r.direction;
+    o.start_floor = r.start_floor;
+    o.goal_floor = r.goal_floor;
+    o.success = r.success;
+    o.spl = r.spl;
+    out.push_back(std::move(o));
+  }
+  if (out.empty()) throw InputError(results.string() + ": no episode results (missing or empty)");
+  return out;
+}
+
+}  // namespace
+
 std::string compare_results(const std::vector<fs::path>& dirs) {
   if (dirs.empty()) throw InputError("compare: no result directories given");
   std::vector<CompareRow> rows;
   for (const fs::path& dir : dirs) {
     CompareRow row;
-    row.name = fs::path(dir).lexically_normal().filename().string();
-    if (row.name.empty() || row.name == ".")
-      row.name = fs::path(dir).lexically_normal().parent_path().filename().string();
+    row.name = directory_name(dir);
     row.summary = read_json_file(dir / "summary.json");
     if (!row.summary.is_object() || !row.summary.contains("success_rate"))
       throw InputError((dir / "summary.json").string() + ": success_rate: missing field");
     rows.push_back(std::move(row));
   }
   return compare_markdown(rows);
+}
+
+PairedRuns paired_results(const fs::path& dir_a, const fs::path& dir_b) {
+  PairedRuns runs;
+  runs.name_a = directory_name(dir_a);
+  runs.name_b = directory_name(dir_b);
+  std::error_code ec;
+  runs.run_a = fs::exists(dir_a / kRunJson, ec) ? read_json_file(dir_a / kRunJson) : nlohmann::json::object();
+  runs.run_b = fs::exists(dir_b / kRunJson, ec) ? read_json_file(dir_b / kRunJson) : nlohmann::json::object();
+  const std::string results_a = (dir_a / kResults).string(), results_b = (dir_b / kResults).string();
+  const std::vector<sim::EpisodeOutcome> a = outcomes_of(results_a);
+  const std::vector<sim::EpisodeOutcome> b = outcomes_of(results_b);
+  std::optional<std::set<std::string>> alternatives = start_floor_instance_ids(runs.run_a);
+  if (!alternatives) alternatives = start_floor_instance_ids(runs.run_b);
+  const std::vector<sim::PairedEpisode> paired =
+      sim::pair_episodes(a, results_a, b, results_b, alternatives ? &*alternatives : nullptr);
+  // Same ids and records, but not necessarily the same starts: the episode files must be the same too.
+  const nlohmann::json hash_a = identity_value(runs.run_a, "episodes_hash");
+  const nlohmann::json hash_b = identity_value(runs.run_b, "episodes_hash");
+  if (!hash_a.is_null() && !hash_b.is_null() && hash_a != hash_b)
+    throw InputError((dir_a / kRunJson).string() + " and " + (dir_b / kRunJson).string() +
+                     ": episodes_hash: the runs used different episode files (" + hash_a.dump() + " vs " +
+                     hash_b.dump() + "); a paired comparison needs the same episodes in both runs");
+  runs.episodes = paired.size();
+  runs.comparison = sim::paired_comparison(paired);
+  return runs;
 }
 
 size_t generate_set(const GenerateOptions& o) {

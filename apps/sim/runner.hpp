@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "episode.hpp"
+#include "summary.hpp"
 
 namespace travexplorer::simapp {
 
@@ -73,6 +74,15 @@ nlohmann::ordered_json merge_results(const std::vector<std::filesystem::path>& d
 
 /// The markdown comparison table of result directories (their summary.json).
 [[nodiscard]] std::string compare_results(const std::vector<std::filesystem::path>& dirs);
+
+/// `compare --paired A B`: reads both directories' results.jsonl (and
+/// run.json when there) and computes sim::paired_comparison over their
+/// episodes. Throws InputError naming the files and the episode when the
+/// runs do not hold the same episodes with the same definitions, or naming
+/// both run.json files when they used different episode files. The
+/// other-floors-only split is there when a run's episode file is still
+/// present with the bytes the run used.
+[[nodiscard]] PairedRuns paired_results(const std::filesystem::path& dir_a, const std::filesystem::path& dir_b);
 
 /// Options of `travexplorer-sim generate`.
 struct GenerateOptions {

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "common.hpp"
 
@@ -280,6 +281,126 @@ std::string compare_markdown(const std::vector<CompareRow>& rows) {
   for (const CompareRow& r : rows) any_incomplete |= !r.summary.value("complete", true);
   if (any_incomplete) md += "\n\\* incomplete run (fewer episodes than selected).\n";
   return md;
+}
+
+namespace {
+
+/// "75.0 [55.1, 88.0]": a rate and its interval in %.
+std::string pct_with_interval(const std::optional<double>& value, const std::optional<sim::Interval>& ci) {
+  if (!value) return "-";
+  char buf[64];
+  if (ci)
+    std::snprintf(buf, sizeof buf, "%.1f [%.1f, %.1f]", 100.0 * *value, 100.0 * ci->lower, 100.0 * ci->upper);
+  else
+    std::snprintf(buf, sizeof buf, "%.1f", 100.0 * *value);
+  return buf;
+}
+
+/// "+3.1 [-5.2, 11.4]": a difference and its interval in percentage points.
+std::string points_with_interval(const std::optional<double>& value, const std::optional<sim::Interval>& ci) {
+  if (!value) return "-";
+  char buf[64];
+  if (ci)
+    std::snprintf(buf, sizeof buf, "%+.1f [%+.1f, %+.1f]", 100.0 * *value, 100.0 * ci->lower, 100.0 * ci->upper);
+  else
+    std::snprintf(buf, sizeof buf, "%+.1f", 100.0 * *value);
+  return buf;
+}
+
+std::string p_value(double p) {
+  if (p < 1e-4) return "<0.0001";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4f", p);
+  return buf;
+}
+
+std::string split_title(const std::string& name) {
+  if (name == "single") return "single-floor";
+  if (name == "cross") return "cross-floor";
+  if (name == "cross_up") return "cross-floor up";
+  if (name == "cross_down") return "cross-floor down";
+  if (name == "cross_other_floors_only") return "cross-floor, category only on other floors";
+  return name;
+}
+
+std::string run_title(const std::string& name, const nlohmann::json& run) {
+  std::string t = name + " (" + text_or(at_path(run, {"method_label"}), "?") + ", " +
+                  text_or(at_path(run, {"perception"}), "?") + " perception";
+  if (text_or(at_path(run, {"control"}), "discrete") != "discrete") t += ", " + text_or(at_path(run, {"control"}), "");
+  const nlohmann::json& seed = at_path(run, {"seed"});
+  if (seed.is_number()) t += ", seed " + std::to_string(seed.get<uint64_t>());
+  return t + ")";
+}
+
+ojson optional_number(const std::optional<double>& v) { return v ? ojson(round_to(*v, kDigits)) : ojson(nullptr); }
+
+ojson optional_interval(const std::optional<sim::Interval>& ci) {
+  if (!ci) return nullptr;
+  return ojson::array({round_to(ci->lower, kDigits), round_to(ci->upper, kDigits)});
+}
+
+ojson run_identity(const std::string& name, const nlohmann::json& run) {
+  ojson j;
+  j["name"] = name;
+  j["method"] = run.contains("method_label") ? run["method_label"] : nlohmann::json();
+  j["perception"] = run.contains("perception") ? run["perception"] : nlohmann::json();
+  j["seed"] = run.contains("seed") ? run["seed"] : nlohmann::json();
+  j["control"] = run.contains("control") ? run["control"] : nlohmann::json("discrete");
+  return j;
+}
+
+}  // namespace
+
+std::string paired_markdown(const PairedRuns& runs) {
+  std::string md = "# Paired comparison: A = " + run_title(runs.name_a, runs.run_a) +
+                   ", B = " + run_title(runs.name_b, runs.run_b) + "\n\n";
+  md += std::to_string(runs.episodes) +
+        " episodes in both runs. b: A succeeds and B fails; c: B succeeds and A fails.\n\n";
+  md +=
+      "| Split | Episodes | SR A (%) [95% CI] | SR B (%) [95% CI] | b | c | McNemar p | SPL A (%) | SPL B (%) | "
+      "SPL A − B (points) [95% CI] |\n";
+  md += "|---|---:|---|---|---:|---:|---:|---:|---:|---|\n";
+  for (const sim::PairedSplit& s : runs.comparison.splits) {
+    md += "| " + split_title(s.name) + " | " + std::to_string(s.episodes) + " | " +
+          pct_with_interval(s.success_rate_a, s.success_rate_a_ci95) + " | " +
+          pct_with_interval(s.success_rate_b, s.success_rate_b_ci95) + " | " + std::to_string(s.b) + " | " +
+          std::to_string(s.c) + " | " + (s.episodes ? p_value(s.mcnemar_p) : "-") + " | " +
+          pct_with_interval(s.spl_a, std::nullopt) + " | " + pct_with_interval(s.spl_b, std::nullopt) + " | " +
+          points_with_interval(s.spl_difference, s.spl_difference_ci95) + " |\n";
+  }
+  md +=
+      "\nSR intervals: Wilson 95%. McNemar p: exact two-sided, 2 P(X <= min(b, c)) for X ~ Binomial(b + c, 1/2) "
+      "(1 when b + c = 0). SPL A − B: mean of the per-episode differences with the paired t 95% interval.\n";
+  return md;
+}
+
+ojson paired_json(const PairedRuns& runs) {
+  ojson j;
+  j["run_a"] = run_identity(runs.name_a, runs.run_a);
+  j["run_b"] = run_identity(runs.name_b, runs.run_b);
+  j["episodes"] = runs.episodes;
+  j["episodes_hash"] = runs.run_a.contains("episodes_hash") ? runs.run_a["episodes_hash"] : nlohmann::json();
+  ojson splits;
+  for (const sim::PairedSplit& s : runs.comparison.splits) {
+    ojson o;
+    o["episodes"] = s.episodes;
+    o["successes_a"] = s.successes_a;
+    o["successes_b"] = s.successes_b;
+    o["success_rate_a"] = optional_number(s.success_rate_a);
+    o["success_rate_a_ci95"] = optional_interval(s.success_rate_a_ci95);
+    o["success_rate_b"] = optional_number(s.success_rate_b);
+    o["success_rate_b_ci95"] = optional_interval(s.success_rate_b_ci95);
+    o["b"] = s.b;
+    o["c"] = s.c;
+    o["mcnemar_p"] = s.mcnemar_p;  // not rounded: small p must stay > 0
+    o["spl_a"] = optional_number(s.spl_a);
+    o["spl_b"] = optional_number(s.spl_b);
+    o["spl_difference"] = optional_number(s.spl_difference);
+    o["spl_difference_ci95"] = optional_interval(s.spl_difference_ci95);
+    splits[s.name] = std::move(o);
+  }
+  j["splits"] = std::move(splits);
+  return j;
 }
 
 ojson deterministic_part(const ojson& summary) {

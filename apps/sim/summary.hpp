@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "travexplorer/sim/paired_comparison.hpp"
 #include "results.hpp"
 
 namespace travexplorer::simapp {
@@ -65,6 +66,31 @@ struct CompareRow {
 /// AT (s) and SPT (%) ("-" for a discrete row); otherwise the table is the
 /// discrete one, unchanged.
 [[nodiscard]] std::string compare_markdown(const std::vector<CompareRow>& rows);
+
+/// Two runs of `compare --paired A B` and their paired statistics
+/// (sim::paired_comparison of their results.jsonl).
+struct PairedRuns {
+  std::string name_a, name_b;   ///< directory names
+  nlohmann::json run_a, run_b;  ///< run.json (empty object when a directory has none)
+  size_t episodes = 0;          ///< common episodes
+  sim::PairedComparison comparison;
+};
+
+/// Markdown of a paired comparison: a header naming A and B, one row per
+/// split (episodes, SR of A and B with their Wilson 95% intervals, b, c,
+/// McNemar p, SPL of A and B, SPL A − B with its paired 95% interval, in %
+/// and percentage points), and a note on the statistics. "-" where a split
+/// has no episodes.
+[[nodiscard]] std::string paired_markdown(const PairedRuns& runs);
+
+/// The same as JSON: run_a / run_b (name, method, perception, seed,
+/// control), episodes, episodes_hash, and splits {all, single, cross,
+/// cross_up, cross_down[, cross_other_floors_only]} each with episodes,
+/// successes_a, successes_b, success_rate_a, success_rate_a_ci95 [lower,
+/// upper], success_rate_b, success_rate_b_ci95, b, c, mcnemar_p, spl_a,
+/// spl_b, spl_difference, spl_difference_ci95 (fractions; null where a split
+/// has none).
+[[nodiscard]] nlohmann::ordered_json paired_json(const PairedRuns& runs);
 
 /// A summary.json's fields that do not depend on the machine (everything but
 /// step_ms and timing): what --resume, merge and --jobs must keep identical.

@@ -23,6 +23,7 @@
 
 #include "travexplorer/sim/benchmark_set.hpp"
 #include "common.hpp"
+#include "results.hpp"
 #include "summary.hpp"
 
 namespace fs = std::filesystem;
@@ -197,6 +198,62 @@ void check_summary(const fs::path& out) {
   EXPECT_FALSE(s.contains("spt"));
   EXPECT_FALSE(s.contains("average_time_s"));
   for (const auto& j : lines) EXPECT_FALSE(j.contains("time_s"));
+}
+
+/// A record of a hand-made result directory.
+simapp::EpisodeRecord paired_record(int index, bool success, double spl, int start_floor, int goal_floor) {
+  simapp::EpisodeRecord r;
+  r.index = index;
+  r.episode_id = std::to_string(index);
+  r.scene_id = "gen-0003/gen-0003.glb";
+  r.object_category = index % 2 ? "bed" : "chair";
+  r.method = "m";
+  r.perception = "paper";
+  r.success = success;
+  r.spl = spl;
+  r.soft_spl = spl;
+  r.distance_to_goal_m = success ? 0.1 : 3.0;
+  r.geodesic_distance_m = 4.0 + 0.25 * index;
+  r.path_length_m = 8.0;
+  r.steps = success ? 200 : 500;
+  r.failure = success ? "none" : "step_out";
+  r.cross_floor = start_floor != goal_floor;
+  r.direction = goal_floor > start_floor ? "up" : goal_floor < start_floor ? "down" : "none";
+  r.start_floor = start_floor;
+  r.goal_floor = goal_floor;
+  r.end_floor = start_floor;
+  return r;
+}
+
+/// A result directory of `records` (results.jsonl, run.json) without running anything.
+void write_result_dir(const fs::path& dir, const std::vector<simapp::EpisodeRecord>& records, const std::string& method,
+                      const std::string& episodes_hash, const std::string& episodes_file = "") {
+  fs::remove_all(dir);
+  std::string lines;
+  for (const simapp::EpisodeRecord& r : records) lines += simapp::to_json_line(r) + "\n";
+  write_text(dir / "results.jsonl", lines);
+  nlohmann::ordered_json run;
+  run["tool"] = "travexplorer-sim";
+  run["episodes_file"] = episodes_file;
+  run["episodes_hash"] = episodes_hash;
+  run["method_label"] = method;
+  run["perception"] = "paper";
+  run["seed"] = 1;
+  run["control"] = "discrete";
+  write_text(dir / "run.json", run.dump(2) + "\n");
+}
+
+/// 14 episodes: A alone succeeds on 0-9, B alone on 10 and 11, both on 12 and 13.
+/// 0-5 single-floor, 6-9 and 12 up, 10, 11 and 13 down.
+std::vector<simapp::EpisodeRecord> paired_records(bool run_a) {
+  std::vector<simapp::EpisodeRecord> rs;
+  for (int i = 0; i < 14; ++i) {
+    const bool success = i >= 12 || (run_a ? i < 10 : i >= 10);
+    const int start = i < 6 ? 0 : (i == 10 || i == 11 || i == 13) ? 1 : 0;
+    const int goal = i < 6 ? 0 : 1 - start;
+    rs.push_back(paired_record(i, success, success ? (run_a ? 0.5 : 0.4) : 0.0, start, goal));
+  }
+  return rs;
 }
 
 }  // namespace
@@ -487,4 +544,133 @@ TEST(SimRunnerCli, ContinuousControlReportsTimeAverageTimeAndSpt) {
   expect_bad_input({"run", "--episodes", (dataset_dir() / "episodes.json.gz").string(), "--control", "continuous",
                     "--max-time-s", "0", "--out", fresh("bad_time").string()},
                    "--max-time-s");
+}
+
+TEST(SimRunnerCli, PairedCompareOfTwoRunsGivesDiscordantCountsMcNemarAndIntervals) {
+  const fs::path a = work_dir() / "paired" / "full", b = work_dir() / "paired" / "nearest";
+  write_result_dir(a, paired_records(true), "travexplorer", "00000000000000aa");
+  write_result_dir(b, paired_records(false), "nearest-frontier", "00000000000000aa");
+
+  const fs::path md_file = work_dir() / "paired" / "paired.md";
+  const Result md = run_sim({"compare", "--paired", a.string(), b.string(), "--out", md_file.string()});
+  ASSERT_EQ(md.code, 0) << md.err;
+  EXPECT_EQ(slurp(md_file), md.out);
+  EXPECT_NE(md.out.find("A = full (travexplorer, paper perception, seed 1), B = nearest (nearest-frontier"),
+            std::string::npos)
+      << md.out;
+  // all: A 12/14, B 4/14; b = 10, c = 2, p = 2 * 79 / 4096.
+  EXPECT_NE(md.out.find("| all | 14 | 85.7 [60.1, 96.0] | 28.6 [11.7, 54.6] | 10 | 2 | 0.0386 |"), std::string::npos)
+      << md.out;
+  EXPECT_NE(md.out.find("| single-floor | 6 | 100.0 [61.0, 100.0] | 0.0 [0.0, 39.0] | 6 | 0 | 0.031"),
+            std::string::npos)
+      << md.out;
+  EXPECT_NE(md.out.find("| cross-floor down | 3 | 33.3"), std::string::npos) << md.out;
+  EXPECT_EQ(md.out.find("other floors"), std::string::npos) << "no episode file, no other-floors-only split";
+
+  const Result js = run_sim({"compare", "--paired", a.string(), b.string(), "--format", "json"});
+  ASSERT_EQ(js.code, 0) << js.err;
+  const auto j = nlohmann::json::parse(js.out);
+  EXPECT_EQ(j["run_a"]["name"], "full");
+  EXPECT_EQ(j["run_b"]["method"], "nearest-frontier");
+  EXPECT_EQ(j["episodes"], 14);
+  EXPECT_EQ(j["episodes_hash"], "00000000000000aa");
+  const auto& all = j["splits"]["all"];
+  EXPECT_EQ(all["b"], 10);
+  EXPECT_EQ(all["c"], 2);
+  EXPECT_NEAR(all["mcnemar_p"].get<double>(), 158.0 / 4096.0, 1e-12);
+  EXPECT_EQ(all["successes_a"], 12);
+  EXPECT_EQ(all["successes_b"], 4);
+  ASSERT_EQ(all["success_rate_a_ci95"].size(), 2u);
+  EXPECT_LT(all["success_rate_a_ci95"][0].get<double>(), 12.0 / 14.0);
+  EXPECT_GT(all["success_rate_a_ci95"][1].get<double>(), 12.0 / 14.0);
+  // SPL: A 12 * 0.5 / 14, B 4 * 0.4 / 14.
+  EXPECT_NEAR(all["spl_difference"].get<double>(), (6.0 - 1.6) / 14.0, 1e-6);
+  ASSERT_TRUE(all["spl_difference_ci95"].is_array());
+  EXPECT_LT(all["spl_difference_ci95"][0].get<double>(), all["spl_difference"].get<double>());
+  for (const char* split : {"single", "cross", "cross_up", "cross_down"}) EXPECT_TRUE(j["splits"].contains(split));
+  EXPECT_EQ(j["splits"]["cross_up"]["episodes"], 5);
+  EXPECT_FALSE(j["splits"].contains("cross_other_floors_only"));
+
+  // B against A swaps b and c; the p stays.
+  const auto swapped =
+      nlohmann::json::parse(run_sim({"compare", "--paired", b.string(), a.string(), "--format", "json"}).out);
+  EXPECT_EQ(swapped["splits"]["all"]["b"], 2);
+  EXPECT_EQ(swapped["splits"]["all"]["c"], 10);
+  EXPECT_DOUBLE_EQ(swapped["splits"]["all"]["mcnemar_p"].get<double>(), all["mcnemar_p"].get<double>());
+
+  // A run against itself: no discordant pair, p = 1, SPL difference 0 with a zero-width interval.
+  const auto self =
+      nlohmann::json::parse(run_sim({"compare", "--paired", a.string(), a.string(), "--format", "json"}).out);
+  EXPECT_EQ(self["splits"]["all"]["b"], 0);
+  EXPECT_EQ(self["splits"]["all"]["mcnemar_p"].get<double>(), 1.0);
+  EXPECT_EQ(self["splits"]["all"]["spl_difference"].get<double>(), 0.0);
+}
+
+TEST(SimRunnerCli, PairedCompareSplitsOtherFloorsOnlyWhenTheEpisodeFileIsThere) {
+  const fs::path episodes = dataset_dir() / "episodes.json.gz";
+  const sim::ObjectNavDataset set = sim::read_objectnav_dataset(episodes.string());
+  std::vector<simapp::EpisodeRecord> ra, rb;
+  size_t other_floors_only = 0;
+  for (size_t i = 0; i < set.episodes.size(); ++i) {
+    const sim::ObjectNavEpisode& e = set.episodes[i];
+    simapp::EpisodeRecord r = paired_record(int(i), i % 2 == 0, i % 2 == 0 ? 0.5 : 0.0, e.start_floor, e.goal_floor);
+    r.episode_id = e.episode_id;
+    r.scene_id = e.scene_id;
+    r.object_category = e.object_category;
+    r.geodesic_distance_m = e.geodesic_distance_m;
+    ra.push_back(r);
+    r.success = !r.success;
+    r.spl = r.success ? 0.4 : 0.0;
+    rb.push_back(r);
+    other_floors_only += e.cross_floor() && !sim::category_on_start_floor(set, e);
+  }
+  const std::string hash = simapp::hex64(simapp::fnv1a64(slurp(episodes)));
+  const fs::path a = work_dir() / "paired_split" / "a", b = work_dir() / "paired_split" / "b";
+  write_result_dir(a, ra, "travexplorer", hash, episodes.string());
+  write_result_dir(b, rb, "travexplorer+no-value-map", hash, episodes.string());
+  const Result r = run_sim({"compare", "--paired", a.string(), b.string(), "--format", "json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_TRUE(j["splits"].contains("cross_other_floors_only")) << r.out;
+  EXPECT_EQ(j["splits"]["cross_other_floors_only"]["episodes"].get<size_t>(), other_floors_only);
+  EXPECT_EQ(j["splits"]["all"]["episodes"].get<size_t>(), set.episodes.size());
+  const Result md = run_sim({"compare", "--paired", a.string(), b.string()});
+  EXPECT_NE(md.out.find("| cross-floor, category only on other floors | " + std::to_string(other_floors_only) + " |"),
+            std::string::npos)
+      << md.out;
+}
+
+TEST(SimRunnerCli, PairedCompareRefusesRunsOverDifferentEpisodes) {
+  const fs::path dir = work_dir() / "paired_bad";
+  const fs::path a = dir / "a", b = dir / "b";
+  write_result_dir(a, paired_records(true), "travexplorer", "00000000000000aa");
+
+  // B is missing episode 13 (an interrupted run).
+  std::vector<simapp::EpisodeRecord> rb = paired_records(false);
+  rb.pop_back();
+  write_result_dir(b, rb, "nearest-frontier", "00000000000000aa");
+  Result r = run_sim({"compare", "--paired", a.string(), b.string()});
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find((a / "results.jsonl").string()), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find((b / "results.jsonl").string()), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("episode 13 is in " + (a / "results.jsonl").string() + " only"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+
+  // Same ids, another episode behind id 4.
+  rb = paired_records(false);
+  rb[4].object_category = "toilet";
+  write_result_dir(b, rb, "nearest-frontier", "00000000000000aa");
+  expect_bad_input({"compare", "--paired", a.string(), b.string()}, "episode 4 differs: object_category");
+
+  // The same records from different episode files.
+  write_result_dir(b, paired_records(false), "nearest-frontier", "00000000000000bb");
+  expect_bad_input({"compare", "--paired", a.string(), b.string()}, "run.json: episodes_hash");
+
+  // An empty run, the wrong number of directories, --format without --paired.
+  write_result_dir(b, {}, "nearest-frontier", "00000000000000aa");
+  expect_bad_input({"compare", "--paired", a.string(), b.string()}, "no episode results");
+  expect_bad_input({"compare", "--paired", a.string()}, "exactly two");
+  expect_bad_input({"compare", "--paired", a.string(), a.string(), a.string()}, "exactly two");
+  expect_bad_input({"compare", "--format", "json", a.string()}, "needs --paired");
+  EXPECT_EQ(run_sim({"compare", "--paired", "--format", "yaml", a.string(), a.string()}).code, 2);
 }
