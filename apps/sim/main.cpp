@@ -130,10 +130,12 @@ int main(int argc, char** argv) {
   bool compare_paired = false;
   std::string compare_format = "markdown";
   CLI::App* compare_cmd = app.add_subcommand(
-      "compare",
-      "Markdown table of several result directories; with --paired, paired statistics of two runs A B over the "
-      "same episodes (per split: SR with Wilson 95% intervals, discordant b = A only and c = B only, McNemar's "
-      "exact p, SPL A - B with its paired 95% interval)");
+      "compare", "Markdown table of several result directories, or (--paired A B) paired statistics of two runs");
+  compare_cmd->footer(
+      "--paired A B: per split (all, single-floor, cross-floor, up, down, other floors only) the common episodes, "
+      "SR of A and B with Wilson 95% intervals, discordant b (A succeeds, B fails) and c (B succeeds, A fails), "
+      "McNemar's exact two-sided p, and SPL A - B with its paired 95% interval. Exit 2 when the runs' episodes "
+      "differ. See docs/benchmarks.md, \"Paired comparison\".");
   compare_cmd->add_option("dirs", compare_dirs, "Result directories (with --paired: exactly two, A B)")->required();
   compare_cmd->add_option("--out,-o", compare_out, "Also write the output to this file");
   compare_cmd->add_flag("--paired", compare_paired,
