@@ -109,17 +109,21 @@ std::vector<PairedEpisode> pair_episodes(const std::vector<EpisodeOutcome>& a, c
                                          const std::set<std::string>* start_floor_instance) {
   const std::map<std::string, const EpisodeOutcome*> a_by_id = index_by_id(a, source_a);
   const std::map<std::string, const EpisodeOutcome*> b_by_id = index_by_id(b, source_b);
-  const std::string both = source_a + " and " + source_b;
-  const std::string why = "; a paired comparison needs the same episodes in both runs";
+  // "<a> and <b>: episode <id> <what>; ..." for an episode the runs do not share.
+  auto not_paired = [&](const std::string& episode_id, const std::string& what, const std::string& detail) {
+    std::string message = source_a;
+    message.append(" and ").append(source_b).append(": episode ").append(episode_id).append(what).append(detail);
+    message.append("; a paired comparison needs the same episodes in both runs");
+    return InputError(message);
+  };
   std::vector<PairedEpisode> paired;
   paired.reserve(a.size());
   for (const EpisodeOutcome& x : a) {
     const auto it = b_by_id.find(x.episode_id);
-    if (it == b_by_id.end())
-      throw InputError(both + ": episode " + x.episode_id + " is in " + source_a + " only" + why);
+    if (it == b_by_id.end()) throw not_paired(x.episode_id, " is in only ", source_a);
     const EpisodeOutcome& y = *it->second;
     if (const std::string diff = definition_mismatch(x, y); !diff.empty())
-      throw InputError(both + ": episode " + x.episode_id + " differs: " + diff + why);
+      throw not_paired(x.episode_id, " differs: ", diff);
     PairedEpisode p;
     p.episode_id = x.episode_id;
     p.success_a = x.success;
@@ -132,8 +136,7 @@ std::vector<PairedEpisode> pair_episodes(const std::vector<EpisodeOutcome>& a, c
     paired.push_back(std::move(p));
   }
   for (const EpisodeOutcome& y : b)
-    if (!a_by_id.count(y.episode_id))
-      throw InputError(both + ": episode " + y.episode_id + " is in " + source_b + " only" + why);
+    if (!a_by_id.count(y.episode_id)) throw not_paired(y.episode_id, " is in only ", source_b);
   return paired;
 }
 

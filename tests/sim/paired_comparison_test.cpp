@@ -210,12 +210,12 @@ TEST(PairedComparison, RunsOverDifferentEpisodesAreRefusedNamingTheEpisode) {
   std::string msg = input_error_of([&] { (void)pair_episodes(a, "runA/results.jsonl", b, "runB/results.jsonl"); });
   EXPECT_NE(msg.find("runA/results.jsonl"), std::string::npos) << msg;
   EXPECT_NE(msg.find("runB/results.jsonl"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("episode 1 is in runA/results.jsonl only"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("episode 1 is in only runA/results.jsonl"), std::string::npos) << msg;
   // B has an extra episode 7.
   b = a;
   b.push_back(outcome("7", true, 0.2));
   msg = input_error_of([&] { (void)pair_episodes(a, "runA", b, "runB"); });
-  EXPECT_NE(msg.find("episode 7 is in runB only"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("episode 7 is in only runB"), std::string::npos) << msg;
   // Same ids, another definition: category, geodesic, floors.
   b = a;
   b[1].object_category = "bed";

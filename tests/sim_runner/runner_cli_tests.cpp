@@ -653,7 +653,7 @@ TEST(SimRunnerCli, PairedCompareRefusesRunsOverDifferentEpisodes) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find((a / "results.jsonl").string()), std::string::npos) << r.err;
   EXPECT_NE(r.err.find((b / "results.jsonl").string()), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("episode 13 is in " + (a / "results.jsonl").string() + " only"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("episode 13 is in only " + (a / "results.jsonl").string()), std::string::npos) << r.err;
   EXPECT_TRUE(r.out.empty()) << r.out;
 
   // Same ids, another episode behind id 4.
