@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 
@@ -23,6 +24,39 @@ const char* to_string(ControlIntent intent) {
 }
 
 namespace {
+/// Horizontal distance from q to the segment [a, b].
+double segment_distance_xy(const Vec3& q, const Vec3& a, const Vec3& b) {
+  const double ux = b.x() - a.x(), uy = b.y() - a.y();
+  const double uu = ux * ux + uy * uy;
+  double t = uu > 0.0 ? ((q.x() - a.x()) * ux + (q.y() - a.y()) * uy) / uu : 0.0;
+  t = std::clamp(t, 0.0, 1.0);
+  return std::hypot(q.x() - (a.x() + t * ux), q.y() - (a.y() + t * uy));
+}
+
+/// True when `end` lies within `tolerance_m` (horizontally) of one of the two
+/// path edges at the path point nearest `position` whose ends both have
+/// support: a foothold move of the graph, which may pass over a voxel that is
+/// not support itself (a riser's edge between two treads).
+bool on_supported_path_edge(std::span<const Vec3> path, const Vec3& position, const Vec3& end, double tolerance_m,
+                            const SupportCheck& support) {
+  if (path.size() < 2) return false;
+  size_t nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < path.size(); ++i) {
+    const double d =
+        std::hypot(path[i].x() - position.x(), path[i].y() - position.y()) + 0.5 * std::abs(path[i].z() - position.z());
+    if (d < best) {
+      best = d;
+      nearest = i;
+    }
+  }
+  const size_t lo = nearest > 0 ? nearest - 1 : 0, hi = std::min(nearest + 1, path.size() - 1);
+  for (size_t i = lo; i < hi; ++i)
+    if (segment_distance_xy(end, path[i], path[i + 1]) <= tolerance_m && support(path[i]) && support(path[i + 1]))
+      return true;
+  return false;
+}
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kGuardMarginM = 0.05;  // safety stop: look this far past the period's move
 using internal::format_number;
@@ -61,6 +95,7 @@ ContinuousController::ContinuousController(const Config& config, double resoluti
     : config_(config),
       optimizer_((ensure_valid(config), config.optimizer)),
       body_(config.body, resolution_m),
+      resolution_m_(resolution_m),
       tracker_(config.tracker) {}
 
 void ContinuousController::reset() {
@@ -118,11 +153,11 @@ BodyVelocityCommand ContinuousController::brake(std::span<const Vec3> path_world
                                                 const SupportCheck* support) {
   const BodyVelocityCommand& last = tracker_.last_command();
   if (path_world.size() < 2 || std::hypot(last.v_x_mps, last.v_y_mps) < 1e-3) return tracker_.brake();
-  return guard(tracker_.track_path(path_world, pose, support, 0.0), pose, support);
+  return guard(tracker_.track_path(path_world, pose, support, 0.0), pose, support, path_world);
 }
 
 BodyVelocityCommand ContinuousController::guard(const BodyVelocityCommand& v, const PlanarPose& pose,
-                                                const SupportCheck* support) {
+                                                const SupportCheck* support, std::span<const Vec3> path_world) {
   if (support == nullptr || (v.v_x_mps == 0.0 && v.v_y_mps == 0.0)) return v;
   // Where this period's move ends (the agent integrates the heading at the
   // middle of the period), one voxel-ish margin further.
@@ -135,6 +170,10 @@ BodyVelocityCommand ContinuousController::guard(const BodyVelocityCommand& v, co
   if (len < 1e-9) return v;
   const Vec3 end = pose.position + d * ((len + kGuardMarginM) / len);
   if (!(*support)(pose.position) || (*support)(end)) return v;
+  // A move along a supported edge of the path is a foothold move of the
+  // graph (from a tread over the riser's edge voxel onto the next tread), not
+  // a step off the surface.
+  if (on_supported_path_edge(path_world, pose.position, end, resolution_m_, *support)) return v;
   ++stats_.safety_stops;
   (void)tracker_.stop_translation();
   return BodyVelocityCommand{0.0, 0.0, v.omega_z_radps};
@@ -189,7 +228,8 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
   }
   if (path_world.size() < 2) {
     trajectory_ = BSplineTrajectory{};
-    o.velocity = path_world.empty() ? tracker_.brake() : guard(tracker_.track_path(path_world, pose), pose, support);
+    o.velocity =
+        path_world.empty() ? tracker_.brake() : guard(tracker_.track_path(path_world, pose), pose, support, path_world);
     return o;
   }
   bool due = !last_plan_time_s_ || time_s - *last_plan_time_s_ >= config_.replan_period_s - 1e-9 ||
@@ -208,7 +248,7 @@ const ContinuousControlOutput& ContinuousController::step(ControlIntent intent, 
   } else {
     o.velocity = tracker_.track_path(path_world, pose, support);
   }
-  o.velocity = guard(o.velocity, pose, support);
+  o.velocity = guard(o.velocity, pose, support, path_world);
   return o;
 }
 

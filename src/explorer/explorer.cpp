@@ -291,6 +291,8 @@ struct Explorer::Impl {
   SegmentationResult segmentation;
   ScoreResult score;
 
+  std::vector<VoxelIndex> refused;  ///< continuous mode: support voxels the body could not get onto
+
   // Stop-test scratch.
   std::vector<StopTarget> stop_targets;
   std::vector<const SemanticCluster*> stop_clusters;
@@ -309,6 +311,13 @@ struct Explorer::Impl::World final : PolicyWorld {
     if (impl.control && !impl.control->take_blocked()) return false;
     const auto t = Clock::now();
     const ReviewResult& r = impl.exec.review(pose.planar, impl.mapper.map(), goal_voxel);
+    if (impl.control && r.stuck) {
+      // Continuous mode: the body moves 0.05 m per period, so the refused
+      // move ended in the first column ahead; its support voxels are not
+      // support for this body (v_front, 0.25 m ahead, stands for a collision).
+      impl.mapper.traversability().candidates_ahead(pose.x_r, pose.yaw, impl.refused);
+      impl.mapper.refuse_support(impl.refused);
+    }
     if (r.stuck && r.occupancy != nullptr) impl.consume(explorer, impl.mapper.propagate(*r.occupancy));
     explorer.timings_.control_ms += ms_since(t);
     return r.dormant_goal.has_value();

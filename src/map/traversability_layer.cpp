@@ -131,6 +131,7 @@ void TraversabilityLayer::set_candidate(const VoxelIndex& v, uint8_t& flags, boo
 }
 
 bool TraversabilityLayer::wants_candidate(uint8_t flags) const {
+  if (flags & kRefused) return false;
   const uint8_t bits = mode_bit();
   if (flags & bits & uint8_t(~kGeometric)) return true;  // M_s or the static set
   if (!(flags & bits & kGeometric)) return false;
@@ -144,6 +145,31 @@ void TraversabilityLayer::add_to_source(const VoxelIndex& v, uint8_t& flags, uin
   if (flags & bit) return;
   flags |= bit;
   if (bit & mode_bit()) set_candidate(v, flags, wants_candidate(flags));
+}
+
+const TraversabilityUpdate& TraversabilityLayer::refuse_support(std::span<const VoxelIndex> voxels) {
+  for (const VoxelIndex& v : voxels) {
+    uint8_t& f = flags_.at(v);
+    f |= kRefused;
+    set_candidate(v, f, false);
+  }
+  return candidate_update_;
+}
+
+void TraversabilityLayer::candidates_ahead(const Vec3& feet_world, double heading_rad,
+                                           std::vector<VoxelIndex>& out) const {
+  out.clear();
+  const Vec3 feet = feet_world - Vec3(0, 0, 1e-3);
+  const VoxelIndex own = geometry_.index_of(feet);
+  const Vec3 dir(std::cos(heading_rad), std::sin(heading_rad), 0.0);
+  const int32_t climb = int32_t(std::floor(config_.max_climb_m / geometry_.resolution_m() + 1e-6));
+  for (int k = 1; k <= 10; ++k) {
+    const VoxelIndex c = geometry_.index_of(Vec3(feet + (0.01 * k) * dir));
+    if (c.x == own.x && c.y == own.y) continue;
+    for (int32_t dz = -climb; dz <= climb; ++dz)
+      if (is_candidate({c.x, c.y, c.z + dz})) out.push_back({c.x, c.y, c.z + dz});
+    return;
+  }
 }
 
 void TraversabilityLayer::update_support(const OccupancyUpdate& occupancy) {
@@ -629,7 +655,7 @@ const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& ma
   for (const VoxelIndex& v : queue_) flags.at(v) |= kStatic;
   mode_ = TraversabilityMode::Static;
   flags_.for_each([&](const VoxelIndex& v, uint8_t& f) {
-    if (f) set_candidate(v, f, (f & kStatic) != 0);
+    if (f) set_candidate(v, f, (f & kStatic) != 0 && !(f & kRefused));
   });
   stair_frames_ = 0;
   far_frames_ = 0;

@@ -161,6 +161,39 @@ TEST(ContinuousController, StopsTheTranslationBeforeLeavingTheTraversableSurface
   EXPECT_EQ(off.stats().safety_stops, 0);
 }
 
+TEST(ContinuousController, AMoveAlongASupportedPathEdgeOverAGapIsLetThrough) {
+  // A riser's edge: the voxel between two treads is not support (x in
+  // [0.575, 0.675)), and the path's foothold edge jumps it (0.55 -> 0.70).
+  // Both ends of that edge have support, so the safety stop lets the moves
+  // along it through; the robot crosses and goes on.
+  const ContinuousControlConfig c = unicycle();
+  ContinuousController cc(c, 0.05);
+  const Free f;
+  std::vector<Vec3> path;
+  for (const Vec3& p : straight(2.0))
+    if (p.x() < 0.575 || p.x() >= 0.675) path.push_back(p);
+  const SupportCheck treads = [](const Vec3& p) {
+    return std::abs(p.y()) < 0.3 && p.x() > -0.3 && p.x() < 2.2 && (p.x() < 0.575 || p.x() >= 0.675);
+  };
+  PlanarPose pose;
+  for (int k = 0; k < 60; ++k)
+    move(pose, cc.step(ControlIntent::FollowPath, path, f, pose, 0.0, 0.1 * k, &treads).velocity, 0.1);
+  EXPECT_GT(pose.position.x(), 1.2) << "crossed the riser's edge";
+  EXPECT_EQ(cc.stats().safety_stops, 0);
+  // Off the path's edge (the path bends away before the gap) the same gap
+  // stops the translation.
+  std::vector<Vec3> bend;
+  for (const Vec3& p : straight(0.55)) bend.push_back(p);
+  for (int i = 1; i <= 20; ++i) bend.emplace_back(0.55, 0.05 * i, 0.0);
+  const SupportCheck strip = [](const Vec3& p) { return p.x() < 0.575 && p.x() > -0.3 && p.y() > -0.3 && p.y() < 1.2; };
+  ContinuousController other(c, 0.05);
+  PlanarPose q;
+  for (int k = 0; k < 60; ++k) {
+    move(q, other.step(ControlIntent::FollowPath, bend, f, q, 0.0, 0.1 * k, &strip).velocity, 0.1);
+    ASSERT_TRUE(strip(q.position)) << "period " << k << " at " << q.position.transpose();
+  }
+}
+
 TEST(ContinuousController, HoldAndLookBrakeAlongThePath) {
   // Moving at cruise along +x, the path turns left; a look intent brakes
   // within a_max while steering toward the path instead of coasting straight.

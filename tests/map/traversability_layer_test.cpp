@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <numbers>
 #include <random>
 #include <set>
 #include <string>
@@ -695,6 +696,60 @@ TEST(TraversabilityMode, SemanticUnionLeavesOutGeometricVoxelsObservedFree) {
   paper.update_geometric(map, std::vector<Vec3f>{Vec3f(1.025f, 0.025f, 1.0f)}, Vec3(0.025, 0.025, 0.5));
   paper.update_support(map.mark_free(std::vector<VoxelIndex>{{18, 0, 9}}));
   EXPECT_TRUE(paper.is_candidate({18, 0, 9}));
+}
+
+TEST(Proprioception, RefusedSupportLeavesTheCandidatesForGood) {
+  // A ray marks cells 0..19 of layer 9 in M_g; the robot could not get onto
+  // cells 7 and 8 (the map held a sliver of an edge there). They leave M_m,
+  // and neither a new frame, the footprint, nor a mode switch brings them back.
+  VoxelMap map;
+  TraversabilityLayer l(TraversabilityConfig{}, map.geometry());
+  const std::vector<Vec3f> hit{Vec3f(1.025f, 0.025f, 1.0f)};
+  const Vec3 feet(0.025, 0.025, 0.5);
+  l.update_geometric(map, hit, feet);
+  ASSERT_TRUE(l.is_candidate({7, 0, 9}));
+  (void)l.pending_candidates();
+  const std::vector<VoxelIndex> refused{{7, 0, 9}, {8, 0, 9}};
+  const TraversabilityUpdate& up = l.refuse_support(refused);
+  EXPECT_TRUE(listed(up.lost_candidate, {7, 0, 9}));
+  EXPECT_TRUE(listed(up.lost_candidate, {8, 0, 9}));
+  EXPECT_TRUE(l.is_refused({8, 0, 9}));
+  EXPECT_FALSE(l.is_candidate({7, 0, 9}));
+  EXPECT_FALSE(l.is_candidate({8, 0, 9}));
+  EXPECT_TRUE(l.is_candidate({6, 0, 9}));
+  EXPECT_TRUE(l.is_candidate({9, 0, 9}));
+  l.update_geometric(map, hit, Vec3(0.075, 0.025, 0.5));  // a later frame casts the same ray
+  l.mark_footprint(Vec3(0.375, 0.025, 0.5), 0.15);        // the robot stands next to them
+  EXPECT_FALSE(l.is_candidate({7, 0, 9}));
+  EXPECT_FALSE(l.is_candidate({8, 0, 9}));
+  EXPECT_TRUE(l.is_candidate({5, 0, 9})) << "the footprint still adds the others";
+  l.update_mode(false, 1.0, true);  // g -> s (the union keeps M_g)
+  EXPECT_FALSE(l.is_candidate({7, 0, 9}));
+  for (int i = 0; i < l.config().n_exit; ++i) l.update_mode(false, 100.0, false);
+  ASSERT_EQ(l.mode(), TraversabilityMode::Geometric);
+  EXPECT_FALSE(l.is_candidate({8, 0, 9}));
+  EXPECT_TRUE(l.is_candidate({9, 0, 9}));
+}
+
+TEST(Proprioception, CandidatesAheadAreTheFirstColumnPastTheFeet) {
+  // Candidates on layer 9 (cells 0..19 along +x) and one a riser lower at
+  // cell 3 of row 1; the feet stand in cell 1 near its +x face.
+  VoxelMap map;
+  TraversabilityLayer l(TraversabilityConfig{}, map.geometry());
+  l.update_geometric(map, std::vector<Vec3f>{Vec3f(1.025f, 0.025f, 1.0f)}, Vec3(0.025, 0.025, 0.5));
+  l.mark_footprint(Vec3(0.175, 0.075, 0.35), 0.0);  // cell (3, 1), layer 6
+  std::vector<VoxelIndex> ahead;
+  l.candidates_ahead(Vec3(0.095, 0.025, 0.5), 0.0, ahead);
+  EXPECT_EQ(ahead, (std::vector<VoxelIndex>{{2, 0, 9}})) << "the next column along +x, not the feet's own";
+  l.candidates_ahead(Vec3(0.055, 0.025, 0.5), std::numbers::pi, ahead);
+  EXPECT_EQ(ahead, (std::vector<VoxelIndex>{{0, 0, 9}}));
+  // Diagonally toward (3, 1): the first column past (1, 0) is (2, 1) with
+  // nothing, so nothing is refused there.
+  l.candidates_ahead(Vec3(0.095, 0.045, 0.5), std::numbers::pi / 4, ahead);
+  EXPECT_TRUE(ahead.empty());
+  // Within the climb: layer 6 is 3 voxels (0.15 m) below layer 9.
+  l.candidates_ahead(Vec3(0.145, 0.075, 0.5), 0.0, ahead);
+  EXPECT_EQ(ahead, (std::vector<VoxelIndex>{{3, 1, 6}}));
 }
 
 TEST(TraversabilityMode, StaticModeIgnoresHysteresisUntilSetMode) {

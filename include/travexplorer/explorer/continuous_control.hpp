@@ -145,12 +145,15 @@ class ContinuousController {
               const SupportCheck* support);
   /// Braking: along the path (steering) while moving, else in place.
   BodyVelocityCommand brake(std::span<const Vec3> path_world, const PlanarPose& pose, const SupportCheck* support);
-  /// The safety stop of step() applied to `v`.
-  BodyVelocityCommand guard(const BodyVelocityCommand& v, const PlanarPose& pose, const SupportCheck* support);
+  /// The safety stop of step() applied to `v`; a move along an edge of
+  /// `path_world` at the robot is let through.
+  BodyVelocityCommand guard(const BodyVelocityCommand& v, const PlanarPose& pose, const SupportCheck* support,
+                            std::span<const Vec3> path_world = {});
 
   Config config_;
   BSplineOptimizer optimizer_;
   BodyCollisionChecker body_;
+  double resolution_m_;
   TrajectoryTracker tracker_;
   BSplineTrajectory trajectory_;
   ContinuousControlOutput output_;

@@ -179,6 +179,18 @@ class TraversabilityLayer {
   /// robot, so without this M_s would not contain the robot's own voxel.
   /// Returns the accumulated candidate changes.
   const TraversabilityUpdate& mark_footprint(const Vec3& robot_support_world, double radius_m);
+  /// Negative proprioceptive evidence: the robot was commanded onto these
+  /// support voxels and its body did not get there (a voxel that holds only a
+  /// sliver of the surface, or the edge face of a drop, looks like support in
+  /// the map). They leave M_m and no later frame, footprint or mode brings
+  /// them back. Returns the accumulated candidate changes.
+  const TraversabilityUpdate& refuse_support(std::span<const VoxelIndex> voxels);
+  [[nodiscard]] bool is_refused(const VoxelIndex& v) const { return flags_.get(v) & kRefused; }
+  /// The candidates of the first column ahead of the feet's own along
+  /// `heading_rad` (sampled every 0.01 m up to 0.1 m), within max_climb_m of
+  /// the feet's support layer: where a blocked body's next move ended. Clears
+  /// `out` first.
+  void candidates_ahead(const Vec3& feet_world, double heading_rad, std::vector<VoxelIndex>& out) const;
   /// With semantic_keeps_geometric: follows the map's occupancy changes, so
   /// the union of m = s drops an M_g voxel once it is observed free (air)
   /// and takes it back when it is observed occupied. Call with every
@@ -260,6 +272,8 @@ class TraversabilityLayer {
   static constexpr uint8_t kTraversable = 1 << 4;  ///< in M_trav
   /// The voxel is observed free (kept only with semantic_keeps_geometric).
   static constexpr uint8_t kAir = 1 << 5;
+  /// The robot could not stand here (refuse_support): never in M_m again.
+  static constexpr uint8_t kRefused = 1 << 6;
   [[nodiscard]] const BlockGrid<uint8_t>& flags() const { return flags_; }
 
  private:

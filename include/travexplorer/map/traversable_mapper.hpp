@@ -120,6 +120,10 @@ class TraversableMapper {
   /// semantic-only ablation). The candidate changes wait in the layer and go
   /// through inflation with the next integrate() or propagate().
   void set_mode(TraversabilityMode mode) { trav_.set_mode(mode); }
+  /// Support voxels the robot could not get onto leave M_m for good
+  /// (TraversabilityLayer::refuse_support); the changes go through inflation
+  /// with the next integrate() or propagate().
+  void refuse_support(std::span<const VoxelIndex> voxels) { trav_.refuse_support(voxels); }
 
   /// The occupancy map; mutable for changes that propagate() then runs on.
   [[nodiscard]] VoxelMap& map() { return map_; }
