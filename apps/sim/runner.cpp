@@ -17,6 +17,7 @@
 #include "travexplorer/core/error.hpp"
 #include "travexplorer/sim/benchmark_set.hpp"
 #include "travexplorer/sim/explorer_bridge.hpp"
+#include "travexplorer/sim/ray_tracer.hpp"
 #include "common.hpp"
 #include "results.hpp"
 #include "summary.hpp"
@@ -619,6 +620,10 @@ RunReport run_benchmark(const RunOptions& opt) {
       }
     }
   };
+  if (!sim::cpu_renders_reference_bytes())
+    std::fprintf(stderr,
+                 "travexplorer-sim: note: this CPU lacks AVX2/FMA; its images and results are reproducible here "
+                 "but may differ from those of AVX2 machines (docs/simulator.md, \"Same bytes on every machine\")\n");
   if (!opt.quiet) {
     std::printf(
         "travexplorer-sim: %s, %s perception: %zu episodes selected, %zu to run, %zu finished earlier; "

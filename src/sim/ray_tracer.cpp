@@ -6,8 +6,17 @@
 
 namespace travexplorer::sim {
 
+bool cpu_renders_reference_bytes() {
+#if defined(__x86_64__) || defined(__i386__)
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+
 RayTracer::RayTracer(const Scene& scene) : scene_(&scene) {
-  device_ = rtcNewDevice("threads=1");  // BVH build on the calling thread; rendering threads are ours
+  // BVH build on the calling thread (rendering threads are ours); kernels capped at AVX2.
+  device_ = rtcNewDevice(kEmbreeDeviceConfig);
   if (!device_)
     throw std::runtime_error("RayTracer: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) +
                              ")");

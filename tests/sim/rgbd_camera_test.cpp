@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 
 #include "travexplorer/sim/building_generator.hpp"
+#include "travexplorer/sim/ray_tracer.hpp"
 
 namespace travexplorer::sim {
 namespace {
@@ -194,6 +196,44 @@ TEST(RgbdCamera, WithoutColourTheDepthAndInstanceImagesAreTheSame) {
     ASSERT_EQ(f.depth_m.size(), g.depth_m.size());
     EXPECT_EQ(0, std::memcmp(f.depth_m.data(), g.depth_m.data(), f.depth_m.size() * sizeof(float)))
         << "bit-identical depth, NaNs included";
+  }
+}
+
+/// FNV-1a over the bytes of a frame's depth (float bits, NaNs included) and instance images.
+uint64_t frame_hash(const RgbdFrame& f) {
+  uint64_t h = 1469598103934665603ull;
+  auto add = [&h](const void* data, size_t bytes) {
+    const auto* p = static_cast<const uint8_t*>(data);
+    for (size_t i = 0; i < bytes; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  };
+  add(f.depth_m.data(), f.depth_m.size() * sizeof(float));
+  add(f.instance.data(), f.instance.size() * sizeof(int32_t));
+  return h;
+}
+
+TEST(RgbdCamera, RenderedFramesHaveThePinnedBytesOnEveryAvx2Machine) {
+  // The images every result depends on, pinned: a change of Embree's kernels
+  // (kEmbreeDeviceConfig), of the camera model or of the building generator
+  // shows here first. The hashes were taken on an AVX-512 machine with the
+  // kernels capped at AVX2; uncapped, that machine rendered other bytes
+  // (0xdab3e47d9832440e, 0xc547097a57f36dd6), and with `isa=avx` others again.
+  if (!cpu_renders_reference_bytes()) GTEST_SKIP() << "this CPU lacks AVX2/FMA: its images may differ by design";
+  BuildingConfig cfg;
+  cfg.num_floors = 3;
+  const Building b = generate_building(cfg, 42);
+  const RayTracer tracer(b.scene);
+  RgbdCameraConfig ccfg;
+  ccfg.num_threads = 2;
+  ccfg.colour = false;
+  RgbdCamera cam(tracer, ccfg);
+  const StairInfo& st = b.stairs.front();
+  const Pose poses[] = {camera_pose(st.path.front() + Vec3(0, 0, 0.88), 0.7, 0.3),
+                        camera_pose(st.path.back() + Vec3(0, 0, 0.88), -2.1, -0.2)};
+  const uint64_t pinned[] = {0x4985ad78fc44a599ull, 0xe8e3cb083d0a5f84ull};
+  for (size_t i = 0; i < 2; ++i) {
+    RgbdFrame f;
+    cam.render(poses[i], f);
+    EXPECT_EQ(frame_hash(f), pinned[i]) << "view " << i << ": 0x" << std::hex << frame_hash(f);
   }
 }
 

@@ -10,6 +10,19 @@
 
 namespace travexplorer::sim {
 
+/// The Embree device configuration of every RayTracer. Embree picks its
+/// kernels from the CPU at run time, and they do not render the same bytes:
+/// on an AVX-512 machine the AVX-512, AVX2 and AVX kernels give three
+/// different depth images of one view (RgbdCamera tests). Capping the kernels
+/// at AVX2 makes every machine with AVX2 render the same bytes.
+inline constexpr const char* kEmbreeDeviceConfig = "threads=1,max_isa=avx2";
+
+/// True when this CPU has AVX2 and FMA, the instruction sets the simulator's
+/// images (Embree's kernels, kEmbreeDeviceConfig) and its libm paths are the
+/// same on; without them results are reproducible on the machine but can
+/// differ from those of other machines.
+[[nodiscard]] bool cpu_renders_reference_bytes();
+
 /// Nearest intersection of a ray with the scene.
 struct RayHit {
   double distance_m = 0;  ///< along the unit direction
