@@ -700,13 +700,17 @@ void Esdf::sparse_edt(std::vector<uint64_t>& sources, const IndexBox& tile, uint
     }
 }
 
-void Esdf::compute_full(const IncrementalInflator& inflator, const IndexBox& domain) {
+void Esdf::start_over(const IncrementalInflator& inflator) {
   TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
                       "inflator and ESDF resolutions differ");
   update_.clear();
   stats_ = EsdfUpdateStats{};
   field_.clear();
   field_cache_.reset();
+}
+
+void Esdf::compute_full(const IncrementalInflator& inflator, const IndexBox& domain) {
+  start_over(inflator);
   if (domain.empty()) return;
   update_.recomputed = domain;
   recompute(inflator, domain, false);
@@ -730,12 +734,7 @@ void Esdf::recompute(const IncrementalInflator& inflator, const IndexBox& inner,
 // Voxels listed per tile: one compute_box over the tight box of each tile's
 // voxels, with the cap lowered to the reach; only the listed voxels are kept.
 void Esdf::compute_at(const IncrementalInflator& inflator, std::span<const VoxelIndex> voxels, double reach_m) {
-  TRAVEXPLORER_ASSERT(inflator.geometry().resolution_m() == geometry_.resolution_m(),
-                      "inflator and ESDF resolutions differ");
-  update_.clear();
-  stats_ = EsdfUpdateStats{};
-  field_.clear();
-  field_cache_.reset();
+  start_over(inflator);
   obstacle_cache_.reset();
   const double rho = std::clamp(reach_m, geometry_.resolution_m(), config_.max_distance_m) / geometry_.resolution_m();
   const int32_t R = std::min(cap_vox_, int32_t(std::ceil(rho - 1e-9)));

@@ -128,10 +128,15 @@ TEST(RgbdCamera, InstanceImageLabelsTheRightObject) {
   EXPECT_NE(category_colour("chair"), category_colour("toilet"));
 }
 
-TEST(RgbdCamera, PacketRenderAgreesWithSingleRaysInAGeneratedBuilding) {
+/// The generated three-floor building (seed 42) of the frame tests.
+Building three_floor_building() {
   BuildingConfig cfg;
   cfg.num_floors = 3;
-  const Building b = generate_building(cfg, 42);
+  return generate_building(cfg, 42);
+}
+
+TEST(RgbdCamera, PacketRenderAgreesWithSingleRaysInAGeneratedBuilding) {
+  const Building b = three_floor_building();
   const RayTracer tracer(b.scene);
   RgbdCameraConfig ccfg;
   ccfg.num_threads = 2;
@@ -218,9 +223,7 @@ TEST(RgbdCamera, RenderedFramesHaveThePinnedBytesOnEveryAvx2Machine) {
   // kernels capped at AVX2; uncapped, that machine rendered other bytes
   // (0xdab3e47d9832440e, 0xc547097a57f36dd6), and with `isa=avx` others again.
   if (!cpu_renders_reference_bytes()) GTEST_SKIP() << "this CPU lacks AVX2/FMA: its images may differ by design";
-  BuildingConfig cfg;
-  cfg.num_floors = 3;
-  const Building b = generate_building(cfg, 42);
+  const Building b = three_floor_building();
   const RayTracer tracer(b.scene);
   RgbdCameraConfig ccfg;
   ccfg.num_threads = 2;

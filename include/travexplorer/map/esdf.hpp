@@ -151,6 +151,9 @@ class Esdf {
   };
   const EsdfUpdate& update_impl(const IncrementalInflator& inflator, const InflationUpdate& inflation, bool reference);
   void recompute(const IncrementalInflator& inflator, const IndexBox& inner, bool record);
+  /// Empties the field, the change set and the counters before a full or
+  /// voxel-listed computation (checks the inflator's resolution).
+  void start_over(const IncrementalInflator& inflator);
   /// Exact squared EDT of all of O_inf on `inner` (<= 96 voxels per axis),
   /// capped at cap_sq (cap_sq_ or less; reach = ceil(sqrt(cap_sq)) voxels),
   /// into out[(yi * ix + xi) * iz + zi].
