@@ -42,7 +42,9 @@ std::vector<Pose> views(const Building& b) {
 /// range(0): threads; range(1): 1 = the RGB image too, 0 = depth and instance ids only.
 void BM_RenderFrame(benchmark::State& state) {
   const Building& b = building();
-  const RayTracer tracer(b.scene);
+  // /uncapped:1 lets Embree choose its kernels (AVX-512 where the CPU has it):
+  // what the pinned kernels (kEmbreeDeviceConfig) cost beside /uncapped:0.
+  const RayTracer tracer(b.scene, state.range(2) != 0 ? "threads=1" : kEmbreeDeviceConfig);
   RgbdCameraConfig cfg;
   cfg.num_threads = int(state.range(0));
   cfg.colour = state.range(1) != 0;
@@ -65,11 +67,13 @@ void BM_RenderFrame(benchmark::State& state) {
   state.counters["triangles"] = double(b.scene.triangles().size());
 }
 BENCHMARK(BM_RenderFrame)
-    ->ArgNames({"threads", "colour"})
-    ->Args({1, 1})
-    ->Args({2, 1})
-    ->Args({1, 0})
-    ->Args({2, 0})
+    ->ArgNames({"threads", "colour", "uncapped"})
+    ->Args({1, 1, 0})
+    ->Args({2, 1, 0})
+    ->Args({1, 0, 0})
+    ->Args({2, 0, 0})
+    ->Args({1, 0, 1})
+    ->Args({2, 0, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

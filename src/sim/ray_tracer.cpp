@@ -14,9 +14,9 @@ bool cpu_renders_reference_bytes() {
 #endif
 }
 
-RayTracer::RayTracer(const Scene& scene) : scene_(&scene) {
-  // BVH build on the calling thread (rendering threads are ours); kernels capped at AVX2.
-  device_ = rtcNewDevice(kEmbreeDeviceConfig);
+RayTracer::RayTracer(const Scene& scene, const char* device_config) : scene_(&scene) {
+  // kEmbreeDeviceConfig: BVH build on the calling thread (rendering threads are ours), kernels capped at AVX2.
+  device_ = rtcNewDevice(device_config);
   if (!device_)
     throw std::runtime_error("RayTracer: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) +
                              ")");

@@ -39,7 +39,11 @@ struct RayHit {
 class RayTracer {
  public:
   /// Builds the BVH. Throws std::runtime_error when Embree cannot start.
-  explicit RayTracer(const Scene& scene);
+  explicit RayTracer(const Scene& scene) : RayTracer(scene, kEmbreeDeviceConfig) {}
+  /// The same with another Embree device config: only for measuring what
+  /// another kernel choice costs (bench_render); results are pinned to
+  /// kEmbreeDeviceConfig.
+  RayTracer(const Scene& scene, const char* device_config);
   ~RayTracer();
   RayTracer(const RayTracer&) = delete;
   RayTracer& operator=(const RayTracer&) = delete;
