@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <numbers>
 #include <string>
 
@@ -40,16 +39,7 @@ double segment_distance_xy(const Vec3& q, const Vec3& a, const Vec3& b) {
 bool on_supported_path_edge(std::span<const Vec3> path, const Vec3& position, const Vec3& end, double tolerance_m,
                             const SupportCheck& support) {
   if (path.size() < 2) return false;
-  size_t nearest = 0;
-  double best = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < path.size(); ++i) {
-    const double d =
-        std::hypot(path[i].x() - position.x(), path[i].y() - position.y()) + 0.5 * std::abs(path[i].z() - position.z());
-    if (d < best) {
-      best = d;
-      nearest = i;
-    }
-  }
+  const size_t nearest = nearest_path_point(path, position);
   const size_t lo = nearest > 0 ? nearest - 1 : 0, hi = std::min(nearest + 1, path.size() - 1);
   for (size_t i = lo; i < hi; ++i)
     if (segment_distance_xy(end, path[i], path[i + 1]) <= tolerance_m && support(path[i]) && support(path[i + 1]))

@@ -162,7 +162,7 @@ void TraversabilityLayer::candidates_ahead(const Vec3& feet_world, double headin
   const Vec3 feet = feet_world - Vec3(0, 0, 1e-3);
   const VoxelIndex own = geometry_.index_of(feet);
   const Vec3 dir(std::cos(heading_rad), std::sin(heading_rad), 0.0);
-  const int32_t climb = int32_t(std::floor(config_.max_climb_m / geometry_.resolution_m() + 1e-6));
+  const int32_t climb = climb_voxels();
   for (int k = 1; k <= 10; ++k) {
     const VoxelIndex c = geometry_.index_of(Vec3(feet + (0.01 * k) * dir));
     if (c.x == own.x && c.y == own.y) continue;
@@ -552,7 +552,7 @@ const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& ma
                       "map and traversability layer resolutions differ");
   const double r = geometry_.resolution_m();
   const int32_t headroom = geometry_.voxels_for(config_.robot_height_m);
-  const int32_t climb = int32_t(std::floor(config_.max_climb_m / r + 1e-6));
+  const int32_t climb = climb_voxels();
 
   // Footprint disc rows |dx| <= w(dy), as footprint_ok's inside() test.
   {
@@ -655,7 +655,7 @@ const TraversabilityUpdate& TraversabilityLayer::label_static(const VoxelMap& ma
   for (const VoxelIndex& v : queue_) flags.at(v) |= kStatic;
   mode_ = TraversabilityMode::Static;
   flags_.for_each([&](const VoxelIndex& v, uint8_t& f) {
-    if (f) set_candidate(v, f, (f & kStatic) != 0 && !(f & kRefused));
+    if (f) set_candidate(v, f, wants_candidate(f));
   });
   stair_frames_ = 0;
   far_frames_ = 0;

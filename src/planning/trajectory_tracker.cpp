@@ -123,6 +123,20 @@ BodyVelocityCommand TrajectoryTracker::track(const BSplineTrajectory& trajectory
   return command(v_world, heading, omega_ff, pose);
 }
 
+size_t nearest_path_point(std::span<const Vec3> path_world, const Vec3& position) {
+  size_t nearest = 0;
+  double best = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < path_world.size(); ++i) {
+    const Vec3& q = path_world[i];
+    const double d = std::hypot(q.x() - position.x(), q.y() - position.y()) + 0.5 * std::abs(q.z() - position.z());
+    if (d < best) {
+      best = d;
+      nearest = i;
+    }
+  }
+  return nearest;
+}
+
 bool segment_supported(const Vec3& a, const Vec3& b, const StandingCheck& standing, double step_m) {
   const double len = std::hypot(b.x() - a.x(), b.y() - a.y());
   const int n = std::max(1, int(std::ceil(len / step_m)));
@@ -137,15 +151,7 @@ BodyVelocityCommand TrajectoryTracker::track_path(std::span<const Vec3> path_wor
     throw InputError("TrajectoryTracker.track_path: pose: not finite");
   if (path_world.empty()) return brake();
   auto hdist = [](const Vec3& a, const Vec3& b) { return std::hypot(a.x() - b.x(), a.y() - b.y()); };
-  size_t nearest = 0;
-  double best = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < path_world.size(); ++i) {
-    const double d = hdist(path_world[i], pose.position) + 0.5 * std::abs(path_world[i].z() - pose.position.z());
-    if (d < best) {
-      best = d;
-      nearest = i;
-    }
-  }
+  const size_t nearest = nearest_path_point(path_world, pose.position);
   double to_end = 0;
   for (size_t i = nearest; i + 1 < path_world.size(); ++i) to_end += hdist(path_world[i], path_world[i + 1]);
   to_end += hdist(path_world[nearest], pose.position);

@@ -8,6 +8,7 @@
 /// walkable surface (the floor's top layer, a tread's top layer). A robot
 /// standing on support voxel v has its feet at the top face of v.
 
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -285,6 +286,10 @@ class TraversabilityLayer {
   };
 
   [[nodiscard]] uint8_t mode_bit() const;  ///< the source bits M_m selects (one or two)
+  /// max_climb_m in whole voxels (the largest step between support layers).
+  [[nodiscard]] int32_t climb_voxels() const {
+    return int32_t(std::floor(config_.max_climb_m / geometry_.resolution_m() + 1e-6));
+  }
   void add_to_source(const VoxelIndex& v, uint8_t& flags, uint8_t bit);
   /// v in M_m for the current mode, from its flag byte.
   [[nodiscard]] bool wants_candidate(uint8_t flags) const;

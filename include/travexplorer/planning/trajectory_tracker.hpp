@@ -23,6 +23,11 @@ using StandingCheck = std::function<bool(const Vec3&)>;
 /// `step_m`, z interpolated, `a` excluded) passes `standing`.
 [[nodiscard]] bool segment_supported(const Vec3& a, const Vec3& b, const StandingCheck& standing, double step_m = 0.05);
 
+/// Index of the path point nearest `position` (horizontal distance plus half
+/// the height difference, so a tread above or below counts as farther).
+/// Requires a non-empty path.
+[[nodiscard]] size_t nearest_path_point(std::span<const Vec3> path_world, const Vec3& position);
+
 /// Body-frame velocity command: forward, left, yaw rate.
 struct BodyVelocityCommand {
   double v_x_mps = 0.0;
