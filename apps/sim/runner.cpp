@@ -439,6 +439,158 @@ PriorResults prior_results(const RunOptions& opt, const fs::path& out, const sim
   return p;
 }
 
+/// Every selected-or-not episode's id, category, goals and scene file, checked
+/// before anything is written (InputError naming the file and episode field).
+void check_episodes(const sim::ObjectNavDataset& dataset, const fs::path& episodes_path, const fs::path& scenes_dir) {
+  std::error_code ec;
+  std::set<std::string> ids, scenes_checked;
+  for (size_t i = 0; i < dataset.episodes.size(); ++i) {
+    const sim::ObjectNavEpisode& ep = dataset.episodes[i];
+    const std::string where = episodes_path.string() + ": episodes[" + std::to_string(i) + "]";
+    if (ep.episode_id.empty()) throw InputError(where + ".episode_id: empty");
+    if (!ids.insert(ep.episode_id).second)
+      throw InputError(where + ".episode_id: duplicate id \"" + ep.episode_id + "\"");
+    if (ep.object_category.empty()) throw InputError(where + ".object_category: empty");
+    try {
+      const auto& goals = sim::episode_goals(dataset, ep);
+      if (goals.empty()) throw InputError("no goals for category \"" + ep.object_category + "\" in " + ep.scene_id);
+    } catch (const InputError& e) {
+      throw InputError(where + ".object_category: " + e.what());
+    }
+    if (scenes_checked.insert(ep.scene_id).second) {
+      const fs::path scene = sim::resolve_scene_path(ep.scene_id, scenes_dir.string());
+      if (!fs::is_regular_file(scene, ec))
+        throw InputError(where + ".scene_id: scene file " + scene.string() + " not found (scenes dir " +
+                         scenes_dir.string() + ")");
+    }
+  }
+}
+
+/// run.json's record of a run: inputs with their hashes, method, perception
+/// and selection.
+ojson run_record(const RunOptions& opt, const InputPaths& paths, const std::string& episodes_bytes,
+                 const std::string& config_yaml, const RunMethod& method, size_t episodes_total,
+                 size_t episodes_selected) {
+  ojson run;
+  run["tool"] = "travexplorer-sim";
+  run["episodes_file"] = fs::absolute(paths.episodes).lexically_normal().string();
+  run["episodes_hash"] = hex64(fnv1a64(episodes_bytes));
+  run["scenes_dir"] = fs::absolute(paths.scenes_dir).lexically_normal().string();
+  run["config_file"] = opt.config_path.empty() ? "" : fs::absolute(opt.config_path).lexically_normal().string();
+  run["config_hash"] = hex64(fnv1a64(config_yaml));
+  run["method"] = opt.method;
+  run["ablations"] = method.ablations;
+  run["method_label"] = method.label;
+  run["perception"] = opt.perception;
+  run["seed"] = opt.seed;
+  run["max_steps"] = method.max_steps;
+  run["success_distance_m"] = sim::MetricsConfig{}.success_distance_m;
+  run["realtime"] = opt.realtime;
+  run["shard"] = std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count);
+  run["episodes_total"] = episodes_total;
+  run["episodes_selected"] = episodes_selected;
+  run["limit"] = opt.limit;
+  run["control"] = opt.control;
+  if (opt.control == "continuous") run["max_time_s"] = opt.max_time_s;
+  return run;
+}
+
+/// What the episode workers did: episodes finished, and the first error.
+struct WorkerResult {
+  size_t ran = 0;
+  std::exception_ptr first_error;
+};
+
+/// Runs `tasks` on `jobs` threads, each episode's outcome into `sink`. Ctrl-C
+/// once lets the running episodes finish; twice abandons them.
+WorkerResult run_workers(const std::vector<EpisodeTask>& tasks, const EpisodeSettings& settings, sim::SceneCache& cache,
+                         ResultSink& sink, int jobs) {
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop_picking{false}, cancel{false};
+  std::atomic<size_t> ran{0};
+  std::mutex error_mutex;
+  std::exception_ptr first_error;
+  g_interrupts.store(0);
+  auto* previous_handler = std::signal(SIGINT, on_sigint);
+
+  auto worker = [&] {
+    while (!stop_picking.load()) {
+      const size_t t = next.fetch_add(1);
+      if (t >= tasks.size()) break;
+      try {
+        const sim::LoadedScene& scene = cache.get(tasks[t].episode->scene_id);
+        const EpisodeOutcome o = run_episode(settings, scene, tasks[t], &cancel);
+        if (o.cancelled) break;
+        sink.finished(o);
+        ran.fetch_add(1);
+      } catch (...) {
+        std::lock_guard lock(error_mutex);
+        if (!first_error) first_error = std::current_exception();
+        stop_picking.store(true);
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  threads.reserve(size_t(jobs));
+  for (int i = 0; i < jobs; ++i) threads.emplace_back(worker);
+  // Ctrl-C once: finish the running episodes; twice: abandon them.
+  std::atomic<bool> all_done{false};
+  std::thread watcher([&] {
+    while (!all_done.load()) {
+      const int n = g_interrupts.load();
+      if (n >= 1) stop_picking.store(true);
+      if (n >= 2) cancel.store(true);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  });
+  for (std::thread& th : threads) th.join();
+  all_done.store(true);
+  watcher.join();
+  std::signal(SIGINT, previous_handler);
+  return {ran.load(), first_error};
+}
+
+/// The pending episodes to run: those the journal of an interrupted run
+/// (--resume) holds finished go to `sink` and count in `reused`.
+std::vector<EpisodeTask> tasks_to_run(const RunOptions& opt, const fs::path& out, const sim::ObjectNavDataset& dataset,
+                                      const std::vector<int64_t>& pending, ResultSink& sink, size_t& reused) {
+  std::vector<EpisodeTask> tasks;
+  const std::map<std::string, std::string> journal =
+      opt.resume ? read_journal(out / kJournal) : std::map<std::string, std::string>{};
+  for (int64_t i : pending) {
+    const sim::ObjectNavEpisode& ep = dataset.episodes[size_t(i)];
+    const auto it = journal.find(ep.episode_id);
+    if (it != journal.end()) {
+      const EpisodeRecord r = parse_record(it->second, (out / kJournal).string());
+      if (r.index == i) {
+        sink.preload(i, it->second, r);
+        ++reused;
+        continue;
+      }
+    }
+    tasks.push_back({i, &ep, &sim::episode_goals(dataset, ep)});
+  }
+  return tasks;
+}
+
+/// What every episode of the run shares.
+EpisodeSettings episode_settings(const RunOptions& opt, const RunMethod& method, PerceptionPreset perception,
+                                 const fs::path& out, const sim::SceneCacheConfig& cache_config) {
+  EpisodeSettings settings;
+  settings.explorer = method.config;
+  settings.method_label = method.label;
+  settings.perception = perception;
+  settings.seed = opt.seed;
+  settings.metrics.max_steps = method.max_steps;
+  settings.max_time_s = opt.max_time_s;
+  settings.pictures = opt.pictures;
+  settings.video = opt.video;
+  settings.out_dir = out;
+  settings.agent = cache_config.agent;  // the body the episodes were generated for
+  settings.floor_to_floor_m = cache_config.import.floor_to_floor_m;
+  return settings;
+}
+
 RunReport run_benchmark(const RunOptions& opt) {
   // ---- Inputs (all checked before anything is written). ----
   const InputPaths paths = input_paths(opt);
@@ -455,37 +607,13 @@ RunReport run_benchmark(const RunOptions& opt) {
   const PerceptionPreset perception = parse_perception(opt.perception);
   const RunMethod method = run_method(opt, continuous);
   const ExplorerConfig& config = method.config;
-  const std::vector<std::string>& ablations = method.ablations;
   const std::string& label = method.label;
-  const int max_steps = method.max_steps;
   const std::string config_yaml = to_yaml(config);
 
   const std::string episodes_bytes = read_file(episodes_path);
   const sim::ObjectNavDataset dataset = sim::read_objectnav_dataset(episodes_path.string());
   if (dataset.episodes.empty()) throw InputError(episodes_path.string() + ": episodes: no episodes");
-  {
-    std::set<std::string> ids, scenes_checked;
-    for (size_t i = 0; i < dataset.episodes.size(); ++i) {
-      const sim::ObjectNavEpisode& ep = dataset.episodes[i];
-      const std::string where = episodes_path.string() + ": episodes[" + std::to_string(i) + "]";
-      if (ep.episode_id.empty()) throw InputError(where + ".episode_id: empty");
-      if (!ids.insert(ep.episode_id).second)
-        throw InputError(where + ".episode_id: duplicate id \"" + ep.episode_id + "\"");
-      if (ep.object_category.empty()) throw InputError(where + ".object_category: empty");
-      try {
-        const auto& goals = sim::episode_goals(dataset, ep);
-        if (goals.empty()) throw InputError("no goals for category \"" + ep.object_category + "\" in " + ep.scene_id);
-      } catch (const InputError& e) {
-        throw InputError(where + ".object_category: " + e.what());
-      }
-      if (scenes_checked.insert(ep.scene_id).second) {
-        const fs::path scene = sim::resolve_scene_path(ep.scene_id, scenes_dir.string());
-        if (!fs::is_regular_file(scene, ec))
-          throw InputError(where + ".scene_id: scene file " + scene.string() + " not found (scenes dir " +
-                           scenes_dir.string() + ")");
-      }
-    }
-  }
+  check_episodes(dataset, episodes_path, scenes_dir);
 
   // Ground-truth settings recorded by the generator (NavGraph resolution, agent body).
   const sim::SceneCacheConfig cache_config = [&] {
@@ -519,27 +647,8 @@ RunReport run_benchmark(const RunOptions& opt) {
   if (!fs::is_directory(out, ec)) throw InputError(out.string() + ": --out: cannot create the output directory");
   if (::access(out.c_str(), W_OK) != 0) throw InputError(out.string() + ": --out: directory is not writable");
 
-  ojson run;
-  run["tool"] = "travexplorer-sim";
-  run["episodes_file"] = fs::absolute(episodes_path).lexically_normal().string();
-  run["episodes_hash"] = hex64(fnv1a64(episodes_bytes));
-  run["scenes_dir"] = fs::absolute(scenes_dir).lexically_normal().string();
-  run["config_file"] = opt.config_path.empty() ? "" : fs::absolute(opt.config_path).lexically_normal().string();
-  run["config_hash"] = hex64(fnv1a64(config_yaml));
-  run["method"] = opt.method;
-  run["ablations"] = ablations;
-  run["method_label"] = label;
-  run["perception"] = opt.perception;
-  run["seed"] = opt.seed;
-  run["max_steps"] = max_steps;
-  run["success_distance_m"] = sim::MetricsConfig{}.success_distance_m;
-  run["realtime"] = opt.realtime;
-  run["shard"] = std::to_string(opt.shard_index) + "/" + std::to_string(opt.shard_count);
-  run["episodes_total"] = dataset.episodes.size();
-  run["episodes_selected"] = selected.size();
-  run["limit"] = opt.limit;
-  run["control"] = opt.control;
-  if (continuous) run["max_time_s"] = opt.max_time_s;
+  const ojson run =
+      run_record(opt, paths, episodes_bytes, config_yaml, method, dataset.episodes.size(), selected.size());
 
   prepare_output_dir(opt, out, run, config_yaml);
 
@@ -561,65 +670,12 @@ RunReport run_benchmark(const RunOptions& opt) {
   report.episodes_selected = selected.size();
   report.episodes_reused = selected.size() - pending.size();
 
-  std::vector<EpisodeTask> tasks;
-  {
-    const std::map<std::string, std::string> journal =
-        opt.resume ? read_journal(out / kJournal) : std::map<std::string, std::string>{};
-    for (int64_t i : pending) {
-      const sim::ObjectNavEpisode& ep = dataset.episodes[size_t(i)];
-      const auto it = journal.find(ep.episode_id);
-      if (it != journal.end()) {
-        const EpisodeRecord r = parse_record(it->second, (out / kJournal).string());
-        if (r.index == i) {
-          sink.preload(i, it->second, r);
-          ++report.episodes_reused;
-          continue;
-        }
-      }
-      tasks.push_back({i, &ep, &sim::episode_goals(dataset, ep)});
-    }
-  }
+  const std::vector<EpisodeTask> tasks = tasks_to_run(opt, out, dataset, pending, sink, report.episodes_reused);
 
   // ---- Episodes on worker threads. ----
-  EpisodeSettings settings;
-  settings.explorer = config;
-  settings.method_label = label;
-  settings.perception = perception;
-  settings.seed = opt.seed;
-  settings.metrics.max_steps = max_steps;
-  settings.max_time_s = opt.max_time_s;
-  settings.pictures = opt.pictures;
-  settings.video = opt.video;
-  settings.out_dir = out;
-  settings.agent = cache_config.agent;  // the body the episodes were generated for
-  settings.floor_to_floor_m = cache_config.import.floor_to_floor_m;
+  const EpisodeSettings settings = episode_settings(opt, method, perception, out, cache_config);
 
   const int jobs = std::max(1, std::min(opt.jobs > 0 ? opt.jobs : hw, int(std::max<size_t>(1, tasks.size()))));
-  std::atomic<size_t> next{0};
-  std::atomic<bool> stop_picking{false}, cancel{false};
-  std::atomic<size_t> ran{0};
-  std::mutex error_mutex;
-  std::exception_ptr first_error;
-  g_interrupts.store(0);
-  auto* previous_handler = std::signal(SIGINT, on_sigint);
-
-  auto worker = [&] {
-    while (!stop_picking.load()) {
-      const size_t t = next.fetch_add(1);
-      if (t >= tasks.size()) break;
-      try {
-        const sim::LoadedScene& scene = cache.get(tasks[t].episode->scene_id);
-        const EpisodeOutcome o = run_episode(settings, scene, tasks[t], &cancel);
-        if (o.cancelled) break;
-        sink.finished(o);
-        ran.fetch_add(1);
-      } catch (...) {
-        std::lock_guard lock(error_mutex);
-        if (!first_error) first_error = std::current_exception();
-        stop_picking.store(true);
-      }
-    }
-  };
   if (!sim::cpu_renders_reference_bytes())
     std::fprintf(stderr,
                  "travexplorer-sim: note: this CPU lacks AVX2/FMA; its images and results are reproducible here "
@@ -632,25 +688,9 @@ RunReport run_benchmark(const RunOptions& opt) {
         out.string().c_str());
     std::fflush(stdout);
   }
-  std::vector<std::thread> threads;
-  threads.reserve(size_t(jobs));
-  for (int i = 0; i < jobs; ++i) threads.emplace_back(worker);
-  // Ctrl-C once: finish the running episodes; twice: abandon them.
-  std::atomic<bool> all_done{false};
-  std::thread watcher([&] {
-    while (!all_done.load()) {
-      const int n = g_interrupts.load();
-      if (n >= 1) stop_picking.store(true);
-      if (n >= 2) cancel.store(true);
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-  });
-  for (std::thread& th : threads) th.join();
-  all_done.store(true);
-  watcher.join();
-  std::signal(SIGINT, previous_handler);
+  const WorkerResult workers = run_workers(tasks, settings, cache, sink, jobs);
   progress.finish_line();
-  report.episodes_run = ran.load();
+  report.episodes_run = workers.ran;
   report.interrupted = g_interrupts.load() > 0;
 
   // ---- Summary from the files (the same whether resumed, merged or not). ----
@@ -659,7 +699,7 @@ RunReport run_benchmark(const RunOptions& opt) {
   const std::set<std::string> alternatives = start_floor_instance_ids(dataset);
   report.summary = make_summary(records, timings, description_from_run_json(run, selected.size()), &alternatives);
   write_summary_files(out, report.summary);
-  if (first_error) std::rethrow_exception(first_error);
+  if (workers.first_error) std::rethrow_exception(workers.first_error);
   if (report.summary.value("complete", false) && sink.written() == pending.size()) fs::remove(out / kJournal, ec);
   return report;
 }
