@@ -70,6 +70,8 @@ Validation CandidatePoolConfig::validate() const {
     return bad("transition_band_m", "must be finite and >= 0");
   if (failed_target_retry_steps < 1) return bad("failed_target_retry_steps", "must be >= 1");
   if (goal_refresh_steps < 1) return bad("goal_refresh_steps", "must be >= 1");
+  if (!(approach_gap_m >= 0) || !std::isfinite(approach_gap_m))
+    return bad("approach_gap_m", "must be finite and >= 0 (0: no F_gap)");
   return std::nullopt;
 }
 
@@ -113,6 +115,7 @@ const std::vector<Candidate>& CandidatePool::build(const PoolInputs& in) {
   add_targets(in);
   add_frontiers(in);
   add_stairs(in);
+  add_gap_frontiers(in);
   return pool_;
 }
 
@@ -214,6 +217,62 @@ void CandidatePool::add_stairs(const PoolInputs& in) {
           {candidate_key(CandidateKind::StairLandmark, source), CandidateKind::StairLandmark, goal, 0.0, source});
     }
   drop_unreachable(in, first_stair);
+}
+
+int32_t nearest_settled_node(const PathSearch& search, const GridGeometry& grid, const Vec3& point_world,
+                             double max_m) {
+  int32_t best = -1;
+  double best_d2 = max_m * max_m;
+  const int32_t bound = int32_t(search.node_id_bound());
+  for (int32_t n = 0; n < bound; ++n) {
+    if (!search.is_node(n) || search.settled_cost(n) >= kInfiniteCostMm) continue;
+    const double d2 = (grid.center_of(search.voxel_of(n)) - point_world).squaredNorm();
+    if (d2 <= best_d2 && (best < 0 || d2 < best_d2)) {
+      best = n;
+      best_d2 = d2;
+    }
+  }
+  return best;
+}
+
+void CandidatePool::add_gap_frontiers(const PoolInputs& in) {
+  // F_gap: with nothing else to do, walk to where the path graph ends nearest
+  // an unreachable frontier and look. A tread whose front is hidden under
+  // the nosing above, or a doorway the inflation closed, leaves a gap in
+  // M_trav that only a closer view can bridge. Arriving makes the frontier
+  // dormant (reached but not cleared), so each is approached once.
+  if (!pool_.empty() || robot_node_ < 0 || !(config_.approach_gap_m > 0)) return;
+  const GridGeometry& grid = in.map.geometry();
+  const double res = grid.resolution_m();
+  nodes_.clear();
+  costs_.clear();
+  in.search.search(robot_node_, nodes_, costs_);  // no targets: settles every reachable node
+  ranked_.clear();
+  frontier_of_.clear();
+  gap_goals_.clear();
+  for (const FrontierCluster& f : in.frontiers.clusters()) {
+    if (f.dormant) continue;
+    const int32_t node = nearest_settled_node(in.search, grid, f.representative_world, config_.approach_gap_m);
+    if (node < 0) continue;
+    const VoxelIndex& goal = in.search.voxel_of(node);
+    if (method_.single_floor && std::abs((goal.z + 1) * res - in.start_floor_z_m) > method_.max_climb_m) continue;
+    ranked_.push_back({double(in.search.settled_cost(node)), f.representative_world.z(), f.id, frontier_of_.size()});
+    frontier_of_.push_back(&f);
+    gap_goals_.push_back(goal);
+  }
+  std::sort(ranked_.begin(), ranked_.end(), [](const RankedFrontier& a, const RankedFrontier& b) {
+    if (a.cost != b.cost) return a.cost < b.cost;
+    return a.id < b.id;
+  });
+  if (ranked_.size() > size_t(config_.frontier_limit)) ranked_.resize(size_t(config_.frontier_limit));
+  for (const RankedFrontier& r : ranked_) {
+    const FrontierCluster& f = *frontier_of_[r.index];
+    const VoxelIndex& goal = gap_goals_[r.index];
+    const double u = method_.value_map ? utility_of(in, f.id, goal) : 0.0;
+    const CandidateKind kind =
+        f.source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier : CandidateKind::GeometricFrontier;
+    pool_.push_back({candidate_key(kind, f.id), kind, goal, u, f.id});
+  }
 }
 
 void CandidatePool::drop_unreachable(const PoolInputs& in, size_t from) {

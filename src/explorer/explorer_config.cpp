@@ -157,6 +157,7 @@ void bind_explorer(ExplorerConfig& c, const Add& add) {
   add("explorer.transition_band_m", &pool.transition_band_m);
   add("explorer.failed_target_retry_steps", &pool.failed_target_retry_steps);
   add("explorer.goal_refresh_steps", &pool.goal_refresh_steps);
+  add("explorer.approach_gap_m", &pool.approach_gap_m);
   auto& pol = b.policy;
   add("explorer.stop_distance_m", &pol.stop_distance_m);
   add("explorer.stop_max_rise_m", &pol.stop_max_rise_m);

@@ -12,6 +12,10 @@
 ///     the floor it started from while there are any;
 ///   - O_stair, only when neither O_tar nor F has a member: reliable stair
 ///     landmarks, the least used first, except the one being crossed;
+///   - F_gap, only when the pool is still empty: active frontiers that the
+///     path graph does not reach, each with the reachable voxel nearest to
+///     it (within approach_gap_m) as its goal, at most frontier_limit,
+///     nearest first: the robot walks to the edge of the gap and looks;
 ///   - every candidate whose goal is unreachable (J_geo = M_inf) is dropped.
 /// Each candidate's `kind` is its role; `source` names the frontier or the
 /// instance cluster it stands for, and `id` = candidate_key(kind, source).
@@ -66,6 +70,9 @@ struct CandidatePoolConfig {
   /// scans the footprint's columns: too slow per step); frontier utilities
   /// every goal_refresh_steps / 2 + 1 steps.
   int goal_refresh_steps = 10;
+  /// F_gap: a frontier the path graph does not reach is approached when a
+  /// reachable voxel lies within this distance (3-D) of it (0 = never).
+  double approach_gap_m = 1.5;
   [[nodiscard]] Validation validate() const;
 };
 
@@ -104,6 +111,12 @@ struct RankedFrontier {
 /// the frontier_limit nearest (cost, then id). Exposed for tests.
 void filter_frontiers(std::vector<RankedFrontier>& frontiers, double robot_z_m, const TransitionView& transition,
                       const CandidatePoolConfig& config);
+
+/// The node that the last search of `search` settled (reachable from its
+/// source) nearest to `point_world` (voxel centres, 3-D), if one lies within
+/// `max_m`; -1 otherwise (ties: the lowest node id). F_gap's goals.
+[[nodiscard]] int32_t nearest_settled_node(const PathSearch& search, const GridGeometry& grid, const Vec3& point_world,
+                                           double max_m);
 
 class CandidatePool {
  public:
@@ -151,6 +164,7 @@ class CandidatePool {
   void add_targets(const PoolInputs& in);
   void add_frontiers(const PoolInputs& in);
   void add_stairs(const PoolInputs& in);
+  void add_gap_frontiers(const PoolInputs& in);
   void drop_unreachable(const PoolInputs& in, size_t from);
 
   Config config_;
@@ -170,6 +184,7 @@ class CandidatePool {
   std::vector<uint32_t> costs_;
   std::vector<std::pair<int32_t, bool>> classes_;
   std::vector<std::pair<const SemanticCluster*, VoxelIndex>> stairs_;
+  std::vector<VoxelIndex> gap_goals_;  // F_gap goal per frontier_of_ entry
 };
 
 }  // namespace travexplorer

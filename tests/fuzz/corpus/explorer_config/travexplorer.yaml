@@ -115,6 +115,7 @@ explorer:
   transition_band_m: 0.3
   failed_target_retry_steps: 100
   goal_refresh_steps: 10
+  approach_gap_m: 1.5
   stop_distance_m: 0.85
   stop_max_rise_m: 0.3
   stop_max_drop_m: 1.6
