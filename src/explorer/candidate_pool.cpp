@@ -59,6 +59,15 @@ bool preferred(double z_m, double robot_z_m, const TransitionView& t, const Cand
   return !t.active || off_transition_floor(z_m, t, c);
 }
 
+/// The `limit` cheapest frontiers, cost then id.
+void keep_nearest(std::vector<RankedFrontier>& f, size_t limit) {
+  std::sort(f.begin(), f.end(), [](const RankedFrontier& a, const RankedFrontier& b) {
+    if (a.cost != b.cost) return a.cost < b.cost;
+    return a.id < b.id;
+  });
+  if (f.size() > limit) f.resize(limit);
+}
+
 }  // namespace
 
 Validation CandidatePoolConfig::validate() const {
@@ -92,11 +101,7 @@ void filter_frontiers(std::vector<RankedFrontier>& f, double robot_z_m, const Tr
     if (std::any_of(f.begin(), f.end(), off))
       f.erase(std::remove_if(f.begin(), f.end(), [&](const RankedFrontier& r) { return !off(r); }), f.end());
   }
-  std::sort(f.begin(), f.end(), [](const RankedFrontier& a, const RankedFrontier& b) {
-    if (a.cost != b.cost) return a.cost < b.cost;
-    return a.id < b.id;
-  });
-  if (f.size() > size_t(config.frontier_limit)) f.resize(size_t(config.frontier_limit));
+  keep_nearest(f, size_t(config.frontier_limit));
 }
 
 CandidatePool::CandidatePool(const Config& config, const CandidatePoolMethod& method)
@@ -260,11 +265,7 @@ void CandidatePool::add_gap_frontiers(const PoolInputs& in) {
     frontier_of_.push_back(&f);
     gap_goals_.push_back(goal);
   }
-  std::sort(ranked_.begin(), ranked_.end(), [](const RankedFrontier& a, const RankedFrontier& b) {
-    if (a.cost != b.cost) return a.cost < b.cost;
-    return a.id < b.id;
-  });
-  if (ranked_.size() > size_t(config_.frontier_limit)) ranked_.resize(size_t(config_.frontier_limit));
+  keep_nearest(ranked_, size_t(config_.frontier_limit));
   for (const RankedFrontier& r : ranked_) {
     const FrontierCluster& f = *frontier_of_[r.index];
     const VoxelIndex& goal = gap_goals_[r.index];
