@@ -133,11 +133,9 @@ void CandidatePool::add_targets(const PoolInputs& in) {
   }
   std::sort(targets_.begin(), targets_.end(),
             [](const SemanticCluster* a, const SemanticCluster* b) { return a->gamma * a->n > b->gamma * b->n; });
-  const double res = in.map.geometry().resolution_m();
   for (const SemanticCluster* cl : targets_) {
     const std::optional<VoxelIndex> goal = cached_goal(in, *cl);
-    if (!goal) continue;
-    if (method_.single_floor && std::abs((goal->z + 1) * res - in.start_floor_z_m) > method_.max_climb_m) continue;
+    if (!goal || off_single_floor(*goal, in)) continue;
     const uint32_t source = uint32_t(cl->id);
     pool_.push_back(
         {candidate_key(CandidateKind::TargetObject, source), CandidateKind::TargetObject, *goal, 0.0, source});
@@ -148,7 +146,6 @@ void CandidatePool::add_targets(const PoolInputs& in) {
 
 void CandidatePool::add_frontiers(const PoolInputs& in) {
   const GridGeometry& grid = in.map.geometry();
-  const double res = grid.resolution_m();
   ranked_.clear();
   frontier_of_.clear();
   nodes_.clear();
@@ -161,7 +158,7 @@ void CandidatePool::add_frontiers(const PoolInputs& in) {
       if (node < 0) continue;
       goal = in.search.voxel_of(node);
     }
-    if (method_.single_floor && std::abs((goal.z + 1) * res - in.start_floor_z_m) > method_.max_climb_m) continue;
+    if (off_single_floor(goal, in)) continue;
     ranked_.push_back(
         {(grid.center_of(goal) - in.robot_world).squaredNorm(), f.representative_world.z(), f.id, frontier_of_.size()});
     frontier_of_.push_back(&f);
@@ -193,11 +190,20 @@ void CandidatePool::add_frontiers(const PoolInputs& in) {
     const FrontierCluster& f = *frontier_of_[r.index];
     VoxelIndex goal = f.representative;
     if (in.search.node_of(goal) < 0) goal = in.search.voxel_of(in.search.snap(goal));
-    const double u = method_.value_map ? utility_of(in, f.id, goal) : 0.0;
-    const CandidateKind kind =
-        f.source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier : CandidateKind::GeometricFrontier;
-    pool_.push_back({candidate_key(kind, f.id), kind, goal, u, f.id});
+    push_frontier(in, f, goal);
   }
+}
+
+bool CandidatePool::off_single_floor(const VoxelIndex& goal, const PoolInputs& in) const {
+  const double res = in.map.geometry().resolution_m();
+  return method_.single_floor && std::abs((goal.z + 1) * res - in.start_floor_z_m) > method_.max_climb_m;
+}
+
+void CandidatePool::push_frontier(const PoolInputs& in, const FrontierCluster& f, const VoxelIndex& goal) {
+  const double u = method_.value_map ? utility_of(in, f.id, goal) : 0.0;
+  const CandidateKind kind =
+      f.source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier : CandidateKind::GeometricFrontier;
+  pool_.push_back({candidate_key(kind, f.id), kind, goal, u, f.id});
 }
 
 void CandidatePool::add_stairs(const PoolInputs& in) {
@@ -224,15 +230,14 @@ void CandidatePool::add_stairs(const PoolInputs& in) {
   drop_unreachable(in, first_stair);
 }
 
-int32_t nearest_settled_node(const PathSearch& search, const GridGeometry& grid, const Vec3& point_world,
-                             double max_m) {
+int32_t nearest_settled_node(const PathSearch& search, const Vec3& point_world, double max_m) {
   int32_t best = -1;
   double best_d2 = max_m * max_m;
   const int32_t bound = int32_t(search.node_id_bound());
   for (int32_t n = 0; n < bound; ++n) {
     if (!search.is_node(n) || search.settled_cost(n) >= kInfiniteCostMm) continue;
-    const double d2 = (grid.center_of(search.voxel_of(n)) - point_world).squaredNorm();
-    if (d2 <= best_d2 && (best < 0 || d2 < best_d2)) {
+    const double d2 = (search.geometry().center_of(search.voxel_of(n)) - point_world).squaredNorm();
+    if (d2 < best_d2 || (best < 0 && d2 == best_d2)) {
       best = n;
       best_d2 = d2;
     }
@@ -247,8 +252,6 @@ void CandidatePool::add_gap_frontiers(const PoolInputs& in) {
   // M_trav that only a closer view can bridge. Arriving makes the frontier
   // dormant (reached but not cleared), so each is approached once.
   if (!pool_.empty() || robot_node_ < 0 || !(config_.approach_gap_m > 0)) return;
-  const GridGeometry& grid = in.map.geometry();
-  const double res = grid.resolution_m();
   nodes_.clear();
   costs_.clear();
   in.search.search(robot_node_, nodes_, costs_);  // no targets: settles every reachable node
@@ -257,10 +260,10 @@ void CandidatePool::add_gap_frontiers(const PoolInputs& in) {
   gap_goals_.clear();
   for (const FrontierCluster& f : in.frontiers.clusters()) {
     if (f.dormant) continue;
-    const int32_t node = nearest_settled_node(in.search, grid, f.representative_world, config_.approach_gap_m);
+    const int32_t node = nearest_settled_node(in.search, f.representative_world, config_.approach_gap_m);
     if (node < 0) continue;
     const VoxelIndex& goal = in.search.voxel_of(node);
-    if (method_.single_floor && std::abs((goal.z + 1) * res - in.start_floor_z_m) > method_.max_climb_m) continue;
+    if (off_single_floor(goal, in)) continue;
     ranked_.push_back({double(in.search.settled_cost(node)), f.representative_world.z(), f.id, frontier_of_.size()});
     frontier_of_.push_back(&f);
     gap_goals_.push_back(goal);
@@ -269,10 +272,7 @@ void CandidatePool::add_gap_frontiers(const PoolInputs& in) {
   for (const RankedFrontier& r : ranked_) {
     const FrontierCluster& f = *frontier_of_[r.index];
     const VoxelIndex& goal = gap_goals_[r.index];
-    const double u = method_.value_map ? utility_of(in, f.id, goal) : 0.0;
-    const CandidateKind kind =
-        f.source == FrontierSource::Semantic ? CandidateKind::SemanticFrontier : CandidateKind::GeometricFrontier;
-    pool_.push_back({candidate_key(kind, f.id), kind, goal, u, f.id});
+    push_frontier(in, f, goal);
   }
 }
 

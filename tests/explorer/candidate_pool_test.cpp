@@ -83,17 +83,17 @@ TEST(CandidatePool, NearestSettledNodeIsOnlyAmongTheNodesTheSearchReached) {
   GapScene s;
   const GridGeometry& g = s.map.geometry();
   // No search yet: nothing is settled.
-  EXPECT_EQ(nearest_settled_node(s.search, g, Vec3(1.8, 0.6, -0.025), 5.0), -1);
+  EXPECT_EQ(nearest_settled_node(s.search, Vec3(1.8, 0.6, -0.025), 5.0), -1);
   const int32_t robot = s.search.snap_point(Vec3(0.6, 0.6, 0));
   ASSERT_GE(robot, 0);
   std::vector<int32_t> none;
   std::vector<uint32_t> costs;
   s.search.search(robot, none, costs);
   // B's own voxels are nearer, but not reachable: the answer is on A.
-  const int32_t n = nearest_settled_node(s.search, g, Vec3(1.8, 0.625, -0.025), 5.0);
+  const int32_t n = nearest_settled_node(s.search, Vec3(1.8, 0.625, -0.025), 5.0);
   ASSERT_GE(n, 0);
   EXPECT_EQ(s.search.voxel_of(n), g.index_of(Vec3(1.075, 0.625, -0.025)));
-  EXPECT_EQ(nearest_settled_node(s.search, g, Vec3(1.8, 0.625, -0.025), 0.7), -1) << "0.725 m away";
+  EXPECT_EQ(nearest_settled_node(s.search, Vec3(1.8, 0.625, -0.025), 0.7), -1) << "0.725 m away";
 }
 
 }  // namespace

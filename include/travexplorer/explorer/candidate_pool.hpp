@@ -115,8 +115,7 @@ void filter_frontiers(std::vector<RankedFrontier>& frontiers, double robot_z_m, 
 /// The node that the last search of `search` settled (reachable from its
 /// source) nearest to `point_world` (voxel centres, 3-D), if one lies within
 /// `max_m`; -1 otherwise (ties: the lowest node id). F_gap's goals.
-[[nodiscard]] int32_t nearest_settled_node(const PathSearch& search, const GridGeometry& grid, const Vec3& point_world,
-                                           double max_m);
+[[nodiscard]] int32_t nearest_settled_node(const PathSearch& search, const Vec3& point_world, double max_m);
 
 class CandidatePool {
  public:
@@ -165,6 +164,10 @@ class CandidatePool {
   void add_frontiers(const PoolInputs& in);
   void add_stairs(const PoolInputs& in);
   void add_gap_frontiers(const PoolInputs& in);
+  /// frontier2d-value: the goal is more than max_climb_m off the start floor.
+  [[nodiscard]] bool off_single_floor(const VoxelIndex& goal, const PoolInputs& in) const;
+  /// Appends frontier f with this goal (its kind from its source, u from the ValueMap).
+  void push_frontier(const PoolInputs& in, const FrontierCluster& f, const VoxelIndex& goal);
   void drop_unreachable(const PoolInputs& in, size_t from);
 
   Config config_;
